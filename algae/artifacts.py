@@ -1,0 +1,272 @@
+"""Parquet artifacts: every kind's schema declared once, checked reads, atomic writes.
+
+Each stage of the pipeline reads and writes these tables and nothing else, so that a user can
+open any step's output with pandas or pyarrow, and so that a broken or foreign file is caught at
+the boundary with a message that names the file and the column instead of failing deep inside.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from algae import __version__
+from algae.errors import AlgaeError
+
+METADATA_KEY = b"algae"
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Column:
+    name: str
+    type: pa.DataType
+    doc: str
+
+
+@dataclass(frozen=True)
+class ArtifactKind:
+    """One kind of table: its name, its columns and what it is for."""
+
+    name: str
+    doc: str
+    columns: tuple[Column, ...]
+
+    @property
+    def schema(self) -> pa.Schema:
+        return pa.schema([pa.field(c.name, c.type, nullable=False) for c in self.columns])
+
+    @property
+    def column_names(self) -> list[str]:
+        return [c.name for c in self.columns]
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """What every artifact records about how it was made."""
+
+    stage: str
+    domain: str
+    params_hash: str
+    extra: tuple[tuple[str, str], ...] = ()
+
+    def as_json(self, kind: ArtifactKind) -> bytes:
+        record = {
+            "kind": kind.name,
+            "schema_version": SCHEMA_VERSION,
+            "algae_version": __version__,
+            "stage": self.stage,
+            "domain": self.domain,
+            "params_hash": self.params_hash,
+            **dict(self.extra),
+        }
+        return json.dumps(record, sort_keys=True).encode()
+
+
+def params_hash(params: Mapping[str, Any]) -> str:
+    """A short stable hash of the parameters a stage used (sorted-key JSON)."""
+    text = json.dumps(params, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+_KEY = (
+    Column("domain", pa.string(), "domain name, e.g. GridRobot"),
+    Column("scenario", pa.string(), "scenario name, e.g. Stove"),
+    Column("seed", pa.int64(), "the seed that sampled the scenes and demonstrations"),
+)
+_STATE = pa.list_(pa.float64())
+
+SCENES = ArtifactKind(
+    "scenes",
+    "Learner-visible scene descriptions: training scene and the Goal/Object-shift test scenes.",
+    (
+        *_KEY,
+        Column("scene_id", pa.string(), "train, goal-0..n, object-0..n"),
+        Column("split", pa.string(), "train | goal | object"),
+        Column("description", pa.string(), "the scene as JSON: kind, task, objects, start, goal"),
+    ),
+)
+DEMOS = ArtifactKind(
+    "demos",
+    "Demonstrated trajectories, one row per state.",
+    (
+        *_KEY,
+        Column("scene_id", pa.string(), "the scene the demonstration was given in"),
+        Column("demo_id", pa.int64(), "index of the demonstration within its scene"),
+        Column("t", pa.int64(), "time step"),
+        Column("state", _STATE, "the state vector; its layout is the domain's"),
+    ),
+)
+TRUE_REWARD = ArtifactKind(
+    "true_reward",
+    "HIDDEN: the simulated user's reward. Only collect-demos, oracle validation and evaluation.",
+    (
+        *_KEY,
+        Column("feature", pa.string(), "canonical feature name"),
+        Column("spec", pa.string(), "the feature as JSON (kind, object, parameters)"),
+        Column("weight", pa.float64(), "its weight in the true reward"),
+    ),
+)
+WEIGHTS = ArtifactKind(
+    "weights",
+    "A learned reward: the feature set and its MaxEnt IRL weights, one row per feature.",
+    (
+        *_KEY,
+        Column("feature", pa.string(), "canonical feature name"),
+        Column("spec", pa.string(), "the feature as JSON (kind, object, parameters)"),
+        Column("description", pa.string(), "the feature in words"),
+        Column("weight", pa.float64(), "learned weight, in the feature's own units"),
+        Column("log_likelihood", pa.float64(), "demonstrations' log-likelihood at the optimum"),
+        Column("converged", pa.bool_(), "whether the optimizer reported convergence"),
+    ),
+)
+TRAJECTORIES = ArtifactKind(
+    "trajectories",
+    "Optimized trajectories under a learned reward, one row per state.",
+    (
+        *_KEY,
+        Column("scene_id", pa.string(), "the scene the trajectory was planned in"),
+        Column("traj_index", pa.int64(), "index in the scene's trajectory set"),
+        Column("t", pa.int64(), "time step"),
+        Column("state", _STATE, "the state vector"),
+        Column("learned_reward", pa.float64(), "the trajectory's reward under the learned weights"),
+    ),
+)
+VALIDATION = ArtifactKind(
+    "validation",
+    "Whether the optimized trajectory explains a demonstration.",
+    (
+        *_KEY,
+        Column("mode", pa.string(), "oracle (true-feature distance) or a reward-free rule"),
+        Column("demo_id", pa.int64(), "the demonstration it was compared against"),
+        Column("distance", pa.float64(), "the validation statistic"),
+        Column("epsilon", pa.float64(), "the threshold"),
+        Column("passed", pa.bool_(), "distance < epsilon"),
+    ),
+)
+
+KINDS = {k.name: k for k in (SCENES, DEMOS, TRUE_REWARD, WEIGHTS, TRAJECTORIES, VALIDATION)}
+
+
+def build_table(kind: ArtifactKind, rows: Iterable[Mapping[str, Any]]) -> pa.Table:
+    """Rows (dicts) to a table with exactly the kind's schema."""
+    rows = list(rows)
+    missing = [c for c in kind.column_names if rows and c not in rows[0]]
+    if missing:
+        raise AlgaeError(f"{kind.name}: rows lack column(s) {missing}")
+    return pa.Table.from_pylist(rows, schema=kind.schema)
+
+
+def _temporary_sibling(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
+
+
+def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenance]]) -> None:
+    """Write several tables so that either all of them appear or none does.
+
+    Every table goes to a hidden temporary file beside its target first; only when all are
+    written are they renamed into place, so a stage killed or failing midway leaves no
+    half-written artifact that a later stage could mistake for a good one.
+    """
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, kind, table, provenance in items:
+            path = Path(path)
+            table = _conform(table, kind, str(path))
+            meta = dict(table.schema.metadata or {})
+            meta[METADATA_KEY] = provenance.as_json(kind)
+            table = table.replace_schema_metadata(meta)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = _temporary_sibling(path)
+            pq.write_table(table, tmp, compression="zstd")
+            staged.append((tmp, path))
+        for tmp, path in staged:
+            os.replace(tmp, path)
+    finally:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+
+
+def write_artifact(path: Path, kind: ArtifactKind, table: pa.Table, prov: Provenance) -> None:
+    write_artifacts([(path, kind, table, prov)])
+
+
+def _conform(table: pa.Table, kind: ArtifactKind, where: str) -> pa.Table:
+    """Check a table against its kind and return it with exactly the declared columns."""
+    names = set(table.column_names)
+    for column in kind.columns:
+        if column.name not in names:
+            raise AlgaeError(
+                f"{where}: missing column '{column.name}' (expected {column.type}: {column.doc})"
+            )
+        actual = table.schema.field(column.name).type
+        if actual != column.type:
+            raise AlgaeError(
+                f"{where}: column '{column.name}' has type {actual}, expected {column.type}"
+            )
+        if table.column(column.name).null_count:
+            raise AlgaeError(f"{where}: column '{column.name}' has missing values")
+    return table.select(kind.column_names).cast(kind.schema)
+
+
+def read_metadata(path: Path) -> dict[str, Any]:
+    """The provenance record an artifact carries."""
+    schema = _read_schema(Path(path))
+    raw = (schema.metadata or {}).get(METADATA_KEY)
+    if raw is None:
+        raise AlgaeError(f"{path}: not an algae artifact (no '{METADATA_KEY.decode()}' metadata)")
+    return json.loads(raw)
+
+
+def _read_schema(path: Path) -> pa.Schema:
+    if not path.exists():
+        raise AlgaeError(f"{path}: file not found")
+    try:
+        return pq.read_schema(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise AlgaeError(
+            f"{path}: not a readable Parquet file (truncated or corrupt?): {exc}"
+        ) from None
+
+
+def read_artifact(path: Path, kind: ArtifactKind) -> pa.Table:
+    """Read a table and check that it is the expected kind with the declared columns."""
+    path = Path(path)
+    meta = read_metadata(path)
+    if meta.get("kind") != kind.name:
+        raise AlgaeError(f"{path}: holds a '{meta.get('kind')}' artifact, expected '{kind.name}'")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise AlgaeError(
+            f"{path}: not a readable Parquet file (truncated or corrupt?): {exc}"
+        ) from None
+    return _conform(table, kind, str(path))
+
+
+def group_rows(table: pa.Table, keys: tuple[str, ...]) -> dict[tuple, list[dict[str, Any]]]:
+    """Rows grouped by the values of some columns, groups and rows in file order."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for row in table.to_pylist():
+        groups.setdefault(tuple(row[k] for k in keys), []).append(row)
+    return groups
+
+
+def write_json(path: Path, value: Any) -> None:
+    """Write a JSON report atomically (temporary file, then rename), keys sorted."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _temporary_sibling(path)
+    try:
+        tmp.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,37 @@
+"""Domain families behind one interface, and loading of benchmark scene specs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from algae.domains import grid
+from algae.domains.base import Domain
+from algae.errors import AlgaeError
+
+DOMAINS: dict[str, Domain] = {grid.KIND: grid.GridDomain()}
+_SCENARIO_PARSERS = {grid.KIND: grid.parse_scenario}
+
+
+def domain_for(kind: str) -> Domain:
+    if kind not in DOMAINS:
+        raise AlgaeError(f"unknown domain kind '{kind}'; known: {', '.join(DOMAINS)}")
+    return DOMAINS[kind]
+
+
+def load_scenario(path: Path) -> grid.GridScenario:
+    """Read a scene spec file; its 'kind' field (default grid) picks the domain family."""
+    path = Path(path)
+    if not path.exists():
+        raise AlgaeError(f"{path}: scene spec not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise AlgaeError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise AlgaeError(f"{path}: expected a mapping of fields at the top level")
+    kind = data.get("kind", grid.KIND)
+    if kind not in _SCENARIO_PARSERS:
+        raise AlgaeError(f"{path}: field 'kind' is '{kind}'; known: {', '.join(_SCENARIO_PARSERS)}")
+    return _SCENARIO_PARSERS[kind](data, str(path))

@@ -1,0 +1,156 @@
+"""The small interface every domain family offers, and the scene a learner is allowed to see.
+
+A domain family (grid navigation, the JACO arm, the Spot robot) turns a learner-visible Scene
+into a trajectory set and evaluates features on states. Everything grid-specific lives in its
+own module; the learning code (IRL, planning, validation) only sees arrays from this interface.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from algae.errors import AlgaeError
+from algae.features.spec import FeatureSpec
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    type: str
+    color: str
+    position: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What the learner (and the language model) may know about one scene: no reward in here."""
+
+    kind: str
+    domain: str
+    scenario: str
+    scene_id: str
+    split: str
+    task: str
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    objects: tuple[SceneObject, ...]
+    layout: dict[str, Any] = field(default_factory=dict)
+
+    def positions_of(self, object_type: str) -> np.ndarray:
+        """Positions of every object of a type (the goal and start count as types)."""
+        if object_type == "goal":
+            return np.array([self.goal], dtype=float)
+        if object_type == "start":
+            return np.array([self.start], dtype=float)
+        found = [o.position for o in self.objects if o.type == object_type]
+        if not found:
+            present = sorted({o.type for o in self.objects} | {"goal", "start"})
+            raise AlgaeError(
+                f"scene {self.domain}/{self.scenario}/{self.scene_id}: no object of type "
+                f"'{object_type}' (present: {', '.join(present)})"
+            )
+        return np.array(found, dtype=float)
+
+    def object_types(self) -> list[str]:
+        return sorted({o.type for o in self.objects})
+
+    def to_json(self) -> str:
+        record = {
+            "kind": self.kind,
+            "domain": self.domain,
+            "scenario": self.scenario,
+            "scene_id": self.scene_id,
+            "split": self.split,
+            "task": self.task,
+            "start": list(self.start),
+            "goal": list(self.goal),
+            "objects": [
+                {"type": o.type, "color": o.color, "position": list(o.position)}
+                for o in self.objects
+            ],
+            "layout": self.layout,
+        }
+        return json.dumps(record, sort_keys=True)
+
+    @staticmethod
+    def from_json(text: str, where: str = "scene") -> Scene:
+        try:
+            r = json.loads(text)
+            return Scene(
+                kind=r["kind"],
+                domain=r["domain"],
+                scenario=r["scenario"],
+                scene_id=r["scene_id"],
+                split=r["split"],
+                task=r["task"],
+                start=tuple(float(v) for v in r["start"]),
+                goal=tuple(float(v) for v in r["goal"]),
+                objects=tuple(
+                    SceneObject(o["type"], o["color"], tuple(float(v) for v in o["position"]))
+                    for o in r["objects"]
+                ),
+                layout=dict(r.get("layout", {})),
+            )
+        except (ValueError, KeyError, TypeError) as exc:
+            raise AlgaeError(f"{where}: scene description is not valid ({exc!r})") from None
+
+
+@dataclass(frozen=True)
+class TrajectorySet:
+    """Candidate trajectories of one scene, states stacked as (|T|, horizon, state_dim).
+
+    exact is True when the set holds every feasible trajectory (the grid), so that the MaxEnt
+    partition function, the argmax and the best and worst trajectories are exact; otherwise the
+    set is a sample and those are estimates over it.
+    """
+
+    states: np.ndarray
+    exact: bool
+
+    def __len__(self) -> int:
+        return int(self.states.shape[0])
+
+    def index_of(self, trajectory: np.ndarray) -> int:
+        """Index of a trajectory in the set; -1 if it is not a member."""
+        hits = np.flatnonzero(np.all(np.isclose(self.states, trajectory[None]), axis=(1, 2)))
+        return int(hits[0]) if hits.size else -1
+
+
+class Domain(Protocol):
+    """A domain family: trajectory sets and per-state features for its scenes."""
+
+    kind: str
+
+    def state_layout(self, scene: Scene) -> list[str]:
+        """Names of the numbers in one state vector."""
+        ...
+
+    def trajectory_set(self, scene: Scene) -> TrajectorySet:
+        """The candidate trajectories from the scene's start to its goal."""
+        ...
+
+    def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+        """A feature's value at every state: (..., horizon, state_dim) -> (..., horizon)."""
+        ...
+
+    def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
+        """Raise AlgaeError if the feature is not in this domain's vocabulary for the scene."""
+        ...
+
+    def describe(self, spec: FeatureSpec) -> str:
+        """The feature in words, as a user or a language model reads it."""
+        ...
+
+
+def feature_matrix(
+    domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
+) -> np.ndarray:
+    """Trajectory feature counts Φ: (n_traj, n_features), each the sum over a trajectory's states."""
+    columns = [domain.state_features(scene, states, s).sum(axis=-1) for s in specs]
+    if not columns:
+        return np.zeros((states.shape[0], 0))
+    return np.stack(columns, axis=-1)

@@ -1,0 +1,322 @@
+"""2D grid navigation (GridRobot, Lavaland, Island): scene specs, exact trajectory sets, features.
+
+A trajectory is `moves + 1` cells from the start to the goal, one of the four moves per step,
+never leaving the grid. With 8 moves on 5x5 there are at most 4^8 move sequences, so the set of
+every feasible trajectory is enumerated outright and the learning problem over it is exact.
+"""
+
+from __future__ import annotations
+
+import itertools
+import zlib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from algae.domains.base import Scene, SceneObject, TrajectorySet
+from algae.errors import AlgaeError
+from algae.features.spec import FeatureSpec, from_mapping
+
+KIND = "grid"
+MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1)], dtype=np.int64)
+RESERVED_TYPES = ("start", "goal")
+
+#: The per-state feature vocabulary of the grid, kind -> what it measures.
+FEATURE_KINDS = {
+    "distance": "mean Euclidean distance from the agent to the objects of a type",
+    "nearest_distance": "Euclidean distance from the agent to the nearest object of a type",
+    "proximity": "closeness within a radius: max(0, r - distance to the nearest object)",
+    "on": "1 when the agent stands on a cell of the object type, else 0",
+}
+
+
+def describe(spec: FeatureSpec) -> str:
+    """A feature in words, as a user or a language model would read it."""
+    what = spec.object
+    if spec.kind == "distance":
+        return f"average distance from the robot to the {what}"
+    if spec.kind == "nearest_distance":
+        return f"distance from the robot to the nearest {what}"
+    if spec.kind == "proximity":
+        return f"how close the robot comes to a {what}, within {spec.radius:g} cells"
+    if spec.kind == "on":
+        return f"whether the robot stands on a {what} cell"
+    return spec.name
+
+
+# --------------------------------------------------------------------------------------------
+# Scene specs: an ASCII map, an object legend, distractors, the shift object and the preference.
+
+
+@dataclass(frozen=True)
+class GridScenario:
+    """A benchmark scenario read from a scene spec; holds the HIDDEN true reward."""
+
+    source: str
+    domain: str
+    scenario: str
+    task: str
+    width: int
+    height: int
+    moves: int
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    fixed: tuple[tuple[str, tuple[int, int]], ...]
+    colors: dict[str, str]
+    distractors: dict[str, int]
+    shift_object: str
+    true_reward: tuple[tuple[FeatureSpec, float], ...]
+
+    kind: str = KIND
+
+    def sample_scenes(self, seed: int, n_test: int) -> list[Scene]:
+        """The training scene and n_test Goal-shift and n_test Object-shift test scenes."""
+        rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
+        occupied = {self.start, self.goal, *(cell for _, cell in self.fixed)}
+        objects = list(self.fixed)
+        for object_type, count in sorted(self.distractors.items()):
+            for _ in range(count):
+                free = [c for c in self._cells() if c not in occupied]
+                if not free:
+                    raise AlgaeError(f"{self.source}: no free cell left for distractor {object_type}")
+                cell = free[int(rng.integers(len(free)))]
+                occupied.add(cell)
+                objects.append((object_type, cell))
+        scenes = [self._scene("train", "train", self.goal, objects)]
+        for i in range(n_test):
+            scenes.append(self._scene(f"goal-{i}", "goal", self._shifted_goal(rng, objects), objects))
+        for i in range(n_test):
+            scenes.append(
+                self._scene(f"object-{i}", "object", self.goal, self._shifted_objects(rng, objects))
+            )
+        return scenes
+
+    def _cells(self) -> list[tuple[int, int]]:
+        return [(x, y) for y in range(self.height) for x in range(self.width)]
+
+    def _scene(self, scene_id: str, split: str, goal, objects) -> Scene:
+        return Scene(
+            kind=KIND,
+            domain=self.domain,
+            scenario=self.scenario,
+            scene_id=scene_id,
+            split=split,
+            task=self.task,
+            start=tuple(float(v) for v in self.start),
+            goal=tuple(float(v) for v in goal),
+            objects=tuple(
+                SceneObject(t, self.colors[t], (float(c[0]), float(c[1]))) for t, c in objects
+            ),
+            layout={"width": self.width, "height": self.height, "moves": self.moves},
+        )
+
+    def _shifted_goal(self, rng: np.random.Generator, objects) -> tuple[int, int]:
+        """A new goal the start can reach in exactly `moves` moves, off every object."""
+        taken = {cell for _, cell in objects} | {self.start, self.goal}
+        candidates = [
+            c
+            for c in self._cells()
+            if c not in taken and _reachable(self.start, c, self.moves) and _manhattan(self.start, c) >= 2
+        ]
+        if not candidates:
+            raise AlgaeError(f"{self.source}: no cell can serve as a shifted goal")
+        return candidates[int(rng.integers(len(candidates)))]
+
+    def _shifted_objects(self, rng: np.random.Generator, objects):
+        """Every object of the shift type translated by one random offset, shape kept."""
+        moving = [cell for t, cell in objects if t == self.shift_object]
+        others = {cell for t, cell in objects if t != self.shift_object} | {self.start, self.goal}
+        offsets = []
+        for dx, dy in itertools.product(range(-self.width + 1, self.width), range(-self.height + 1, self.height)):
+            moved = [(x + dx, y + dy) for x, y in moving]
+            if (dx, dy) != (0, 0) and all(
+                0 <= x < self.width and 0 <= y < self.height and (x, y) not in others
+                for x, y in moved
+            ):
+                offsets.append((dx, dy))
+        if not offsets:
+            raise AlgaeError(f"{self.source}: 'shift_object' {self.shift_object} cannot move anywhere")
+        dx, dy = offsets[int(rng.integers(len(offsets)))]
+        return [(t, (c[0] + dx, c[1] + dy)) if t == self.shift_object else (t, c) for t, c in objects]
+
+
+def _manhattan(a, b) -> int:
+    return abs(a[0] - b[0]) + abs(a[1] - b[1])
+
+
+def _reachable(a, b, moves: int) -> bool:
+    d = _manhattan(a, b)
+    return d <= moves and (moves - d) % 2 == 0
+
+
+def _field(data: dict, name: str, types, source: str):
+    if name not in data:
+        raise AlgaeError(f"{source}: missing field '{name}'")
+    value = data[name]
+    if not isinstance(value, types):
+        raise AlgaeError(f"{source}: field '{name}' should be {types}, got {value!r}")
+    return value
+
+
+def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
+    """Read a grid scene spec (already parsed from YAML) into a scenario, checking every field."""
+    domain = _field(data, "domain", str, source)
+    scenario = _field(data, "scenario", str, source)
+    task = _field(data, "task", str, source)
+    moves = int(data.get("moves", 8))
+    raw_map = _field(data, "map", str, source)
+    rows = [row.replace(" ", "") for row in raw_map.strip().splitlines()]
+    if not rows or len({len(r) for r in rows}) != 1:
+        raise AlgaeError(f"{source}: field 'map' must be a rectangle of equal-length rows")
+    legend = _field(data, "legend", dict, source)
+    types = _field(data, "objects", dict, source)
+    colors = {}
+    for name, props in types.items():
+        if name in RESERVED_TYPES:
+            raise AlgaeError(f"{source}: objects.{name}: '{name}' is reserved; use the legend")
+        if not isinstance(props, dict) or not isinstance(props.get("color"), str):
+            raise AlgaeError(f"{source}: objects.{name} needs a 'color' string")
+        colors[name] = props["color"]
+
+    def known(object_type: str, where: str) -> str:
+        if object_type not in colors and object_type not in RESERVED_TYPES:
+            raise AlgaeError(
+                f"{source}: {where}: unknown object type '{object_type}'; declared types are "
+                f"{', '.join(sorted(colors))} (add it under 'objects' with a color)"
+            )
+        return object_type
+
+    start = goal = None
+    fixed: list[tuple[str, tuple[int, int]]] = []
+    for y, row in enumerate(rows):
+        for x, char in enumerate(row):
+            if char == ".":
+                continue
+            if char not in legend:
+                raise AlgaeError(f"{source}: map cell ({x},{y}) is '{char}', not in the legend")
+            object_type = known(str(legend[char]), f"legend '{char}'")
+            if object_type == "start":
+                if start is not None:
+                    raise AlgaeError(f"{source}: map has more than one start")
+                start = (x, y)
+            elif object_type == "goal":
+                if goal is not None:
+                    raise AlgaeError(f"{source}: map has more than one goal")
+                goal = (x, y)
+            else:
+                fixed.append((object_type, (x, y)))
+    if start is None or goal is None:
+        raise AlgaeError(f"{source}: map needs one start and one goal cell")
+    if not _reachable(start, goal, moves):
+        raise AlgaeError(
+            f"{source}: the goal {goal} cannot be reached from the start {start} in exactly "
+            f"{moves} moves (Manhattan distance and moves must have the same parity)"
+        )
+
+    distractors = {}
+    for name, count in (data.get("distractors") or {}).items():
+        known(name, f"distractors.{name}")
+        if not isinstance(count, int) or count < 0:
+            raise AlgaeError(f"{source}: distractors.{name} should be a count, got {count!r}")
+        distractors[name] = count
+    shift_object = known(_field(data, "shift_object", str, source), "shift_object")
+    if not any(t == shift_object for t, _ in fixed):
+        raise AlgaeError(f"{source}: shift_object '{shift_object}' is not on the map")
+
+    preference = _field(data, "preference", list, source)
+    true_reward = []
+    for i, entry in enumerate(preference):
+        where = f"preference[{i}]"
+        spec = from_mapping(entry, f"{source}: {where}")
+        known(spec.object, where)
+        check_kind(spec, f"{source}: {where}")
+        weight = entry.get("weight")
+        if not isinstance(weight, int | float):
+            raise AlgaeError(f"{source}: {where} needs a numeric 'weight'")
+        true_reward.append((spec, float(weight)))
+    return GridScenario(
+        source=source,
+        domain=domain,
+        scenario=scenario,
+        task=task,
+        width=len(rows[0]),
+        height=len(rows),
+        moves=moves,
+        start=start,
+        goal=goal,
+        fixed=tuple(fixed),
+        colors=colors,
+        distractors=distractors,
+        shift_object=shift_object,
+        true_reward=tuple(true_reward),
+    )
+
+
+def check_kind(spec: FeatureSpec, where: str) -> None:
+    if spec.kind not in FEATURE_KINDS:
+        raise AlgaeError(
+            f"{where}: unknown feature '{spec.kind}'; the grid offers {', '.join(FEATURE_KINDS)}"
+        )
+    if (spec.kind == "proximity") != (spec.radius is not None):
+        raise AlgaeError(f"{where}: 'radius' is required by proximity and only by it")
+
+
+# --------------------------------------------------------------------------------------------
+# Trajectory sets and features.
+
+
+@lru_cache(maxsize=64)
+def _walks(width: int, height: int, moves: int, start: tuple[int, int], goal: tuple[int, int]):
+    """Every in-grid walk of exactly `moves` moves from start to goal, as (n, moves + 1, 2)."""
+    sequences = np.array(list(itertools.product(range(4), repeat=moves)), dtype=np.int64)
+    steps = MOVES[sequences]
+    cells = np.concatenate(
+        [np.broadcast_to(np.array(start), (len(steps), 1, 2)), np.array(start) + steps.cumsum(1)],
+        axis=1,
+    )
+    inside = np.all((cells[..., 0] >= 0) & (cells[..., 0] < width), axis=1) & np.all(
+        (cells[..., 1] >= 0) & (cells[..., 1] < height), axis=1
+    )
+    ends = np.all(cells[:, -1] == np.array(goal), axis=1)
+    walks = cells[inside & ends].astype(float)
+    walks.setflags(write=False)
+    return walks
+
+
+class GridDomain:
+    """The grid family behind the Domain interface."""
+
+    kind = KIND
+
+    def describe(self, spec: FeatureSpec) -> str:
+        return describe(spec)
+
+    def state_layout(self, scene: Scene) -> list[str]:
+        return ["x", "y"]
+
+    def trajectory_set(self, scene: Scene) -> TrajectorySet:
+        layout = scene.layout
+        start = tuple(int(v) for v in scene.start)
+        goal = tuple(int(v) for v in scene.goal)
+        walks = _walks(int(layout["width"]), int(layout["height"]), int(layout["moves"]), start, goal)
+        return TrajectorySet(states=walks, exact=True)
+
+    def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
+        check_kind(spec, f"feature {spec.name}")
+        scene.positions_of(spec.object)
+
+    def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+        self.check_feature(scene, spec)
+        targets = scene.positions_of(spec.object)
+        d = np.linalg.norm(states[..., None, :] - targets, axis=-1)
+        if spec.kind == "distance":
+            return d.mean(axis=-1)
+        nearest = d.min(axis=-1)
+        if spec.kind == "nearest_distance":
+            return nearest
+        if spec.kind == "proximity":
+            return np.maximum(0.0, spec.radius - nearest)
+        return (nearest < 0.5).astype(float)

@@ -1,0 +1,1 @@
+"""Feature definitions: the typed vocabulary shared by true rewards, the grammar and the learner."""

@@ -1,0 +1,65 @@
+"""A feature named by its kind and the object it relates to, e.g. proximity(stove, r=2).
+
+The same vocabulary writes the simulated user's hidden reward in a scene spec, the learner's
+initial feature set in params.yaml and (later) the offline grammar's candidates, so a feature
+means one thing wherever it appears.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from algae.errors import AlgaeError
+
+_NAME = re.compile(r"^\s*(\w+)\s*\(\s*([\w\- ]+?)\s*(?:,\s*r\s*=\s*([0-9.]+)\s*)?\)\s*$")
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """One per-state feature; its trajectory value is the sum over the trajectory's states."""
+
+    kind: str
+    object: str
+    radius: float | None = None
+
+    @property
+    def name(self) -> str:
+        if self.radius is None:
+            return f"{self.kind}({self.object})"
+        return f"{self.kind}({self.object}, r={self.radius:g})"
+
+    def to_json(self) -> str:
+        return json.dumps({k: v for k, v in asdict(self).items() if v is not None}, sort_keys=True)
+
+    @staticmethod
+    def from_json(text: str) -> FeatureSpec:
+        return from_mapping(json.loads(text), where="feature spec")
+
+
+def parse_name(text: str, where: str) -> FeatureSpec:
+    """Parse 'kind(object)' or 'kind(object, r=2)'."""
+    match = _NAME.match(text)
+    if not match:
+        raise AlgaeError(
+            f"{where}: cannot read feature '{text}'; expected 'kind(object)' or "
+            "'kind(object, r=RADIUS)', e.g. 'distance(goal)' or 'proximity(stove, r=2)'"
+        )
+    kind, obj, radius = match.groups()
+    return FeatureSpec(kind=kind, object=obj, radius=float(radius) if radius else None)
+
+
+def from_mapping(entry: Any, where: str) -> FeatureSpec:
+    """Read {feature|kind: ..., object: ..., radius: ...} as written in YAML or JSON."""
+    if not isinstance(entry, dict):
+        raise AlgaeError(f"{where}: expected a mapping with 'feature' and 'object', got {entry!r}")
+    kind = entry.get("feature", entry.get("kind"))
+    obj = entry.get("object")
+    if not isinstance(kind, str) or not isinstance(obj, str):
+        raise AlgaeError(f"{where}: needs string fields 'feature' and 'object', got {entry!r}")
+    radius = entry.get("radius")
+    if radius is not None and (not isinstance(radius, int | float) or radius <= 0):
+        raise AlgaeError(f"{where}: 'radius' must be a positive number, got {radius!r}")
+    return FeatureSpec(kind=kind, object=obj, radius=None if radius is None else float(radius))

@@ -1,0 +1,120 @@
+"""One (scenario, seed) worth of each pipeline step, on library objects rather than files.
+
+The stages in `stages/` loop over the scenarios and seeds of a domain, read and write artifacts,
+and call these; keeping the work here makes every step usable (and testable) without files.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from algae.demos import sample_demonstrations
+from algae.domains import domain_for
+from algae.domains.base import Scene, TrajectorySet, feature_matrix
+from algae.domains.grid import GridScenario
+from algae.evaluate import normalized_reward
+from algae.features.spec import FeatureSpec
+from algae.irl import IrlFit, fit_maxent
+from algae.loop import contrast_demo, oracle_distance
+from algae.planning import best_index
+
+
+@dataclass(frozen=True)
+class Collected:
+    """A scenario's scenes for one seed and the demonstrations given in its training scene."""
+
+    scenes: list[Scene]
+    demos: np.ndarray  # (n_demos, horizon, state_dim)
+
+
+def demo_stream(seed: int, domain: str, scenario: str) -> np.random.Generator:
+    """The simulated user's own random stream, apart from the one that samples scenes."""
+    return np.random.default_rng([seed, 1, zlib.crc32(f"{domain}/{scenario}".encode())])
+
+
+def collect(
+    scenario: GridScenario, seed: int, n_demos: int, rationality: float, n_test: int
+) -> Collected:
+    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward."""
+    scenes = scenario.sample_scenes(seed, n_test)
+    train = scenes[0]
+    trajectories = domain_for(scenario.kind).trajectory_set(train)
+    true_rewards = true_reward_of_set(train, trajectories, scenario.true_reward)
+    rng = demo_stream(seed, scenario.domain, scenario.scenario)
+    picks = sample_demonstrations(true_rewards, n_demos, rationality, rng)
+    return Collected(scenes=scenes, demos=trajectories.states[picks])
+
+
+def true_reward_of_set(
+    scene: Scene, trajectories: TrajectorySet, reward: Sequence[tuple[FeatureSpec, float]]
+) -> np.ndarray:
+    """R*(τ) for every trajectory of the set. Only oracle code may call this."""
+    domain = domain_for(scene.kind)
+    phi = feature_matrix(domain, scene, trajectories.states, [spec for spec, _ in reward])
+    return phi @ np.array([w for _, w in reward], dtype=float)
+
+
+def fit(scene: Scene, demos: np.ndarray, features: Sequence[FeatureSpec], l2: float) -> IrlFit:
+    """MaxEnt IRL weights for a feature set from the demonstrations of a scene."""
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    set_phi = feature_matrix(domain, scene, trajectories.states, features)
+    demo_phi = feature_matrix(domain, scene, demos, features)
+    return fit_maxent(set_phi, demo_phi, l2)
+
+
+@dataclass(frozen=True)
+class Plan:
+    index: int
+    states: np.ndarray
+    learned_reward: float
+
+
+def optimize(scene: Scene, features: Sequence[FeatureSpec], weights: np.ndarray) -> Plan:
+    """The best trajectory of the scene's set under a learned reward."""
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    set_phi = feature_matrix(domain, scene, trajectories.states, features)
+    index = best_index(set_phi, weights)
+    return Plan(index, trajectories.states[index], float(set_phi[index] @ weights))
+
+
+@dataclass(frozen=True)
+class Validation:
+    demo_id: int
+    distance: float
+    passed: bool
+
+
+def validate_oracle(
+    scene: Scene,
+    demos: np.ndarray,
+    optimized: np.ndarray,
+    true_features: Sequence[FeatureSpec],
+    epsilon: float,
+    seed: int,
+    iteration: int,
+) -> Validation:
+    """The paper's oracle: does τ_opt lie within ε of a sampled demo in true-feature space?"""
+    domain = domain_for(scene.kind)
+    set_true = feature_matrix(domain, scene, domain.trajectory_set(scene).states, true_features)
+    demo_id = contrast_demo(len(demos), seed, iteration, scene.scenario)
+    pair = feature_matrix(domain, scene, np.stack([optimized, demos[demo_id]]), true_features)
+    distance = oracle_distance(set_true, pair[0], pair[1])
+    return Validation(demo_id, distance, distance < epsilon)
+
+
+def score(
+    scene: Scene, trajectory: np.ndarray, reward: Sequence[tuple[FeatureSpec, float]]
+) -> float:
+    """Normalized true reward of a trajectory within its scene's set (oracle)."""
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    index = trajectories.index_of(trajectory)
+    if index < 0:
+        raise ValueError(f"trajectory is not in the set of scene {scene.scene_id}")
+    return normalized_reward(true_reward_of_set(scene, trajectories, reward), index)

@@ -1,0 +1,26 @@
+# Every knob the pipeline reads. `dvc exp run -S key=value` changes one and reruns what it touches.
+seeds:
+  - 0
+  - 1
+  - 2
+domains:             # scene spec files per domain (see README, "Scene specs")
+  GridRobot:
+    - scenes/gridrobot_stove.yaml
+  Lavaland:
+    - scenes/lavaland_lava.yaml
+  Island:
+    - scenes/island_water.yaml
+    - scenes/island_water_dinosaur.yaml
+demos:
+  per_scene: 3       # demonstrations in each training scene
+  rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)
+scenes:
+  test_per_shift: 5  # test scenes per shift (Goal, Object)
+features:
+  initial:           # the learner's starting feature set
+    - distance(goal)
+irl:
+  l2: 0.1            # L2 penalty on the standardized-feature weights
+validate:
+  mode: oracle       # oracle: true-feature distance (the paper's simulated judgement)
+  epsilon: 0.1       # threshold on the distance, true features scaled to [0, 1] over the set

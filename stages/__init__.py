@@ -1,0 +1,1 @@
+"""Thin command-line stages: read artifacts, call the algae library, write artifacts."""

@@ -1,0 +1,65 @@
+"""collect-demos: sample scenes and the simulated user's demonstrations for one domain."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artifacts
+from algae.domains import load_scenario
+from algae.errors import AlgaeError
+from algae.pipeline import collect
+from algae.records import reward_rows, trajectory_rows
+from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance
+
+
+@clear_errors
+def collect_demos(
+    domain: str = typer.Option(..., help="Domain name, a key of 'domains' in params.yaml."),
+    demos_dir: Path = typer.Option(..., "--demos", help="Output folder: scenes and demos."),
+    hidden: Path = typer.Option(..., help="Output file for the HIDDEN true reward."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Sample each scenario's scenes per seed and demonstrations under the hidden reward.
+
+    The learner-visible part (scenes, demonstrations) and the hidden reward go to separate
+    artifacts so that the pipeline shows which stage may read which.
+    """
+    keys = ("seeds", "demos.per_scene", "demos.rationality", "scenes.test_per_shift")
+    params = load_params(params_file, *keys, f"domains.{domain}")
+    spec_files = params[f"domains.{domain}"]
+    if not isinstance(spec_files, list) or not spec_files:
+        raise AlgaeError(f"{params_file}: 'domains.{domain}' should list scene spec files")
+    scene_rows, demo_rows, true_rows = [], [], []
+    for spec_file in spec_files:
+        scenario = load_scenario(Path(spec_file))
+        if scenario.domain != domain:
+            raise AlgaeError(f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'")
+        for seed in params["seeds"]:
+            key = (domain, scenario.scenario, int(seed))
+            got = collect(
+                scenario,
+                int(seed),
+                int(params["demos.per_scene"]),
+                float(params["demos.rationality"]),
+                int(params["scenes.test_per_shift"]),
+            )
+            for scene in got.scenes:
+                scene_rows.append(
+                    {"domain": domain, "scenario": scenario.scenario, "seed": int(seed),
+                     "scene_id": scene.scene_id, "split": scene.split,
+                     "description": scene.to_json()}
+                )
+            for demo_id, states in enumerate(got.demos):
+                demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)
+            specs = [spec for spec, _ in scenario.true_reward]
+            true_rows += reward_rows(key, specs, [w for _, w in scenario.true_reward])
+    prov = provenance("collect-demos", domain, params)
+    write_artifacts(
+        [
+            (demos_dir / "scenes.parquet", SCENES, build_table(SCENES, scene_rows), prov),
+            (demos_dir / "demos.parquet", DEMOS, build_table(DEMOS, demo_rows), prov),
+            (hidden, TRUE_REWARD, build_table(TRUE_REWARD, true_rows), prov),
+        ]
+    )

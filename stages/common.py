@@ -1,0 +1,83 @@
+"""What every stage shares: reading params.yaml, provenance, and turning errors into exits."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import typer
+import yaml
+
+from algae.artifacts import Provenance, params_hash
+from algae.errors import AlgaeError
+
+PARAMS_OPTION = typer.Option(Path("params.yaml"), "--params", help="The pipeline's params file.")
+
+
+def load_params(path: Path, *keys: str) -> dict[str, Any]:
+    """The values of dotted keys (e.g. 'irl.l2') from a params file, each one required."""
+    path = Path(path)
+    if not path.exists():
+        raise AlgaeError(f"{path}: params file not found")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise AlgaeError(f"{path}: not valid YAML: {exc}") from None
+    values = {}
+    for key in keys:
+        node: Any = data
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise AlgaeError(f"{path}: missing field '{key}'")
+            node = node[part]
+        values[key] = node
+    return values
+
+
+def provenance(stage: str, domain: str, params: dict[str, Any]) -> Provenance:
+    return Provenance(stage=stage, domain=domain, params_hash=params_hash(params))
+
+
+def clear_errors(command: Callable[..., None]) -> Callable[..., None]:
+    """Print an AlgaeError as one line on stderr and exit 1, instead of a traceback."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> None:
+        try:
+            command(*args, **kwargs)
+        except AlgaeError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(1) from None
+
+    return wrapper
+
+
+def read_demos(demos_dir: Path):
+    """The collect-demos artifact: scenes and demonstrations grouped by (domain, scenario, seed)."""
+    from algae.artifacts import DEMOS, SCENES, read_artifact
+    from algae.records import require_keys, scenes_by_key, trajectories_by_key
+
+    scenes_path, demos_path = demos_dir / "scenes.parquet", demos_dir / "demos.parquet"
+    scenes = scenes_by_key(read_artifact(scenes_path, SCENES), str(scenes_path))
+    demos = trajectories_by_key(read_artifact(demos_path, DEMOS), str(demos_path))
+    require_keys(scenes, demos, str(demos_path), "demonstrations")
+    stacked = {key: _stack_by_id(trajs) for key, trajs in demos.items()}
+    return scenes, stacked
+
+
+def read_rewards(path: Path, kind, needed):
+    """A weights-shaped artifact (learned or true reward) grouped by key, checked for coverage."""
+    from algae.artifacts import read_artifact
+    from algae.records import require_keys, rewards_by_key
+
+    rewards = rewards_by_key(read_artifact(path, kind), str(path))
+    require_keys(needed, rewards, str(path), "reward")
+    return rewards
+
+
+def _stack_by_id(trajectories):
+    import numpy as np
+
+    return np.stack([trajectories[i] for i in sorted(trajectories)])

@@ -1,0 +1,61 @@
+"""fit-irl: MaxEnt IRL weights for the current feature set, per scenario and seed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import WEIGHTS, build_table, write_artifact
+from algae.domains import domain_for
+from algae.features.spec import parse_name
+from algae.pipeline import fit
+from algae.records import reward_rows
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    load_params,
+    provenance,
+    read_demos,
+    read_rewards,
+)
+
+
+@clear_errors
+def fit_irl(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    out: Path = typer.Option(..., help="Output weights file."),
+    features: Path | None = typer.Option(
+        None, help="A weights file whose features to use; default: features.initial in params."
+    ),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Fit θ = argmax Σ log p(τ_demo | θ) over the training scene's trajectory set."""
+    params = load_params(params_file, "irl.l2", "features.initial")
+    scenes, demos = read_demos(demos_dir)
+    if features is None:
+        where = f"{params_file}: features.initial"
+        initial = tuple(parse_name(name, where) for name in params["features.initial"])
+        feature_sets = {key: initial for key in scenes}
+    else:
+        learned = read_rewards(features, WEIGHTS, scenes)
+        feature_sets = {key: learned[key].features for key in scenes}
+    rows = []
+    for key, by_id in scenes.items():
+        train, specs = by_id["train"], feature_sets[key]
+        describe = domain_for(train.kind).describe
+        result = fit(train, demos[key], specs, float(params["irl.l2"]))
+        rows += reward_rows(
+            key,
+            specs,
+            result.weights,
+            description=tuple(describe(s) for s in specs),
+            log_likelihood=result.log_likelihood,
+            converged=result.converged,
+        )
+    prov = provenance("fit-irl", _domain_of(scenes), params)
+    write_artifact(out, WEIGHTS, build_table(WEIGHTS, rows), prov)
+
+
+def _domain_of(scenes) -> str:
+    return next(iter(scenes))[0]

@@ -1,0 +1,32 @@
+"""optimize: the best trajectory in each training scene under the learned reward."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import TRAJECTORIES, WEIGHTS, build_table, write_artifact
+from algae.pipeline import optimize as plan
+from algae.records import trajectory_rows
+from stages.common import clear_errors, provenance, read_demos, read_rewards
+
+
+@clear_errors
+def optimize(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    weights: Path = typer.Option(..., help="The fit-irl weights file."),
+    out: Path = typer.Option(..., help="Output trajectories file."),
+) -> None:
+    """τ = argmax_τ θᵀφ(τ) over each training scene's trajectory set."""
+    scenes, _ = read_demos(demos_dir)
+    learned = read_rewards(weights, WEIGHTS, scenes)
+    rows = []
+    for key, by_id in scenes.items():
+        reward = learned[key]
+        best = plan(by_id["train"], reward.features, reward.weights)
+        rows += trajectory_rows(
+            key, "train", "traj_index", best.index, best.states, learned_reward=best.learned_reward
+        )
+    prov = provenance("optimize", next(iter(scenes))[0], {})
+    write_artifact(out, TRAJECTORIES, build_table(TRAJECTORIES, rows), prov)

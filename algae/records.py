@@ -55,8 +55,9 @@ def trajectories_by_key(table: pa.Table, where: str) -> dict[Key, dict[int, np.n
     return out
 
 
-def trajectory_rows(key: Key, scene_id: str, ident_name: str, ident: int, states: np.ndarray,
-                    **extra) -> list[dict]:
+def trajectory_rows(
+    key: Key, scene_id: str, ident_name: str, ident: int, states: np.ndarray, **extra
+) -> list[dict]:
     """One row per state of a trajectory, with the key columns filled in."""
     domain, scenario, seed = key
     return [
@@ -86,7 +87,9 @@ def rewards_by_key(table: pa.Table, where: str) -> dict[Key, LearnedReward]:
                 raise AlgaeError(f"{where}: column 'spec' of {row['feature']}: {exc}") from None
         out[key] = LearnedReward(
             features=tuple(specs),
-            descriptions=tuple(row.get("description", s.name) for row, s in zip(rows, specs)),
+            descriptions=tuple(
+                row.get("description", spec.name) for row, spec in zip(rows, specs, strict=True)
+            ),
             weights=np.array([row["weight"] for row in rows], dtype=float),
             log_likelihood=float(rows[0].get("log_likelihood", np.nan)),
             converged=bool(rows[0].get("converged", True)),
@@ -94,8 +97,9 @@ def rewards_by_key(table: pa.Table, where: str) -> dict[Key, LearnedReward]:
     return out
 
 
-def reward_rows(key: Key, features: Sequence[FeatureSpec], weights: Iterable[float],
-                **extra) -> list[dict]:
+def reward_rows(
+    key: Key, features: Sequence[FeatureSpec], weights: Iterable[float], **extra
+) -> list[dict]:
     domain, scenario, seed = key
     return [
         {
@@ -115,4 +119,6 @@ def require_keys(needed: Iterable[Key], available: dict, where: str, what: str) 
     """Fail clearly when one artifact lacks a (scenario, seed) that another one has."""
     missing = [k for k in needed if k not in available]
     if missing:
-        raise AlgaeError(f"{where}: no {what} for {', '.join(f'{k[1]}/seed {k[2]}' for k in missing)}")
+        raise AlgaeError(
+            f"{where}: no {what} for {', '.join(f'{k[1]}/seed {k[2]}' for k in missing)}"
+        )

@@ -35,7 +35,9 @@ def collect_demos(
     for spec_file in spec_files:
         scenario = load_scenario(Path(spec_file))
         if scenario.domain != domain:
-            raise AlgaeError(f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'")
+            raise AlgaeError(
+                f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'"
+            )
         for seed in params["seeds"]:
             key = (domain, scenario.scenario, int(seed))
             got = collect(
@@ -47,9 +49,14 @@ def collect_demos(
             )
             for scene in got.scenes:
                 scene_rows.append(
-                    {"domain": domain, "scenario": scenario.scenario, "seed": int(seed),
-                     "scene_id": scene.scene_id, "split": scene.split,
-                     "description": scene.to_json()}
+                    {
+                        "domain": domain,
+                        "scenario": scenario.scenario,
+                        "seed": int(seed),
+                        "scene_id": scene.scene_id,
+                        "split": scene.split,
+                        "description": scene.to_json(),
+                    }
                 )
             for demo_id, states in enumerate(got.demos):
                 demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)

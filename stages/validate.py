@@ -55,9 +55,14 @@ def validate(
         )
         rows.append(
             {
-                "domain": key[0], "scenario": key[1], "seed": key[2], "mode": mode,
-                "demo_id": result.demo_id, "distance": result.distance,
-                "epsilon": epsilon, "passed": result.passed,
+                "domain": key[0],
+                "scenario": key[1],
+                "seed": key[2],
+                "mode": mode,
+                "demo_id": result.demo_id,
+                "distance": result.distance,
+                "epsilon": epsilon,
+                "passed": result.passed,
             }
         )
     prov = provenance("validate", next(iter(scenes))[0], params)

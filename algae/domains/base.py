@@ -149,7 +149,7 @@ class Domain(Protocol):
 def feature_matrix(
     domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> np.ndarray:
-    """Trajectory feature counts Φ: (n_traj, n_features), each the sum over a trajectory's states."""
+    """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
     columns = [domain.state_features(scene, states, s).sum(axis=-1) for s in specs]
     if not columns:
         return np.zeros((states.shape[0], 0))

@@ -11,7 +11,6 @@ import itertools
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -81,13 +80,17 @@ class GridScenario:
             for _ in range(count):
                 free = [c for c in self._cells() if c not in occupied]
                 if not free:
-                    raise AlgaeError(f"{self.source}: no free cell left for distractor {object_type}")
+                    raise AlgaeError(
+                        f"{self.source}: no free cell left for distractor {object_type}"
+                    )
                 cell = free[int(rng.integers(len(free)))]
                 occupied.add(cell)
                 objects.append((object_type, cell))
         scenes = [self._scene("train", "train", self.goal, objects)]
         for i in range(n_test):
-            scenes.append(self._scene(f"goal-{i}", "goal", self._shifted_goal(rng, objects), objects))
+            scenes.append(
+                self._scene(f"goal-{i}", "goal", self._shifted_goal(rng, objects), objects)
+            )
         for i in range(n_test):
             scenes.append(
                 self._scene(f"object-{i}", "object", self.goal, self._shifted_objects(rng, objects))
@@ -119,7 +122,9 @@ class GridScenario:
         candidates = [
             c
             for c in self._cells()
-            if c not in taken and _reachable(self.start, c, self.moves) and _manhattan(self.start, c) >= 2
+            if c not in taken
+            and _reachable(self.start, c, self.moves)
+            and _manhattan(self.start, c) >= 2
         ]
         if not candidates:
             raise AlgaeError(f"{self.source}: no cell can serve as a shifted goal")
@@ -130,7 +135,9 @@ class GridScenario:
         moving = [cell for t, cell in objects if t == self.shift_object]
         others = {cell for t, cell in objects if t != self.shift_object} | {self.start, self.goal}
         offsets = []
-        for dx, dy in itertools.product(range(-self.width + 1, self.width), range(-self.height + 1, self.height)):
+        for dx, dy in itertools.product(
+            range(-self.width + 1, self.width), range(-self.height + 1, self.height)
+        ):
             moved = [(x + dx, y + dy) for x, y in moving]
             if (dx, dy) != (0, 0) and all(
                 0 <= x < self.width and 0 <= y < self.height and (x, y) not in others
@@ -138,9 +145,13 @@ class GridScenario:
             ):
                 offsets.append((dx, dy))
         if not offsets:
-            raise AlgaeError(f"{self.source}: 'shift_object' {self.shift_object} cannot move anywhere")
+            raise AlgaeError(
+                f"{self.source}: 'shift_object' {self.shift_object} cannot move anywhere"
+            )
         dx, dy = offsets[int(rng.integers(len(offsets)))]
-        return [(t, (c[0] + dx, c[1] + dy)) if t == self.shift_object else (t, c) for t, c in objects]
+        return [
+            (t, (c[0] + dx, c[1] + dy)) if t == self.shift_object else (t, c) for t, c in objects
+        ]
 
 
 def _manhattan(a, b) -> int:
@@ -301,7 +312,9 @@ class GridDomain:
         layout = scene.layout
         start = tuple(int(v) for v in scene.start)
         goal = tuple(int(v) for v in scene.goal)
-        walks = _walks(int(layout["width"]), int(layout["height"]), int(layout["moves"]), start, goal)
+        walks = _walks(
+            int(layout["width"]), int(layout["height"]), int(layout["moves"]), start, goal
+        )
         return TrajectorySet(states=walks, exact=True)
 
     def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:

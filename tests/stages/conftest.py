@@ -1,0 +1,50 @@
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from stages.cli import app
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def small_params(tmp_path: Path, **overrides) -> Path:
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data["seeds"] = [0, 1]
+    data["domains"] = {
+        "GridRobot": [str(ROOT / "scenes" / "gridrobot_stove.yaml")],
+        "Island": [
+            str(ROOT / "scenes" / "island_water.yaml"),
+            str(ROOT / "scenes" / "island_water_dinosaur.yaml"),
+        ],
+    }
+    data.update(overrides)
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def run(*args: str):
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    return result
+
+
+@pytest.fixture
+def collected(tmp_path):
+    """collect-demos for GridRobot into tmp_path; returns (params, demos dir, hidden file)."""
+    params = small_params(tmp_path)
+    demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
+    result = run(
+        "collect-demos",
+        "--domain",
+        "GridRobot",
+        "--demos",
+        demos,
+        "--hidden",
+        hidden,
+        "--params",
+        params,
+    )
+    assert result.exit_code == 0, result.output
+    return params, demos, hidden

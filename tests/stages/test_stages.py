@@ -1,0 +1,216 @@
+import json
+
+import pyarrow.parquet as pq
+import yaml
+
+from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, WEIGHTS, read_artifact
+from tests.stages.conftest import ROOT, run, small_params
+
+
+def test_collect_demos_writes_visible_and_hidden_artifacts(collected):
+    _, demos, hidden = collected
+    scenes = read_artifact(demos / "scenes.parquet", SCENES).to_pylist()
+    assert {r["seed"] for r in scenes} == {0, 1}
+    assert sum(r["split"] == "train" for r in scenes) == 2
+    for row in scenes:  # the learner-visible scene has no reward in it
+        assert "preference" not in row["description"] and "weight" not in row["description"]
+    states = read_artifact(demos / "demos.parquet", DEMOS)
+    assert set(states.column("demo_id").to_pylist()) == {0, 1, 2}
+    assert len(states) == 2 * 3 * 9
+    truth = read_artifact(hidden, TRUE_REWARD).to_pylist()
+    assert [r["feature"] for r in truth[:2]] == ["distance(goal)", "proximity(stove, r=1.5)"]
+
+
+def test_same_seed_gives_byte_identical_parquet(tmp_path, collected):
+    params, demos, hidden = collected
+    again = tmp_path / "again"
+    result = run(
+        "collect-demos",
+        "--domain",
+        "GridRobot",
+        "--demos",
+        again / "demos",
+        "--hidden",
+        again / "hidden.parquet",
+        "--params",
+        params,
+    )
+    assert result.exit_code == 0, result.output
+    for name in ("scenes.parquet", "demos.parquet"):
+        assert (demos / name).read_bytes() == (again / "demos" / name).read_bytes()
+    assert hidden.read_bytes() == (again / "hidden.parquet").read_bytes()
+    for out in (tmp_path / "w1.parquet", tmp_path / "w2.parquet"):
+        assert run("fit-irl", "--demos", demos, "--out", out, "--params", params).exit_code == 0
+    assert (tmp_path / "w1.parquet").read_bytes() == (tmp_path / "w2.parquet").read_bytes()
+
+
+def test_other_seed_gives_other_demos(tmp_path, collected):
+    _, demos, _ = collected
+    (tmp_path / "p").mkdir()
+    params = small_params(tmp_path / "p", seeds=[7, 8])
+    other = tmp_path / "other"
+    assert (
+        run(
+            "collect-demos",
+            "--domain",
+            "GridRobot",
+            "--demos",
+            other,
+            "--hidden",
+            tmp_path / "h.parquet",
+            "--params",
+            params,
+        ).exit_code
+        == 0
+    )
+    assert (demos / "demos.parquet").read_bytes() != (other / "demos.parquet").read_bytes()
+
+
+def test_fit_optimize_validate_chain(tmp_path, collected):
+    params, demos, hidden = collected
+    weights, plan, check = (tmp_path / n for n in ("w.parquet", "o.parquet", "v.parquet"))
+    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
+    learned = read_artifact(weights, WEIGHTS).to_pylist()
+    assert [r["feature"] for r in learned] == ["distance(goal)", "distance(goal)"]
+    assert all(r["converged"] for r in learned)
+    assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
+    result = run(
+        "validate",
+        "--demos",
+        demos,
+        "--optimized",
+        plan,
+        "--hidden",
+        hidden,
+        "--out",
+        check,
+        "--params",
+        params,
+    )
+    assert result.exit_code == 0, result.output
+    rows = pq.read_table(check).to_pylist()
+    assert {r["mode"] for r in rows} == {"oracle"}
+    # distance to goal alone walks over the stove: the oracle must not accept it.
+    assert not any(r["passed"] for r in rows)
+
+
+def test_fit_irl_with_true_features_reaches_the_best_trajectory(tmp_path, collected):
+    params, demos, hidden = collected
+    out = tmp_path / "sanity.json"
+    result = run("sanity", "--demos", demos, "--hidden", hidden, "--out", out, "--params", params)
+    assert result.exit_code == 0, result.output
+    report = json.loads(out.read_text())
+    assert report["GridRobot"]["seeds"] == [0, 1]
+    assert report["GridRobot"]["min_normalized_reward"] >= 0.99
+
+
+def test_validate_passes_when_the_plan_is_a_demonstration(tmp_path, collected):
+    """Feed a demonstration back as the 'optimized' trajectory: distance 0 must pass."""
+    params, demos, hidden = collected
+    table = pq.read_table(demos / "demos.parquet")
+    from algae.artifacts import TRAJECTORIES, Provenance, build_table, write_artifact
+    from algae.loop import contrast_demo
+
+    rows = []
+    for seed in (0, 1):
+        pick = contrast_demo(3, seed, 0, "Stove")
+        for r in table.to_pylist():
+            if r["seed"] == seed and r["demo_id"] == pick:
+                rows.append(
+                    {
+                        **{
+                            k: r[k]
+                            for k in ("domain", "scenario", "seed", "scene_id", "t", "state")
+                        },
+                        "traj_index": 0,
+                        "learned_reward": 0.0,
+                    }
+                )
+    plan = tmp_path / "plan.parquet"
+    write_artifact(
+        plan, TRAJECTORIES, build_table(TRAJECTORIES, rows), Provenance("test", "GridRobot", "x")
+    )
+    out = tmp_path / "v.parquet"
+    assert (
+        run(
+            "validate",
+            "--demos",
+            demos,
+            "--optimized",
+            plan,
+            "--hidden",
+            hidden,
+            "--out",
+            out,
+            "--params",
+            params,
+        ).exit_code
+        == 0
+    )
+    assert all(r["passed"] and r["distance"] == 0.0 for r in pq.read_table(out).to_pylist())
+
+
+# Bad input: a clear message that names the file, a non-zero exit and nothing left behind.
+
+
+def test_truncated_parquet_is_refused(tmp_path, collected):
+    params, demos, _ = collected
+    path = demos / "demos.parquet"
+    path.write_bytes(path.read_bytes()[:100])
+    out = tmp_path / "w.parquet"
+    result = run("fit-irl", "--demos", demos, "--out", out, "--params", params)
+    assert result.exit_code == 1
+    assert str(path) in result.output and "not a readable Parquet file" in result.output
+    assert not out.exists() and not list(tmp_path.glob(".w.parquet*"))
+
+
+def test_missing_column_is_refused(tmp_path, collected):
+    params, demos, _ = collected
+    path = demos / "demos.parquet"
+    pq.write_table(pq.read_table(path).drop_columns(["state"]), path)
+    out = tmp_path / "w.parquet"
+    result = run("fit-irl", "--demos", demos, "--out", out, "--params", params)
+    assert result.exit_code == 1
+    assert str(path) in result.output and "missing column 'state'" in result.output
+    assert not out.exists()
+
+
+def test_unknown_object_type_in_spec_is_refused(tmp_path):
+    data = yaml.safe_load((ROOT / "scenes" / "gridrobot_stove.yaml").read_text())
+    data["legend"]["X"] = "toaster"
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(yaml.safe_dump(data))
+    params = small_params(tmp_path, domains={"GridRobot": [str(spec)]})
+    demos, hidden = tmp_path / "demos", tmp_path / "hidden.parquet"
+    result = run(
+        "collect-demos",
+        "--domain",
+        "GridRobot",
+        "--demos",
+        demos,
+        "--hidden",
+        hidden,
+        "--params",
+        params,
+    )
+    assert result.exit_code == 1
+    assert str(spec) in result.output and "unknown object type 'toaster'" in result.output
+    assert not demos.exists() and not hidden.exists()
+
+
+def test_missing_param_names_the_field(tmp_path, collected):
+    _, demos, _ = collected
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    del data["irl"]
+    params = tmp_path / "p.yaml"
+    params.write_text(yaml.safe_dump(data))
+    result = run("fit-irl", "--demos", demos, "--out", tmp_path / "w.parquet", "--params", params)
+    assert result.exit_code == 1 and "missing field 'irl.l2'" in result.output
+
+
+def test_every_step_has_help():
+    for command in ("collect-demos", "fit-irl", "optimize", "validate", "sanity"):
+        result = run(command, "--help")
+        assert result.exit_code == 0 and "--demos" in result.output
+    listing = run("--help").output
+    assert all(c in listing for c in ("collect-demos", "fit-irl", "optimize", "validate"))

@@ -1,0 +1,104 @@
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from algae.artifacts import (
+    VALIDATION,
+    WEIGHTS,
+    Provenance,
+    build_table,
+    params_hash,
+    read_artifact,
+    read_metadata,
+    write_artifact,
+    write_artifacts,
+)
+from algae.errors import AlgaeError
+
+PROV = Provenance(stage="test", domain="GridRobot", params_hash=params_hash({"a": 1}))
+
+
+def validation_rows(n=2):
+    return [
+        {
+            "domain": "GridRobot",
+            "scenario": "Stove",
+            "seed": i,
+            "mode": "oracle",
+            "demo_id": 0,
+            "distance": 0.5,
+            "epsilon": 0.1,
+            "passed": False,
+        }
+        for i in range(n)
+    ]
+
+
+def test_round_trip_keeps_rows_and_provenance(tmp_path):
+    path = tmp_path / "v.parquet"
+    write_artifact(path, VALIDATION, build_table(VALIDATION, validation_rows()), PROV)
+    table = read_artifact(path, VALIDATION)
+    assert table.to_pylist() == validation_rows()
+    meta = read_metadata(path)
+    assert meta["kind"] == "validation" and meta["stage"] == "test"
+    assert meta["params_hash"] == params_hash({"a": 1})
+    assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_reading_the_wrong_kind_names_both(tmp_path):
+    path = tmp_path / "v.parquet"
+    write_artifact(path, VALIDATION, build_table(VALIDATION, validation_rows()), PROV)
+    with pytest.raises(AlgaeError, match=r"holds a 'validation' artifact, expected 'weights'"):
+        read_artifact(path, WEIGHTS)
+
+
+def test_missing_column_names_file_and_column(tmp_path):
+    path = tmp_path / "v.parquet"
+    write_artifact(path, VALIDATION, build_table(VALIDATION, validation_rows()), PROV)
+    table = pq.read_table(path)
+    pq.write_table(table.drop_columns(["distance"]), path)
+    with pytest.raises(AlgaeError) as info:
+        read_artifact(path, VALIDATION)
+    assert str(path) in str(info.value) and "missing column 'distance'" in str(info.value)
+
+
+def test_wrong_type_names_expected_type(tmp_path):
+    path = tmp_path / "v.parquet"
+    write_artifact(path, VALIDATION, build_table(VALIDATION, validation_rows()), PROV)
+    table = pq.read_table(path)
+    i = table.column_names.index("seed")
+    pq.write_table(table.set_column(i, "seed", pa.array(["0", "1"])), path)
+    with pytest.raises(AlgaeError, match="column 'seed' has type string, expected int64"):
+        read_artifact(path, VALIDATION)
+
+
+def test_truncated_file_is_a_clear_error(tmp_path):
+    path = tmp_path / "v.parquet"
+    write_artifact(path, VALIDATION, build_table(VALIDATION, validation_rows()), PROV)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(AlgaeError, match="not a readable Parquet file"):
+        read_artifact(path, VALIDATION)
+
+
+def test_foreign_parquet_is_rejected(tmp_path):
+    path = tmp_path / "x.parquet"
+    pq.write_table(pa.table({"a": [1]}), path)
+    with pytest.raises(AlgaeError, match="not an algae artifact"):
+        read_artifact(path, VALIDATION)
+
+
+def test_failed_multi_write_leaves_nothing(tmp_path):
+    good = build_table(VALIDATION, validation_rows())
+    bad = good.drop_columns(["passed"])
+    first, second = tmp_path / "a.parquet", tmp_path / "b.parquet"
+    with pytest.raises(AlgaeError, match="missing column 'passed'"):
+        write_artifacts([(first, VALIDATION, good, PROV), (second, VALIDATION, bad, PROV)])
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writing_is_deterministic(tmp_path):
+    table = build_table(VALIDATION, validation_rows())
+    write_artifact(tmp_path / "a.parquet", VALIDATION, table, PROV)
+    write_artifact(tmp_path / "b.parquet", VALIDATION, table, PROV)
+    assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()

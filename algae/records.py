@@ -55,16 +55,19 @@ def trajectories_by_key(table: pa.Table, where: str) -> dict[Key, dict[int, np.n
     return out
 
 
+def key_columns(key: Key) -> dict:
+    """The domain, scenario and seed columns every artifact row carries."""
+    domain, scenario, seed = key
+    return {"domain": domain, "scenario": scenario, "seed": seed}
+
+
 def trajectory_rows(
     key: Key, scene_id: str, ident_name: str, ident: int, states: np.ndarray, **extra
 ) -> list[dict]:
     """One row per state of a trajectory, with the key columns filled in."""
-    domain, scenario, seed = key
     return [
         {
-            "domain": domain,
-            "scenario": scenario,
-            "seed": seed,
+            **key_columns(key),
             "scene_id": scene_id,
             ident_name: ident,
             "t": t,
@@ -100,12 +103,9 @@ def rewards_by_key(table: pa.Table, where: str) -> dict[Key, LearnedReward]:
 def reward_rows(
     key: Key, features: Sequence[FeatureSpec], weights: Iterable[float], **extra
 ) -> list[dict]:
-    domain, scenario, seed = key
     return [
         {
-            "domain": domain,
-            "scenario": scenario,
-            "seed": seed,
+            **key_columns(key),
             "feature": spec.name,
             "spec": spec.to_json(),
             "weight": float(w),

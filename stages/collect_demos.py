@@ -10,7 +10,7 @@ from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artif
 from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.pipeline import collect
-from algae.records import reward_rows, trajectory_rows
+from algae.records import key_columns, reward_rows, trajectory_rows
 from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance
 
 
@@ -50,9 +50,7 @@ def collect_demos(
             for scene in got.scenes:
                 scene_rows.append(
                     {
-                        "domain": domain,
-                        "scenario": scenario.scenario,
-                        "seed": int(seed),
+                        **key_columns(key),
                         "scene_id": scene.scene_id,
                         "split": scene.split,
                         "description": scene.to_json(),

@@ -16,7 +16,7 @@ from algae.artifacts import (
 )
 from algae.errors import AlgaeError
 from algae.pipeline import validate_oracle
-from algae.records import require_keys, trajectories_by_key
+from algae.records import key_columns, require_keys, trajectories_by_key
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -55,9 +55,7 @@ def validate(
         )
         rows.append(
             {
-                "domain": key[0],
-                "scenario": key[1],
-                "seed": key[2],
+                **key_columns(key),
                 "mode": mode,
                 "demo_id": result.demo_id,
                 "distance": result.distance,

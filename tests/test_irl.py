@@ -26,7 +26,8 @@ def brute_force_walks(width, height, moves, start, goal):
     return np.array(out, dtype=float)
 
 
-def tiny_scene():
+def grid_scene(size, moves, start, goal, stove):
+    """A training scene with one stove, built directly (no scene spec)."""
     return Scene(
         kind="grid",
         domain="Tiny",
@@ -34,11 +35,15 @@ def tiny_scene():
         scene_id="train",
         split="train",
         task="t",
-        start=(0.0, 0.0),
-        goal=(2.0, 2.0),
-        objects=(SceneObject("stove", "red", (1.0, 1.0)),),
-        layout={"width": 3, "height": 3, "moves": 6},
+        start=start,
+        goal=goal,
+        objects=(SceneObject("stove", "red", stove),),
+        layout={"width": size, "height": size, "moves": moves},
     )
+
+
+def tiny_scene():
+    return grid_scene(3, 6, (0.0, 0.0), (2.0, 2.0), (1.0, 1.0))
 
 
 SPECS = [FeatureSpec("distance", "goal"), FeatureSpec("proximity", "stove", 1.5)]
@@ -96,18 +101,7 @@ def test_log_likelihood_is_normalized():
 
 def test_recovers_known_weights_within_sampling_error():
     """With N demos the MLE's covariance is (N · Cov_θ[φ])⁻¹; check a 4-sigma Mahalanobis bound."""
-    scene = Scene(
-        kind="grid",
-        domain="G",
-        scenario="S",
-        scene_id="train",
-        split="train",
-        task="t",
-        start=(0.0, 2.0),
-        goal=(4.0, 2.0),
-        objects=(SceneObject("stove", "red", (2.0, 2.0)),),
-        layout={"width": 5, "height": 5, "moves": 8},
-    )
+    scene = grid_scene(5, 8, (0.0, 2.0), (4.0, 2.0), (2.0, 2.0))
     domain = GridDomain()
     phi = feature_matrix(domain, scene, domain.trajectory_set(scene).states, SPECS)
     theta_true = np.array([-0.4, -1.0])

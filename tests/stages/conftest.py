@@ -35,10 +35,16 @@ def collected(tmp_path):
     """collect-demos for GridRobot into tmp_path; returns (params, demos dir, hidden file)."""
     params = small_params(tmp_path)
     demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
-    result = run(
+    result = collect_demos(params, demos, hidden)
+    assert result.exit_code == 0, result.output
+    return params, demos, hidden
+
+
+def collect_demos(params: Path, demos: Path, hidden: Path, domain: str = "GridRobot"):
+    return run(
         "collect-demos",
         "--domain",
-        "GridRobot",
+        domain,
         "--demos",
         demos,
         "--hidden",
@@ -46,5 +52,19 @@ def collected(tmp_path):
         "--params",
         params,
     )
-    assert result.exit_code == 0, result.output
-    return params, demos, hidden
+
+
+def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path):
+    return run(
+        "validate",
+        "--demos",
+        demos,
+        "--optimized",
+        plan,
+        "--hidden",
+        hidden,
+        "--out",
+        out,
+        "--params",
+        params,
+    )

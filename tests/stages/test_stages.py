@@ -4,7 +4,7 @@ import pyarrow.parquet as pq
 import yaml
 
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, WEIGHTS, read_artifact
-from tests.stages.conftest import ROOT, run, small_params
+from tests.stages.conftest import ROOT, collect_demos, run, small_params, validate
 
 
 def test_collect_demos_writes_visible_and_hidden_artifacts(collected):
@@ -24,17 +24,7 @@ def test_collect_demos_writes_visible_and_hidden_artifacts(collected):
 def test_same_seed_gives_byte_identical_parquet(tmp_path, collected):
     params, demos, hidden = collected
     again = tmp_path / "again"
-    result = run(
-        "collect-demos",
-        "--domain",
-        "GridRobot",
-        "--demos",
-        again / "demos",
-        "--hidden",
-        again / "hidden.parquet",
-        "--params",
-        params,
-    )
+    result = collect_demos(params, again / "demos", again / "hidden.parquet")
     assert result.exit_code == 0, result.output
     for name in ("scenes.parquet", "demos.parquet"):
         assert (demos / name).read_bytes() == (again / "demos" / name).read_bytes()
@@ -49,20 +39,7 @@ def test_other_seed_gives_other_demos(tmp_path, collected):
     (tmp_path / "p").mkdir()
     params = small_params(tmp_path / "p", seeds=[7, 8])
     other = tmp_path / "other"
-    assert (
-        run(
-            "collect-demos",
-            "--domain",
-            "GridRobot",
-            "--demos",
-            other,
-            "--hidden",
-            tmp_path / "h.parquet",
-            "--params",
-            params,
-        ).exit_code
-        == 0
-    )
+    assert collect_demos(params, other, tmp_path / "h.parquet").exit_code == 0
     assert (demos / "demos.parquet").read_bytes() != (other / "demos.parquet").read_bytes()
 
 
@@ -74,19 +51,7 @@ def test_fit_optimize_validate_chain(tmp_path, collected):
     assert [r["feature"] for r in learned] == ["distance(goal)", "distance(goal)"]
     assert all(r["converged"] for r in learned)
     assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
-    result = run(
-        "validate",
-        "--demos",
-        demos,
-        "--optimized",
-        plan,
-        "--hidden",
-        hidden,
-        "--out",
-        check,
-        "--params",
-        params,
-    )
+    result = validate(params, demos, plan, hidden, check)
     assert result.exit_code == 0, result.output
     rows = pq.read_table(check).to_pylist()
     assert {r["mode"] for r in rows} == {"oracle"}
@@ -131,22 +96,7 @@ def test_validate_passes_when_the_plan_is_a_demonstration(tmp_path, collected):
         plan, TRAJECTORIES, build_table(TRAJECTORIES, rows), Provenance("test", "GridRobot", "x")
     )
     out = tmp_path / "v.parquet"
-    assert (
-        run(
-            "validate",
-            "--demos",
-            demos,
-            "--optimized",
-            plan,
-            "--hidden",
-            hidden,
-            "--out",
-            out,
-            "--params",
-            params,
-        ).exit_code
-        == 0
-    )
+    assert validate(params, demos, plan, hidden, out).exit_code == 0
     assert all(r["passed"] and r["distance"] == 0.0 for r in pq.read_table(out).to_pylist())
 
 
@@ -182,17 +132,7 @@ def test_unknown_object_type_in_spec_is_refused(tmp_path):
     spec.write_text(yaml.safe_dump(data))
     params = small_params(tmp_path, domains={"GridRobot": [str(spec)]})
     demos, hidden = tmp_path / "demos", tmp_path / "hidden.parquet"
-    result = run(
-        "collect-demos",
-        "--domain",
-        "GridRobot",
-        "--demos",
-        demos,
-        "--hidden",
-        hidden,
-        "--params",
-        params,
-    )
+    result = collect_demos(params, demos, hidden)
     assert result.exit_code == 1
     assert str(spec) in result.output and "unknown object type 'toaster'" in result.output
     assert not demos.exists() and not hidden.exists()

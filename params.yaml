@@ -24,3 +24,21 @@ irl:
 validate:
   mode: oracle       # oracle: true-feature distance (the paper's simulated judgement)
   epsilon: 0.1       # threshold on the distance, true features scaled to [0, 1] over the set
+lm:
+  backend: offline   # offline (embedded, no key) | anthropic (Claude) | replay (cache only)
+  cache: lm-cache    # the response cache folder; commit it or track it with DVC to share it
+  max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
+  replay_of: anthropic
+  offline:
+    prior: none      # smollm2 (local language model prior) | none (uniform, for ablation)
+  anthropic:
+    model: claude-sonnet-4-5
+    max_tokens: 1024
+    temperature: 0.0
+    max_retries: 4
+    timeout: 60
+sandbox:
+  isolation: bwrap   # bwrap (no network, read-only files) | process (limits and clean env only)
+  cpu_seconds: 10
+  wall_seconds: 30
+  memory_mb: 2048

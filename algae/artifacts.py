@@ -153,7 +153,42 @@ VALIDATION = ArtifactKind(
     ),
 )
 
-KINDS = {k.name: k for k in (SCENES, DEMOS, TRUE_REWARD, WEIGHTS, TRAJECTORIES, VALIDATION)}
+FEATURES = ArtifactKind(
+    "features",
+    "A feature set for the next IRL fit: the previous features plus any accepted new one.",
+    (
+        *_KEY,
+        Column("feature", pa.string(), "canonical feature name"),
+        Column("spec", pa.string(), "the feature as JSON; synthesized ones carry their code"),
+        Column("description", pa.string(), "the feature in words"),
+        Column("added_in", pa.int64(), "the iteration that added it; -1 for the initial set"),
+    ),
+)
+LM_RECORDS = ArtifactKind(
+    "lm_records",
+    "One language-model query per scenario and seed: its outcome and every exchange.",
+    (
+        *_KEY,
+        Column("iteration", pa.int64(), "ALGAE iteration"),
+        Column("query", pa.string(), "propose | synthesize | lm_feature | lm_reward"),
+        Column("status", pa.string(), "accepted | rejected | failed | skipped"),
+        Column("reason", pa.string(), "why it was rejected, failed or skipped; empty if accepted"),
+        Column("name", pa.string(), "the feature's name"),
+        Column("description", pa.string(), "the feature's description"),
+        Column("confidence", pa.float64(), "the stated confidence (NaN where none)"),
+        Column("code", pa.string(), "synthesized source (empty for other queries)"),
+        Column("backend", pa.string(), "the backend's identity as JSON"),
+        Column("exchanges", pa.string(), "every prompt and answer as JSON, re-asks included"),
+        Column("input_tokens", pa.int64(), "tokens sent, summed over exchanges"),
+        Column("output_tokens", pa.int64(), "tokens received, summed over exchanges"),
+        Column("backend_calls", pa.int64(), "exchanges that reached the backend (not the cache)"),
+    ),
+)
+
+KINDS = {
+    k.name: k
+    for k in (SCENES, DEMOS, TRUE_REWARD, WEIGHTS, TRAJECTORIES, VALIDATION, FEATURES, LM_RECORDS)
+}
 
 
 def build_table(kind: ArtifactKind, rows: Iterable[Mapping[str, Any]]) -> pa.Table:

@@ -93,7 +93,7 @@ def rewards_by_key(table: pa.Table, where: str) -> dict[Key, LearnedReward]:
             descriptions=tuple(
                 row.get("description", spec.name) for row, spec in zip(rows, specs, strict=True)
             ),
-            weights=np.array([row["weight"] for row in rows], dtype=float),
+            weights=np.array([row.get("weight", np.nan) for row in rows], dtype=float),
             log_likelihood=float(rows[0].get("log_likelihood", np.nan)),
             converged=bool(rows[0].get("converged", True)),
         )
@@ -122,3 +122,41 @@ def require_keys(needed: Iterable[Key], available: dict, where: str, what: str) 
         raise AlgaeError(
             f"{where}: no {what} for {', '.join(f'{k[1]}/seed {k[2]}' for k in missing)}"
         )
+
+
+def lm_record_row(key: Key, iteration: int, query: str, outcome, backend_identity: dict) -> dict:
+    """One LM_RECORDS row from a query's Outcome (algae.lm.queries)."""
+    import json
+
+    sent, received, calls = outcome.tokens()
+    return {
+        **key_columns(key),
+        "iteration": iteration,
+        "query": query,
+        "status": outcome.status,
+        "reason": outcome.reason,
+        "name": outcome.name,
+        "description": outcome.description,
+        "confidence": float(outcome.confidence),
+        "code": outcome.code,
+        "backend": json.dumps(backend_identity, sort_keys=True),
+        "exchanges": outcome.exchanges_json(),
+        "input_tokens": sent,
+        "output_tokens": received,
+        "backend_calls": calls,
+    }
+
+
+def feature_rows(
+    key: Key, features: Sequence[FeatureSpec], descriptions: Sequence[str], added_in: Sequence[int]
+) -> list[dict]:
+    return [
+        {
+            **key_columns(key),
+            "feature": spec.name,
+            "spec": spec.to_json(),
+            "description": description,
+            "added_in": int(when),
+        }
+        for spec, description, when in zip(features, descriptions, added_in, strict=True)
+    ]

@@ -5,7 +5,7 @@ task: An agent on an island walks to the goal.
 moves: 8
 map: |
   . . W . .
-  . D . . .
+  . . . D .
   S . . . G
   . . . . .
   . . . . .

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import typer
 
+from stages.check_feature import check_feature
 from stages.collect_demos import collect_demos
 from stages.fit_irl import fit_irl
 from stages.optimize import optimize
+from stages.propose import propose
 from stages.sanity import sanity
+from stages.synthesize import synthesize
 from stages.validate import validate
 
 app = typer.Typer(
@@ -19,7 +22,10 @@ app.command("collect-demos")(collect_demos)
 app.command("fit-irl")(fit_irl)
 app.command("optimize")(optimize)
 app.command("validate")(validate)
+app.command("propose")(propose)
+app.command("synthesize")(synthesize)
 app.command("sanity")(sanity)
+app.command("check-feature")(check_feature)
 
 if __name__ == "__main__":
     app()

@@ -81,3 +81,23 @@ def _stack_by_id(trajectories):
     import numpy as np
 
     return np.stack([trajectories[i] for i in sorted(trajectories)])
+
+
+def configure_sandbox(section: dict) -> None:
+    """Apply params.yaml's `sandbox` section to this process's synthesized features."""
+    from algae.features.values import use_sandbox_limits
+    from algae.sandbox import SandboxLimits
+
+    try:
+        use_sandbox_limits(
+            SandboxLimits(
+                cpu_seconds=int(section["cpu_seconds"]),
+                wall_seconds=float(section["wall_seconds"]),
+                memory_bytes=int(section["memory_mb"]) << 20,
+                isolation=str(section["isolation"]),
+            )
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise AlgaeError(
+            f"params: sandbox needs cpu_seconds, wall_seconds, memory_mb, isolation ({exc})"
+        ) from None

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from algae.artifacts import WEIGHTS, build_table, write_artifact
+from algae.artifacts import FEATURES, WEIGHTS, build_table, write_artifact
 from algae.domains import domain_for
 from algae.features.spec import parse_name
 from algae.pipeline import fit
@@ -14,6 +14,7 @@ from algae.records import reward_rows
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    configure_sandbox,
     load_params,
     provenance,
     read_demos,
@@ -26,19 +27,20 @@ def fit_irl(
     demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
     out: Path = typer.Option(..., help="Output weights file."),
     features: Path | None = typer.Option(
-        None, help="A weights file whose features to use; default: features.initial in params."
+        None, help="A features file (from synthesize); default: features.initial in params."
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Fit θ = argmax Σ log p(τ_demo | θ) over the training scene's trajectory set."""
-    params = load_params(params_file, "irl.l2", "features.initial")
+    params = load_params(params_file, "irl.l2", "features.initial", "sandbox")
+    configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
     if features is None:
         where = f"{params_file}: features.initial"
         initial = tuple(parse_name(name, where) for name in params["features.initial"])
         feature_sets = {key: initial for key in scenes}
     else:
-        learned = read_rewards(features, WEIGHTS, scenes)
+        learned = read_rewards(features, FEATURES, scenes)
         feature_sets = {key: learned[key].features for key in scenes}
     rows = []
     for key, by_id in scenes.items():

@@ -9,7 +9,15 @@ import typer
 from algae.artifacts import TRAJECTORIES, WEIGHTS, build_table, write_artifact
 from algae.pipeline import optimize as plan
 from algae.records import trajectory_rows
-from stages.common import clear_errors, provenance, read_demos, read_rewards
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    configure_sandbox,
+    load_params,
+    provenance,
+    read_demos,
+    read_rewards,
+)
 
 
 @clear_errors
@@ -17,8 +25,11 @@ def optimize(
     demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
     weights: Path = typer.Option(..., help="The fit-irl weights file."),
     out: Path = typer.Option(..., help="Output trajectories file."),
+    params_file: Path = PARAMS_OPTION,
 ) -> None:
     """τ = argmax_τ θᵀφ(τ) over each training scene's trajectory set."""
+    params = load_params(params_file, "sandbox")
+    configure_sandbox(params["sandbox"])
     scenes, _ = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
     rows = []
@@ -28,5 +39,5 @@ def optimize(
         rows += trajectory_rows(
             key, "train", "traj_index", best.index, best.states, learned_reward=best.learned_reward
         )
-    prov = provenance("optimize", next(iter(scenes))[0], {})
+    prov = provenance("optimize", next(iter(scenes))[0], params)
     write_artifact(out, TRAJECTORIES, build_table(TRAJECTORIES, rows), prov)

@@ -150,7 +150,9 @@ def feature_matrix(
     domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> np.ndarray:
     """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
-    columns = [domain.state_features(scene, states, s).sum(axis=-1) for s in specs]
+    from algae.features.values import state_values
+
+    columns = [state_values(domain, scene, states, s).sum(axis=-1) for s in specs]
     if not columns:
         return np.zeros((states.shape[0], 0))
     return np.stack(columns, axis=-1)

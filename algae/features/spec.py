@@ -17,16 +17,29 @@ from algae.errors import AlgaeError
 _NAME = re.compile(r"^\s*(\w+)\s*\(\s*([\w\- ]+?)\s*(?:,\s*r\s*=\s*([0-9.]+)\s*)?\)\s*$")
 
 
+CODE = "code"
+
+
 @dataclass(frozen=True)
 class FeatureSpec:
-    """One per-state feature; its trajectory value is the sum over the trajectory's states."""
+    """One per-state feature; its trajectory value is the sum over the trajectory's states.
+
+    A vocabulary feature is (kind, object, radius). A synthesized feature has kind 'code': its
+    `label` and `description` come from the language model and `code` is the checked source of
+    `feature(states, scene)`, evaluated in the sandbox.
+    """
 
     kind: str
-    object: str
+    object: str = ""
     radius: float | None = None
+    label: str | None = None
+    description: str | None = None
+    code: str | None = None
 
     @property
     def name(self) -> str:
+        if self.kind == CODE:
+            return self.label or "unnamed"
         if self.radius is None:
             return f"{self.kind}({self.object})"
         return f"{self.kind}({self.object}, r={self.radius:g})"
@@ -53,6 +66,11 @@ def parse_name(text: str, where: str) -> FeatureSpec:
 
 def from_mapping(entry: Any, where: str) -> FeatureSpec:
     """Read {feature|kind: ..., object: ..., radius: ...} as written in YAML or JSON."""
+    if isinstance(entry, dict) and entry.get("kind") == CODE:
+        fields = {k: entry.get(k) for k in ("label", "description", "code")}
+        if not all(isinstance(v, str) for v in fields.values()):
+            raise AlgaeError(f"{where}: a code feature needs string label, description and code")
+        return FeatureSpec(kind=CODE, **fields)
     if not isinstance(entry, dict):
         raise AlgaeError(f"{where}: expected a mapping with 'feature' and 'object', got {entry!r}")
     kind = entry.get("feature", entry.get("kind"))

@@ -1,0 +1,369 @@
+"""Static checks on feature code written by a language model, before it is ever run.
+
+The code must be one function `feature(states, scene)` using only numpy and math. An import
+allowlist alone is not enough (numpy reaches the operating system through plain attribute
+chains such as np.f2py.os or np.ctypeslib, and writes files with np.save), so every attribute a
+feature may touch is allowlisted too. These checks are the first wall; the sandbox process that
+runs the code is the second.
+"""
+
+from __future__ import annotations
+
+import ast
+from dataclasses import dataclass
+
+FUNCTION_NAME = "feature"
+ARGUMENTS = ("states", "scene")
+MODULES = {"numpy": "np", "math": "math"}
+
+NUMPY_FUNCTIONS = frozenset(
+    [
+        "abs",
+        "absolute",
+        "all",
+        "allclose",
+        "amax",
+        "amin",
+        "any",
+        "arange",
+        "arccos",
+        "arcsin",
+        "arctan",
+        "arctan2",
+        "argmax",
+        "argmin",
+        "argsort",
+        "array",
+        "asarray",
+        "atleast_1d",
+        "atleast_2d",
+        "broadcast_to",
+        "ceil",
+        "clip",
+        "concatenate",
+        "cos",
+        "cosh",
+        "cross",
+        "cumsum",
+        "deg2rad",
+        "degrees",
+        "diag",
+        "diff",
+        "divide",
+        "dot",
+        "einsum",
+        "exp",
+        "expand_dims",
+        "eye",
+        "float32",
+        "float64",
+        "floor",
+        "full",
+        "full_like",
+        "hypot",
+        "inf",
+        "int32",
+        "int64",
+        "isclose",
+        "isfinite",
+        "linspace",
+        "log",
+        "log1p",
+        "logical_and",
+        "logical_not",
+        "logical_or",
+        "matmul",
+        "max",
+        "maximum",
+        "mean",
+        "median",
+        "min",
+        "minimum",
+        "mod",
+        "multiply",
+        "nan",
+        "nanmax",
+        "nanmean",
+        "nanmin",
+        "ndarray",
+        "newaxis",
+        "norm",
+        "ones",
+        "ones_like",
+        "outer",
+        "pi",
+        "power",
+        "prod",
+        "rad2deg",
+        "radians",
+        "ravel",
+        "reshape",
+        "round",
+        "sign",
+        "sin",
+        "sinh",
+        "sqrt",
+        "square",
+        "squeeze",
+        "stack",
+        "std",
+        "subtract",
+        "sum",
+        "take",
+        "tan",
+        "tanh",
+        "tile",
+        "trace",
+        "transpose",
+        "tensordot",
+        "where",
+        "zeros",
+        "zeros_like",
+        "bool_",
+        "float_",
+        "int_",
+        "e",
+        "einsum",
+    ]
+)
+NUMPY_SUBMODULES = {"linalg": frozenset({"norm", "det", "inv"})}
+MATH_FUNCTIONS = frozenset(
+    [
+        "acos",
+        "asin",
+        "atan",
+        "atan2",
+        "ceil",
+        "cos",
+        "cosh",
+        "degrees",
+        "e",
+        "exp",
+        "fabs",
+        "floor",
+        "hypot",
+        "inf",
+        "isfinite",
+        "isnan",
+        "log",
+        "log10",
+        "log2",
+        "nan",
+        "pi",
+        "pow",
+        "radians",
+        "sin",
+        "sinh",
+        "sqrt",
+        "tan",
+        "tanh",
+        "dist",
+    ]
+)
+#: Methods and properties a feature may use on its own values (arrays, dicts, lists, numbers).
+VALUE_ATTRIBUTES = frozenset(
+    [
+        "T",
+        "all",
+        "any",
+        "append",
+        "argmax",
+        "argmin",
+        "astype",
+        "clip",
+        "copy",
+        "cumsum",
+        "dot",
+        "flatten",
+        "get",
+        "items",
+        "keys",
+        "max",
+        "mean",
+        "min",
+        "ndim",
+        "prod",
+        "ravel",
+        "reshape",
+        "round",
+        "shape",
+        "size",
+        "squeeze",
+        "std",
+        "sum",
+        "transpose",
+        "values",
+        "lower",
+        "upper",
+        "startswith",
+        "endswith",
+    ]
+)
+BUILTINS = frozenset(
+    [
+        "abs",
+        "all",
+        "any",
+        "bool",
+        "dict",
+        "enumerate",
+        "float",
+        "int",
+        "isinstance",
+        "len",
+        "list",
+        "map",
+        "max",
+        "min",
+        "range",
+        "reversed",
+        "round",
+        "sorted",
+        "str",
+        "sum",
+        "tuple",
+        "zip",
+        "ValueError",
+        "KeyError",
+        "IndexError",
+        "True",
+        "False",
+        "None",
+    ]
+)
+_FORBIDDEN_NODES = (
+    ast.ClassDef,
+    ast.AsyncFunctionDef,
+    ast.Lambda,
+    ast.Global,
+    ast.Nonlocal,
+    ast.With,
+    ast.AsyncWith,
+    ast.Await,
+    ast.Yield,
+    ast.YieldFrom,
+    ast.AsyncFor,
+    ast.Try,
+    ast.Raise,
+    ast.Delete,
+    ast.Starred,
+)
+
+
+@dataclass(frozen=True)
+class CodeProblem:
+    """Why code was refused; `line` is 1-based, 0 when the problem is the code as a whole."""
+
+    line: int
+    reason: str
+
+    def __str__(self) -> str:
+        return f"line {self.line}: {self.reason}" if self.line else self.reason
+
+
+def check_feature_code(source: str) -> list[CodeProblem]:
+    """Every reason to refuse the code; an empty list means it may be run in the sandbox."""
+    try:
+        tree = ast.parse(source)
+    except SyntaxError as exc:
+        return [CodeProblem(exc.lineno or 0, f"syntax error: {exc.msg}")]
+    problems: list[CodeProblem] = []
+    aliases = _check_module_level(tree, problems)
+    for node in ast.walk(tree):
+        problems += _check_node(node, aliases)
+    return problems
+
+
+def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[str, str]:
+    """Only imports of numpy/math, an optional docstring and the one feature function."""
+    aliases: dict[str, str] = {}
+    functions = []
+    for index, node in enumerate(tree.body):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name not in MODULES:
+                    problems.append(CodeProblem(node.lineno, f"import of '{alias.name}'"))
+                else:
+                    aliases[alias.asname or alias.name] = alias.name
+        elif isinstance(node, ast.ImportFrom):
+            problems.append(CodeProblem(node.lineno, "'from ... import' is not allowed"))
+        elif isinstance(node, ast.FunctionDef):
+            functions.append(node)
+        elif index == 0 and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+            continue
+        else:
+            problems.append(
+                CodeProblem(node.lineno, "only imports and one function may stand at top level")
+            )
+    if len(functions) != 1:
+        problems.append(CodeProblem(0, f"expected exactly one function, found {len(functions)}"))
+    for function in functions:
+        if function.name != FUNCTION_NAME:
+            problems.append(
+                CodeProblem(function.lineno, f"the function must be named '{FUNCTION_NAME}'")
+            )
+        names = tuple(a.arg for a in function.args.args)
+        if names != ARGUMENTS or function.args.vararg or function.args.kwarg:
+            problems.append(
+                CodeProblem(
+                    function.lineno, f"the signature must be feature({', '.join(ARGUMENTS)})"
+                )
+            )
+        if function.decorator_list:
+            problems.append(CodeProblem(function.lineno, "decorators are not allowed"))
+        for inner in ast.walk(function):
+            if inner is not function and isinstance(inner, ast.FunctionDef | ast.Import):
+                problems.append(CodeProblem(inner.lineno, "no nested functions or imports"))
+    return {alias: MODULES[module] for alias, module in aliases.items()}
+
+
+def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
+    line = getattr(node, "lineno", 0)
+    if isinstance(node, _FORBIDDEN_NODES):
+        return [CodeProblem(line, f"'{type(node).__name__}' is not allowed in a feature")]
+    if isinstance(node, ast.Name):
+        if node.id.startswith("__"):
+            return [CodeProblem(line, f"name '{node.id}' is not allowed")]
+        return []
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+        # Calls through bare names reach only builtins: a local alias of a module function
+        # (f = np.sqrt) is refused rather than tracked.
+        if node.func.id not in BUILTINS:
+            return [CodeProblem(line, f"call of '{node.func.id}' is not allowed")]
+        return []
+    if isinstance(node, ast.Attribute):
+        return _check_attribute(node, aliases)
+    return []
+
+
+def _check_attribute(node: ast.Attribute, aliases: dict[str, str]) -> list[CodeProblem]:
+    """Module attributes must be allowlisted functions; value attributes harmless methods."""
+    line = node.lineno
+    if node.attr.startswith("_"):
+        return [CodeProblem(line, f"attribute '{node.attr}' is not allowed")]
+    chain = _attribute_chain(node)
+    if chain and chain[0] in aliases:
+        module, path = aliases[chain[0]], chain[1:]
+        if module == "math":
+            ok = len(path) == 1 and path[0] in MATH_FUNCTIONS
+        elif len(path) == 1:
+            ok = path[0] in NUMPY_FUNCTIONS or path[0] in NUMPY_SUBMODULES
+        else:
+            ok = len(path) == 2 and path[1] in NUMPY_SUBMODULES.get(path[0], ())
+        if not ok:
+            return [CodeProblem(line, f"'{'.'.join(chain)}' is not on the allowlist")]
+        return []
+    if node.attr not in VALUE_ATTRIBUTES:
+        return [CodeProblem(line, f"attribute '.{node.attr}' is not on the allowlist")]
+    return []
+
+
+def _attribute_chain(node: ast.AST) -> list[str]:
+    """['np', 'linalg', 'norm'] for np.linalg.norm; [] when the chain does not start at a name."""
+    parts: list[str] = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return []
+    return [node.id, *reversed(parts)]

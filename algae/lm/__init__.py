@@ -1,0 +1,1 @@
+"""The language-model layer: prompt rendering, backends, the response cache and parsing."""

@@ -1,0 +1,230 @@
+"""The embedded offline backend: the grammar's candidates ranked by evidence and a language prior.
+
+It answers the same queries as Claude, in the same text format, so its answers go through the
+same parser, static checks and sandbox. For `propose` it scores every grammar candidate by
+
+    log posterior = contrastive evidence + log language prior,
+
+where the evidence is how much adding the candidate raises the demonstrations' MaxEnt
+log-likelihood over the scene's trajectory set, and the prior is a small local language
+model's length-normalized log-likelihood of the candidate's description after the task and the
+contrast between demonstration and current plan stated in words (or uniform, for ablation).
+The reported confidence is the chosen candidate's normalized posterior. For `synthesize` it
+writes the grammar's code for the named candidate.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from scipy.special import log_softmax, softmax
+
+from algae.domains import domain_for
+from algae.domains.base import Scene, feature_matrix
+from algae.errors import AlgaeError
+from algae.features.grammar import grid_candidates, grid_code
+from algae.features.spec import CODE, FeatureSpec, parse_name
+from algae.irl import fit_maxent
+from algae.lm.cache import Reply
+
+GRAMMAR_VERSION = 1
+
+
+class Prior(Protocol):
+    identity: dict[str, Any]
+
+    def log_scores(self, context: str, candidates: list[str]) -> np.ndarray:
+        """Length-normalized log-likelihood of each candidate after the context."""
+        ...
+
+
+class UniformPrior:
+    @property
+    def identity(self) -> dict[str, Any]:
+        return {"prior": "none"}
+
+    def log_scores(self, context: str, candidates: list[str]) -> np.ndarray:
+        return np.zeros(len(candidates))
+
+
+def _digest(*parts: Any) -> str:
+    h = hashlib.sha256()
+    for part in parts:
+        data = part.tobytes() if isinstance(part, np.ndarray) else str(part).encode()
+        h.update(len(data).to_bytes(8, "little") + data)
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class ProposeContext:
+    """What the offline backend looks at for `propose`: all learner-visible, no true reward."""
+
+    scene: Scene
+    demos: np.ndarray
+    contrast_demo: int
+    best: np.ndarray
+    known: tuple[FeatureSpec, ...]
+    l2: float
+
+    def digest(self) -> str:
+        known = [s.to_json() for s in self.known]
+        return _digest(
+            "propose",
+            self.scene.to_json(),
+            self.demos,
+            self.contrast_demo,
+            self.best,
+            known,
+            self.l2,
+        )
+
+
+@dataclass(frozen=True)
+class SynthesizeContext:
+    scene: Scene
+    name: str
+    description: str
+
+    def digest(self) -> str:
+        return _digest("synthesize", self.scene.to_json(), self.name, self.description)
+
+
+@dataclass(frozen=True)
+class Ranked:
+    spec: FeatureSpec
+    description: str
+    evidence: float
+    prior: float
+    posterior: float
+
+
+def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
+    """How the demonstration and the plan differ around each object type, in plain words.
+
+    Per type: the closest approach and the number of steps spent on its cells; the types whose
+    numbers differ most come first, since a small model can only use a contrast it is told.
+    """
+    said = []
+    for object_type in scene.object_types():
+        targets = scene.positions_of(object_type)
+        (demo_near, demo_on), (plan_near, plan_on) = (
+            _closest_approach(demo, targets),
+            _closest_approach(best, targets),
+        )
+        size = abs(demo_near - plan_near) + abs(demo_on - plan_on)
+        if size < 0.05:
+            continue
+        if demo_on != plan_on:
+            text = (
+                f"the person's path stood on the {object_type} {demo_on} times and the "
+                f"robot's plan {plan_on} times"
+            )
+        else:
+            text = (
+                f"the person's path came no closer than {demo_near:.1f} cells to the "
+                f"{object_type}, the robot's plan {plan_near:.1f} cells"
+            )
+        said.append((size, text))
+    if not said:
+        return "The person's path and the robot's plan keep the same distances to every object."
+    said.sort(key=lambda item: -item[0])
+    return "Compared with the robot's plan: " + "; ".join(t for _, t in said[:3]) + "."
+
+
+def _closest_approach(states: np.ndarray, targets: np.ndarray) -> tuple[float, int]:
+    """The smallest distance to any target and the number of states standing on one."""
+    d = np.linalg.norm(states[:, None, :] - targets, axis=-1).min(axis=1)
+    return float(d.min()), int((d < 0.5).sum())
+
+
+def _known_names(known: tuple[FeatureSpec, ...]) -> set[str]:
+    return {s.label if s.kind == CODE and s.label else s.name for s in known}
+
+
+def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
+    """Every new grammar candidate with its evidence, prior and posterior, best first."""
+    scene = context.scene
+    domain = domain_for(scene.kind)
+    states = domain.trajectory_set(scene).states
+    known_set = feature_matrix(domain, scene, states, context.known)
+    known_demo = feature_matrix(domain, scene, context.demos, context.known)
+    base = fit_maxent(known_set, known_demo, context.l2).log_likelihood
+    taken = _known_names(context.known)
+    rows = []
+    for spec in grid_candidates(scene):
+        if spec.name in taken:
+            continue
+        column = feature_matrix(domain, scene, states, [spec])
+        if np.ptp(column) < 1e-9 or _collinear(column[:, 0], known_set):
+            continue
+        demo_column = feature_matrix(domain, scene, context.demos, [spec])
+        fit = fit_maxent(
+            np.hstack([known_set, column]), np.hstack([known_demo, demo_column]), context.l2
+        )
+        rows.append((spec, domain.describe(spec), fit.log_likelihood - base))
+    if not rows:
+        return []
+    words = contrast_in_words(scene, context.demos[context.contrast_demo], context.best)
+    prompt = f"Task: {scene.task}\n{words}\nThe feature that explains what the person cared about:"
+    prior_scores = prior.log_scores(prompt, [description for _, description, _ in rows])
+    log_prior = log_softmax(prior_scores)
+    evidence = np.array([gain for _, _, gain in rows])
+    posterior = softmax(evidence + log_prior)
+    ranked = [
+        Ranked(spec, description, float(gain), float(lp), float(p))
+        for (spec, description, gain), lp, p in zip(rows, log_prior, posterior, strict=True)
+    ]
+    return sorted(ranked, key=lambda r: -r.posterior)
+
+
+def _collinear(column: np.ndarray, known: np.ndarray) -> bool:
+    for j in range(known.shape[1]):
+        other = known[:, j]
+        if np.ptp(other) > 0 and abs(np.corrcoef(column, other)[0, 1]) > 0.9999:
+            return True
+    return False
+
+
+@dataclass
+class OfflineBackend:
+    prior: Prior
+
+    @property
+    def identity(self) -> dict[str, Any]:
+        return {"backend": "offline", "grammar": GRAMMAR_VERSION, **self.prior.identity}
+
+    def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
+        if isinstance(context, ProposeContext):
+            ranked = rank_candidates(context, self.prior)
+            if not ranked:
+                text = "Every feature I can express is already in the reward."
+            else:
+                top = ranked[0]
+                text = json.dumps(
+                    {
+                        "name": top.spec.name,
+                        "description": top.description,
+                        "confidence": round(top.posterior, 6),
+                    }
+                )
+        elif isinstance(context, SynthesizeContext):
+            text = self._code(context)
+        else:
+            raise AlgaeError("offline backend: this query needs a propose or synthesize context")
+        return Reply(
+            text=text, stop_reason="end_turn", usage={"input_tokens": 0, "output_tokens": 0}
+        )
+
+    @staticmethod
+    def _code(context: SynthesizeContext) -> str:
+        try:
+            spec = parse_name(context.name, "offline backend")
+        except AlgaeError:
+            return f"I can only write code for features of my grammar, not '{context.name}'."
+        if context.scene.kind != "grid" or spec not in grid_candidates(context.scene):
+            return f"I can only write code for features of my grammar, not '{context.name}'."
+        return "```python\n" + grid_code(spec, context.description.rstrip(".")) + "```"

@@ -1,0 +1,110 @@
+"""Feature specification, ALGAE's first half: propose one missing feature, then its code.
+
+Both queries take only learner-visible inputs: the scene description, the demonstrations, the
+current best trajectory and the current features.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from algae.domains import domain_for
+from algae.domains.base import Scene
+from algae.features.spec import CODE, FeatureSpec
+from algae.features.values import code_values
+from algae.lm.offline import ProposeContext, SynthesizeContext
+from algae.lm.parsing import parse_function, parse_proposal
+from algae.lm.prompts import propose_prompt, synthesize_prompt
+from algae.lm.session import Answer, Session
+from algae.sandbox import CodeRejected
+
+ACCEPTED, REJECTED, FAILED, SKIPPED = "accepted", "rejected", "failed", "skipped"
+
+
+@dataclass
+class Outcome:
+    """What one query came to, with everything needed to inspect it afterwards."""
+
+    status: str
+    reason: str = ""
+    name: str = ""
+    description: str = ""
+    confidence: float = math.nan
+    code: str = ""
+    exchanges: list = field(default_factory=list)
+    feature: FeatureSpec | None = None
+
+    def exchanges_json(self) -> str:
+        return json.dumps([asdict(e) for e in self.exchanges], sort_keys=True, ensure_ascii=False)
+
+    def tokens(self) -> tuple[int, int, int]:
+        sent = sum(e.usage.get("input_tokens", 0) for e in self.exchanges)
+        got = sum(e.usage.get("output_tokens", 0) for e in self.exchanges)
+        return sent, got, sum(not e.from_cache for e in self.exchanges)
+
+
+def _failed(answer: Answer, what: str) -> Outcome:
+    return Outcome(FAILED, f"{what}: {answer.error}", exchanges=answer.exchanges)
+
+
+def propose_feature(
+    session: Session,
+    prompts_dir: Path,
+    scene: Scene,
+    demos: np.ndarray,
+    contrast_demo: int,
+    best: np.ndarray,
+    known: Sequence[FeatureSpec],
+    descriptions: Sequence[str],
+    l2: float,
+) -> Outcome:
+    """Ask for the one feature that explains what the demonstration did better than `best`."""
+    prompt = propose_prompt(prompts_dir, scene, demos[contrast_demo], best, known, descriptions)
+    context = ProposeContext(scene, demos, contrast_demo, best, tuple(known), l2)
+    answer = session.ask(prompt, parse_proposal, context, context.digest())
+    if answer.value is None:
+        return _failed(answer, "no usable proposal")
+    p = answer.value
+    return Outcome(ACCEPTED, "", p.name, p.description, p.confidence, exchanges=answer.exchanges)
+
+
+def synthesize_feature(
+    session: Session, prompts_dir: Path, scene: Scene, name: str, description: str
+) -> Outcome:
+    """Ask for the feature's code, then check it statically and by running it in the sandbox."""
+    prompt = synthesize_prompt(prompts_dir, scene, name, description)
+    context = SynthesizeContext(scene, name, description)
+    answer = session.ask(prompt, parse_function, context, context.digest())
+    if answer.value is None:
+        return _failed(answer, "no usable code")
+    code = answer.value
+    outcome = Outcome(ACCEPTED, "", name, description, code=code, exchanges=answer.exchanges)
+    problem = check_code_on_scene(code, scene)
+    if problem:
+        outcome.status, outcome.reason = REJECTED, problem
+        return outcome
+    outcome.feature = FeatureSpec(kind=CODE, label=name, description=description, code=code)
+    return outcome
+
+
+def check_code_on_scene(code: str, scene: Scene) -> str:
+    """'' if the code passes every check on the scene's trajectory set, else the reason.
+
+    Beyond the static checks and the sandbox's shape and finiteness checks, a feature must
+    vary across the trajectory set: a constant one cannot change which trajectory is best.
+    """
+    states = domain_for(scene.kind).trajectory_set(scene).states
+    try:
+        (values,) = code_values(code, [(scene, states)])
+    except CodeRejected as exc:
+        return str(exc)
+    totals = values.sum(axis=-1)
+    if np.ptp(totals) <= 1e-9 * max(1.0, float(np.abs(totals).max())):
+        return "the feature is constant over the trajectory set, so it cannot change any choice"
+    return ""

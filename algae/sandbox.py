@@ -1,0 +1,166 @@
+"""Run language-model-written feature code isolated and under limits.
+
+Static checks (algae.features.codecheck) come first. The code then runs in a separate Python
+process that has CPU-time, wall-time, memory and file-size limits, an empty working directory,
+an environment with no secrets and, through bubblewrap, no network and a read-only file system
+(../shared/notes/sandbox.md). Where bubblewrap is missing the sandbox refuses to run unless the
+user chose the weaker `process` isolation explicitly.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from algae.errors import AlgaeError
+from algae.features.codecheck import check_feature_code
+
+ISOLATIONS = ("bwrap", "process")
+
+
+@dataclass(frozen=True)
+class SandboxLimits:
+    cpu_seconds: int = 10
+    wall_seconds: float = 30.0
+    memory_bytes: int = 2 << 30
+    isolation: str = "bwrap"
+
+
+class CodeRejected(Exception):
+    """Feature code that failed a check or failed when run; the reason is for the record."""
+
+
+def _set_limits(limits: SandboxLimits):
+    def apply() -> None:
+        cpu = limits.cpu_seconds
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+        resource.setrlimit(resource.RLIMIT_AS, (limits.memory_bytes, limits.memory_bytes))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+    return apply
+
+
+_CHILD_ENV = {
+    "PATH": "/usr/bin:/bin",
+    "OPENBLAS_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "PYTHONHASHSEED": "0",
+}
+
+
+def _command(isolation: str, workdir: str) -> list[str]:
+    child = [sys.executable, "-I", "-m", "algae._sandbox_child"]
+    if isolation == "process":
+        return child
+    bwrap = shutil.which("bwrap")
+    if bwrap is None:
+        raise AlgaeError(
+            "sandbox: bubblewrap (bwrap) is not installed, so generated feature code cannot be "
+            "isolated from files and network. Install it (Debian/Ubuntu: apt-get install "
+            "bubblewrap) or, accepting weaker isolation (limits and a clean environment only), "
+            "set sandbox.isolation: process in params.yaml."
+        )
+    env = [arg for key, value in _CHILD_ENV.items() for arg in ("--setenv", key, value)]
+    return [
+        bwrap,
+        "--unshare-all",
+        "--die-with-parent",
+        "--new-session",
+        "--ro-bind",
+        "/",
+        "/",
+        "--dev",
+        "/dev",
+        "--proc",
+        "/proc",
+        "--tmpfs",
+        "/tmp",
+        "--chdir",
+        "/tmp",
+        "--clearenv",
+        *env,
+        *child,
+    ]
+
+
+def run_feature_code(
+    source: str, inputs: Sequence[tuple[np.ndarray, dict]], limits: SandboxLimits
+) -> list[np.ndarray]:
+    """Values of `feature(states, scene)` for each (states (N, d), scene dict) input.
+
+    Raises CodeRejected with the reason when the code fails its checks, crashes, exceeds a
+    limit, or returns something other than N finite numbers per input.
+    """
+    if limits.isolation not in ISOLATIONS:
+        raise AlgaeError(f"sandbox.isolation is '{limits.isolation}', expected one of {ISOLATIONS}")
+    problems = check_feature_code(source)
+    if problems:
+        raise CodeRejected("; ".join(str(p) for p in problems))
+    bundle = io.BytesIO()
+    arrays = {f"states_{i}": np.asarray(s, dtype=float) for i, (s, _) in enumerate(inputs)}
+    np.savez(
+        bundle,
+        code=np.frombuffer(source.encode(), dtype=np.uint8),
+        scenes=np.frombuffer(json.dumps([sc for _, sc in inputs]).encode(), dtype=np.uint8),
+        **arrays,
+    )
+    with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
+        if limits.isolation == "process":
+            print(
+                "warning: running generated code with process isolation only (no bubblewrap)",
+                file=sys.stderr,
+            )
+        try:
+            done = subprocess.run(
+                _command(limits.isolation, workdir),
+                input=bundle.getvalue(),
+                capture_output=True,
+                timeout=limits.wall_seconds,
+                cwd=workdir,
+                env=dict(_CHILD_ENV),
+                preexec_fn=_set_limits(limits),
+                check=False,
+            )
+        except subprocess.TimeoutExpired:
+            raise CodeRejected(
+                f"exceeded the wall-time limit of {limits.wall_seconds:g} s"
+            ) from None
+    return _read_result(done, [s.shape[0] for s, _ in inputs], limits)
+
+
+def _read_result(done: subprocess.CompletedProcess, sizes: list[int], limits: SandboxLimits):
+    if done.returncode == 3:
+        raise CodeRejected(json.loads(done.stdout.decode() or "{}").get("error", "failed"))
+    if done.returncode != 0:
+        # A signal shows as -N from a direct child and as 128 + N through bubblewrap.
+        signal = -done.returncode if done.returncode < 0 else done.returncode - 128
+        if signal in (9, 24):  # SIGKILL / SIGXCPU: the CPU-time limit
+            raise CodeRejected(f"exceeded the CPU-time limit of {limits.cpu_seconds} s")
+        tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
+        raise CodeRejected(f"sandbox exited with status {done.returncode}: {tail[0]}")
+    loaded = np.load(io.BytesIO(done.stdout), allow_pickle=False)
+    values = []
+    for i, size in enumerate(sizes):
+        v = loaded[f"values_{i}"]
+        if v.shape != (size,):
+            raise CodeRejected(f"returned shape {v.shape}, expected ({size},): one value per state")
+        if not np.all(np.isfinite(v)):
+            raise CodeRejected("returned values that are not finite (nan or inf)")
+        values.append(v)
+    return values
+
+
+def code_digest(source: str) -> str:
+    return hashlib.sha256(source.encode()).hexdigest()[:16]

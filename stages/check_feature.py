@@ -1,0 +1,36 @@
+"""check-feature: the sandbox's verdict on a feature file, as a command for users."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.domains import load_scenario
+from algae.errors import AlgaeError
+from algae.lm.queries import check_code_on_scene
+from stages.common import PARAMS_OPTION, clear_errors, configure_sandbox, load_params
+
+
+@clear_errors
+def check_feature(
+    code_file: Path = typer.Argument(..., help="A Python file defining feature(states, scene)."),
+    domain: str = typer.Option(..., help="Domain whose training scene to run it on."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Parse, check and run feature code in the sandbox; exit 0 if accepted, 1 if rejected.
+
+    The code runs on every trajectory of the domain's first scenario's training scene (seed 0)
+    and must give one finite number per state that is not constant over the set.
+    """
+    params = load_params(params_file, "sandbox", f"domains.{domain}")
+    configure_sandbox(params["sandbox"])
+    if not code_file.exists():
+        raise AlgaeError(f"{code_file}: file not found")
+    specs = params[f"domains.{domain}"]
+    scene = load_scenario(Path(specs[0])).sample_scenes(0, 0)[0]
+    reason = check_code_on_scene(code_file.read_text(), scene)
+    if reason:
+        typer.echo(f"rejected: {reason}")
+        raise typer.Exit(1)
+    typer.echo(f"accepted: varies over the {scene.domain}/{scene.scenario} trajectory set")

@@ -1,0 +1,80 @@
+"""propose: ask the language model for the one feature the current reward is missing."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import (
+    LM_RECORDS,
+    TRAJECTORIES,
+    VALIDATION,
+    WEIGHTS,
+    build_table,
+    group_rows,
+    read_artifact,
+    write_artifact,
+)
+from algae.lm.factory import make_session
+from algae.lm.queries import SKIPPED, Outcome, propose_feature
+from algae.loop import contrast_demo
+from algae.records import lm_record_row, require_keys, trajectories_by_key
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    load_params,
+    provenance,
+    read_demos,
+    read_rewards,
+)
+
+
+@clear_errors
+def propose(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    weights: Path = typer.Option(..., help="This iteration's fit-irl weights (known features)."),
+    optimized: Path = typer.Option(..., help="This iteration's optimized trajectories."),
+    validation: Path | None = typer.Option(
+        None, help="This iteration's validation; passed scenarios are skipped."
+    ),
+    iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
+    out: Path = typer.Option(..., help="Output LM records file."),
+    prompts: Path = typer.Option(Path("prompts"), help="The prompt templates folder."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Show the model one demonstration beside the current best trajectory; get ONE feature."""
+    params = load_params(params_file, "lm", "irl.l2")
+    scenes, demos = read_demos(demos_dir)
+    learned = read_rewards(weights, WEIGHTS, scenes)
+    plans = trajectories_by_key(read_artifact(optimized, TRAJECTORIES), str(optimized))
+    require_keys(scenes, plans, str(optimized), "optimized trajectory")
+    passed = set()
+    if validation is not None:
+        for key, rows in group_rows(
+            read_artifact(validation, VALIDATION), ("domain", "scenario", "seed")
+        ).items():
+            if all(r["passed"] for r in rows):
+                passed.add(key)
+    session = make_session(params["lm"], "propose")
+    rows = []
+    for key, by_id in scenes.items():
+        if key in passed:
+            outcome = Outcome(SKIPPED, "validated: the reward already explains the demonstrations")
+        else:
+            (best,) = plans[key].values()
+            reward = learned[key]
+            outcome = propose_feature(
+                session,
+                prompts,
+                by_id["train"],
+                demos[key],
+                contrast_demo(len(demos[key]), key[2], iteration, key[1]),
+                best,
+                reward.features,
+                reward.descriptions,
+                float(params["irl.l2"]),
+            )
+        rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
+    prov = provenance("propose", next(iter(scenes))[0], params)
+    write_artifact(out, LM_RECORDS, build_table(LM_RECORDS, rows), prov)

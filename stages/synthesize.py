@@ -1,0 +1,79 @@
+"""synthesize: get the proposed feature's code, check it, and extend the feature set."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import (
+    FEATURES,
+    LM_RECORDS,
+    WEIGHTS,
+    build_table,
+    group_rows,
+    read_artifact,
+    write_artifacts,
+)
+from algae.errors import AlgaeError
+from algae.lm.factory import make_session
+from algae.lm.queries import ACCEPTED, SKIPPED, Outcome, synthesize_feature
+from algae.records import feature_rows, lm_record_row
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    configure_sandbox,
+    load_params,
+    provenance,
+    read_demos,
+    read_rewards,
+)
+
+
+@clear_errors
+def synthesize(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    proposals: Path = typer.Option(..., help="This iteration's propose records."),
+    weights: Path = typer.Option(..., help="This iteration's weights (the known features)."),
+    features_out: Path = typer.Option(..., "--features-out", help="Output: the next feature set."),
+    out: Path = typer.Option(..., help="Output LM records file."),
+    iteration: int = typer.Option(0, help="ALGAE iteration."),
+    prompts: Path = typer.Option(Path("prompts"), help="The prompt templates folder."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Ask for `feature(states, scene)`, run the static checks and the sandbox, record why."""
+    params = load_params(params_file, "lm", "sandbox")
+    configure_sandbox(params["sandbox"])
+    scenes, _ = read_demos(demos_dir)
+    learned = read_rewards(weights, WEIGHTS, scenes)
+    proposed = group_rows(read_artifact(proposals, LM_RECORDS), ("domain", "scenario", "seed"))
+    session = make_session(params["lm"], "synthesize")
+    records, features = [], []
+    for key, by_id in scenes.items():
+        if key not in proposed:
+            raise AlgaeError(f"{proposals}: no proposal for {key[1]}/seed {key[2]}")
+        (proposal,) = proposed[key]
+        if proposal["status"] != ACCEPTED:
+            outcome = Outcome(SKIPPED, f"no proposal to write code for ({proposal['status']})")
+        else:
+            outcome = synthesize_feature(
+                session, prompts, by_id["train"], proposal["name"], proposal["description"]
+            )
+        records.append(
+            lm_record_row(key, iteration, "synthesize", outcome, session.backend.identity)
+        )
+        reward = learned[key]
+        specs, descriptions = list(reward.features), list(reward.descriptions)
+        added = [-1] * len(specs)  # the weights file does not say when each was added
+        if outcome.feature is not None:
+            specs.append(outcome.feature)
+            descriptions.append(outcome.description)
+            added.append(iteration)
+        features += feature_rows(key, specs, descriptions, added)
+    prov = provenance("synthesize", next(iter(scenes))[0], params)
+    write_artifacts(
+        [
+            (features_out, FEATURES, build_table(FEATURES, features), prov),
+            (out, LM_RECORDS, build_table(LM_RECORDS, records), prov),
+        ]
+    )

@@ -34,7 +34,7 @@ lm:
   anthropic:
     model: claude-sonnet-4-5
     max_tokens: 1024
-    temperature: 0.0
+    temperature: null  # sent only when set; recent models choose their own sampling
     max_retries: 4
     timeout: 60
 sandbox:

@@ -181,7 +181,7 @@ LM_RECORDS = ArtifactKind(
         Column("exchanges", pa.string(), "every prompt and answer as JSON, re-asks included"),
         Column("input_tokens", pa.int64(), "tokens sent, summed over exchanges"),
         Column("output_tokens", pa.int64(), "tokens received, summed over exchanges"),
-        Column("backend_calls", pa.int64(), "exchanges that reached the backend (not the cache)"),
+        Column("n_exchanges", pa.int64(), "exchanges, re-asks included (cached or not)"),
     ),
 )
 

@@ -128,7 +128,7 @@ def lm_record_row(key: Key, iteration: int, query: str, outcome, backend_identit
     """One LM_RECORDS row from a query's Outcome (algae.lm.queries)."""
     import json
 
-    sent, received, calls = outcome.tokens()
+    sent, received = outcome.tokens()
     return {
         **key_columns(key),
         "iteration": iteration,
@@ -143,7 +143,7 @@ def lm_record_row(key: Key, iteration: int, query: str, outcome, backend_identit
         "exchanges": outcome.exchanges_json(),
         "input_tokens": sent,
         "output_tokens": received,
-        "backend_calls": calls,
+        "n_exchanges": len(outcome.exchanges),
     }
 
 

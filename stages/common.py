@@ -101,3 +101,15 @@ def configure_sandbox(section: dict) -> None:
         raise AlgaeError(
             f"params: sandbox needs cpu_seconds, wall_seconds, memory_mb, isolation ({exc})"
         ) from None
+
+
+def report_lm_use(stage: str, session, rows: list[dict]) -> None:
+    """One line on stderr: exchanges, how many reached the backend, tokens (sum of the run)."""
+    exchanges = sum(r["n_exchanges"] for r in rows)
+    sent = sum(r["input_tokens"] for r in rows)
+    got = sum(r["output_tokens"] for r in rows)
+    typer.echo(
+        f"{stage}: {exchanges} language-model exchanges, {session.backend_calls} reached the "
+        f"backend, {sent} tokens in, {got} out",
+        err=True,
+    )

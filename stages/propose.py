@@ -27,6 +27,7 @@ from stages.common import (
     provenance,
     read_demos,
     read_rewards,
+    report_lm_use,
 )
 
 
@@ -76,5 +77,6 @@ def propose(
                 float(params["irl.l2"]),
             )
         rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
+    report_lm_use("propose", session, rows)
     prov = provenance("propose", next(iter(scenes))[0], params)
     write_artifact(out, LM_RECORDS, build_table(LM_RECORDS, rows), prov)

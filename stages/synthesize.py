@@ -27,6 +27,7 @@ from stages.common import (
     provenance,
     read_demos,
     read_rewards,
+    report_lm_use,
 )
 
 
@@ -70,6 +71,7 @@ def synthesize(
             descriptions.append(outcome.description)
             added.append(iteration)
         features += feature_rows(key, specs, descriptions, added)
+    report_lm_use("synthesize", session, records)
     prov = provenance("synthesize", next(iter(scenes))[0], params)
     write_artifacts(
         [

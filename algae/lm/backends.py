@@ -24,11 +24,15 @@ class Backend(Protocol):
 
 @dataclass
 class AnthropicBackend:
-    """Claude through the official SDK; the SDK retries 429, 529 and connection errors."""
+    """Claude through the official SDK; the SDK retries 429, 529 and connection errors.
+
+    Since anthropic 1.0 the SDK has no `temperature` argument; where one is set it travels in
+    the request body, which models that still take sampling settings accept.
+    """
 
     model: str
     max_tokens: int
-    temperature: float
+    temperature: float | None = None
     max_retries: int = 4
     timeout: float = 60.0
     base_url: str | None = None
@@ -66,13 +70,14 @@ class AnthropicBackend:
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
         import anthropic
 
+        extra = {} if self.temperature is None else {"temperature": self.temperature}
         try:
             response = self.client().messages.create(
                 model=self.model,
                 max_tokens=self.max_tokens,
-                temperature=self.temperature,
                 system=system,
                 messages=messages,
+                extra_body=extra or None,
             )
         except anthropic.APITimeoutError:
             raise LMError(
@@ -84,7 +89,7 @@ class AnthropicBackend:
             ) from None
         except anthropic.APIConnectionError as exc:
             raise LMError(f"anthropic: cannot reach the API ({exc})") from None
-        except anthropic.APIResponseValidationError as exc:
+        except (anthropic.APIResponseValidationError, ValueError) as exc:
             raise LMError(f"anthropic: the server's answer was malformed ({exc})") from None
         try:
             text = "".join(b.text for b in response.content if getattr(b, "type", "") == "text")

@@ -37,7 +37,7 @@ def make_backend(lm: dict[str, Any], name: str | None = None, stage: str = "") -
         return AnthropicBackend(
             model=str(_need(a, "model", "lm.anthropic")),
             max_tokens=int(_need(a, "max_tokens", "lm.anthropic")),
-            temperature=float(_need(a, "temperature", "lm.anthropic")),
+            temperature=None if a.get("temperature") is None else float(a["temperature"]),
             max_retries=int(a.get("max_retries", 4)),
             timeout=float(a.get("timeout", 60.0)),
             base_url=a.get("base_url"),

@@ -41,12 +41,17 @@ class Outcome:
     feature: FeatureSpec | None = None
 
     def exchanges_json(self) -> str:
-        return json.dumps([asdict(e) for e in self.exchanges], sort_keys=True, ensure_ascii=False)
+        """Every exchange as JSON, without whether it came from the cache this time, so that a
+        rerun on a warm cache writes the same bytes."""
+        records = [
+            {k: v for k, v in asdict(e).items() if k != "from_cache"} for e in self.exchanges
+        ]
+        return json.dumps(records, sort_keys=True, ensure_ascii=False)
 
-    def tokens(self) -> tuple[int, int, int]:
+    def tokens(self) -> tuple[int, int]:
         sent = sum(e.usage.get("input_tokens", 0) for e in self.exchanges)
         got = sum(e.usage.get("output_tokens", 0) for e in self.exchanges)
-        return sent, got, sum(not e.from_cache for e in self.exchanges)
+        return sent, got
 
 
 def _failed(answer: Answer, what: str) -> Outcome:

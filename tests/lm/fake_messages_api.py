@@ -1,0 +1,84 @@
+"""A local HTTP server that speaks enough of the Anthropic Messages API to test the client.
+
+Each test queues the responses the server gives, in order: (status, body dict or raw bytes,
+delay in seconds). Requests are recorded for inspection.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+
+def message(text: str, stop_reason: str = "end_turn", input_tokens=12, output_tokens=7) -> dict:
+    return {
+        "id": "msg_test",
+        "type": "message",
+        "role": "assistant",
+        "model": "claude-test",
+        "content": [{"type": "text", "text": text}],
+        "stop_reason": stop_reason,
+        "stop_sequence": None,
+        "usage": {"input_tokens": input_tokens, "output_tokens": output_tokens},
+    }
+
+
+def error(kind: str, text: str) -> dict:
+    return {"type": "error", "error": {"type": kind, "message": text}}
+
+
+class FakeMessagesAPI:
+    def __init__(self) -> None:
+        self.queue: list[tuple[int, object, float]] = []
+        self.requests: list[dict] = []
+        api = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def log_message(self, *args):  # keep test output quiet
+                pass
+
+            def do_POST(self):
+                length = int(self.headers.get("content-length", 0))
+                body = json.loads(self.rfile.read(length) or b"{}")
+                api.requests.append(
+                    {
+                        "path": self.path,
+                        "body": body,
+                        "key": self.headers.get("x-api-key"),
+                        "headers": dict(self.headers),
+                    }
+                )
+                status, payload, delay = (
+                    api.queue.pop(0)
+                    if api.queue
+                    else (500, error("api_error", "nothing queued"), 0.0)
+                )
+                time.sleep(delay)
+                data = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
+                try:
+                    self.send_response(status)
+                    self.send_header("content-type", "application/json")
+                    self.send_header("content-length", str(len(data)))
+                    if status in (429, 529):
+                        self.send_header("retry-after-ms", "10")
+                    self.end_headers()
+                    self.wfile.write(data)
+                except (BrokenPipeError, ConnectionResetError):
+                    pass
+
+        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.server_address[1]}"
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.server.shutdown()
+        self.server.server_close()

@@ -1,0 +1,196 @@
+"""propose -> synthesize -> fit-irl with the offline backend, the cache and replay."""
+
+import json
+
+import pyarrow.parquet as pq
+import yaml
+
+from algae.artifacts import FEATURES, LM_RECORDS, WEIGHTS, read_artifact
+from tests.stages.conftest import ROOT, run
+
+GOOD = """import numpy as np
+
+def feature(states, scene):
+    t = np.array([o["position"] for o in scene["objects"] if o["type"] == "stove"], dtype=float)
+    return np.linalg.norm(states[:, None, :] - t[None], axis=-1).min(axis=1)
+"""
+
+
+def lm_params(tmp_path, params, **lm):
+    data = yaml.safe_load(params.read_text())
+    data["lm"] = {**data["lm"], "cache": str(tmp_path / "cache"), **lm}
+    path = tmp_path / f"params-{len(list(tmp_path.glob('params-*')))}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def iteration(tmp_path, params, demos, out):
+    """fit-irl, optimize, propose and synthesize once; returns the written paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        n: out / f"{n}.parquet"
+        for n in ("weights", "optimized", "proposals", "synthesis", "features")
+    }
+    steps = [
+        ("fit-irl", "--demos", demos, "--out", paths["weights"]),
+        ("optimize", "--demos", demos, "--weights", paths["weights"], "--out", paths["optimized"]),
+        (
+            "propose",
+            "--demos",
+            demos,
+            "--weights",
+            paths["weights"],
+            "--optimized",
+            paths["optimized"],
+            "--out",
+            paths["proposals"],
+            "--prompts",
+            ROOT / "prompts",
+        ),
+        (
+            "synthesize",
+            "--demos",
+            demos,
+            "--proposals",
+            paths["proposals"],
+            "--weights",
+            paths["weights"],
+            "--features-out",
+            paths["features"],
+            "--out",
+            paths["synthesis"],
+            "--prompts",
+            ROOT / "prompts",
+        ),
+    ]
+    for step in steps:
+        result = run(*step, "--params", params)
+        assert result.exit_code == 0, (step[0], result.output)
+    return paths
+
+
+def test_offline_iteration_adds_a_stove_feature(tmp_path, collected):
+    params, demos, _ = collected
+    params = lm_params(tmp_path, params)
+    paths = iteration(tmp_path, params, demos, tmp_path / "it0")
+    proposals = read_artifact(paths["proposals"], LM_RECORDS).to_pylist()
+    assert {p["status"] for p in proposals} == {"accepted"}
+    assert all("stove" in p["name"] and 0 < p["confidence"] <= 1 for p in proposals)
+    exchanges = json.loads(proposals[0]["exchanges"])
+    assert "The person's demonstration:" in exchanges[0]["messages"][0]["content"]
+    assert json.loads(proposals[0]["backend"])["backend"] == "offline"
+    synthesis = read_artifact(paths["synthesis"], LM_RECORDS).to_pylist()
+    assert {s["status"] for s in synthesis} == {"accepted"}
+    assert all("def feature(states, scene)" in s["code"] for s in synthesis)
+    features = read_artifact(paths["features"], FEATURES).to_pylist()
+    assert [f["added_in"] for f in features if f["seed"] == 0] == [-1, 0]
+    weights = tmp_path / "w1.parquet"
+    result = run(
+        "fit-irl",
+        "--demos",
+        demos,
+        "--features",
+        paths["features"],
+        "--out",
+        weights,
+        "--params",
+        params,
+    )
+    assert result.exit_code == 0, result.output
+    learned = [r for r in read_artifact(weights, WEIGHTS).to_pylist() if r["seed"] == 0]
+    assert len(learned) == 2 and learned[1]["weight"] < 0  # closeness to the stove is penalized
+
+
+def rerun_output(tmp_path, params, demos, paths):
+    """The propose stage once more on the warm cache; its stderr summary."""
+    result = run(
+        "propose",
+        "--demos",
+        demos,
+        "--weights",
+        paths["weights"],
+        "--optimized",
+        paths["optimized"],
+        "--out",
+        tmp_path / "again.parquet",
+        "--params",
+        params,
+        "--prompts",
+        ROOT / "prompts",
+    )
+    assert result.exit_code == 0, result.output
+    return result.output
+
+
+def test_warm_cache_rerun_calls_nothing_and_writes_the_same_bytes(tmp_path, collected):
+    params, demos, _ = collected
+    params = lm_params(tmp_path, params)
+    first = iteration(tmp_path, params, demos, tmp_path / "a")
+    second = iteration(tmp_path, params, demos, tmp_path / "b")
+    for name in ("proposals", "synthesis", "features"):
+        assert first[name].read_bytes() == second[name].read_bytes()
+    assert "0 reached the backend" in rerun_output(tmp_path, params, demos, second)
+    # replay serves the same answers from the cache alone
+    replay = lm_params(tmp_path, params, backend="replay", replay_of="offline")
+    third = iteration(tmp_path, replay, demos, tmp_path / "c")
+    a = pq.read_table(first["proposals"]).column("name").to_pylist()
+    assert pq.read_table(third["proposals"]).column("name").to_pylist() == a
+
+
+def test_replay_with_an_empty_cache_names_the_stage_and_leaves_nothing(tmp_path, collected):
+    params, demos, _ = collected
+    replay = lm_params(tmp_path, params, backend="replay", replay_of="offline")
+    out = tmp_path / "it"
+    out.mkdir()
+    assert (
+        run("fit-irl", "--demos", demos, "--out", out / "w.parquet", "--params", replay).exit_code
+        == 0
+    )
+    assert (
+        run(
+            "optimize",
+            "--demos",
+            demos,
+            "--weights",
+            out / "w.parquet",
+            "--out",
+            out / "o.parquet",
+            "--params",
+            replay,
+        ).exit_code
+        == 0
+    )
+    result = run(
+        "propose",
+        "--demos",
+        demos,
+        "--weights",
+        out / "w.parquet",
+        "--optimized",
+        out / "o.parquet",
+        "--out",
+        out / "p.parquet",
+        "--params",
+        replay,
+        "--prompts",
+        ROOT / "prompts",
+    )
+    assert result.exit_code == 1
+    assert "stage 'propose'" in result.output and "prompt hash" in result.output
+    assert not (out / "p.parquet").exists()
+
+
+def test_check_feature_command(tmp_path, collected):
+    params, _, _ = collected
+    good, constant, bad = tmp_path / "good.py", tmp_path / "constant.py", tmp_path / "bad.py"
+    good.write_text(GOOD)
+    constant.write_text(
+        "import numpy as np\n\ndef feature(states, scene):\n    return np.ones(len(states))\n"
+    )
+    bad.write_text("import os\n\ndef feature(states, scene):\n    return os.listdir('.')\n")
+    ok = run("check-feature", good, "--domain", "GridRobot", "--params", params)
+    assert ok.exit_code == 0 and ok.output.startswith("accepted")
+    flat = run("check-feature", constant, "--domain", "GridRobot", "--params", params)
+    assert flat.exit_code == 1 and "constant over the trajectory set" in flat.output
+    refused = run("check-feature", bad, "--domain", "GridRobot", "--params", params)
+    assert refused.exit_code == 1 and "import of 'os'" in refused.output

@@ -1,0 +1,153 @@
+import re
+import shutil
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from algae.errors import AlgaeError
+from algae.features.codecheck import check_feature_code
+from algae.sandbox import CodeRejected, SandboxLimits, _command, run_feature_code
+
+GOOD = """import numpy as np
+
+def feature(states, scene):
+    t = np.array([o["position"] for o in scene["objects"] if o["type"] == "stove"], dtype=float)
+    d = np.linalg.norm(states[:, None, :] - t[None], axis=-1).min(axis=1)
+    return np.maximum(0.0, 1.5 - d)
+"""
+SCENE = {"objects": [{"type": "stove", "color": "red", "position": [2.0, 2.0]}]}
+STATES = np.array([[2.0, 2.0], [2.0, 3.0], [0.0, 2.0]])
+FAST = SandboxLimits(cpu_seconds=2, wall_seconds=20, memory_bytes=1 << 30)
+needs_bwrap = pytest.mark.skipif(shutil.which("bwrap") is None, reason="bubblewrap not installed")
+
+
+def body(line: str) -> str:
+    return f"import numpy as np\n\ndef feature(states, scene):\n    {line}\n"
+
+
+@pytest.mark.parametrize(
+    ("source", "reason"),
+    [
+        ("import os\n" + body("return states[:, 0]"), "import of 'os'"),
+        ("import subprocess\n" + body("return states[:, 0]"), "import of 'subprocess'"),
+        ("from numpy import save\n" + body("return states[:, 0]"), "from ... import"),
+        (body("return np.f2py.os.system('true')"), "'np.f2py"),
+        (body("return np.ctypeslib.ctypes"), "'np.ctypeslib"),
+        (body("np.save('x.npy', states)"), "'np.save' is not on the allowlist"),
+        (body("return np.load('x.npy')"), "'np.load' is not on the allowlist"),
+        (body("return open('/etc/passwd').read()"), "call of 'open'"),
+        (body("return eval('1')"), "call of 'eval'"),
+        (body("return exec('1')"), "call of 'exec'"),
+        (body("return compile('1', 'f', 'eval')"), "call of 'compile'"),
+        (body("return globals()"), "call of 'globals'"),
+        (body("return getattr(np, 'save')"), "call of 'getattr'"),
+        (body("return states.__class__"), "attribute '__class__'"),
+        (body("return __builtins__"), "name '__builtins__'"),
+        (body("return states.tofile('x')"), "'.tofile' is not on the allowlist"),
+        (body("return '{0.__class__}'.format(states)"), "'.format' is not on the allowlist"),
+        (body("f = np.sqrt\n    return f(states[:, 0])"), "call of 'f'"),
+        (body("return [x for x in ().__class__.__base__.__subclasses__()]"), "__class__"),
+        (GOOD + "\ndef helper(states, scene):\n    return 0\n", "exactly one function, found 2"),
+        ("def feature(s):\n    return s\n", "signature must be feature(states, scene)"),
+        ("x = 1\n" + body("return states[:, 0]"), "only imports and one function"),
+    ],
+)
+def test_static_checks_refuse(source, reason):
+    problems = " | ".join(str(p) for p in check_feature_code(source))
+    assert reason in problems
+    with pytest.raises(CodeRejected):
+        run_feature_code(source, [(STATES, SCENE)], FAST)
+
+
+def test_static_checks_accept_plain_numpy():
+    assert check_feature_code(GOOD) == []
+
+
+@needs_bwrap
+def test_good_code_runs_in_bubblewrap():
+    (values,) = run_feature_code(GOOD, [(STATES, SCENE)], FAST)
+    np.testing.assert_allclose(values, [1.5, 0.5, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("line", "reason"),
+    [
+        ("x = 0\n    while True:\n        x = x + 1\n    return states[:, 0]", "CPU-time limit"),
+        ("a = np.ones((60000, 60000))\n    return states[:, 0]", "MemoryError"),
+        ("return states", "expected (3,): one value per state"),
+        ("return states[:, 0] * np.nan", "not finite"),
+        ("return scene['nothing']", "KeyError"),
+        ("return states[:2, 0]", "expected (3,)"),
+    ],
+)
+def test_runtime_failures_are_rejected_with_the_reason(line, reason):
+    with pytest.raises(CodeRejected, match=re.escape(reason)):
+        run_feature_code(body(line), [(STATES, SCENE)], FAST)
+
+
+def test_wall_time_limit():
+    limits = SandboxLimits(cpu_seconds=30, wall_seconds=1.0, memory_bytes=1 << 30)
+    slow = body("x = 0\n    for i in range(10**9):\n        x = x + 1\n    return states[:, 0]")
+    with pytest.raises(CodeRejected, match="wall-time limit of 1 s"):
+        run_feature_code(slow, [(STATES, SCENE)], limits)
+
+
+PROBE = """
+import os, socket, sys
+results = []
+try:
+    open("{path}", "w").write("x")
+    results.append("wrote")
+except OSError:
+    results.append("no-write")
+try:
+    socket.create_connection(("127.0.0.1", {port}), timeout=2)
+    results.append("connected")
+except OSError:
+    results.append("no-network")
+results.append("secret" if "ALGAE_TEST_SECRET" in os.environ else "no-secret")
+results.append(os.getcwd())
+results.append(",".join(sorted(os.listdir("."))) or "empty")
+print(" ".join(results))
+"""
+
+
+@needs_bwrap
+def test_bubblewrap_gives_no_files_no_network_no_secrets(tmp_path, monkeypatch):
+    """The isolation itself, probed with plain Python under the sandbox's own command line."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+    port = server.getsockname()[1]
+    target = tmp_path / "escaped.txt"
+    monkeypatch.setenv("ALGAE_TEST_SECRET", "1")
+    command = _command("bwrap", str(tmp_path))
+    python_at = command.index(sys.executable)
+    probe = [*command[:python_at], sys.executable, "-c", PROBE.format(path=target, port=port)]
+    done = subprocess.run(
+        probe,
+        capture_output=True,
+        text=True,
+        timeout=30,
+        env={"ALGAE_TEST_SECRET": "1", "PATH": "/usr/bin"},
+    )
+    server.close()
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["no-write", "no-network", "no-secret", "/tmp", "empty"]
+    assert not target.exists()
+
+
+def test_missing_bubblewrap_is_said_loudly(monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(
+        AlgaeError, match=r"bubblewrap \(bwrap\) is not installed.*sandbox.isolation: process"
+    ):
+        run_feature_code(GOOD, [(STATES, SCENE)], FAST)
+
+
+def test_unknown_isolation_is_an_error():
+    with pytest.raises(AlgaeError, match=r"sandbox\.isolation is 'none'"):
+        run_feature_code(GOOD, [(STATES, SCENE)], SandboxLimits(isolation="none"))

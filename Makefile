@@ -6,7 +6,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: pipeline test lint
 
+# bubblewrap isolates language-model-written feature code (see README, "The sandbox").
 $(STAMP): pyproject.toml
+	@command -v bwrap >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null \
+	  && apt-get install -y -q bubblewrap >/dev/null; } || { echo "Install bubblewrap (bwrap) first," \
+	  "e.g. sudo apt-get install bubblewrap; or set sandbox.isolation: process in params.yaml"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test]'
 	touch $(STAMP)

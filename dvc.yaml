@@ -34,6 +34,7 @@ stages:
       params:
         - irl
         - features
+        - sandbox
       outs:
         - data/${key}/iter-0/weights.parquet
 
@@ -48,6 +49,8 @@ stages:
         - stages
         - data/${key}/demos
         - data/${key}/iter-0/weights.parquet
+      params:
+        - sandbox
       outs:
         - data/${key}/iter-0/optimized.parquet
 
@@ -68,6 +71,53 @@ stages:
         - validate
       outs:
         - data/${key}/iter-0/validation.parquet
+
+  # Feature specification: the language model (offline by default) names one missing feature
+  # and writes its code. Only learner-visible artifacts are read; the validation verdict says
+  # which scenarios are done (the paper's loop stops there), not what the true reward is.
+  propose:
+    foreach: ${domains}
+    do:
+      cmd: >-
+        algae propose --demos data/${key}/demos --weights data/${key}/iter-0/weights.parquet
+        --optimized data/${key}/iter-0/optimized.parquet
+        --validation data/${key}/iter-0/validation.parquet --iteration 0
+        --out data/${key}/iter-0/proposals.parquet
+      deps:
+        - algae
+        - stages
+        - prompts
+        - data/${key}/demos
+        - data/${key}/iter-0/weights.parquet
+        - data/${key}/iter-0/optimized.parquet
+        - data/${key}/iter-0/validation.parquet
+      params:
+        - lm
+        - irl
+      outs:
+        - data/${key}/iter-0/proposals.parquet
+
+  synthesize:
+    foreach: ${domains}
+    do:
+      cmd: >-
+        algae synthesize --demos data/${key}/demos --proposals data/${key}/iter-0/proposals.parquet
+        --weights data/${key}/iter-0/weights.parquet --iteration 0
+        --features-out data/${key}/iter-1/features.parquet
+        --out data/${key}/iter-0/synthesis.parquet
+      deps:
+        - algae
+        - stages
+        - prompts
+        - data/${key}/demos
+        - data/${key}/iter-0/proposals.parquet
+        - data/${key}/iter-0/weights.parquet
+      params:
+        - lm
+        - sandbox
+      outs:
+        - data/${key}/iter-1/features.parquet
+        - data/${key}/iter-0/synthesis.parquet
 
   sanity:
     cmd: >-

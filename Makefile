@@ -8,11 +8,10 @@ STAMP := $(VENV)/.installed
 
 # bubblewrap isolates language-model-written feature code (see README, "The sandbox").
 $(STAMP): pyproject.toml
-	@command -v bwrap >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null \
-	  && apt-get install -y -q bubblewrap >/dev/null; } || { echo "Install bubblewrap (bwrap) first," \
-	  "e.g. sudo apt-get install bubblewrap; or set sandbox.isolation: process in params.yaml"; exit 1; }
+	scripts/ensure-bubblewrap
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test]'
+	CMAKE_ARGS="-DLLAVA_BUILD=OFF" $(BIN)/pip install --quiet --disable-pip-version-check \
+	  -e '.[test,offline-lm]'
 	touch $(STAMP)
 
 # The offline pipeline: DVC runs every stage whose inputs changed (all of them the first time).

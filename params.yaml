@@ -30,7 +30,7 @@ lm:
   max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
   replay_of: anthropic
   offline:
-    prior: none      # smollm2 (local language model prior) | none (uniform, for ablation)
+    prior: smollm2   # smollm2 (local language model prior) | none (uniform, for ablation)
   anthropic:
     model: claude-sonnet-4-5
     max_tokens: 1024

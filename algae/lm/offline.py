@@ -32,6 +32,11 @@ from algae.irl import fit_maxent
 from algae.lm.cache import Reply
 
 GRAMMAR_VERSION = 1
+#: The language prior scores only the candidates whose evidence is within this many nats of
+#: the best (at most SHORTLIST of them): a prior that moves a per-token log-probability by a
+#: nat or two can only reorder near-ties, and each scored candidate costs ~0.4 s on one core.
+EVIDENCE_WINDOW = 5.0
+SHORTLIST = 4
 
 
 class Prior(Protocol):
@@ -170,9 +175,13 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
         return []
     words = contrast_in_words(scene, context.demos[context.contrast_demo], context.best)
     prompt = f"Task: {scene.task}\n{words}\nThe feature that explains what the person cared about:"
-    prior_scores = prior.log_scores(prompt, [description for _, description, _ in rows])
-    log_prior = log_softmax(prior_scores)
     evidence = np.array([gain for _, _, gain in rows])
+    order = np.argsort(-evidence, kind="stable")
+    shortlist = [i for i in order[:SHORTLIST] if evidence[i] >= evidence.max() - EVIDENCE_WINDOW]
+    scored = prior.log_scores(prompt, [rows[i][1] for i in shortlist])
+    prior_scores = np.full(len(rows), scored.min() if len(shortlist) > 1 else 0.0)
+    prior_scores[shortlist] = scored
+    log_prior = log_softmax(prior_scores)
     posterior = softmax(evidence + log_prior)
     ranked = [
         Ranked(spec, description, float(gain), float(lp), float(p))
@@ -195,7 +204,12 @@ class OfflineBackend:
 
     @property
     def identity(self) -> dict[str, Any]:
-        return {"backend": "offline", "grammar": GRAMMAR_VERSION, **self.prior.identity}
+        return {
+            "backend": "offline",
+            "grammar": GRAMMAR_VERSION,
+            "shortlist": [SHORTLIST, EVIDENCE_WINDOW],
+            **self.prior.identity,
+        }
 
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
         if isinstance(context, ProposeContext):

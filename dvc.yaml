@@ -1,140 +1,256 @@
-# The ALGAE pipeline. Who may read the HIDDEN true reward (data/<Domain>/hidden/) is visible in
-# each stage's deps: collect-demos writes it; validate (oracle) and sanity read it; the learning
-# stages (fit-irl, optimize, and later propose and synthesize) never do. tests/test_dvc_pipeline.py
-# checks that.
+# The ALGAE pipeline for the 2D navigation group (params.yaml: groups.nav2d), one stage per step
+# for all its domains, scenarios and seeds (DVC costs ~1-2 s per stage, so stages stay coarse).
+#
+# Who may read the HIDDEN true reward (data/<group>/hidden/, and the scene specs in scenes/) is
+# visible in each stage's deps: collect-demos writes it; validate (oracle mode), evaluate and
+# sanity read it; the learning stages (init-features, fit-irl, optimize, propose, synthesize,
+# baselines) never do. tests/test_dvc_pipeline.py checks that.
+vars:
+  - G: data/nav2d
+
 stages:
   collect-demos:
-    foreach: ${domains}
-    do:
-      cmd: >-
-        algae collect-demos --domain ${key}
-        --demos data/${key}/demos --hidden data/${key}/hidden/true_reward.parquet
-      deps:
-        - algae
-        - stages
-        - scenes
-      params:
-        - seeds
-        - demos
-        - scenes
-        - domains.${key}
-      outs:
-        - data/${key}/demos
-        - data/${key}/hidden/true_reward.parquet
+    cmd: >-
+      algae collect-demos --group nav2d --demos ${G}/demos
+      --hidden ${G}/hidden/true_reward.parquet
+    deps:
+      - algae
+      - stages
+      - scenes
+    params:
+      - seeds
+      - demos
+      - scenes
+      - groups.nav2d
+      - domains
+    outs:
+      - ${G}/demos
+      - ${G}/hidden/true_reward.parquet
 
+  init-features:
+    cmd: algae init-features --demos ${G}/demos --out ${G}/iter-0/features.parquet
+    deps:
+      - algae
+      - stages
+      - ${G}/demos
+    params:
+      - features
+    outs:
+      - ${G}/iter-0/features.parquet
+
+  # ALGAE's loop, unrolled: fit-irl -> optimize -> validate -> propose -> synthesize.
   fit-irl:
-    foreach: ${domains}
+    foreach: ${loop.fits}
     do:
       cmd: >-
-        algae fit-irl --demos data/${key}/demos --out data/${key}/iter-0/weights.parquet
+        algae fit-irl --demos ${G}/demos --features ${G}/iter-${item.k}/features.parquet
+        --out ${G}/iter-${item.k}/weights.parquet
       deps:
         - algae
         - stages
-        - data/${key}/demos
+        - ${G}/demos
+        - ${G}/iter-${item.k}/features.parquet
       params:
         - irl
-        - features
         - sandbox
       outs:
-        - data/${key}/iter-0/weights.parquet
+        - ${G}/iter-${item.k}/weights.parquet
 
   optimize:
-    foreach: ${domains}
+    foreach: ${loop.fits}
     do:
       cmd: >-
-        algae optimize --demos data/${key}/demos --weights data/${key}/iter-0/weights.parquet
-        --out data/${key}/iter-0/optimized.parquet
+        algae optimize --demos ${G}/demos --weights ${G}/iter-${item.k}/weights.parquet
+        --out ${G}/iter-${item.k}/optimized.parquet
       deps:
         - algae
         - stages
-        - data/${key}/demos
-        - data/${key}/iter-0/weights.parquet
+        - ${G}/demos
+        - ${G}/iter-${item.k}/weights.parquet
       params:
         - sandbox
       outs:
-        - data/${key}/iter-0/optimized.parquet
+        - ${G}/iter-${item.k}/optimized.parquet
+
+  validate-0:
+    cmd: >-
+      algae validate --demos ${G}/demos --optimized ${G}/iter-0/optimized.parquet
+      --weights ${G}/iter-0/weights.parquet --hidden ${G}/hidden/true_reward.parquet
+      --iteration 0 --out ${G}/iter-0/validation.parquet
+    deps:
+      - algae
+      - stages
+      - ${G}/demos
+      - ${G}/iter-0/optimized.parquet
+      - ${G}/iter-0/weights.parquet
+      - ${G}/hidden/true_reward.parquet
+    params:
+      - validate
+      - sandbox
+    outs:
+      - ${G}/iter-0/validation.parquet
 
   validate:
-    foreach: ${domains}
+    foreach: ${loop.checks}
     do:
       cmd: >-
-        algae validate --demos data/${key}/demos --optimized data/${key}/iter-0/optimized.parquet
-        --hidden data/${key}/hidden/true_reward.parquet --out data/${key}/iter-0/validation.parquet
-        --iteration 0
+        algae validate --demos ${G}/demos --optimized ${G}/iter-${item.k}/optimized.parquet
+        --weights ${G}/iter-${item.k}/weights.parquet --hidden ${G}/hidden/true_reward.parquet
+        --previous ${G}/iter-${item.prev}/validation.parquet --iteration ${item.k}
+        --out ${G}/iter-${item.k}/validation.parquet
       deps:
         - algae
         - stages
-        - data/${key}/demos
-        - data/${key}/iter-0/optimized.parquet
-        - data/${key}/hidden/true_reward.parquet
+        - ${G}/demos
+        - ${G}/iter-${item.k}/optimized.parquet
+        - ${G}/iter-${item.k}/weights.parquet
+        - ${G}/hidden/true_reward.parquet
+        - ${G}/iter-${item.prev}/validation.parquet
       params:
         - validate
+        - sandbox
       outs:
-        - data/${key}/iter-0/validation.parquet
+        - ${G}/iter-${item.k}/validation.parquet
 
   # Feature specification: the language model (offline by default) names one missing feature
-  # and writes its code. Only learner-visible artifacts are read; the validation verdict says
-  # which scenarios are done (the paper's loop stops there), not what the true reward is.
+  # and writes its code. The validation verdict says which scenarios are done (Algorithm 1
+  # stops there), not what the true reward is.
   propose:
-    foreach: ${domains}
+    foreach: ${loop.asks}
     do:
       cmd: >-
-        algae propose --demos data/${key}/demos --weights data/${key}/iter-0/weights.parquet
-        --optimized data/${key}/iter-0/optimized.parquet
-        --validation data/${key}/iter-0/validation.parquet --iteration 0
-        --out data/${key}/iter-0/proposals.parquet
+        algae propose --demos ${G}/demos --weights ${G}/iter-${item.k}/weights.parquet
+        --optimized ${G}/iter-${item.k}/optimized.parquet
+        --validation ${G}/iter-${item.k}/validation.parquet --iteration ${item.k}
+        --out ${G}/iter-${item.k}/proposals.parquet
       deps:
         - algae
         - stages
         - prompts
-        - data/${key}/demos
-        - data/${key}/iter-0/weights.parquet
-        - data/${key}/iter-0/optimized.parquet
-        - data/${key}/iter-0/validation.parquet
+        - ${G}/demos
+        - ${G}/iter-${item.k}/weights.parquet
+        - ${G}/iter-${item.k}/optimized.parquet
+        - ${G}/iter-${item.k}/validation.parquet
       params:
         - lm
         - irl
       outs:
-        - data/${key}/iter-0/proposals.parquet
+        - ${G}/iter-${item.k}/proposals.parquet
 
   synthesize:
-    foreach: ${domains}
+    foreach: ${loop.asks}
     do:
       cmd: >-
-        algae synthesize --demos data/${key}/demos --proposals data/${key}/iter-0/proposals.parquet
-        --weights data/${key}/iter-0/weights.parquet --iteration 0
-        --features-out data/${key}/iter-1/features.parquet
-        --out data/${key}/iter-0/synthesis.parquet
+        algae synthesize --demos ${G}/demos --proposals ${G}/iter-${item.k}/proposals.parquet
+        --weights ${G}/iter-${item.k}/weights.parquet --iteration ${item.k}
+        --features-in ${G}/iter-${item.k}/features.parquet
+        --features-out ${G}/iter-${item.next}/features.parquet
+        --out ${G}/iter-${item.k}/synthesis.parquet
       deps:
         - algae
         - stages
         - prompts
-        - data/${key}/demos
-        - data/${key}/iter-0/proposals.parquet
-        - data/${key}/iter-0/weights.parquet
+        - ${G}/demos
+        - ${G}/iter-${item.k}/proposals.parquet
+        - ${G}/iter-${item.k}/weights.parquet
+        - ${G}/iter-${item.k}/features.parquet
       params:
         - lm
         - sandbox
       outs:
-        - data/${key}/iter-1/features.parquet
-        - data/${key}/iter-0/synthesis.parquet
+        - ${G}/iter-${item.next}/features.parquet
+        - ${G}/iter-${item.k}/synthesis.parquet
+
+  baselines:
+    cmd: >-
+      algae baselines --demos ${G}/demos --out ${G}/baselines/rewards.parquet
+      --records ${G}/baselines/lm_records.parquet
+    deps:
+      - algae
+      - stages
+      - prompts
+      - ${G}/demos
+    params:
+      - lm
+      - irl
+      - features
+      - sandbox
+    outs:
+      - ${G}/baselines
+
+  evaluate:
+    cmd: >-
+      algae evaluate --demos ${G}/demos --hidden ${G}/hidden/true_reward.parquet
+      --weights ${G}/iter-0/weights.parquet --weights ${G}/iter-1/weights.parquet
+      --weights ${G}/iter-2/weights.parquet --weights ${G}/iter-3/weights.parquet
+      --baselines ${G}/baselines/rewards.parquet --out ${G}/evaluation.parquet
+    deps:
+      - algae
+      - stages
+      - ${G}/demos
+      - ${G}/hidden/true_reward.parquet
+      - ${G}/iter-0/weights.parquet
+      - ${G}/iter-1/weights.parquet
+      - ${G}/iter-2/weights.parquet
+      - ${G}/iter-3/weights.parquet
+      - ${G}/baselines
+    params:
+      - sandbox
+    outs:
+      - ${G}/evaluation.parquet
+
+  report:
+    cmd: >-
+      algae report --evaluation ${G}/evaluation.parquet
+      --lm-records ${G}/iter-0/proposals.parquet --lm-records ${G}/iter-1/proposals.parquet
+      --lm-records ${G}/iter-2/proposals.parquet --lm-records ${G}/iter-0/synthesis.parquet
+      --lm-records ${G}/iter-1/synthesis.parquet --lm-records ${G}/iter-2/synthesis.parquet
+      --lm-records ${G}/baselines/lm_records.parquet --demos ${G}/demos
+      --optimized ${G}/iter-0/optimized.parquet --optimized ${G}/iter-1/optimized.parquet
+      --optimized ${G}/iter-2/optimized.parquet --optimized ${G}/iter-3/optimized.parquet
+      --out reports
+    deps:
+      - algae
+      - stages
+      - ${G}/evaluation.parquet
+      - ${G}/iter-0/proposals.parquet
+      - ${G}/iter-1/proposals.parquet
+      - ${G}/iter-2/proposals.parquet
+      - ${G}/iter-0/synthesis.parquet
+      - ${G}/iter-1/synthesis.parquet
+      - ${G}/iter-2/synthesis.parquet
+      - ${G}/baselines
+      - ${G}/demos
+      - ${G}/iter-0/optimized.parquet
+      - ${G}/iter-1/optimized.parquet
+      - ${G}/iter-2/optimized.parquet
+      - ${G}/iter-3/optimized.parquet
+    params:
+      - lm
+      - seeds
+    outs:
+      - reports/table1.md:
+          cache: false
+      - reports/figures:
+          cache: false
+    metrics:
+      - reports/metrics.json:
+          cache: false
+    plots:
+      - reports/iterative.csv:
+          cache: false
+          x: iteration
+          y: mean
 
   sanity:
     cmd: >-
-      algae sanity
-      --demos data/GridRobot/demos --hidden data/GridRobot/hidden/true_reward.parquet
-      --demos data/Lavaland/demos --hidden data/Lavaland/hidden/true_reward.parquet
-      --demos data/Island/demos --hidden data/Island/hidden/true_reward.parquet
+      algae sanity --demos ${G}/demos --hidden ${G}/hidden/true_reward.parquet
       --out reports/sanity.json
     deps:
       - algae
       - stages
-      - data/GridRobot/demos
-      - data/GridRobot/hidden/true_reward.parquet
-      - data/Lavaland/demos
-      - data/Lavaland/hidden/true_reward.parquet
-      - data/Island/demos
-      - data/Island/hidden/true_reward.parquet
+      - ${G}/demos
+      - ${G}/hidden/true_reward.parquet
     params:
       - irl
     metrics:

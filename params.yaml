@@ -3,6 +3,11 @@ seeds:
   - 0
   - 1
   - 2
+groups:              # domains run together by one pipeline (one stage per step for the group)
+  nav2d:
+    - GridRobot
+    - Lavaland
+    - Island
 domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:
     - scenes/gridrobot_stove.yaml
@@ -16,14 +21,29 @@ demos:
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)
 scenes:
   test_per_shift: 5  # test scenes per shift (Goal, Object)
+loop:                # ALGAE's iterations, unrolled for DVC (it has no arithmetic): K = 3
+  fits:              # fit-irl and optimize at k = 0..K
+    - {k: 0}
+    - {k: 1}
+    - {k: 2}
+    - {k: 3}
+  checks:            # validate at k >= 1 keeps the verdict of k - 1
+    - {k: 1, prev: 0}
+    - {k: 2, prev: 1}
+    - {k: 3, prev: 2}
+  asks:              # propose and synthesize at k = 0..K-1 write the features of k + 1
+    - {k: 0, next: 1}
+    - {k: 1, next: 2}
+    - {k: 2, next: 3}
 features:
   initial:           # the learner's starting feature set
     - distance(goal)
 irl:
   l2: 0.1            # L2 penalty on the standardized-feature weights
 validate:
-  mode: oracle       # oracle: true-feature distance (the paper's simulated judgement)
-  epsilon: 0.1       # threshold on the distance, true features scaled to [0, 1] over the set
+  mode: oracle       # oracle (true-feature distance, the paper's) | demo-rank (no hidden reward)
+  epsilon: 0.1       # oracle: threshold on the distance, true features scaled to [0, 1] over the set
+  rank_fraction: 0.02  # demo-rank: every demo must be in this top fraction of the set
 lm:
   backend: offline   # offline (embedded, no key) | anthropic (Claude) | replay (cache only)
   cache: lm-cache    # the response cache folder; commit it or track it with DVC to share it

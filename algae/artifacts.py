@@ -185,9 +185,46 @@ LM_RECORDS = ArtifactKind(
     ),
 )
 
+METHOD_REWARDS = ArtifactKind(
+    "method_rewards",
+    "The baselines' rewards (features and weights), one row per method and feature.",
+    (
+        *_KEY,
+        Column("method", pa.string(), "Full-State | LM-Feature | LM-Reward"),
+        Column("feature", pa.string(), "canonical feature name"),
+        Column("spec", pa.string(), "the feature as JSON"),
+        Column("description", pa.string(), "the feature in words"),
+        Column("weight", pa.float64(), "its weight (IRL, or the language model's for LM-Reward)"),
+    ),
+)
+EVALUATION = ArtifactKind(
+    "evaluation",
+    "Normalized true reward of each method's optimized trajectory in each test scene.",
+    (
+        *_KEY,
+        Column("method", pa.string(), "ALGAE | Full-State | LM-Feature | LM-Reward | Random"),
+        Column("iteration", pa.int64(), "ALGAE: the iteration whose reward was used; else -1"),
+        Column("scene_id", pa.string(), "the test scene"),
+        Column("split", pa.string(), "goal | object | train"),
+        Column("traj_index", pa.int64(), "the chosen trajectory in the scene's set"),
+        Column("normalized_reward", pa.float64(), "0 = worst trajectory of the set, 1 = best"),
+    ),
+)
+
 KINDS = {
     k.name: k
-    for k in (SCENES, DEMOS, TRUE_REWARD, WEIGHTS, TRAJECTORIES, VALIDATION, FEATURES, LM_RECORDS)
+    for k in (
+        SCENES,
+        DEMOS,
+        TRUE_REWARD,
+        WEIGHTS,
+        TRAJECTORIES,
+        VALIDATION,
+        FEATURES,
+        LM_RECORDS,
+        METHOD_REWARDS,
+        EVALUATION,
+    )
 }
 
 

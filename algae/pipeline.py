@@ -118,3 +118,25 @@ def score(
     if index < 0:
         raise ValueError(f"trajectory is not in the set of scene {scene.scene_id}")
     return normalized_reward(true_reward_of_set(scene, trajectories, reward), index)
+
+
+def validate_demo_rank(
+    scene: Scene,
+    demos: np.ndarray,
+    features: Sequence[FeatureSpec],
+    weights: np.ndarray,
+    threshold: float,
+) -> Validation:
+    """Reward-free validation: does the learned reward rank every demonstration near the top?
+
+    The statistic is the largest, over the demonstrations, fraction of the trajectory set that
+    the learned reward scores strictly higher than the demonstration. It needs no hidden
+    reward: the paper names oracle validation as its limitation, and this is one answer to it.
+    """
+    domain = domain_for(scene.kind)
+    set_phi = feature_matrix(domain, scene, domain.trajectory_set(scene).states, features)
+    demo_phi = feature_matrix(domain, scene, demos, features)
+    set_reward, demo_reward = set_phi @ weights, demo_phi @ weights
+    fractions = [(set_reward > r + 1e-9).mean() for r in demo_reward]
+    worst = int(np.argmax(fractions))
+    return Validation(worst, float(fractions[worst]), bool(fractions[worst] <= threshold))

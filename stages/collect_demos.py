@@ -16,7 +16,7 @@ from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance
 
 @clear_errors
 def collect_demos(
-    domain: str = typer.Option(..., help="Domain name, a key of 'domains' in params.yaml."),
+    group: str = typer.Option(..., help="A key of 'groups' in params.yaml: the domains to run."),
     demos_dir: Path = typer.Option(..., "--demos", help="Output folder: scenes and demos."),
     hidden: Path = typer.Option(..., help="Output file for the HIDDEN true reward."),
     params_file: Path = PARAMS_OPTION,
@@ -27,12 +27,13 @@ def collect_demos(
     artifacts so that the pipeline shows which stage may read which.
     """
     keys = ("seeds", "demos.per_scene", "demos.rationality", "scenes.test_per_shift")
-    params = load_params(params_file, *keys, f"domains.{domain}")
-    spec_files = params[f"domains.{domain}"]
-    if not isinstance(spec_files, list) or not spec_files:
-        raise AlgaeError(f"{params_file}: 'domains.{domain}' should list scene spec files")
+    params = load_params(params_file, *keys, f"groups.{group}")
+    domains = params[f"groups.{group}"]
+    if not isinstance(domains, list) or not domains:
+        raise AlgaeError(f"{params_file}: 'groups.{group}' should list domain names")
+    params.update(load_params(params_file, *(f"domains.{d}" for d in domains)))
     scene_rows, demo_rows, true_rows = [], [], []
-    for spec_file in spec_files:
+    for domain, spec_file in _spec_files(params, domains, params_file):
         scenario = load_scenario(Path(spec_file))
         if scenario.domain != domain:
             raise AlgaeError(
@@ -60,7 +61,7 @@ def collect_demos(
                 demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)
             specs = [spec for spec, _ in scenario.true_reward]
             true_rows += reward_rows(key, specs, [w for _, w in scenario.true_reward])
-    prov = provenance("collect-demos", domain, params)
+    prov = provenance("collect-demos", ",".join(domains), params)
     write_artifacts(
         [
             (demos_dir / "scenes.parquet", SCENES, build_table(SCENES, scene_rows), prov),
@@ -68,3 +69,12 @@ def collect_demos(
             (hidden, TRUE_REWARD, build_table(TRUE_REWARD, true_rows), prov),
         ]
     )
+
+
+def _spec_files(params: dict, domains: list[str], params_file: Path):
+    for domain in domains:
+        files = params[f"domains.{domain}"]
+        if not isinstance(files, list) or not files:
+            raise AlgaeError(f"{params_file}: 'domains.{domain}' should list scene spec files")
+        for spec_file in files:
+            yield domain, spec_file

@@ -36,6 +36,9 @@ def synthesize(
     demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
     proposals: Path = typer.Option(..., help="This iteration's propose records."),
     weights: Path = typer.Option(..., help="This iteration's weights (the known features)."),
+    features_in: Path | None = typer.Option(
+        None, "--features-in", help="This iteration's features file (keeps when each was added)."
+    ),
     features_out: Path = typer.Option(..., "--features-out", help="Output: the next feature set."),
     out: Path = typer.Option(..., help="Output LM records file."),
     iteration: int = typer.Option(0, help="ALGAE iteration."),
@@ -48,6 +51,11 @@ def synthesize(
     scenes, _ = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
     proposed = group_rows(read_artifact(proposals, LM_RECORDS), ("domain", "scenario", "seed"))
+    added_in = {}
+    if features_in is not None:
+        table = read_artifact(features_in, FEATURES)
+        for key, rows in group_rows(table, ("domain", "scenario", "seed")).items():
+            added_in[key] = [r["added_in"] for r in rows]
     session = make_session(params["lm"], "synthesize")
     records, features = [], []
     for key, by_id in scenes.items():
@@ -65,7 +73,7 @@ def synthesize(
         )
         reward = learned[key]
         specs, descriptions = list(reward.features), list(reward.descriptions)
-        added = [-1] * len(specs)  # the weights file does not say when each was added
+        added = added_in.get(key, [-1] * len(specs))
         if outcome.feature is not None:
             specs.append(outcome.feature)
             descriptions.append(outcome.description)

@@ -10,58 +10,105 @@ from algae.artifacts import (
     TRAJECTORIES,
     TRUE_REWARD,
     VALIDATION,
+    WEIGHTS,
     build_table,
+    group_rows,
     read_artifact,
     write_artifact,
 )
 from algae.errors import AlgaeError
-from algae.pipeline import validate_oracle
+from algae.pipeline import validate_demo_rank, validate_oracle
 from algae.records import key_columns, require_keys, trajectories_by_key
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    configure_sandbox,
     load_params,
     provenance,
     read_demos,
     read_rewards,
 )
 
-MODES = ("oracle",)
+MODES = ("oracle", "demo-rank")
 
 
 @clear_errors
 def validate(
     demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
     optimized: Path = typer.Option(..., help="The optimize output file."),
-    hidden: Path = typer.Option(..., help="The HIDDEN true reward (oracle mode reads it)."),
+    hidden: Path | None = typer.Option(None, help="The HIDDEN true reward (oracle mode only)."),
+    weights: Path | None = typer.Option(None, help="This iteration's weights (demo-rank mode)."),
+    previous: Path | None = typer.Option(None, help="The previous iteration's validation."),
     out: Path = typer.Option(..., help="Output validation file."),
     iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Oracle: ‖φ*(τ_opt) − φ*(τ_H)‖ < ε with true features scaled to [0, 1] over the set."""
-    params = load_params(params_file, "validate.mode", "validate.epsilon")
-    mode, epsilon = params["validate.mode"], float(params["validate.epsilon"])
+    """Whether the optimized trajectory explains the demonstrations, by validate.mode:
+
+    oracle: ‖φ*(τ_opt) − φ*(τ_H)‖ < epsilon, true features scaled to [0, 1] over the set;
+    demo-rank: every demonstration lies within the top rank_fraction of the set under the
+    learned reward (needs no hidden reward). A scenario that passed before stays passed.
+    """
+    keys = ("validate.mode", "validate.epsilon", "validate.rank_fraction", "sandbox")
+    params = load_params(params_file, *keys)
+    configure_sandbox(params["sandbox"])
+    mode = params["validate.mode"]
+    threshold = float(
+        params["validate.epsilon"] if mode == "oracle" else params["validate.rank_fraction"]
+    )
     if mode not in MODES:
         raise AlgaeError(f"{params_file}: validate.mode is '{mode}', expected one of {MODES}")
+    needed = hidden if mode == "oracle" else weights
+    if needed is None:
+        flag = "--hidden" if mode == "oracle" else "--weights"
+        raise AlgaeError(f"validate: mode '{mode}' needs {flag}")
     scenes, demos = read_demos(demos_dir)
     plans = trajectories_by_key(read_artifact(optimized, TRAJECTORIES), str(optimized))
     require_keys(scenes, plans, str(optimized), "optimized trajectory")
-    truth = read_rewards(hidden, TRUE_REWARD, scenes)
+    done = _passed_before(previous)
+    if mode == "oracle":
+        truth = read_rewards(hidden, TRUE_REWARD, scenes)
+    else:
+        learned = read_rewards(weights, WEIGHTS, scenes)
     rows = []
     for key, by_id in scenes.items():
         (states,) = plans[key].values()
-        result = validate_oracle(
-            by_id["train"], demos[key], states, truth[key].features, epsilon, key[2], iteration
-        )
+        if mode == "oracle":
+            result = validate_oracle(
+                by_id["train"],
+                demos[key],
+                states,
+                truth[key].features,
+                threshold,
+                key[2],
+                iteration,
+            )
+        else:
+            reward = learned[key]
+            result = validate_demo_rank(
+                by_id["train"], demos[key], reward.features, reward.weights, threshold
+            )
+        passed = result.passed or key in done
         rows.append(
             {
                 **key_columns(key),
                 "mode": mode,
                 "demo_id": result.demo_id,
                 "distance": result.distance,
-                "epsilon": epsilon,
-                "passed": result.passed,
+                "epsilon": threshold,
+                "passed": passed,
             }
         )
     prov = provenance("validate", next(iter(scenes))[0], params)
     write_artifact(out, VALIDATION, build_table(VALIDATION, rows), prov)
+
+
+def _passed_before(previous: Path | None) -> set:
+    if previous is None:
+        return set()
+    table = read_artifact(previous, VALIDATION)
+    return {
+        key
+        for key, rows in group_rows(table, ("domain", "scenario", "seed")).items()
+        if all(r["passed"] for r in rows)
+    }

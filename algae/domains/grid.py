@@ -17,7 +17,7 @@ import numpy as np
 
 from algae.domains.base import Scene, SceneObject, TrajectorySet
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, FeatureSpec, from_mapping
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, from_mapping
 
 KIND = "grid"
 MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1)], dtype=np.int64)
@@ -36,6 +36,8 @@ def describe(spec: FeatureSpec) -> str:
     """A feature in words, as a user or a language model would read it."""
     if spec.kind == CODE:
         return spec.description or spec.name
+    if spec.kind == COORDINATE:
+        return f"coordinate {'xy'[spec.index]} of the robot at step {spec.step}"
     what = spec.object
     if spec.kind == "distance":
         return f"average distance from the robot to the {what}"

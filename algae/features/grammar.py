@@ -30,7 +30,10 @@ def grid_candidates(scene: Scene) -> list[FeatureSpec]:
 _TARGETS = """    targets = np.array(
         [o["position"] for o in scene["objects"] if o["type"] == {object!r}], dtype=float
     )
-    d = np.linalg.norm(states[:, None, :] - targets[None, :, :], axis=-1)
+"""
+_GOAL = """    targets = np.array([scene["goal"]], dtype=float)
+"""
+_DISTANCES = """    d = np.linalg.norm(states[:, None, :] - targets[None, :, :], axis=-1)
 """
 
 _RESULT = {
@@ -43,6 +46,7 @@ _RESULT = {
 
 def grid_code(spec: FeatureSpec, description: str) -> str:
     """Source of `feature(states, scene)` computing a grid vocabulary feature."""
-    body = _TARGETS.format(object=spec.object) + _RESULT[spec.kind].format(radius=spec.radius)
+    targets = _GOAL if spec.object == "goal" else _TARGETS.format(object=spec.object)
+    body = targets + _DISTANCES + _RESULT[spec.kind].format(radius=spec.radius)
     header = f'import numpy as np\n\n\ndef feature(states, scene):\n    """{description}."""\n'
     return header + body

@@ -18,6 +18,7 @@ _NAME = re.compile(r"^\s*(\w+)\s*\(\s*([\w\- ]+?)\s*(?:,\s*r\s*=\s*([0-9.]+)\s*)
 
 
 CODE = "code"
+COORDINATE = "coordinate"
 
 
 @dataclass(frozen=True)
@@ -35,11 +36,15 @@ class FeatureSpec:
     label: str | None = None
     description: str | None = None
     code: str | None = None
+    step: int | None = None
+    index: int | None = None
 
     @property
     def name(self) -> str:
         if self.kind == CODE:
             return self.label or "unnamed"
+        if self.kind == COORDINATE:
+            return f"state[{self.step}][{self.index}]"
         if self.radius is None:
             return f"{self.kind}({self.object})"
         return f"{self.kind}({self.object}, r={self.radius:g})"
@@ -66,6 +71,11 @@ def parse_name(text: str, where: str) -> FeatureSpec:
 
 def from_mapping(entry: Any, where: str) -> FeatureSpec:
     """Read {feature|kind: ..., object: ..., radius: ...} as written in YAML or JSON."""
+    if isinstance(entry, dict) and entry.get("kind") == COORDINATE:
+        step, index = entry.get("step"), entry.get("index")
+        if not isinstance(step, int) or not isinstance(index, int):
+            raise AlgaeError(f"{where}: a coordinate feature needs integer step and index")
+        return FeatureSpec(kind=COORDINATE, step=step, index=index)
     if isinstance(entry, dict) and entry.get("kind") == CODE:
         fields = {k: entry.get(k) for k in ("label", "description", "code")}
         if not all(isinstance(v, str) for v in fields.values()):

@@ -13,7 +13,7 @@ import json
 import numpy as np
 
 from algae.domains.base import Domain, Scene
-from algae.features.spec import CODE, FeatureSpec
+from algae.features.spec import CODE, COORDINATE, FeatureSpec
 from algae.sandbox import SandboxLimits, run_feature_code
 
 _limits = SandboxLimits()
@@ -37,6 +37,11 @@ def scene_for_code(scene: Scene) -> dict:
 
 def state_values(domain: Domain, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
     """A feature at every state: (..., horizon, state_dim) -> (..., horizon)."""
+    if spec.kind == COORDINATE:
+        # Full-State: one raw state number at one time step, zero at every other step.
+        values = np.zeros(states.shape[:-1])
+        values[..., spec.step] = states[..., spec.step, spec.index]
+        return values
     if spec.kind != CODE:
         return domain.state_features(scene, states, spec)
     return code_values(spec.code or "", [(scene, states)])[0]

@@ -99,6 +99,17 @@ class SynthesizeContext:
 
 
 @dataclass(frozen=True)
+class SceneOnlyContext:
+    """For the prompting-only baselines (LM-Feature, LM-Reward): task and scene, no trajectories."""
+
+    scene: Scene
+    with_weights: bool
+
+    def digest(self) -> str:
+        return _digest("scene-only", self.scene.to_json(), self.with_weights)
+
+
+@dataclass(frozen=True)
 class Ranked:
     spec: FeatureSpec
     description: str
@@ -190,6 +201,39 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     return sorted(ranked, key=lambda r: -r.posterior)
 
 
+def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
+    """The prompting-only answer: the candidates the prior finds likelier than average.
+
+    With no demonstration to contrast, the only evidence is the language prior over the
+    candidates given the task and the object types; the answer keeps every candidate whose
+    prior probability exceeds 1/n. For LM-Reward each also gets a unit weight whose sign the
+    prior picks by comparing "keep this high" with "keep this low" (a model this small cannot
+    give magnitudes), and the task's own feature, distance to the goal, weight -1.
+    """
+    scene = context.scene
+    domain = domain_for(scene.kind)
+    candidates = grid_candidates(scene)
+    descriptions = [domain.describe(c) for c in candidates]
+    types = ", ".join(scene.object_types())
+    prompt = f"Task: {scene.task}\nObjects: {types}.\nA feature the person may care about:"
+    probabilities = softmax(prior.log_scores(prompt, descriptions))
+    chosen = [i for i, p in enumerate(probabilities) if p > 1.0 / len(candidates) + 1e-12]
+    if not chosen:  # a uniform prior likes everything equally: keep them all
+        chosen = list(range(len(candidates)))
+    out = []
+    for i in chosen:
+        entry = {"name": candidates[i].name, "description": descriptions[i]}
+        if context.with_weights:
+            high = prior.log_scores(f"{prompt} {descriptions[i]}. The person wants it", [" high"])
+            low = prior.log_scores(f"{prompt} {descriptions[i]}. The person wants it", [" low"])
+            entry["weight"] = 1.0 if float(high[0]) >= float(low[0]) else -1.0
+        out.append(entry)
+    if context.with_weights:
+        goal = FeatureSpec("distance", "goal")
+        out.insert(0, {"name": goal.name, "description": domain.describe(goal), "weight": -1.0})
+    return out
+
+
 def _collinear(column: np.ndarray, known: np.ndarray) -> bool:
     for j in range(known.shape[1]):
         other = known[:, j]
@@ -227,6 +271,8 @@ class OfflineBackend:
                 )
         elif isinstance(context, SynthesizeContext):
             text = self._code(context)
+        elif isinstance(context, SceneOnlyContext):
+            text = json.dumps({"features": scene_only_features(context, self.prior)})
         else:
             raise AlgaeError("offline backend: this query needs a propose or synthesize context")
         return Reply(
@@ -239,6 +285,7 @@ class OfflineBackend:
             spec = parse_name(context.name, "offline backend")
         except AlgaeError:
             return f"I can only write code for features of my grammar, not '{context.name}'."
-        if context.scene.kind != "grid" or spec not in grid_candidates(context.scene):
+        known = [*grid_candidates(context.scene), FeatureSpec("distance", "goal")]
+        if context.scene.kind != "grid" or spec not in known:
             return f"I can only write code for features of my grammar, not '{context.name}'."
         return "```python\n" + grid_code(spec, context.description.rstrip(".")) + "```"

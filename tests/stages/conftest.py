@@ -19,6 +19,7 @@ def small_params(tmp_path: Path, **overrides) -> Path:
             str(ROOT / "scenes" / "island_water_dinosaur.yaml"),
         ],
     }
+    data["groups"] = {"kitchen": ["GridRobot"], "island": ["Island"]}
     data.update(overrides)
     path = tmp_path / "params.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -40,11 +41,11 @@ def collected(tmp_path):
     return params, demos, hidden
 
 
-def collect_demos(params: Path, demos: Path, hidden: Path, domain: str = "GridRobot"):
+def collect_demos(params: Path, demos: Path, hidden: Path, group: str = "kitchen"):
     return run(
         "collect-demos",
-        "--domain",
-        domain,
+        "--group",
+        group,
         "--demos",
         demos,
         "--hidden",

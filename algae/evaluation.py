@@ -1,0 +1,86 @@
+"""Evaluate learned rewards in the test scenes: optimize under each, score with the true reward.
+
+Synthesized features run in the sandbox; to pay its start-up once per feature rather than once
+per scene, every (scene, trajectory set) input of a code feature is evaluated in one batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from algae.baselines import random_index
+from algae.domains import domain_for
+from algae.domains.base import Scene, feature_matrix
+from algae.evaluate import normalized_reward
+from algae.features.spec import CODE, FeatureSpec
+from algae.features.values import code_values
+from algae.pipeline import true_reward_of_set
+from algae.planning import best_index
+
+
+@dataclass(frozen=True)
+class Reward:
+    """A method's learned reward, or None features for Random."""
+
+    method: str
+    iteration: int
+    features: tuple[FeatureSpec, ...] | None
+    weights: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class Score:
+    method: str
+    iteration: int
+    scene_id: str
+    split: str
+    traj_index: int
+    normalized_reward: float
+
+
+def prefetch_code_features(
+    uses: Iterable[tuple[Sequence[Reward], Sequence[Scene]]],
+) -> None:
+    """Run every distinct code feature once, over the scenes of every scenario that uses it."""
+    inputs: dict[str, list] = {}
+    for rewards, scenes in uses:
+        codes = {s.code for r in rewards if r.features for s in r.features if s.kind == CODE}
+        for code in codes:
+            inputs.setdefault(code or "", []).extend(
+                (scene, domain_for(scene.kind).trajectory_set(scene).states) for scene in scenes
+            )
+    for code in sorted(inputs):
+        code_values(code, inputs[code])
+
+
+def evaluate_scene(
+    scene: Scene,
+    true_reward: Sequence[tuple[FeatureSpec, float]],
+    rewards: Sequence[Reward],
+    seed: int,
+) -> list[Score]:
+    """Each reward's optimized trajectory in one scene, scored by the hidden true reward."""
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    truth = true_reward_of_set(scene, trajectories, true_reward)
+    scores = []
+    for reward in rewards:
+        if reward.features is None:
+            index = random_index(len(trajectories), seed, scene.scene_id, scene.scenario)
+        else:
+            phi = feature_matrix(domain, scene, trajectories.states, reward.features)
+            index = best_index(phi, reward.weights)
+        scores.append(
+            Score(
+                reward.method,
+                reward.iteration,
+                scene.scene_id,
+                scene.split,
+                index,
+                normalized_reward(truth, index),
+            )
+        )
+    return scores

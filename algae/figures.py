@@ -1,0 +1,101 @@
+"""Figures for the reports, drawn with matplotlib from the pipeline's artifacts only."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from algae.domains.base import Scene
+
+_PNG = {"metadata": {"Software": None}, "dpi": 110}
+_COLORS = {
+    "red": "#d62728",
+    "blue": "#1f77b4",
+    "green": "#2ca02c",
+    "orange": "#ff7f0e",
+    "gray": "#7f7f7f",
+    "white": "#dddddd",
+    "purple": "#9467bd",
+    "cyan": "#17becf",
+}
+
+
+def save(figure, path: Path) -> None:
+    """Write a PNG atomically (temporary file, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    figure.savefig(tmp, format="png", **_PNG)
+    plt.close(figure)
+    tmp.replace(path)
+
+
+def iterative_figure(title: str, curves: dict[str, list[dict[str, float]]]):
+    """Normalized reward after each iteration, one line per method, standard-error bars."""
+    figure, axis = plt.subplots(figsize=(5, 3.4))
+    for method, points in curves.items():
+        x = np.arange(len(points))
+        axis.errorbar(
+            x,
+            [p["mean"] for p in points],
+            yerr=[p["se"] for p in points],
+            marker="o",
+            capsize=3,
+            label=method,
+        )
+    axis.set_xlabel("iteration (features added)")
+    axis.set_ylabel("normalized true reward")
+    axis.set_ylim(0, 1.05)
+    axis.set_xticks(range(max(len(p) for p in curves.values())))
+    axis.set_title(title)
+    axis.legend(loc="lower right", fontsize=8)
+    figure.tight_layout()
+    return figure
+
+
+def _draw_grid(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> None:
+    width, height = int(scene.layout["width"]), int(scene.layout["height"])
+    axis.set_xlim(-0.5, width - 0.5)
+    axis.set_ylim(height - 0.5, -0.5)
+    axis.set_xticks(range(width))
+    axis.set_yticks(range(height))
+    axis.grid(True, color="#eeeeee")
+    axis.set_aspect("equal")
+    for o in scene.objects:
+        x, y = o.position
+        axis.add_patch(
+            plt.Rectangle(
+                (x - 0.45, y - 0.45), 0.9, 0.9, alpha=0.5, color=_COLORS.get(o.color, "#999999")
+            )
+        )
+        axis.text(x, y + 0.3, o.type, ha="center", fontsize=6)
+    axis.text(*scene.start, "S", ha="center", va="center", fontsize=9, weight="bold")
+    axis.text(*scene.goal, "G", ha="center", va="center", fontsize=9, weight="bold")
+    jitter = np.linspace(-0.12, 0.12, len(path))[:, None]
+    axis.plot(
+        path[:, 0] + jitter[:, 0],
+        path[:, 1] + jitter[:, 0],
+        "-o",
+        color=color,
+        markersize=3,
+        linewidth=1.5,
+    )
+    axis.set_title(title, fontsize=8)
+
+
+def training_scene_figure(
+    scene: Scene, demo: np.ndarray, plans: Sequence[np.ndarray], scores: Sequence[float]
+):
+    """The demonstration beside the optimized trajectory of every iteration, on the grid."""
+    figure, axes = plt.subplots(1, len(plans) + 1, figsize=(2.4 * (len(plans) + 1), 2.7))
+    _draw_grid(axes[0], scene, demo, "demonstration", "black")
+    for k, (axis, plan, score) in enumerate(zip(axes[1:], plans, scores, strict=True)):
+        _draw_grid(axis, scene, plan, f"iteration {k}: reward {score:.2f}", "#1f77b4")
+    figure.suptitle(f"{scene.domain} / {scene.scenario}", fontsize=9)
+    figure.tight_layout()
+    return figure

@@ -1,0 +1,103 @@
+"""Aggregate evaluation rows into the paper's Table 1, the iterative curve and metrics.json."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from algae.baselines import METHODS
+
+SHIFTS = ("goal", "object")
+PROMPTING_ONLY = ("LM-Feature", "LM-Reward")
+
+
+def is_iterative(scenario: str) -> bool:
+    """Scenarios with several missing features ('Water+Dinosaur') feed the iterative figure."""
+    return "+" in scenario
+
+
+def mean_se(values: Sequence[float]) -> dict[str, float]:
+    """Mean and standard error (sample std / sqrt(n)) across seeds; se 0 for one seed."""
+    v = np.asarray(values, dtype=float)
+    se = float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0
+    return {"mean": round(float(v.mean()), 4), "se": round(se, 4)}
+
+
+def _per_seed(rows: Iterable[dict], **match) -> dict[int, float]:
+    """Mean normalized reward over the matching test scenes, per seed."""
+    by_seed: dict[int, list[float]] = {}
+    for r in rows:
+        if all(r[k] == v for k, v in match.items()):
+            by_seed.setdefault(r["seed"], []).append(r["normalized_reward"])
+    return {seed: float(np.mean(v)) for seed, v in sorted(by_seed.items())}
+
+
+def final_iteration(rows: Sequence[dict]) -> int:
+    return max(r["iteration"] for r in rows if r["method"] == "ALGAE")
+
+
+def table1(rows: Sequence[dict]) -> dict:
+    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, ALGAE at its final iteration."""
+    last = final_iteration(rows)
+    columns = sorted(
+        {(r["domain"], r["scenario"]) for r in rows if not is_iterative(r["scenario"])}
+    )
+    out: dict = {}
+    for method in METHODS:
+        iteration = last if method == "ALGAE" else -1
+        for domain, scenario in columns:
+            cell = {}
+            for shift in SHIFTS:
+                seeds = _per_seed(
+                    rows,
+                    method=method,
+                    iteration=iteration,
+                    domain=domain,
+                    scenario=scenario,
+                    split=shift,
+                )
+                if seeds:
+                    cell[shift] = mean_se(list(seeds.values()))
+            if cell:
+                out.setdefault(method, {})[f"{domain}/{scenario}"] = cell
+    return out
+
+
+def iterative(rows: Sequence[dict]) -> dict:
+    """{"Domain/Scenario": {method: [mean after iteration 0..K]}} for multi-feature scenarios,
+    over both shifts' test scenes; prompting-only baselines do not iterate (a flat line)."""
+    last = final_iteration(rows)
+    out: dict = {}
+    for domain, scenario in sorted({(r["domain"], r["scenario"]) for r in rows}):
+        if not is_iterative(scenario):
+            continue
+        test = [
+            r
+            for r in rows
+            if r["domain"] == domain and r["scenario"] == scenario and r["split"] in SHIFTS
+        ]
+        curves = {"ALGAE": [_curve_point(test, "ALGAE", k) for k in range(last + 1)]}
+        for method in PROMPTING_ONLY:
+            curves[method] = [_curve_point(test, method, -1)] * (last + 1)
+        out[f"{domain}/{scenario}"] = curves
+    return out
+
+
+def _curve_point(rows, method: str, iteration: int) -> dict[str, float]:
+    return mean_se(list(_per_seed(rows, method=method, iteration=iteration).values()))
+
+
+def table1_markdown(table: dict) -> str:
+    columns = sorted({c for cells in table.values() for c in cells})
+    head = "| Shift | Method | " + " | ".join(columns) + " |"
+    lines = [head, "|" + "---|" * (len(columns) + 2)]
+    for shift in SHIFTS:
+        for i, method in enumerate(m for m in METHODS if m in table):
+            label = {"goal": "**Goal**", "object": "**Object**"}[shift] if i == 0 else ""
+            cells = []
+            for column in columns:
+                value = table[method].get(column, {}).get(shift)
+                cells.append(f"{value['mean']:.2f} ({value['se']:.2f})" if value else "–")
+            lines.append(f"| {label} | {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,78 @@
+"""baselines: the rewards of Full-State, LM-Feature and LM-Reward (Random needs none)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import LM_RECORDS, METHOD_REWARDS, build_table, write_artifacts
+from algae.baselines import full_state, lm_feature, lm_reward
+from algae.domains import domain_for
+from algae.features.spec import parse_name
+from algae.lm.factory import make_session
+from algae.records import key_columns, lm_record_row
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    configure_sandbox,
+    load_params,
+    provenance,
+    read_demos,
+    report_lm_use,
+)
+
+
+@clear_errors
+def baselines(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    out: Path = typer.Option(..., help="Output method-rewards file."),
+    records: Path = typer.Option(..., help="Output LM records file."),
+    prompts: Path = typer.Option(Path("prompts"), help="The prompt templates folder."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Fit or ask for each baseline's reward in every training scene, with ALGAE's backend."""
+    params = load_params(params_file, "lm", "sandbox", "irl.l2", "features.initial")
+    configure_sandbox(params["sandbox"])
+    scenes, demos = read_demos(demos_dir)
+    where = f"{params_file}: features.initial"
+    initial = [parse_name(n, where) for n in params["features.initial"]]
+    l2 = float(params["irl.l2"])
+    session = make_session(params["lm"], "baselines")
+    reward_rows, record_rows = [], []
+    for key, by_id in scenes.items():
+        train = by_id["train"]
+        describe = domain_for(train.kind).describe
+        methods = {
+            "Full-State": full_state(train, demos[key], l2),
+            "LM-Feature": lm_feature(
+                session, prompts, train, demos[key], initial, [describe(s) for s in initial], l2
+            ),
+            "LM-Reward": lm_reward(session, prompts, train),
+        }
+        for method, reward in methods.items():
+            for spec, description, weight in zip(
+                reward.features, reward.descriptions, reward.weights, strict=True
+            ):
+                reward_rows.append(
+                    {
+                        **key_columns(key),
+                        "method": method,
+                        "feature": spec.name,
+                        "spec": spec.to_json(),
+                        "description": description,
+                        "weight": float(weight),
+                    }
+                )
+            for query, outcome in reward.outcomes:
+                record_rows.append(
+                    lm_record_row(key, -1, f"{method}:{query}", outcome, session.backend.identity)
+                )
+    report_lm_use("baselines", session, record_rows)
+    prov = provenance("baselines", next(iter(scenes))[0], params)
+    write_artifacts(
+        [
+            (out, METHOD_REWARDS, build_table(METHOD_REWARDS, reward_rows), prov),
+            (records, LM_RECORDS, build_table(LM_RECORDS, record_rows), prov),
+        ]
+    )

@@ -1,0 +1,86 @@
+"""evaluate: normalized true reward of every method in every test scene (oracle stage)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import (
+    EVALUATION,
+    METHOD_REWARDS,
+    TRUE_REWARD,
+    WEIGHTS,
+    build_table,
+    group_rows,
+    read_artifact,
+    write_artifact,
+)
+from algae.errors import AlgaeError
+from algae.evaluation import Reward, evaluate_scene, prefetch_code_features
+from algae.features.spec import FeatureSpec
+from algae.records import key_columns, require_keys
+from algae.sandbox import CodeRejected
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    configure_sandbox,
+    load_params,
+    provenance,
+    read_demos,
+    read_rewards,
+)
+
+
+@clear_errors
+def evaluate(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    hidden: Path = typer.Option(..., help="The HIDDEN true reward (evaluation scores with it)."),
+    weights: list[Path] = typer.Option(
+        ..., help="ALGAE's weights, one file per iteration, in order."
+    ),
+    baselines: Path = typer.Option(..., help="The baselines' method-rewards file."),
+    out: Path = typer.Option(..., help="Output evaluation file."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Optimize each learned reward in each training and test scene; score with R*."""
+    params = load_params(params_file, "sandbox")
+    configure_sandbox(params["sandbox"])
+    scenes, _ = read_demos(demos_dir)
+    truth = read_rewards(hidden, TRUE_REWARD, scenes)
+    per_iteration = [read_rewards(path, WEIGHTS, scenes) for path in weights]
+    table = read_artifact(baselines, METHOD_REWARDS)
+    by_method = group_rows(table, ("domain", "scenario", "seed", "method"))
+    rewards_of = {}
+    for key in scenes:
+        rewards = [
+            Reward("ALGAE", k, learned[key].features, learned[key].weights)
+            for k, learned in enumerate(per_iteration)
+        ]
+        for method in ("Full-State", "LM-Feature", "LM-Reward"):
+            rows = by_method.get((*key, method), [])
+            specs = tuple(FeatureSpec.from_json(r["spec"]) for r in rows)
+            rewards.append(Reward(method, -1, specs, _weights(rows)))
+        rewards.append(Reward("Random", -1, None, None))
+        rewards_of[key] = rewards
+    require_keys(scenes, {k[:3] for k in by_method}, str(baselines), "baseline rewards")
+    try:
+        prefetch_code_features(
+            (rewards_of[key], list(by_id.values())) for key, by_id in scenes.items()
+        )
+    except CodeRejected as exc:
+        raise AlgaeError(f"evaluate: a synthesized feature failed on a test scene: {exc}") from None
+    rows = []
+    for key, by_id in scenes.items():
+        true = list(zip(truth[key].features, truth[key].weights, strict=True))
+        for scene in by_id.values():
+            for score in evaluate_scene(scene, true, rewards_of[key], key[2]):
+                rows.append({**key_columns(key), **score.__dict__})
+    prov = provenance("evaluate", next(iter(scenes))[0], params)
+    write_artifact(out, EVALUATION, build_table(EVALUATION, rows), prov)
+
+
+def _weights(rows):
+    import numpy as np
+
+    return np.array([r["weight"] for r in rows], dtype=float)

@@ -1,0 +1,35 @@
+"""init-features: the learner's starting feature set (features.initial) for every scenario."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import FEATURES, build_table, write_artifact
+from algae.domains import domain_for
+from algae.features.spec import parse_name
+from algae.records import feature_rows
+from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance, read_demos
+
+
+@clear_errors
+def init_features(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    out: Path = typer.Option(..., help="Output features file (iteration 0)."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Write φ⁰ (by default: distance to the goal) for every scenario and seed."""
+    params = load_params(params_file, "features.initial")
+    where = f"{params_file}: features.initial"
+    specs = [parse_name(name, where) for name in params["features.initial"]]
+    scenes, _ = read_demos(demos_dir)
+    rows = []
+    for key, by_id in scenes.items():
+        train = by_id["train"]
+        domain = domain_for(train.kind)
+        for spec in specs:
+            domain.check_feature(train, spec)
+        rows += feature_rows(key, specs, [domain.describe(s) for s in specs], [-1] * len(specs))
+    prov = provenance("init-features", next(iter(scenes))[0], params)
+    write_artifact(out, FEATURES, build_table(FEATURES, rows), prov)

@@ -1,0 +1,106 @@
+"""report: Table 1, metrics.json and the figures, from the pipeline's artifacts alone."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import EVALUATION, LM_RECORDS, TRAJECTORIES, read_artifact, write_json
+from algae.figures import iterative_figure, save, training_scene_figure
+from algae.loop import contrast_demo
+from algae.records import trajectories_by_key
+from algae.report import final_iteration, iterative, table1, table1_markdown
+from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos
+
+
+@clear_errors
+def report(
+    evaluation: list[Path] = typer.Option(..., help="evaluate outputs (one per group)."),
+    lm_records: list[Path] = typer.Option(..., help="Every LM records file of the run."),
+    demos_dir: list[Path] = typer.Option(..., "--demos", help="collect-demos folders (figures)."),
+    optimized: list[Path] = typer.Option(
+        ..., help="Optimized trajectories per iteration and group."
+    ),
+    out: Path = typer.Option(Path("reports"), help="Output folder."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Write table1.md, metrics.json, iterative.csv and figures/*.png under --out."""
+    params = load_params(params_file, "lm", "seeds")
+    rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
+    records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
+    table, curves = table1(rows), iterative(rows)
+    identity = json.loads(records[0]["backend"]) if records else {}
+    metrics = {
+        "table1": table,
+        "iterative": {
+            column: {method: [p["mean"] for p in points] for method, points in by_method.items()}
+            for column, by_method in curves.items()
+        },
+        "run": {
+            "lm_backend": identity.get("backend", params["lm"]["backend"]),
+            "lm_model": identity.get("model") or identity.get("prior", ""),
+            "lm_calls": sum(r["n_exchanges"] for r in records),
+            "seeds": len(params["seeds"]),
+        },
+    }
+    write_json(out / "metrics.json", metrics)
+    _write_text(out / "table1.md", _table_page(table, rows))
+    _write_text(out / "iterative.csv", _iterative_csv(curves))
+    for column, by_method in curves.items():
+        name = column.replace("/", "_").replace("+", "_")
+        save(iterative_figure(column, by_method), out / "figures" / f"iterative_{name}.png")
+    _training_figures(demos_dir, optimized, rows, out / "figures")
+
+
+def _table_page(table: dict, rows: list[dict]) -> str:
+    last = final_iteration(rows)
+    return (
+        "# Table 1: normalized true reward under test-time shifts\n\n"
+        "Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is the "
+        "worst trajectory of a scene's set and 1 the best, under the hidden true reward. "
+        f"ALGAE after {last} iterations. Produced by `algae report` from the evaluation.\n\n"
+        + table1_markdown(table)
+    )
+
+
+def _iterative_csv(curves: dict) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["scenario", "method", "iteration", "mean", "se"])
+    for column, by_method in curves.items():
+        for method, points in by_method.items():
+            for k, p in enumerate(points):
+                writer.writerow([column, method, k, p["mean"], p["se"]])
+    return buffer.getvalue()
+
+
+def _write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
+    plans_by_iteration = [
+        trajectories_by_key(read_artifact(p, TRAJECTORIES), str(p)) for p in optimized
+    ]
+    score = {
+        (r["domain"], r["scenario"], r["seed"], r["iteration"]): r["normalized_reward"]
+        for r in rows
+        if r["method"] == "ALGAE" and r["split"] == "train"
+    }
+    for demos_dir in demos_dirs:
+        scenes, demos = read_demos(demos_dir)
+        for key, by_id in scenes.items():
+            iterations = [p[key] for p in plans_by_iteration if key in p]
+            plans = [next(iter(plan.values())) for plan in iterations]
+            scores = [score.get((*key, k), float("nan")) for k in range(len(plans))]
+            demo = demos[key][contrast_demo(len(demos[key]), key[2], 0, key[1])]
+            figure = training_scene_figure(by_id["train"], demo, plans, scores)
+            name = f"train_{key[0]}_{key[1].replace('+', '_')}_seed{key[2]}.png"
+            save(figure, folder / name)

@@ -3,8 +3,8 @@
 #
 # Who may read the HIDDEN true reward (data/<group>/hidden/, and the scene specs in scenes/) is
 # visible in each stage's deps: collect-demos writes it; validate (oracle mode), evaluate and
-# sanity read it; the learning stages (init-features, fit-irl, optimize, propose, synthesize,
-# baselines) never do. tests/test_dvc_pipeline.py checks that.
+# sanity read it, with the test scenes next to it (an Object shift shows which object matters);
+# every other stage is a learning stage and never does. tests/test_dvc_pipeline.py checks that.
 vars:
   - G: data/nav2d
 
@@ -12,7 +12,7 @@ stages:
   collect-demos:
     cmd: >-
       algae collect-demos --group nav2d --demos ${G}/demos
-      --hidden ${G}/hidden/true_reward.parquet
+      --hidden ${G}/hidden/true_reward.parquet --test-scenes ${G}/hidden/test_scenes.parquet
     deps:
       - algae
       - stages
@@ -26,6 +26,7 @@ stages:
     outs:
       - ${G}/demos
       - ${G}/hidden/true_reward.parquet
+      - ${G}/hidden/test_scenes.parquet
 
   init-features:
     cmd: algae init-features --demos ${G}/demos --out ${G}/iter-0/features.parquet
@@ -181,6 +182,7 @@ stages:
   evaluate:
     cmd: >-
       algae evaluate --demos ${G}/demos --hidden ${G}/hidden/true_reward.parquet
+      --test-scenes ${G}/hidden/test_scenes.parquet
       --weights ${G}/iter-0/weights.parquet --weights ${G}/iter-1/weights.parquet
       --weights ${G}/iter-2/weights.parquet --weights ${G}/iter-3/weights.parquet
       --baselines ${G}/baselines/rewards.parquet --out ${G}/evaluation.parquet
@@ -189,6 +191,7 @@ stages:
       - stages
       - ${G}/demos
       - ${G}/hidden/true_reward.parquet
+      - ${G}/hidden/test_scenes.parquet
       - ${G}/iter-0/weights.parquet
       - ${G}/iter-1/weights.parquet
       - ${G}/iter-2/weights.parquet

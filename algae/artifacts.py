@@ -258,8 +258,8 @@ def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenan
             table = table.replace_schema_metadata(meta)
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = _temporary_sibling(path)
+            staged.append((tmp, path))  # before writing, so a failed write is cleaned up too
             pq.write_table(table, tmp, compression="zstd")
-            staged.append((tmp, path))
         for tmp, path in staged:
             os.replace(tmp, path)
     finally:
@@ -295,7 +295,10 @@ def read_metadata(path: Path) -> dict[str, Any]:
     raw = (schema.metadata or {}).get(METADATA_KEY)
     if raw is None:
         raise AlgaeError(f"{path}: not an algae artifact (no '{METADATA_KEY.decode()}' metadata)")
-    return json.loads(raw)
+    try:
+        return json.loads(raw)
+    except ValueError:
+        raise AlgaeError(f"{path}: its '{METADATA_KEY.decode()}' metadata is not JSON") from None
 
 
 def _read_schema(path: Path) -> pa.Schema:

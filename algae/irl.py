@@ -73,4 +73,8 @@ def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -
     )
     weights[varying] = result.x / scale[varying]
     value, _ = log_likelihood(weights, set_features, demo_features)
-    return IrlFit(weights, value, bool(result.success), int(result.nit))
+    # L-BFGS may stop "abnormally" on its strict tolerances at the optimum itself; judge
+    # convergence by the penalized gradient instead (per demonstration, standardized units).
+    _, grad = negative(result.x)
+    converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, demo_features.shape[0]))
+    return IrlFit(weights, value, converged, int(result.nit))

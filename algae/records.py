@@ -49,6 +49,12 @@ def trajectories_by_key(table: pa.Table, where: str) -> dict[Key, dict[int, np.n
         rows = sorted(rows, key=lambda r: r["t"])
         if [r["t"] for r in rows] != list(range(len(rows))):
             raise AlgaeError(f"{where}: {id_column} {ident} of {scenario}/{seed} has gaps in 't'")
+        lengths = {len(r["state"]) for r in rows}
+        if len(lengths) != 1:
+            raise AlgaeError(
+                f"{where}: column 'state' of {scenario}/{seed} {id_column} {ident} mixes "
+                f"lengths {sorted(lengths)}; every state of a domain has the same length"
+            )
         out.setdefault((domain, scenario, seed), {})[ident] = np.array(
             [r["state"] for r in rows], dtype=float
         )
@@ -86,7 +92,7 @@ def rewards_by_key(table: pa.Table, where: str) -> dict[Key, LearnedReward]:
         for row in rows:
             try:
                 specs.append(FeatureSpec.from_json(row["spec"]))
-            except ValueError as exc:
+            except (ValueError, AlgaeError) as exc:
                 raise AlgaeError(f"{where}: column 'spec' of {row['feature']}: {exc}") from None
         out[key] = LearnedReward(
             features=tuple(specs),

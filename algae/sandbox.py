@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import os
 import resource
 import shutil
 import subprocess
@@ -73,26 +74,41 @@ def _command(isolation: str, workdir: str) -> list[str]:
             "set sandbox.isolation: process in params.yaml."
         )
     env = [arg for key, value in _CHILD_ENV.items() for arg in ("--setenv", key, value)]
-    return [
-        bwrap,
-        "--unshare-all",
-        "--die-with-parent",
-        "--new-session",
-        "--ro-bind",
-        "/",
-        "/",
-        "--dev",
-        "/dev",
-        "--proc",
-        "/proc",
-        "--tmpfs",
-        "/tmp",
-        "--chdir",
-        "/tmp",
-        "--clearenv",
-        *env,
-        *child,
-    ]
+    binds = [arg for path in _visible_paths() for arg in _mount(path)]
+    namespaces = ["--unshare-all", "--die-with-parent", "--new-session"]
+    mounts = ["--tmpfs", "/tmp", *binds, "--dev", "/dev", "--proc", "/proc", "--chdir", "/tmp"]
+    return [bwrap, *namespaces, *mounts, "--clearenv", *env, *child]
+
+
+def _visible_paths() -> list[str]:
+    """What the child may see, read-only: the system's programs and libraries, this Python and
+    its environment, and the algae package itself; not the project's data (where the hidden
+    reward lives) and not home folders. They are bound after the private /tmp, so that an
+    environment that lives under /tmp stays visible."""
+    import algae
+
+    system = ["/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32"]
+    python = [sys.base_prefix, sys.prefix, os.path.dirname(os.path.realpath(sys.executable))]
+    package = [os.path.dirname(os.path.realpath(algae.__file__))]
+    chosen: list[str] = []
+    for path in system + python + package:
+        if os.path.islink(path) and path in system:
+            chosen.append(path)  # /lib64 -> usr/lib64: recreated as a link by _mount
+        elif os.path.lexists(path) and not any(_inside(path, c) for c in chosen):
+            chosen = [c for c in chosen if not _inside(c, path)] + [path]
+    return chosen
+
+
+def _mount(path: str) -> list[str]:
+    if os.path.islink(path) and os.path.dirname(path) == "/":
+        return ["--symlink", os.readlink(path), path]
+    return ["--ro-bind", path, path]
+
+
+def _inside(path: str, folder: str) -> bool:
+    """Whether path is folder or lies below it (symbolic links resolved)."""
+    real, base = os.path.realpath(path), os.path.realpath(folder)
+    return real == base or real.startswith(base.rstrip("/") + "/")
 
 
 def run_feature_code(
@@ -142,7 +158,11 @@ def run_feature_code(
 
 def _read_result(done: subprocess.CompletedProcess, sizes: list[int], limits: SandboxLimits):
     if done.returncode == 3:
-        raise CodeRejected(json.loads(done.stdout.decode() or "{}").get("error", "failed"))
+        try:
+            reason = json.loads(done.stdout.decode() or "{}").get("error", "failed")
+        except ValueError:
+            reason = "the sandbox's report was unreadable"
+        raise CodeRejected(str(reason))
     if done.returncode != 0:
         # A signal shows as -N from a direct child and as 128 + N through bubblewrap.
         signal = -done.returncode if done.returncode < 0 else done.returncode - 128

@@ -19,12 +19,16 @@ def collect_demos(
     group: str = typer.Option(..., help="A key of 'groups' in params.yaml: the domains to run."),
     demos_dir: Path = typer.Option(..., "--demos", help="Output folder: scenes and demos."),
     hidden: Path = typer.Option(..., help="Output file for the HIDDEN true reward."),
+    test_scenes: Path = typer.Option(
+        ..., help="Output file for the test scenes (HIDDEN: the Object shift shows what matters)."
+    ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Sample each scenario's scenes per seed and demonstrations under the hidden reward.
 
-    The learner-visible part (scenes, demonstrations) and the hidden reward go to separate
-    artifacts so that the pipeline shows which stage may read which.
+    The learner-visible part (training scenes, demonstrations) and the oracle's part (the true
+    reward, and the test scenes, whose Object shift would tell which object matters) go to
+    separate artifacts so that the pipeline shows which stage may read which.
     """
     keys = ("seeds", "demos.per_scene", "demos.rationality", "scenes.test_per_shift")
     params = load_params(params_file, *keys, f"groups.{group}")
@@ -32,7 +36,7 @@ def collect_demos(
     if not isinstance(domains, list) or not domains:
         raise AlgaeError(f"{params_file}: 'groups.{group}' should list domain names")
     params.update(load_params(params_file, *(f"domains.{d}" for d in domains)))
-    scene_rows, demo_rows, true_rows = [], [], []
+    scene_rows, test_rows, demo_rows, true_rows = [], [], [], []
     for domain, spec_file in _spec_files(params, domains, params_file):
         scenario = load_scenario(Path(spec_file))
         if scenario.domain != domain:
@@ -49,7 +53,7 @@ def collect_demos(
                 int(params["scenes.test_per_shift"]),
             )
             for scene in got.scenes:
-                scene_rows.append(
+                (scene_rows if scene.split == "train" else test_rows).append(
                     {
                         **key_columns(key),
                         "scene_id": scene.scene_id,
@@ -67,6 +71,7 @@ def collect_demos(
             (demos_dir / "scenes.parquet", SCENES, build_table(SCENES, scene_rows), prov),
             (demos_dir / "demos.parquet", DEMOS, build_table(DEMOS, demo_rows), prov),
             (hidden, TRUE_REWARD, build_table(TRUE_REWARD, true_rows), prov),
+            (test_scenes, SCENES, build_table(SCENES, test_rows), prov),
         ]
     )
 

@@ -63,7 +63,18 @@ def read_demos(demos_dir: Path):
     scenes = scenes_by_key(read_artifact(scenes_path, SCENES), str(scenes_path))
     demos = trajectories_by_key(read_artifact(demos_path, DEMOS), str(demos_path))
     require_keys(scenes, demos, str(demos_path), "demonstrations")
-    stacked = {key: _stack_by_id(trajs) for key, trajs in demos.items()}
+    for key, by_id in scenes.items():
+        if "train" not in by_id:
+            raise AlgaeError(f"{scenes_path}: no 'train' scene for {key[1]}/seed {key[2]}")
+    stacked = {}
+    for key, trajectories in demos.items():
+        shapes = {t.shape for t in trajectories.values()}
+        if len(shapes) != 1:
+            raise AlgaeError(
+                f"{demos_path}: the demonstrations of {key[1]}/seed {key[2]} have different "
+                f"shapes {sorted(shapes)}; expected one (horizon, state length)"
+            )
+        stacked[key] = _stack_by_id(trajectories)
     return scenes, stacked
 
 

@@ -9,6 +9,7 @@ import typer
 from algae.artifacts import (
     EVALUATION,
     METHOD_REWARDS,
+    SCENES,
     TRUE_REWARD,
     WEIGHTS,
     build_table,
@@ -19,7 +20,7 @@ from algae.artifacts import (
 from algae.errors import AlgaeError
 from algae.evaluation import Reward, evaluate_scene, prefetch_code_features
 from algae.features.spec import FeatureSpec
-from algae.records import key_columns, require_keys
+from algae.records import key_columns, require_keys, scenes_by_key
 from algae.sandbox import CodeRejected
 from stages.common import (
     PARAMS_OPTION,
@@ -36,6 +37,7 @@ from stages.common import (
 def evaluate(
     demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
     hidden: Path = typer.Option(..., help="The HIDDEN true reward (evaluation scores with it)."),
+    test_scenes: Path = typer.Option(..., help="The HIDDEN test scenes."),
     weights: list[Path] = typer.Option(
         ..., help="ALGAE's weights, one file per iteration, in order."
     ),
@@ -47,6 +49,10 @@ def evaluate(
     params = load_params(params_file, "sandbox")
     configure_sandbox(params["sandbox"])
     scenes, _ = read_demos(demos_dir)
+    tests = scenes_by_key(read_artifact(test_scenes, SCENES), str(test_scenes))
+    require_keys(scenes, tests, str(test_scenes), "test scenes")
+    for key, by_id in scenes.items():
+        by_id.update(tests[key])
     truth = read_rewards(hidden, TRUE_REWARD, scenes)
     per_iteration = [read_rewards(path, WEIGHTS, scenes) for path in weights]
     table = read_artifact(baselines, METHOD_REWARDS)
@@ -59,7 +65,7 @@ def evaluate(
         ]
         for method in ("Full-State", "LM-Feature", "LM-Reward"):
             rows = by_method.get((*key, method), [])
-            specs = tuple(FeatureSpec.from_json(r["spec"]) for r in rows)
+            specs = tuple(_spec(r, baselines) for r in rows)
             rewards.append(Reward(method, -1, specs, _weights(rows)))
         rewards.append(Reward("Random", -1, None, None))
         rewards_of[key] = rewards
@@ -84,3 +90,10 @@ def _weights(rows):
     import numpy as np
 
     return np.array([r["weight"] for r in rows], dtype=float)
+
+
+def _spec(row: dict, where: Path) -> FeatureSpec:
+    try:
+        return FeatureSpec.from_json(row["spec"])
+    except (ValueError, AlgaeError) as exc:
+        raise AlgaeError(f"{where}: column 'spec' of {row['feature']}: {exc}") from None

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -102,3 +104,16 @@ def test_writing_is_deterministic(tmp_path):
     write_artifact(tmp_path / "a.parquet", VALIDATION, table, PROV)
     write_artifact(tmp_path / "b.parquet", VALIDATION, table, PROV)
     assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
+
+
+def test_a_write_that_fails_midway_leaves_no_temporary_file(tmp_path, monkeypatch):
+    def broken_write(table, where, **kwargs):
+        Path(where).write_bytes(b"PAR1 half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(pq, "write_table", broken_write)
+    with pytest.raises(OSError, match="disk full"):
+        write_artifact(
+            tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, validation_rows()), PROV
+        )
+    assert list(tmp_path.iterdir()) == []

@@ -1,14 +1,21 @@
 """The pipeline's structure: who may read the hidden true reward, and that DVC can load it."""
 
+import os
 from pathlib import Path
 
 import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-LEARNING_STAGES = ("fit-irl", "optimize", "propose", "synthesize")
-# The hidden reward lives in data/<Domain>/hidden/; the scene specs hold it too (their
-# 'preference' section), so a learning stage may read neither.
+# Only these stages may read the hidden reward; every other stage is a learning stage.
+# The hidden reward lives in data/<group>/hidden/ (with the test scenes); the scene specs hold
+# it too (their 'preference' section).
+ORACLE_STAGES = ("collect-demos", "validate", "validate-0", "evaluate", "sanity")
+HIDDEN = (
+    "data/nav2d/hidden/true_reward.parquet",
+    "data/nav2d/hidden/test_scenes.parquet",
+    "scenes/gridrobot_stove.yaml",
+)
 
 
 def resolved_stages(root: Path):
@@ -22,41 +29,52 @@ def resolved_stages(root: Path):
         ]
 
 
+def _reaches_hidden(path: str) -> bool:
+    """True for a hidden path, anything inside one, or a folder that contains one."""
+    clean = os.path.normpath(path.split("=", 1)[-1]).lstrip("./")
+    parts = clean.split("/")
+    if "hidden" in parts or parts[0] == "scenes":
+        return True
+    return any(h == clean or h.startswith(clean.rstrip("/") + "/") for h in HIDDEN) or clean in (
+        ".",
+        "",
+    )
+
+
 def barrier_violations(stages) -> list[str]:
     found = []
     for name, cmd, deps in stages:
-        if name.split("@")[0] not in LEARNING_STAGES:
+        if name.split("@")[0] in ORACLE_STAGES:
             continue
-        for dep in deps:
-            if "/hidden/" in f"/{dep}/" or dep.rstrip("/") == "scenes" or dep.startswith("scenes/"):
-                found.append(f"{name} depends on {dep}")
-        for token in (cmd if isinstance(cmd, str) else " ".join(cmd)).split():
-            if "/hidden/" in token or token.startswith("scenes/"):
-                found.append(f"{name} passes {token}")
+        found += [f"{name} depends on {dep}" for dep in deps if _reaches_hidden(dep)]
+        tokens = (cmd if isinstance(cmd, str) else " ".join(cmd)).split()
+        found += [f"{name} passes {t}" for t in tokens if "/" in t and _reaches_hidden(t)]
     return found
 
 
 def test_learning_stages_never_read_the_hidden_reward():
     stages = resolved_stages(ROOT)
     names = {name.split("@")[0] for name, _, _ in stages}
-    assert {"collect-demos", "fit-irl", "optimize", "validate", "sanity"} <= names
+    assert {"collect-demos", "fit-irl", "optimize", "propose", "synthesize", "evaluate"} <= names
     assert barrier_violations(stages) == []
 
 
 @pytest.mark.parametrize(
     ("dep", "cmd"),
     [
-        ("data/GridRobot/hidden/true_reward.parquet", "algae fit-irl"),
+        ("data/nav2d/hidden/true_reward.parquet", "algae fit-irl"),
+        ("data/nav2d/hidden/test_scenes.parquet", "algae fit-irl"),
         ("scenes/gridrobot_stove.yaml", "algae fit-irl"),
-        (
-            "data/GridRobot/demos",
-            "algae fit-irl --features data/GridRobot/hidden/true_reward.parquet",
-        ),
+        ("./scenes", "algae fit-irl"),
+        ("data/nav2d", "algae fit-irl"),
+        ("data/nav2d/demos", "algae fit-irl --features data/nav2d/hidden/true_reward.parquet"),
+        ("data/nav2d/demos", "algae fit-irl --spec=scenes/x.yaml"),
     ],
 )
-def test_the_barrier_check_catches_a_leak(tmp_path, dep, cmd):
-    """The check above must fail on a pipeline where fit-irl can see the true reward."""
-    pipeline = {"stages": {"fit-irl": {"cmd": cmd, "deps": [dep]}}}
+@pytest.mark.parametrize("stage", ["fit-irl", "baselines", "a-new-stage"])
+def test_the_barrier_check_catches_a_leak(tmp_path, dep, cmd, stage):
+    """The check above must fail on a pipeline where a learning stage can see the reward."""
+    pipeline = {"stages": {stage: {"cmd": cmd, "deps": [dep]}}}
     (tmp_path / "dvc.yaml").write_text(yaml.safe_dump(pipeline))
     (tmp_path / ".dvc").mkdir()
     (tmp_path / ".dvc" / "config").write_text("[core]\n    no_scm = true\n")

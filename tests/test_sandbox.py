@@ -3,6 +3,7 @@ import shutil
 import socket
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,6 +50,13 @@ def body(line: str) -> str:
         (body("return states.tofile('x')"), "'.tofile' is not on the allowlist"),
         (body("return '{0.__class__}'.format(states)"), "'.format' is not on the allowlist"),
         (body("f = np.sqrt\n    return f(states[:, 0])"), "call of 'f'"),
+        (body("return [np.sqrt][0](states[:, 0])"), "only named functions and methods"),
+        (body("return list(map(open, ['/etc/passwd']))"), "name 'open' is not defined"),
+        (
+            body("match states:\n        case int(__reduce_ex__=r):\n            return r"),
+            "'Match'",
+        ),
+        (body("return (y := states[:, 0])"), "'NamedExpr'"),
         (body("return [x for x in ().__class__.__base__.__subclasses__()]"), "__class__"),
         (GOOD + "\ndef helper(states, scene):\n    return 0\n", "exactly one function, found 2"),
         ("def feature(s):\n    return s\n", "signature must be feature(states, scene)"),
@@ -109,6 +117,7 @@ try:
 except OSError:
     results.append("no-network")
 results.append("secret" if "ALGAE_TEST_SECRET" in os.environ else "no-secret")
+results.append("sees-project" if os.path.exists("{project}") else "no-project")
 results.append(os.getcwd())
 results.append(",".join(sorted(os.listdir("."))) or "empty")
 print(" ".join(results))
@@ -126,7 +135,9 @@ def test_bubblewrap_gives_no_files_no_network_no_secrets(tmp_path, monkeypatch):
     monkeypatch.setenv("ALGAE_TEST_SECRET", "1")
     command = _command("bwrap", str(tmp_path))
     python_at = command.index(sys.executable)
-    probe = [*command[:python_at], sys.executable, "-c", PROBE.format(path=target, port=port)]
+    project = Path(__file__).resolve().parents[1] / "params.yaml"
+    code = PROBE.format(path=target, port=port, project=project)
+    probe = [*command[:python_at], sys.executable, "-c", code]
     done = subprocess.run(
         probe,
         capture_output=True,
@@ -136,7 +147,14 @@ def test_bubblewrap_gives_no_files_no_network_no_secrets(tmp_path, monkeypatch):
     )
     server.close()
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["no-write", "no-network", "no-secret", "/tmp", "empty"]
+    assert done.stdout.split() == [
+        "no-write",
+        "no-network",
+        "no-secret",
+        "no-project",
+        "/tmp",
+        "empty",
+    ]
     assert not target.exists()
 
 

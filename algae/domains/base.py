@@ -58,6 +58,14 @@ class Scene:
     def object_types(self) -> list[str]:
         return sorted({o.type for o in self.objects})
 
+    def public_dict(self) -> dict[str, Any]:
+        """The scene as a language model or its code sees it: positions, task and layout, but
+        no benchmark identifiers (a scenario named 'Stove' would give the answer away)."""
+        record = json.loads(self.to_json())
+        for name in ("domain", "scenario", "scene_id", "split"):
+            record.pop(name)
+        return record
+
     def to_json(self) -> str:
         record = {
             "kind": self.kind,

@@ -247,6 +247,8 @@ _FORBIDDEN_NODES = (
     ast.Raise,
     ast.Delete,
     ast.Starred,
+    ast.Match,
+    ast.NamedExpr,
 )
 
 
@@ -269,9 +271,21 @@ def check_feature_code(source: str) -> list[CodeProblem]:
         return [CodeProblem(exc.lineno or 0, f"syntax error: {exc.msg}")]
     problems: list[CodeProblem] = []
     aliases = _check_module_level(tree, problems)
+    known = _bound_names(tree) | set(aliases) | BUILTINS
     for node in ast.walk(tree):
         problems += _check_node(node, aliases)
+        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) and node.id not in known:
+            problems.append(CodeProblem(node.lineno, f"name '{node.id}' is not defined here"))
     return problems
+
+
+def _bound_names(tree: ast.Module) -> set[str]:
+    """Names the code binds itself: arguments, assignment and loop targets."""
+    names = {a.arg for n in ast.walk(tree) if isinstance(n, ast.arguments) for a in n.args}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            names.add(node.id)
+    return names
 
 
 def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[str, str]:
@@ -325,11 +339,13 @@ def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
         if node.id.startswith("__"):
             return [CodeProblem(line, f"name '{node.id}' is not allowed")]
         return []
-    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-        # Calls through bare names reach only builtins: a local alias of a module function
-        # (f = np.sqrt) is refused rather than tracked.
-        if node.func.id not in BUILTINS:
+    if isinstance(node, ast.Call):
+        # Calls reach only builtins by name, or allowlisted attributes (checked below); a
+        # local alias of a function (f = np.sqrt) or a computed callee ([f][0]()) is refused.
+        if isinstance(node.func, ast.Name) and node.func.id not in BUILTINS:
             return [CodeProblem(line, f"call of '{node.func.id}' is not allowed")]
+        if not isinstance(node.func, ast.Name | ast.Attribute):
+            return [CodeProblem(line, "only named functions and methods may be called")]
         return []
     if isinstance(node, ast.Attribute):
         return _check_attribute(node, aliases)

@@ -8,7 +8,6 @@ several times (fitting, planning, validation) and each sandbox start costs ~0.2 
 from __future__ import annotations
 
 import hashlib
-import json
 
 import numpy as np
 
@@ -31,8 +30,8 @@ def sandbox_limits() -> SandboxLimits:
 
 
 def scene_for_code(scene: Scene) -> dict:
-    """The scene as the generated code sees it: the learner-visible description as a dict."""
-    return json.loads(scene.to_json())
+    """The scene as the generated code sees it: the public description (no identifiers)."""
+    return scene.public_dict()
 
 
 def state_values(domain: Domain, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:

@@ -59,11 +59,11 @@ class ResponseCache:
         if not path.exists():
             return None
         try:
-            record = json.loads(path.read_text())
+            record = json.loads(path.read_text(encoding="utf-8"))
             if record["key"] != key or record["status"] not in (ANSWER, UNPARSEABLE):
                 raise ValueError("key or status mismatch")
             return Entry(Reply(**record["reply"]), record["status"])
-        except (ValueError, KeyError, TypeError) as exc:
+        except (OSError, ValueError, KeyError, TypeError) as exc:
             print(f"warning: {path}: corrupt cache entry ignored ({exc})", file=sys.stderr)
             return None
 

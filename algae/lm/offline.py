@@ -32,6 +32,21 @@ from algae.irl import fit_maxent
 from algae.lm.cache import Reply
 
 GRAMMAR_VERSION = 1
+
+
+def _source_digest() -> str:
+    """A hash of the code that makes the offline answers, so that a cached answer is never
+    replayed for code that would now answer differently."""
+    from pathlib import Path
+
+    import algae.features.grammar as grammar
+
+    h = hashlib.sha256()
+    for path in sorted({Path(__file__), Path(grammar.__file__)}):
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 #: The language prior scores only the candidates whose evidence is within this many nats of
 #: the best (at most SHORTLIST of them): a prior that moves a per-token log-probability by a
 #: nat or two can only reorder near-ties, and each scored candidate costs ~0.4 s on one core.
@@ -190,7 +205,7 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     order = np.argsort(-evidence, kind="stable")
     shortlist = [i for i in order[:SHORTLIST] if evidence[i] >= evidence.max() - EVIDENCE_WINDOW]
     scored = prior.log_scores(prompt, [rows[i][1] for i in shortlist])
-    prior_scores = np.full(len(rows), scored.min() if len(shortlist) > 1 else 0.0)
+    prior_scores = np.full(len(rows), scored.min())
     prior_scores[shortlist] = scored
     log_prior = log_softmax(prior_scores)
     posterior = softmax(evidence + log_prior)
@@ -251,6 +266,7 @@ class OfflineBackend:
         return {
             "backend": "offline",
             "grammar": GRAMMAR_VERSION,
+            "source": _source_digest(),
             "shortlist": [SHORTLIST, EVIDENCE_WINDOW],
             **self.prior.identity,
         }

@@ -88,7 +88,7 @@ def scene_fields(scene: Scene, n_states: int) -> dict[str, str]:
         "n_states": str(n_states),
         "width": str(scene.layout.get("width", "")),
         "height": str(scene.layout.get("height", "")),
-        "scene_json": json.dumps(json.loads(scene.to_json()), indent=None, sort_keys=True),
+        "scene_json": json.dumps(scene.public_dict(), sort_keys=True),
     }
 
 

@@ -50,6 +50,8 @@ def collect_demos(params: Path, demos: Path, hidden: Path, group: str = "kitchen
         demos,
         "--hidden",
         hidden,
+        "--test-scenes",
+        hidden.with_name(f"test_scenes_{hidden.stem}.parquet"),
         "--params",
         params,
     )

@@ -1,5 +1,6 @@
 import json
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 import yaml
 
@@ -154,3 +155,15 @@ def test_every_step_has_help():
         assert result.exit_code == 0 and "--demos" in result.output
     listing = run("--help").output
     assert all(c in listing for c in ("collect-demos", "fit-irl", "optimize", "validate"))
+
+
+def test_states_of_the_wrong_length_are_refused(tmp_path, collected):
+    params, demos, _ = collected
+    path = demos / "demos.parquet"
+    table = pq.read_table(path)
+    rows = table.to_pylist()
+    rows[4]["state"] = [1.0, 2.0, 3.0]
+    pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), path)
+    result = run("fit-irl", "--demos", demos, "--out", tmp_path / "w.parquet", "--params", params)
+    assert result.exit_code == 1
+    assert str(path) in result.output and "mixes lengths [2, 3]" in result.output

@@ -223,7 +223,8 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     candidates given the task and the object types; the answer keeps every candidate whose
     prior probability exceeds 1/n. For LM-Reward each also gets a unit weight whose sign the
     prior picks by comparing "keep this high" with "keep this low" (a model this small cannot
-    give magnitudes), and the task's own feature, distance to the goal, weight -1.
+    give magnitudes; both phrasings are scored for all chosen candidates at once), and the
+    task's own feature, distance to the goal, weight -1.
     """
     scene = context.scene
     domain = domain_for(scene.kind)
@@ -235,13 +236,16 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     chosen = [i for i, p in enumerate(probabilities) if p > 1.0 / len(candidates) + 1e-12]
     if not chosen:  # a uniform prior likes everything equally: keep them all
         chosen = list(range(len(candidates)))
+    picked = [descriptions[i] for i in chosen]
+    if context.with_weights:
+        task = f"Task: {scene.task}\nObjects: {types}.\n"
+        high = prior.log_scores(task + "The person wants the robot to keep this high:", picked)
+        low = prior.log_scores(task + "The person wants the robot to keep this low:", picked)
     out = []
-    for i in chosen:
+    for j, i in enumerate(chosen):
         entry = {"name": candidates[i].name, "description": descriptions[i]}
         if context.with_weights:
-            high = prior.log_scores(f"{prompt} {descriptions[i]}. The person wants it", [" high"])
-            low = prior.log_scores(f"{prompt} {descriptions[i]}. The person wants it", [" low"])
-            entry["weight"] = 1.0 if float(high[0]) >= float(low[0]) else -1.0
+            entry["weight"] = 1.0 if float(high[j]) >= float(low[j]) else -1.0
         out.append(entry)
     if context.with_weights:
         goal = FeatureSpec("distance", "goal")

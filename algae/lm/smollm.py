@@ -54,6 +54,7 @@ class SmolLMPrior:
 
     def __init__(self) -> None:
         self.path = model_path()
+        self._memo: dict[tuple[str, str], float] = {}
 
     @cached_property
     def identity(self) -> dict[str, Any]:
@@ -87,6 +88,15 @@ class SmolLMPrior:
         return self._llm.tokenize(text.encode(), add_bos=False, special=True)
 
     def log_scores(self, context: str, candidates: list[str]) -> np.ndarray:
+        """Scores, memoized per (context, candidate) for the life of the process: the same
+        question recurs across seeds and baselines, and each prompt costs about a second."""
+        todo = [c for c in dict.fromkeys(candidates) if (context, c) not in self._memo]
+        if todo:
+            for candidate, score in zip(todo, self._score(context, todo), strict=True):
+                self._memo[(context, candidate)] = float(score)
+        return np.array([self._memo[(context, c)] for c in candidates])
+
+    def _score(self, context: str, candidates: list[str]) -> np.ndarray:
         """Evaluate the prompt once; then each candidate in one batch after the prompt's cache,
         reading the log-probability of each of its tokens from the row before it."""
         llm = self._llm

@@ -119,8 +119,12 @@ def report_lm_use(stage: str, session, rows: list[dict]) -> None:
     exchanges = sum(r["n_exchanges"] for r in rows)
     sent = sum(r["input_tokens"] for r in rows)
     got = sum(r["output_tokens"] for r in rows)
+    statuses: dict[str, int] = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    outcome = ", ".join(f"{n} {status}" for status, n in sorted(statuses.items()))
     typer.echo(
-        f"{stage}: {exchanges} language-model exchanges, {session.backend_calls} reached the "
-        f"backend, {sent} tokens in, {got} out",
+        f"{stage}: {outcome}; {exchanges} language-model exchanges, {session.backend_calls} "
+        f"reached the backend, {sent} tokens in, {got} out",
         err=True,
     )

@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml
 
 # The offline pipeline: DVC runs every stage whose inputs changed (all of them the first time).
 pipeline: $(STAMP)
+	DVC=$(BIN)/dvc scripts/offline-plots-template
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro
 
 lint: $(STAMP)

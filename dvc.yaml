@@ -8,6 +8,9 @@
 vars:
   - G: data/nav2d
 
+plots:
+  - reports/figures
+
 stages:
   collect-demos:
     cmd: >-

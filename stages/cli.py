@@ -2,20 +2,27 @@
 
 from __future__ import annotations
 
-import typer
+import os
 
-from stages.baselines import baselines
-from stages.check_feature import check_feature
-from stages.collect_demos import collect_demos
-from stages.evaluate import evaluate
-from stages.fit_irl import fit_irl
-from stages.init_features import init_features
-from stages.optimize import optimize
-from stages.propose import propose
-from stages.report import report
-from stages.sanity import sanity
-from stages.synthesize import synthesize
-from stages.validate import validate
+# One BLAS thread: on these 2-core machines one thread is faster than two for this work, and
+# it keeps floating-point sums in a fixed order. Set before numpy loads.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import typer  # noqa: E402
+
+from stages.baselines import baselines  # noqa: E402
+from stages.check_feature import check_feature  # noqa: E402
+from stages.collect_demos import collect_demos  # noqa: E402
+from stages.evaluate import evaluate  # noqa: E402
+from stages.fit_irl import fit_irl  # noqa: E402
+from stages.init_features import init_features  # noqa: E402
+from stages.optimize import optimize  # noqa: E402
+from stages.propose import propose  # noqa: E402
+from stages.report import report  # noqa: E402
+from stages.sanity import sanity  # noqa: E402
+from stages.synthesize import synthesize  # noqa: E402
+from stages.validate import validate  # noqa: E402
 
 app = typer.Typer(
     no_args_is_help=True,

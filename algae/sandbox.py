@@ -27,6 +27,8 @@ from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
 
 ISOLATIONS = ("bwrap", "process")
+#: The child's working directory: empty, in the sandbox's private /tmp.
+WORKDIR = "/tmp/feature"
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,19 @@ def _command(isolation: str, workdir: str) -> list[str]:
     env = [arg for key, value in _CHILD_ENV.items() for arg in ("--setenv", key, value)]
     binds = [arg for path in _visible_paths() for arg in _mount(path)]
     namespaces = ["--unshare-all", "--die-with-parent", "--new-session"]
-    mounts = ["--tmpfs", "/tmp", *binds, "--dev", "/dev", "--proc", "/proc", "--chdir", "/tmp"]
+    mounts = [
+        "--tmpfs",
+        "/tmp",
+        *binds,
+        "--dev",
+        "/dev",
+        "--proc",
+        "/proc",
+        "--dir",
+        WORKDIR,
+        "--chdir",
+        WORKDIR,
+    ]
     return [bwrap, *namespaces, *mounts, "--clearenv", *env, *child]
 
 

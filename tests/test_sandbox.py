@@ -152,7 +152,7 @@ def test_bubblewrap_gives_no_files_no_network_no_secrets(tmp_path, monkeypatch):
         "no-network",
         "no-secret",
         "no-project",
-        "/tmp",
+        "/tmp/feature",
         "empty",
     ]
     assert not target.exists()

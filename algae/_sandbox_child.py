@@ -1,8 +1,9 @@
-"""The process that runs one feature function inside the sandbox (see algae/sandbox.py).
+"""The process that runs feature functions inside the sandbox (see algae/sandbox.py).
 
-Reads an npz from stdin (code, scenes as JSON, one states array per input), runs the function
-with only allowlisted builtins, and writes an npz of values to stdout. Any failure is reported
-as one line of JSON on stdout with exit status 3. It never touches files.
+Reads an npz from stdin: the codes, the scenes as JSON and one states array per (job, input),
+where a job is one code run on its inputs. Each code runs in its own namespace with only
+allowlisted builtins; a failing job is reported by itself and the others go on. Writes an npz
+of values and a JSON list of errors to stdout. It never touches files.
 """
 
 import builtins
@@ -24,27 +25,38 @@ def _restricted_import(name, globals=None, locals=None, fromlist=(), level=0):
     return builtins.__import__(name, globals, locals, fromlist, level)
 
 
+def _run_job(code: str, scenes: list, bundle, job: int) -> dict:
+    safe = {n: getattr(builtins, n) for n in BUILTINS if hasattr(builtins, n)}
+    safe["__import__"] = _restricted_import
+    namespace = {"__builtins__": safe}
+    exec(compile(code, "<feature>", "exec"), namespace)
+    function = namespace[FUNCTION_NAME]
+    out = {}
+    for i, scene in enumerate(scenes):
+        states = np.array(bundle[f"states_{job}_{i}"], dtype=float)
+        out[f"values_{job}_{i}"] = np.asarray(function(states, scene), dtype=float)
+    return out
+
+
 def main() -> int:
     try:
         bundle = np.load(io.BytesIO(sys.stdin.buffer.read()), allow_pickle=False)
-        code = bytes(bundle["code"]).decode()
-        scenes = json.loads(bytes(bundle["scenes"]).decode())
-        safe = {n: getattr(builtins, n) for n in BUILTINS if hasattr(builtins, n)}
-        safe["__import__"] = _restricted_import
-        namespace = {"__builtins__": safe}
-        exec(compile(code, "<feature>", "exec"), namespace)
-        function = namespace[FUNCTION_NAME]
-        out = {}
-        for i, scene in enumerate(scenes):
-            states = np.array(bundle[f"states_{i}"], dtype=float)
-            out[f"values_{i}"] = np.asarray(function(states, scene), dtype=float)
-        buffer = io.BytesIO()
-        np.savez(buffer, **out)
-        sys.stdout.buffer.write(buffer.getvalue())
-        return 0
-    except BaseException as exc:  # report everything, including SystemExit from the code
+        jobs = json.loads(bytes(bundle["jobs"]).decode())
+    except BaseException as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return 3
+    values, errors = {}, []
+    for job, (code, scenes) in enumerate(jobs):
+        try:
+            values.update(_run_job(code, scenes, bundle, job))
+            errors.append(None)
+        except BaseException as exc:  # report everything, including SystemExit from the code
+            errors.append(f"{type(exc).__name__}: {exc}"[:500])
+    values["errors"] = np.frombuffer(json.dumps(errors).encode(), dtype=np.uint8)
+    buffer = io.BytesIO()
+    np.savez(buffer, **values)
+    sys.stdout.buffer.write(buffer.getvalue())
+    return 0
 
 
 if __name__ == "__main__":

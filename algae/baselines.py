@@ -23,7 +23,7 @@ from algae.features.spec import COORDINATE, FeatureSpec
 from algae.lm.offline import SceneOnlyContext
 from algae.lm.parsing import parse_feature_list
 from algae.lm.prompts import render, scene_fields
-from algae.lm.queries import ACCEPTED, FAILED, Outcome, synthesize_feature
+from algae.lm.queries import ACCEPTED, FAILED, Outcome, synthesize_features
 from algae.lm.session import Session
 from algae.pipeline import fit
 
@@ -67,15 +67,15 @@ def _scene_only_query(
 def _synthesized(
     session: Session, prompts_dir: Path, scene: Scene, entries: list[dict]
 ) -> tuple[list[tuple[FeatureSpec, str, dict]], list[tuple[str, Outcome]]]:
-    kept, outcomes = [], []
-    for entry in entries:
-        outcome = synthesize_feature(
-            session, prompts_dir, scene, entry["name"], entry["description"]
-        )
-        outcomes.append(("synthesize", outcome))
-        if outcome.feature is not None:
-            kept.append((outcome.feature, entry["description"], entry))
-    return kept, outcomes
+    """Every proposed feature's code, checked in one sandbox run for the scene."""
+    wanted = [(entry["name"], entry["description"]) for entry in entries]
+    results = synthesize_features(session, prompts_dir, scene, wanted)
+    kept = [
+        (o.feature, e["description"], e)
+        for o, e in zip(results, entries, strict=True)
+        if o.feature is not None
+    ]
+    return kept, [("synthesize", o) for o in results]
 
 
 def lm_feature(

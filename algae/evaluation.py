@@ -16,9 +16,10 @@ from algae.domains import domain_for
 from algae.domains.base import Scene, feature_matrix
 from algae.evaluate import normalized_reward
 from algae.features.spec import CODE, FeatureSpec
-from algae.features.values import code_values
+from algae.features.values import code_values_many
 from algae.pipeline import true_reward_of_set
 from algae.planning import best_index
+from algae.sandbox import CodeRejected
 
 
 @dataclass(frozen=True)
@@ -52,8 +53,9 @@ def prefetch_code_features(
             inputs.setdefault(code or "", []).extend(
                 (scene, domain_for(scene.kind).trajectory_set(scene).states) for scene in scenes
             )
-    for code in sorted(inputs):
-        code_values(code, inputs[code])
+    for result in code_values_many([(code, inputs[code]) for code in sorted(inputs)]):
+        if isinstance(result, CodeRejected):
+            raise result
 
 
 def evaluate_scene(

@@ -14,7 +14,7 @@ import numpy as np
 
 from algae.demos import sample_demonstrations
 from algae.domains import domain_for
-from algae.domains.base import Scene, TrajectorySet, feature_matrix
+from algae.domains.base import Scene, TrajectorySet, demo_feature_matrix, feature_matrix
 from algae.domains.grid import GridScenario
 from algae.evaluate import normalized_reward
 from algae.features.spec import FeatureSpec
@@ -63,7 +63,7 @@ def fit(scene: Scene, demos: np.ndarray, features: Sequence[FeatureSpec], l2: fl
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
     set_phi = feature_matrix(domain, scene, trajectories.states, features)
-    demo_phi = feature_matrix(domain, scene, demos, features)
+    demo_phi = demo_feature_matrix(domain, scene, trajectories, set_phi, demos, features)
     return fit_maxent(set_phi, demo_phi, l2)
 
 

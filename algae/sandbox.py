@@ -133,25 +133,67 @@ def run_feature_code(
     Raises CodeRejected with the reason when the code fails its checks, crashes, exceeds a
     limit, or returns something other than N finite numbers per input.
     """
+    (result,) = run_feature_jobs([(source, inputs)], limits)
+    if isinstance(result, CodeRejected):
+        raise result
+    return result
+
+
+def run_feature_jobs(
+    jobs: Sequence[tuple[str, Sequence[tuple[np.ndarray, dict]]]], limits: SandboxLimits
+) -> list[list[np.ndarray] | CodeRejected]:
+    """Several codes, each on its own inputs, in ONE sandbox process (it costs ~0.2 s to
+    start). A job's failure is its own; if the process as a whole dies (a limit), every job
+    is run again alone, so that the failure is pinned on the code that caused it."""
     if limits.isolation not in ISOLATIONS:
         raise AlgaeError(f"sandbox.isolation is '{limits.isolation}', expected one of {ISOLATIONS}")
-    problems = check_feature_code(source)
-    if problems:
-        raise CodeRejected("; ".join(str(p) for p in problems))
+    results: list = [None] * len(jobs)
+    runnable = []
+    for j, (source, _) in enumerate(jobs):
+        problems = check_feature_code(source)
+        if problems:
+            results[j] = CodeRejected("; ".join(str(p) for p in problems))
+        else:
+            runnable.append(j)
+    if not runnable:
+        return results
+    try:
+        for j, result in zip(
+            runnable, _run_in_child([jobs[j] for j in runnable], limits), strict=True
+        ):
+            results[j] = result
+    except CodeRejected as whole:
+        if len(runnable) == 1:
+            results[runnable[0]] = whole
+        else:
+            for j in runnable:
+                results[j] = _alone(jobs[j], limits)
+    return results
+
+
+def _alone(job, limits: SandboxLimits) -> list[np.ndarray] | CodeRejected:
+    try:
+        return _run_in_child([job], limits)[0]
+    except CodeRejected as exc:
+        return exc
+
+
+def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRejected]:
+    """Raises CodeRejected when the child process itself fails (a limit, a crash)."""
+    arrays = {
+        f"states_{j}_{i}": np.asarray(states, dtype=float)
+        for j, (_, inputs) in enumerate(jobs)
+        for i, (states, _) in enumerate(inputs)
+    }
+    manifest = [[source, [scene for _, scene in inputs]] for source, inputs in jobs]
     bundle = io.BytesIO()
-    arrays = {f"states_{i}": np.asarray(s, dtype=float) for i, (s, _) in enumerate(inputs)}
-    np.savez(
-        bundle,
-        code=np.frombuffer(source.encode(), dtype=np.uint8),
-        scenes=np.frombuffer(json.dumps([sc for _, sc in inputs]).encode(), dtype=np.uint8),
-        **arrays,
-    )
+    np.savez(bundle, jobs=np.frombuffer(json.dumps(manifest).encode(), dtype=np.uint8), **arrays)
+    if limits.isolation == "process":
+        print(
+            "warning: running generated code with process isolation only (no bubblewrap)",
+            file=sys.stderr,
+        )
     with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
-        if limits.isolation == "process":
-            print(
-                "warning: running generated code with process isolation only (no bubblewrap)",
-                file=sys.stderr,
-            )
         try:
             done = subprocess.run(
                 _command(limits.isolation, workdir),
@@ -167,10 +209,10 @@ def run_feature_code(
             raise CodeRejected(
                 f"exceeded the wall-time limit of {limits.wall_seconds:g} s"
             ) from None
-    return _read_result(done, [s.shape[0] for s, _ in inputs], limits)
+    return _read_results(done, [[s.shape[0] for s, _ in inputs] for _, inputs in jobs], limits)
 
 
-def _read_result(done: subprocess.CompletedProcess, sizes: list[int], limits: SandboxLimits):
+def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], limits):
     if done.returncode == 3:
         try:
             reason = json.loads(done.stdout.decode() or "{}").get("error", "failed")
@@ -185,14 +227,28 @@ def _read_result(done: subprocess.CompletedProcess, sizes: list[int], limits: Sa
         tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
         raise CodeRejected(f"sandbox exited with status {done.returncode}: {tail[0]}")
     loaded = np.load(io.BytesIO(done.stdout), allow_pickle=False)
-    values = []
-    for i, size in enumerate(sizes):
-        v = loaded[f"values_{i}"]
-        if v.shape != (size,):
-            raise CodeRejected(f"returned shape {v.shape}, expected ({size},): one value per state")
-        if not np.all(np.isfinite(v)):
-            raise CodeRejected("returned values that are not finite (nan or inf)")
-        values.append(v)
+    errors = json.loads(bytes(loaded["errors"]).decode())
+    results: list = []
+    for j, job_sizes in enumerate(sizes):
+        if errors[j] is not None:
+            results.append(CodeRejected(errors[j]))
+            continue
+        try:
+            results.append(
+                [_checked(loaded[f"values_{j}_{i}"], n) for i, n in enumerate(job_sizes)]
+            )
+        except CodeRejected as exc:
+            results.append(exc)
+    return results
+
+
+def _checked(values: np.ndarray, size: int) -> np.ndarray:
+    if values.shape != (size,):
+        raise CodeRejected(
+            f"returned shape {values.shape}, expected ({size},): one value per state"
+        )
+    if not np.all(np.isfinite(values)):
+        raise CodeRejected("returned values that are not finite (nan or inf)")
     return values
 
 

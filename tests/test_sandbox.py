@@ -169,3 +169,21 @@ def test_missing_bubblewrap_is_said_loudly(monkeypatch):
 def test_unknown_isolation_is_an_error():
     with pytest.raises(AlgaeError, match=r"sandbox\.isolation is 'none'"):
         run_feature_code(GOOD, [(STATES, SCENE)], SandboxLimits(isolation="none"))
+
+
+def test_several_codes_in_one_process_fail_only_on_their_own():
+    from algae.sandbox import run_feature_jobs
+
+    crash = body("return scene['nothing']")
+    loop = body("x = 0\n    while True:\n        x = x + 1\n    return states[:, 0]")
+    static = "import os\n" + body("return states[:, 0]")
+    good, failing, forbidden = run_feature_jobs(
+        [(GOOD, [(STATES, SCENE)]), (crash, [(STATES, SCENE)]), (static, [(STATES, SCENE)])], FAST
+    )
+    np.testing.assert_allclose(good[0], [1.5, 0.5, 0.0])
+    assert isinstance(failing, CodeRejected) and "KeyError" in str(failing)
+    assert isinstance(forbidden, CodeRejected) and "import of 'os'" in str(forbidden)
+    # a limit kills the whole process: each job is rerun alone, so the blame lands right
+    good, runaway = run_feature_jobs([(GOOD, [(STATES, SCENE)]), (loop, [(STATES, SCENE)])], FAST)
+    np.testing.assert_allclose(good[0], [1.5, 0.5, 0.0])
+    assert isinstance(runaway, CodeRejected) and "CPU-time limit" in str(runaway)

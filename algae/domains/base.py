@@ -158,9 +158,27 @@ def feature_matrix(
     domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> np.ndarray:
     """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
-    from algae.features.values import state_values
+    from algae.features.values import prefetch, state_values
 
+    prefetch(scene, states, specs)
     columns = [state_values(domain, scene, states, s).sum(axis=-1) for s in specs]
     if not columns:
         return np.zeros((states.shape[0], 0))
     return np.stack(columns, axis=-1)
+
+
+def demo_feature_matrix(
+    domain: Domain,
+    scene: Scene,
+    trajectories: TrajectorySet,
+    set_phi: np.ndarray,
+    demos: np.ndarray,
+    specs: Sequence[FeatureSpec],
+) -> np.ndarray:
+    """Φ of the demonstrations: rows of the set's Φ where they are members of the set (the
+    grid's set holds every walk), else computed (sampled sets) — synthesized features cost a
+    sandbox run per new input."""
+    members = [trajectories.index_of(d) for d in demos]
+    if all(i >= 0 for i in members):
+        return set_phi[members]
+    return feature_matrix(domain, scene, demos, specs)

@@ -13,7 +13,7 @@ import numpy as np
 
 from algae.domains.base import Domain, Scene
 from algae.features.spec import CODE, COORDINATE, FeatureSpec
-from algae.sandbox import SandboxLimits, run_feature_code
+from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
 
 _limits = SandboxLimits()
 _memo: dict[str, np.ndarray] = {}
@@ -46,18 +46,54 @@ def state_values(domain: Domain, scene: Scene, states: np.ndarray, spec: Feature
     return code_values(spec.code or "", [(scene, states)])[0]
 
 
+def prefetch(scene: Scene, states: np.ndarray, specs) -> None:
+    """Evaluate every code feature of a set on the same states in one sandbox process; a
+    failure is left for state_values to raise, with its reason."""
+    codes = sorted({s.code for s in specs if s.kind == CODE and s.code})
+    if len(codes) > 1:
+        code_values_many([(code, [(scene, states)]) for code in codes])
+
+
 def code_values(code: str, inputs: list[tuple[Scene, np.ndarray]]) -> list[np.ndarray]:
-    """Run one code feature on several (scene, states) inputs in a single sandbox process."""
-    keys = [_memo_key(code, scene, states) for scene, states in inputs]
-    todo = [i for i, key in enumerate(keys) if key not in _memo]
+    """Run one code feature on several (scene, states) inputs; raises CodeRejected."""
+    (result,) = code_values_many([(code, inputs)])
+    if isinstance(result, CodeRejected):
+        raise result
+    return result
+
+
+def code_values_many(
+    jobs: list[tuple[str, list[tuple[Scene, np.ndarray]]]],
+) -> list[list[np.ndarray] | CodeRejected]:
+    """Several code features, each on its (scene, states) inputs, in ONE sandbox process."""
+    keys = [[_memo_key(code, scene, states) for scene, states in inputs] for code, inputs in jobs]
+    todo = [
+        (j, [i for i, key in enumerate(job_keys) if key not in _memo])
+        for j, job_keys in enumerate(keys)
+    ]
+    todo = [(j, missing) for j, missing in todo if missing]
+    failed: dict[int, CodeRejected] = {}
     if todo:
-        flat = [
-            (inputs[i][1].reshape(-1, inputs[i][1].shape[-1]), scene_for_code(inputs[i][0]))
-            for i in todo
+        sandbox_jobs = [
+            (
+                jobs[j][0],
+                [
+                    (
+                        jobs[j][1][i][1].reshape(-1, jobs[j][1][i][1].shape[-1]),
+                        scene_for_code(jobs[j][1][i][0]),
+                    )
+                    for i in missing
+                ],
+            )
+            for j, missing in todo
         ]
-        for i, values in zip(todo, run_feature_code(code, flat, _limits), strict=True):
-            _memo[keys[i]] = values.reshape(inputs[i][1].shape[:-1])
-    return [_memo[key] for key in keys]
+        for (j, missing), result in zip(todo, run_feature_jobs(sandbox_jobs, _limits), strict=True):
+            if isinstance(result, CodeRejected):
+                failed[j] = result
+                continue
+            for i, values in zip(missing, result, strict=True):
+                _memo[keys[j][i]] = values.reshape(jobs[j][1][i][1].shape[:-1])
+    return [failed[j] if j in failed else [_memo[k] for k in keys[j]] for j in range(len(jobs))]
 
 
 def _memo_key(code: str, scene: Scene, states: np.ndarray) -> str:

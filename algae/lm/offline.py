@@ -24,7 +24,7 @@ import numpy as np
 from scipy.special import log_softmax, softmax
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, feature_matrix
+from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.grammar import grid_candidates, grid_code
 from algae.features.spec import CODE, FeatureSpec, parse_name
@@ -180,9 +180,12 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     """Every new grammar candidate with its evidence, prior and posterior, best first."""
     scene = context.scene
     domain = domain_for(scene.kind)
-    states = domain.trajectory_set(scene).states
+    trajectories = domain.trajectory_set(scene)
+    states = trajectories.states
     known_set = feature_matrix(domain, scene, states, context.known)
-    known_demo = feature_matrix(domain, scene, context.demos, context.known)
+    known_demo = demo_feature_matrix(
+        domain, scene, trajectories, known_set, context.demos, context.known
+    )
     base = fit_maxent(known_set, known_demo, context.l2).log_likelihood
     taken = _known_names(context.known)
     rows = []

@@ -17,7 +17,7 @@ import numpy as np
 from algae.domains import domain_for
 from algae.domains.base import Scene
 from algae.features.spec import CODE, FeatureSpec
-from algae.features.values import code_values
+from algae.features.values import code_values_many
 from algae.lm.offline import ProposeContext, SynthesizeContext
 from algae.lm.parsing import parse_function, parse_proposal
 from algae.lm.prompts import propose_prompt, synthesize_prompt
@@ -83,33 +83,64 @@ def synthesize_feature(
     session: Session, prompts_dir: Path, scene: Scene, name: str, description: str
 ) -> Outcome:
     """Ask for the feature's code, then check it statically and by running it in the sandbox."""
-    prompt = synthesize_prompt(prompts_dir, scene, name, description)
-    context = SynthesizeContext(scene, name, description)
-    answer = session.ask(prompt, parse_function, context, context.digest())
-    if answer.value is None:
-        return _failed(answer, "no usable code")
-    code = answer.value
-    outcome = Outcome(ACCEPTED, "", name, description, code=code, exchanges=answer.exchanges)
-    problem = check_code_on_scene(code, scene)
-    if problem:
-        outcome.status, outcome.reason = REJECTED, problem
-        return outcome
-    outcome.feature = FeatureSpec(kind=CODE, label=name, description=description, code=code)
+    (outcome,) = synthesize_features(session, prompts_dir, scene, [(name, description)])
     return outcome
 
 
+def synthesize_features(
+    session: Session, prompts_dir: Path, scene: Scene, wanted: Sequence[tuple[str, str]]
+) -> list[Outcome]:
+    """Ask for the code of several features of one scene; check them in one sandbox run."""
+    outcomes = []
+    for name, description in wanted:
+        prompt = synthesize_prompt(prompts_dir, scene, name, description)
+        context = SynthesizeContext(scene, name, description)
+        answer = session.ask(prompt, parse_function, context, context.digest())
+        if answer.value is None:
+            outcomes.append(_failed(answer, "no usable code"))
+        else:
+            outcomes.append(
+                Outcome(
+                    ACCEPTED, "", name, description, code=answer.value, exchanges=answer.exchanges
+                )
+            )
+    asked = [o for o in outcomes if o.status == ACCEPTED]
+    for outcome, problem in zip(
+        asked, check_codes_on_scene([o.code for o in asked], scene), strict=True
+    ):
+        if problem:
+            outcome.status, outcome.reason = REJECTED, problem
+        else:
+            outcome.feature = FeatureSpec(
+                kind=CODE, label=outcome.name, description=outcome.description, code=outcome.code
+            )
+    return outcomes
+
+
 def check_code_on_scene(code: str, scene: Scene) -> str:
-    """'' if the code passes every check on the scene's trajectory set, else the reason.
+    """'' if the code passes every check on the scene's trajectory set, else the reason."""
+    return check_codes_on_scene([code], scene)[0]
+
+
+def check_codes_on_scene(codes: Sequence[str], scene: Scene) -> list[str]:
+    """For each code, '' if it passes every check on the scene's trajectory set, else why.
 
     Beyond the static checks and the sandbox's shape and finiteness checks, a feature must
     vary across the trajectory set: a constant one cannot change which trajectory is best.
     """
+    if not codes:
+        return []
     states = domain_for(scene.kind).trajectory_set(scene).states
-    try:
-        (values,) = code_values(code, [(scene, states)])
-    except CodeRejected as exc:
-        return str(exc)
-    totals = values.sum(axis=-1)
-    if np.ptp(totals) <= 1e-9 * max(1.0, float(np.abs(totals).max())):
-        return "the feature is constant over the trajectory set, so it cannot change any choice"
-    return ""
+    reasons = []
+    for result in code_values_many([(code, [(scene, states)]) for code in codes]):
+        if isinstance(result, CodeRejected):
+            reasons.append(str(result))
+            continue
+        totals = result[0].sum(axis=-1)
+        if np.ptp(totals) <= 1e-9 * max(1.0, float(np.abs(totals).max())):
+            reasons.append(
+                "the feature is constant over the trajectory set, so it cannot change any choice"
+            )
+        else:
+            reasons.append("")
+    return reasons

@@ -80,7 +80,7 @@ stages:
     cmd: >-
       algae validate --demos ${G}/demos --optimized ${G}/iter-0/optimized.parquet
       --weights ${G}/iter-0/weights.parquet --hidden ${G}/hidden/true_reward.parquet
-      --iteration 0 --out ${G}/iter-0/validation.parquet
+      --iteration 0 --out ${G}/iter-0/validation.parquet --verdicts ${G}/iter-0/verdicts.parquet
     deps:
       - algae
       - stages
@@ -93,6 +93,7 @@ stages:
       - sandbox
     outs:
       - ${G}/iter-0/validation.parquet
+      - ${G}/iter-0/verdicts.parquet
 
   validate:
     foreach: ${loop.checks}
@@ -100,8 +101,8 @@ stages:
       cmd: >-
         algae validate --demos ${G}/demos --optimized ${G}/iter-${item.k}/optimized.parquet
         --weights ${G}/iter-${item.k}/weights.parquet --hidden ${G}/hidden/true_reward.parquet
-        --previous ${G}/iter-${item.prev}/validation.parquet --iteration ${item.k}
-        --out ${G}/iter-${item.k}/validation.parquet
+        --previous ${G}/iter-${item.prev}/verdicts.parquet --iteration ${item.k}
+        --out ${G}/iter-${item.k}/validation.parquet --verdicts ${G}/iter-${item.k}/verdicts.parquet
       deps:
         - algae
         - stages
@@ -109,23 +110,24 @@ stages:
         - ${G}/iter-${item.k}/optimized.parquet
         - ${G}/iter-${item.k}/weights.parquet
         - ${G}/hidden/true_reward.parquet
-        - ${G}/iter-${item.prev}/validation.parquet
+        - ${G}/iter-${item.prev}/verdicts.parquet
       params:
         - validate
         - sandbox
       outs:
         - ${G}/iter-${item.k}/validation.parquet
+        - ${G}/iter-${item.k}/verdicts.parquet
 
   # Feature specification: the language model (offline by default) names one missing feature
-  # and writes its code. The validation verdict says which scenarios are done (Algorithm 1
-  # stops there), not what the true reward is.
+  # and writes its code. It reads only the verdicts (which scenarios are done: Algorithm 1
+  # stops there), not the oracle's distances.
   propose:
     foreach: ${loop.asks}
     do:
       cmd: >-
         algae propose --demos ${G}/demos --weights ${G}/iter-${item.k}/weights.parquet
         --optimized ${G}/iter-${item.k}/optimized.parquet
-        --validation ${G}/iter-${item.k}/validation.parquet --iteration ${item.k}
+        --verdicts ${G}/iter-${item.k}/verdicts.parquet --iteration ${item.k}
         --out ${G}/iter-${item.k}/proposals.parquet
       deps:
         - algae
@@ -134,7 +136,7 @@ stages:
         - ${G}/demos
         - ${G}/iter-${item.k}/weights.parquet
         - ${G}/iter-${item.k}/optimized.parquet
-        - ${G}/iter-${item.k}/validation.parquet
+        - ${G}/iter-${item.k}/verdicts.parquet
       params:
         - lm
         - irl

@@ -153,6 +153,14 @@ VALIDATION = ArtifactKind(
     ),
 )
 
+VERDICTS = ArtifactKind(
+    "verdicts",
+    "Only whether each scenario is done: what the loop (and propose) may know of validation.",
+    (
+        *_KEY,
+        Column("passed", pa.bool_(), "the reward explains the demonstrations; stop asking"),
+    ),
+)
 FEATURES = ArtifactKind(
     "features",
     "A feature set for the next IRL fit: the previous features plus any accepted new one.",

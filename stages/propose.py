@@ -9,7 +9,7 @@ import typer
 from algae.artifacts import (
     LM_RECORDS,
     TRAJECTORIES,
-    VALIDATION,
+    VERDICTS,
     WEIGHTS,
     build_table,
     group_rows,
@@ -36,8 +36,8 @@ def propose(
     demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
     weights: Path = typer.Option(..., help="This iteration's fit-irl weights (known features)."),
     optimized: Path = typer.Option(..., help="This iteration's optimized trajectories."),
-    validation: Path | None = typer.Option(
-        None, help="This iteration's validation; passed scenarios are skipped."
+    verdicts: Path | None = typer.Option(
+        None, help="This iteration's verdicts; scenarios that passed are not asked again."
     ),
     iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
     out: Path = typer.Option(..., help="Output LM records file."),
@@ -51,9 +51,9 @@ def propose(
     plans = trajectories_by_key(read_artifact(optimized, TRAJECTORIES), str(optimized))
     require_keys(scenes, plans, str(optimized), "optimized trajectory")
     passed = set()
-    if validation is not None:
+    if verdicts is not None:
         for key, rows in group_rows(
-            read_artifact(validation, VALIDATION), ("domain", "scenario", "seed")
+            read_artifact(verdicts, VERDICTS), ("domain", "scenario", "seed")
         ).items():
             if all(r["passed"] for r in rows):
                 passed.add(key)

@@ -10,11 +10,12 @@ from algae.artifacts import (
     TRAJECTORIES,
     TRUE_REWARD,
     VALIDATION,
+    VERDICTS,
     WEIGHTS,
     build_table,
     group_rows,
     read_artifact,
-    write_artifact,
+    write_artifacts,
 )
 from algae.errors import AlgaeError
 from algae.pipeline import validate_demo_rank, validate_oracle
@@ -38,8 +39,9 @@ def validate(
     optimized: Path = typer.Option(..., help="The optimize output file."),
     hidden: Path | None = typer.Option(None, help="The HIDDEN true reward (oracle mode only)."),
     weights: Path | None = typer.Option(None, help="This iteration's weights (demo-rank mode)."),
-    previous: Path | None = typer.Option(None, help="The previous iteration's validation."),
-    out: Path = typer.Option(..., help="Output validation file."),
+    previous: Path | None = typer.Option(None, help="The previous iteration's verdicts."),
+    out: Path = typer.Option(..., help="Output validation file (statistics; oracle side)."),
+    verdicts: Path = typer.Option(..., help="Output verdicts file (passed only; for learners)."),
     iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
@@ -100,13 +102,19 @@ def validate(
             }
         )
     prov = provenance("validate", next(iter(scenes))[0], params)
-    write_artifact(out, VALIDATION, build_table(VALIDATION, rows), prov)
+    verdict_rows = [{k: r[k] for k in ("domain", "scenario", "seed", "passed")} for r in rows]
+    write_artifacts(
+        [
+            (out, VALIDATION, build_table(VALIDATION, rows), prov),
+            (verdicts, VERDICTS, build_table(VERDICTS, verdict_rows), prov),
+        ]
+    )
 
 
 def _passed_before(previous: Path | None) -> set:
     if previous is None:
         return set()
-    table = read_artifact(previous, VALIDATION)
+    table = read_artifact(previous, VERDICTS)
     return {
         key
         for key, rows in group_rows(table, ("domain", "scenario", "seed")).items()

@@ -33,8 +33,8 @@ def _reaches_hidden(path: str) -> bool:
     """True for a hidden path, anything inside one, or a folder that contains one."""
     clean = os.path.normpath(path.split("=", 1)[-1]).lstrip("./")
     parts = clean.split("/")
-    if "hidden" in parts or parts[0] == "scenes":
-        return True
+    if "hidden" in parts or parts[0] == "scenes" or parts[-1] == "validation.parquet":
+        return True  # validation.parquet holds the oracle's true-feature distances
     return any(h == clean or h.startswith(clean.rstrip("/") + "/") for h in HIDDEN) or clean in (
         ".",
         "",
@@ -69,6 +69,7 @@ def test_learning_stages_never_read_the_hidden_reward():
         ("data/nav2d", "algae fit-irl"),
         ("data/nav2d/demos", "algae fit-irl --features data/nav2d/hidden/true_reward.parquet"),
         ("data/nav2d/demos", "algae fit-irl --spec=scenes/x.yaml"),
+        ("data/nav2d/iter-0/validation.parquet", "algae propose"),
     ],
 )
 @pytest.mark.parametrize("stage", ["fit-irl", "baselines", "a-new-stage"])

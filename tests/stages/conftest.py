@@ -68,6 +68,8 @@ def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path):
         hidden,
         "--out",
         out,
+        "--verdicts",
+        out.with_name(f"verdicts_{out.name}"),
         "--params",
         params,
     )

@@ -167,3 +167,51 @@ def test_states_of_the_wrong_length_are_refused(tmp_path, collected):
     result = run("fit-irl", "--demos", demos, "--out", tmp_path / "w.parquet", "--params", params)
     assert result.exit_code == 1
     assert str(path) in result.output and "mixes lengths [2, 3]" in result.output
+
+
+def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_passed(
+    tmp_path, collected
+):
+    params, demos, _ = collected
+    data = yaml.safe_load(params.read_text())
+    data["validate"]["mode"] = "demo-rank"
+    rank_params = tmp_path / "rank.yaml"
+    rank_params.write_text(yaml.safe_dump(data))
+    weights, plan = tmp_path / "w.parquet", tmp_path / "o.parquet"
+    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
+    assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
+    out, verdicts = tmp_path / "v.parquet", tmp_path / "verdicts.parquet"
+    result = run(
+        "validate",
+        "--demos",
+        demos,
+        "--optimized",
+        plan,
+        "--weights",
+        weights,
+        "--out",
+        out,
+        "--verdicts",
+        verdicts,
+        "--params",
+        rank_params,
+    )
+    assert result.exit_code == 0, result.output
+    rows = pq.read_table(out).to_pylist()
+    assert {r["mode"] for r in rows} == {"demo-rank"}
+    assert all(0.0 <= r["distance"] <= 1.0 and r["epsilon"] == 0.02 for r in rows)
+    assert pq.read_table(verdicts).column_names == ["domain", "scenario", "seed", "passed"]
+    missing = run(
+        "validate",
+        "--demos",
+        demos,
+        "--optimized",
+        plan,
+        "--out",
+        out,
+        "--verdicts",
+        verdicts,
+        "--params",
+        rank_params,
+    )
+    assert missing.exit_code == 1 and "needs --weights" in missing.output

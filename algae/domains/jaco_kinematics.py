@@ -1,0 +1,132 @@
+"""Forward kinematics of the Kinova JACO2 j2s7s300 in numpy, batched over every waypoint.
+
+The URDF in algae/domains/data is the one source of the kinematic chain; PyBullet loads the
+same file as the reference and renderer, and tests/domains/test_jaco_kinematics.py holds the
+two to 1e-6. Computing the 97-number states of a few thousand 21-waypoint trajectories is one
+chain of batched 4x4 products here, instead of a PyBullet call per waypoint.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+URDF = Path(__file__).parent / "data" / "jaco_j2s7s300.urdf"
+#: Where the arm's base stands, on the table of pybullet_data (the authors' PyBullet scene).
+BASE_POSITION = (-0.65, 0.0, 0.675)
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """URDF's fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (
+        np.cos(roll),
+        np.sin(roll),
+        np.cos(pitch),
+        np.sin(pitch),
+        np.cos(yaw),
+        np.sin(yaw),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Movable joints in order (each rotating about its z axis), then fixed frames after them."""
+
+    names: tuple[str, ...]
+    origins: np.ndarray  # (n_joints, 4, 4): parent link frame -> joint frame at q = 0
+    lower: np.ndarray  # (n_movable,), -inf for continuous joints
+    upper: np.ndarray
+    movable: np.ndarray  # (n_joints,) bool
+
+
+def _transform(xyz: str, rpy: str) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, :3] = rpy_matrix(*(float(v) for v in rpy.split()))
+    t[:3, 3] = [float(v) for v in xyz.split()]
+    return t
+
+
+@lru_cache(maxsize=4)
+def load_chain(path: Path = URDF) -> Chain:
+    """The serial chain of a URDF whose joints follow each other (as the JACO's do)."""
+    root = ElementTree.parse(path).getroot()
+    names, origins, lower, upper, movable = [], [], [], [], []
+    for joint in root.findall("joint"):
+        origin = joint.find("origin")
+        xyz = origin.get("xyz", "0 0 0") if origin is not None else "0 0 0"
+        rpy = origin.get("rpy", "0 0 0") if origin is not None else "0 0 0"
+        axis = joint.find("axis")
+        if joint.get("type") != "fixed" and (
+            axis is None or axis.get("xyz").split() != ["0", "0", "1"]
+        ):
+            raise ValueError(f"{path}: joint {joint.get('name')} must turn about z")
+        names.append(joint.get("name"))
+        origins.append(_transform(xyz, rpy))
+        moves = joint.get("type") in ("revolute", "continuous")
+        movable.append(moves)
+        if moves:
+            limit = joint.find("limit")
+            bounded = joint.get("type") == "revolute" and limit is not None
+            lower.append(float(limit.get("lower")) if bounded else -np.inf)
+            upper.append(float(limit.get("upper")) if bounded else np.inf)
+    return Chain(
+        tuple(names), np.array(origins), np.array(lower), np.array(upper), np.array(movable)
+    )
+
+
+def forward_kinematics(
+    q: np.ndarray, chain: Chain | None = None, base_position=BASE_POSITION
+) -> tuple[np.ndarray, np.ndarray]:
+    """World frames of every joint's child link for joint angles q (..., n_movable).
+
+    Returns positions (..., n_joints, 3) and rotations (..., n_joints, 3, 3); for the JACO,
+    links 1-7 and then the end effector (0.16 m beyond joint 7 along link 7's -z).
+    """
+    chain = chain or load_chain()
+    q = np.asarray(q, dtype=float)
+    batch = q.shape[:-1]
+    rotation = np.broadcast_to(np.eye(3), (*batch, 3, 3))
+    position = np.broadcast_to(np.asarray(base_position, dtype=float), (*batch, 3))
+    positions, rotations = [], []
+    k = 0
+    for origin, moves in zip(chain.origins, chain.movable, strict=True):
+        offset = origin[:3, 3]
+        position = position + sum(rotation[..., :, j] * offset[j] for j in range(3) if offset[j])
+        step = origin[:3, :3]
+        if moves:
+            # turning about the joint's own z: R_origin @ Rz(q), built in one go per waypoint
+            c, s = np.cos(q[..., k])[..., None], np.sin(q[..., k])[..., None]
+            step = np.stack(
+                [
+                    step[:, 0] * c + step[:, 1] * s,
+                    step[:, 1] * c - step[:, 0] * s,
+                    np.broadcast_to(step[:, 2], (*batch, 3)),
+                ],
+                axis=-1,
+            )
+            k += 1
+        rotation = _times(rotation, step)
+        positions.append(position)
+        rotations.append(rotation)
+    return np.stack(positions, axis=-2), np.stack(rotations, axis=-3)
+
+
+def _times(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Stacked 3x3 products a @ b as three broadcast multiply-adds: numpy's matmul loops over
+    tiny matrices one by one and is several times slower for this shape."""
+    return (
+        a[..., :, 0, None] * b[..., None, 0, :]
+        + a[..., :, 1, None] * b[..., None, 1, :]
+        + a[..., :, 2, None] * b[..., None, 2, :]
+    )

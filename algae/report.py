@@ -79,7 +79,8 @@ def iterative(rows: Sequence[dict]) -> dict:
         ]
         curves = {"ALGAE": [_curve_point(test, "ALGAE", k) for k in range(last + 1)]}
         for method in PROMPTING_ONLY:
-            curves[method] = [_curve_point(test, method, -1)] * (last + 1)
+            if any(r["method"] == method for r in test):
+                curves[method] = [_curve_point(test, method, -1)] * (last + 1)
         out[f"{domain}/{scenario}"] = curves
     return out
 

@@ -1,0 +1,87 @@
+"""Aggregation into Table 1 and the iterative curve, and the metrics.json shape tools rely on."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from algae.report import iterative, mean_se, table1, table1_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rows():
+    """Two seeds, one plain and one two-feature scenario, two test scenes per shift."""
+    out = []
+    for seed, bump in ((0, 0.0), (1, 0.2)):
+        for scenario in ("Stove", "Water+Dinosaur"):
+            for split in ("goal", "object"):
+                for scene in range(2):
+                    base = {
+                        "domain": "D",
+                        "scenario": scenario,
+                        "seed": seed,
+                        "scene_id": f"{split}-{scene}",
+                        "split": split,
+                        "traj_index": 0,
+                    }
+                    for k in range(3):
+                        out.append(
+                            {
+                                **base,
+                                "method": "ALGAE",
+                                "iteration": k,
+                                "normalized_reward": min(1.0, 0.4 + 0.3 * k + bump),
+                            }
+                        )
+                    for method, value in (("LM-Feature", 0.5), ("Random", 0.3)):
+                        out.append(
+                            {
+                                **base,
+                                "method": method,
+                                "iteration": -1,
+                                "normalized_reward": value + bump,
+                            }
+                        )
+    return out
+
+
+def test_mean_and_standard_error_across_seeds():
+    assert mean_se([1.0]) == {"mean": 1.0, "se": 0.0}
+    result = mean_se([0.5, 0.7])
+    assert result["mean"] == pytest.approx(0.6) and result["se"] == pytest.approx(0.1)
+
+
+def test_table1_uses_algae_final_iteration_and_skips_multi_feature_scenarios():
+    table = table1(rows())
+    assert set(table) == {"ALGAE", "LM-Feature", "Random"}
+    assert set(table["ALGAE"]) == {"D/Stove"}
+    # seeds: min(1, 0.4 + 0.6) = 1.0 and min(1, 1.2) = 1.0
+    assert table["ALGAE"]["D/Stove"]["goal"] == {"mean": 1.0, "se": 0.0}
+    assert table["Random"]["D/Stove"]["object"] == pytest.approx({"mean": 0.4, "se": 0.1})
+    text = table1_markdown(table)
+    assert "| **Goal** | ALGAE | 1.00 (0.00) |" in text and "| **Object** |" in text
+
+
+def test_iterative_curve_per_iteration_and_flat_prompting_baselines():
+    curves = iterative(rows())
+    assert set(curves) == {"D/Water+Dinosaur"}
+    algae = [p["mean"] for p in curves["D/Water+Dinosaur"]["ALGAE"]]
+    assert algae == pytest.approx([0.5, 0.8, 1.0])
+    flat = curves["D/Water+Dinosaur"]["LM-Feature"]
+    assert len(flat) == 3 and len({p["mean"] for p in flat}) == 1
+
+
+def test_shipped_metrics_have_the_agreed_shape():
+    metrics = json.loads((ROOT / "reports" / "metrics.json").read_text())
+    assert set(metrics) == {"table1", "iterative", "run"}
+    assert set(metrics["table1"]) == {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
+    for cells in metrics["table1"].values():
+        assert set(cells) == {"GridRobot/Stove", "Lavaland/Lava", "Island/Water"}
+        for cell in cells.values():
+            assert set(cell) == {"goal", "object"}
+            assert all(set(v) == {"mean", "se"} for v in cell.values())
+    curves = metrics["iterative"]["Island/Water+Dinosaur"]
+    assert {"ALGAE", "LM-Feature", "LM-Reward"} <= set(curves)
+    assert all(isinstance(v, float) for v in curves["ALGAE"])
+    assert set(metrics["run"]) == {"lm_backend", "lm_model", "lm_calls", "seeds"}

@@ -1,0 +1,60 @@
+"""The JACO arm's 97-number states and its sampled trajectory sets (groundwork for the domain).
+
+State layout per waypoint, as the paper's: [0:7] joint angles; [7:70] the row-major 3x3
+rotation matrices of links 1-7; [70:91] the xyz of links 1-7 (so link 7, the end effector's
+joint, is at [88:91]); [91:94] the human's xyz; [94:97] the laptop's xyz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from algae.domains.jaco_kinematics import forward_kinematics, load_chain
+
+WAYPOINTS = 21
+STATE_SIZE = 97
+N_LINKS = 7
+
+
+def state_vectors(q: np.ndarray, human: np.ndarray, laptop: np.ndarray) -> np.ndarray:
+    """States (..., 97) for joint angles (..., 7) in a scene with the human and the laptop."""
+    positions, rotations = forward_kinematics(q)
+    batch = q.shape[:-1]
+    parts = [
+        q,
+        rotations[..., :N_LINKS, :, :].reshape(*batch, 9 * N_LINKS),
+        positions[..., :N_LINKS, :].reshape(*batch, 3 * N_LINKS),
+        np.broadcast_to(np.asarray(human, dtype=float), (*batch, 3)),
+        np.broadcast_to(np.asarray(laptop, dtype=float), (*batch, 3)),
+    ]
+    return np.concatenate(parts, axis=-1)
+
+
+def sample_joint_trajectories(
+    start: np.ndarray,
+    goal: np.ndarray,
+    count: int,
+    rng: np.random.Generator,
+    waypoints: int = WAYPOINTS,
+    max_bends: int = 3,
+    amplitude: float = 0.8,
+) -> np.ndarray:
+    """The straight line in joint space from start to goal, then `count - 1` smooth random
+    deformations of it: sums of 1 to max_bends half-sine bumps per joint, zero at both ends,
+    clipped to the joint limits. Returns (count, waypoints, 7)."""
+    chain = load_chain()
+    t = np.linspace(0.0, 1.0, waypoints)
+    line = start + (goal - start) * t[:, None]
+    out = np.empty((count, waypoints, len(start)))
+    out[0] = line
+    for i in range(1, count):
+        bends = int(rng.integers(1, max_bends + 1))
+        deformation = np.zeros_like(line)
+        for _ in range(bends):
+            k = int(rng.integers(1, 4))  # 1, 2 or 3 half waves
+            deformation += (
+                rng.normal(0.0, amplitude / bends, size=len(start)) * np.sin(np.pi * k * t)[:, None]
+            )
+        deformation[[0, -1]] = 0.0  # sin(pi k) is not exactly 0 in floating point
+        out[i] = line + deformation
+    return np.clip(out, chain.lower, chain.upper)

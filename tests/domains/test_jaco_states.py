@@ -1,0 +1,38 @@
+import numpy as np
+
+from algae.domains.jaco_kinematics import forward_kinematics, load_chain
+from algae.domains.jaco_states import (
+    STATE_SIZE,
+    WAYPOINTS,
+    sample_joint_trajectories,
+    state_vectors,
+)
+
+HUMAN, LAPTOP = np.array([-0.4, 0.7, 0.9]), np.array([-0.1, 0.0, 0.635])
+
+
+def test_state_layout_follows_the_paper():
+    q = np.random.default_rng(1).uniform(1.0, 5.0, size=(4, 7))
+    states = state_vectors(q, HUMAN, LAPTOP)
+    positions, rotations = forward_kinematics(q)
+    assert states.shape == (4, STATE_SIZE)
+    np.testing.assert_array_equal(states[:, 0:7], q)
+    np.testing.assert_allclose(states[:, 61:70].reshape(4, 3, 3), rotations[:, 6])
+    np.testing.assert_allclose(states[:, 88:91], positions[:, 6])  # link 7
+    np.testing.assert_array_equal(states[:, 91:94], np.tile(HUMAN, (4, 1)))
+    np.testing.assert_array_equal(states[:, 94:97], np.tile(LAPTOP, (4, 1)))
+
+
+def test_sampled_trajectories_keep_their_ends_and_the_joint_limits():
+    chain = load_chain()
+    start = np.array([0.0, 2.0, 0.5, 2.5, 1.0, 3.0, 0.2])
+    goal = np.array([1.0, 3.0, -0.5, 3.5, 0.0, 2.5, 1.2])
+    trajectories = sample_joint_trajectories(start, goal, 200, np.random.default_rng(0))
+    assert trajectories.shape == (200, WAYPOINTS, 7)
+    np.testing.assert_allclose(trajectories[:, 0], np.tile(start, (200, 1)))
+    np.testing.assert_allclose(trajectories[:, -1], np.tile(goal, (200, 1)))
+    np.testing.assert_allclose(trajectories[0, 10], (start + goal) / 2)  # the straight line
+    assert np.all(trajectories >= chain.lower) and np.all(trajectories <= chain.upper)
+    assert np.unique(trajectories.round(6), axis=0).shape[0] == 200  # all different
+    steps = np.abs(np.diff(trajectories, axis=1)).max()
+    assert steps < 1.0  # smooth: no jump of a radian between neighbouring waypoints

@@ -20,8 +20,8 @@ def check_feature(
 ) -> None:
     """Parse, check and run feature code in the sandbox; exit 0 if accepted, 1 if rejected.
 
-    The code runs on every trajectory of the domain's first scenario's training scene (seed 0)
-    and must give one finite number per state that is not constant over the set.
+    It runs on every trajectory of the domain's seed-0 training scene and must
+    give one finite number per state that varies over the set.
     """
     params = load_params(params_file, "sandbox", f"domains.{domain}")
     configure_sandbox(params["sandbox"])

@@ -140,6 +140,7 @@ stages:
       params:
         - lm
         - irl
+        - sandbox
       outs:
         - ${G}/iter-${item.k}/proposals.parquet
 

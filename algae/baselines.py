@@ -106,6 +106,9 @@ def lm_reward(session: Session, prompts_dir: Path, scene: Scene) -> MethodReward
     )
 
 
-def random_index(n_trajectories: int, seed: int, scene_id: str, scenario: str) -> int:
-    rng = np.random.default_rng([seed, zlib.crc32(f"random/{scenario}/{scene_id}".encode())])
+def random_index(
+    n_trajectories: int, seed: int, scene_id: str, scenario: str, domain: str = ""
+) -> int:
+    stream = f"random/{domain}/{scenario}/{scene_id}".encode()
+    rng = np.random.default_rng([seed, zlib.crc32(stream)])
     return int(rng.integers(n_trajectories))

@@ -14,6 +14,7 @@ import numpy as np
 from algae.baselines import random_index
 from algae.domains import domain_for
 from algae.domains.base import Scene, feature_matrix
+from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward
 from algae.features.spec import CODE, FeatureSpec
 from algae.features.values import code_values_many
@@ -43,19 +44,31 @@ class Score:
 
 
 def prefetch_code_features(
-    uses: Iterable[tuple[Sequence[Reward], Sequence[Scene]]],
+    uses: Iterable[tuple[str, Sequence[Reward], Sequence[Scene]]],
 ) -> None:
-    """Run every distinct code feature once, over the scenes of every scenario that uses it."""
+    """Run every distinct code feature once, over the scenes of every scenario that uses it.
+
+    `uses` holds (scenario label, rewards, scenes). A feature that fails on a test scene is an
+    error naming the method, the feature and the scenario.
+    """
     inputs: dict[str, list] = {}
-    for rewards, scenes in uses:
-        codes = {s.code for r in rewards if r.features for s in r.features if s.kind == CODE}
-        for code in codes:
-            inputs.setdefault(code or "", []).extend(
-                (scene, domain_for(scene.kind).trajectory_set(scene).states) for scene in scenes
-            )
-    for result in code_values_many([(code, inputs[code]) for code in sorted(inputs)]):
+    users: dict[str, list[str]] = {}
+    for label, rewards, scenes in uses:
+        for reward in rewards:
+            for spec in reward.features or ():
+                if spec.kind != CODE or not spec.code:
+                    continue
+                users.setdefault(spec.code, []).append(f"{reward.method} {spec.name} ({label})")
+                inputs.setdefault(spec.code, []).extend(
+                    (scene, domain_for(scene.kind).trajectory_set(scene).states) for scene in scenes
+                )
+    codes = sorted(inputs)
+    for code, result in zip(codes, code_values_many([(c, inputs[c]) for c in codes]), strict=True):
         if isinstance(result, CodeRejected):
-            raise result
+            raise AlgaeError(
+                f"evaluate: the feature {', '.join(sorted(set(users[code])))} failed on a scene "
+                f"of its scenario: {result}"
+            )
 
 
 def evaluate_scene(
@@ -71,7 +84,9 @@ def evaluate_scene(
     scores = []
     for reward in rewards:
         if reward.features is None:
-            index = random_index(len(trajectories), seed, scene.scene_id, scene.scenario)
+            index = random_index(
+                len(trajectories), seed, scene.scene_id, scene.scenario, scene.domain
+            )
         else:
             phi = feature_matrix(domain, scene, trajectories.states, reward.features)
             index = best_index(phi, reward.weights)

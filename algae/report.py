@@ -7,6 +7,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from algae.baselines import METHODS
+from algae.errors import AlgaeError
 
 SHIFTS = ("goal", "object")
 PROMPTING_ONLY = ("LM-Feature", "LM-Reward")
@@ -20,6 +21,8 @@ def is_iterative(scenario: str) -> bool:
 def mean_se(values: Sequence[float]) -> dict[str, float]:
     """Mean and standard error (sample std / sqrt(n)) across seeds; se 0 for one seed."""
     v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        raise AlgaeError("report: no evaluation rows for a cell that should have them")
     se = float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0
     return {"mean": round(float(v.mean()), 4), "se": round(se, 4)}
 
@@ -34,7 +37,10 @@ def _per_seed(rows: Iterable[dict], **match) -> dict[int, float]:
 
 
 def final_iteration(rows: Sequence[dict]) -> int:
-    return max(r["iteration"] for r in rows if r["method"] == "ALGAE")
+    iterations = [r["iteration"] for r in rows if r["method"] == "ALGAE"]
+    if not iterations:
+        raise AlgaeError("report: the evaluation has no ALGAE rows")
+    return max(iterations)
 
 
 def table1(rows: Sequence[dict]) -> dict:

@@ -17,6 +17,7 @@ from stages.common import (
     clear_errors,
     configure_sandbox,
     load_params,
+    number,
     provenance,
     read_demos,
     report_lm_use,
@@ -37,7 +38,7 @@ def baselines(
     scenes, demos = read_demos(demos_dir)
     where = f"{params_file}: features.initial"
     initial = [parse_name(n, where) for n in params["features.initial"]]
-    l2 = float(params["irl.l2"])
+    l2 = number(params, "irl.l2", params_file)
     session = make_session(params["lm"], "baselines")
     reward_rows, record_rows = [], []
     for key, by_id in scenes.items():

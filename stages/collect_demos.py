@@ -11,7 +11,7 @@ from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.pipeline import collect
 from algae.records import key_columns, reward_rows, trajectory_rows
-from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance
+from stages.common import PARAMS_OPTION, clear_errors, load_params, number, provenance
 
 
 @clear_errors
@@ -49,7 +49,7 @@ def collect_demos(
                 scenario,
                 int(seed),
                 int(params["demos.per_scene"]),
-                float(params["demos.rationality"]),
+                number(params, "demos.rationality", params_file),
                 int(params["scenes.test_per_shift"]),
             )
             for scene in got.scenes:

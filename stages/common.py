@@ -36,6 +36,14 @@ def load_params(path: Path, *keys: str) -> dict[str, Any]:
     return values
 
 
+def number(params: dict[str, Any], key: str, where: Path) -> float:
+    """A numeric parameter, or a clear error naming the field."""
+    value = params[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise AlgaeError(f"{where}: field '{key}' should be a number, got {value!r}")
+    return float(value)
+
+
 def provenance(stage: str, domain: str, params: dict[str, Any]) -> Provenance:
     return Provenance(stage=stage, domain=domain, params_hash=params_hash(params))
 

@@ -21,7 +21,6 @@ from algae.errors import AlgaeError
 from algae.evaluation import Reward, evaluate_scene, prefetch_code_features
 from algae.features.spec import FeatureSpec
 from algae.records import key_columns, require_keys, scenes_by_key
-from algae.sandbox import CodeRejected
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -65,17 +64,20 @@ def evaluate(
         ]
         for method in ("Full-State", "LM-Feature", "LM-Reward"):
             rows = by_method.get((*key, method), [])
+            if not rows and method != "LM-Reward":
+                raise AlgaeError(f"{baselines}: no {method} reward for {key[1]}/seed {key[2]}")
+            if not rows:  # the model gave no usable feature: nothing to optimize, a random pick
+                rewards.append(Reward(method, -1, None, None))
+                continue
             specs = tuple(_spec(r, baselines) for r in rows)
             rewards.append(Reward(method, -1, specs, _weights(rows)))
         rewards.append(Reward("Random", -1, None, None))
         rewards_of[key] = rewards
     require_keys(scenes, {k[:3] for k in by_method}, str(baselines), "baseline rewards")
-    try:
-        prefetch_code_features(
-            (rewards_of[key], list(by_id.values())) for key, by_id in scenes.items()
-        )
-    except CodeRejected as exc:
-        raise AlgaeError(f"evaluate: a synthesized feature failed on a test scene: {exc}") from None
+    prefetch_code_features(
+        (f"{key[0]}/{key[1]}/seed {key[2]}", rewards_of[key], list(by_id.values()))
+        for key, by_id in scenes.items()
+    )
     rows = []
     for key, by_id in scenes.items():
         true = list(zip(truth[key].features, truth[key].weights, strict=True))

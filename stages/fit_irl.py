@@ -16,6 +16,7 @@ from stages.common import (
     clear_errors,
     configure_sandbox,
     load_params,
+    number,
     provenance,
     read_demos,
     read_rewards,
@@ -46,7 +47,7 @@ def fit_irl(
     for key, by_id in scenes.items():
         train, specs = by_id["train"], feature_sets[key]
         describe = domain_for(train.kind).describe
-        result = fit(train, demos[key], specs, float(params["irl.l2"]))
+        result = fit(train, demos[key], specs, number(params, "irl.l2", params_file))
         rows += reward_rows(
             key,
             specs,

@@ -23,7 +23,9 @@ from algae.records import lm_record_row, require_keys, trajectories_by_key
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    configure_sandbox,
     load_params,
+    number,
     provenance,
     read_demos,
     read_rewards,
@@ -45,7 +47,8 @@ def propose(
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Show the model one demonstration beside the current best trajectory; get ONE feature."""
-    params = load_params(params_file, "lm", "irl.l2")
+    params = load_params(params_file, "lm", "irl.l2", "sandbox")
+    configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
     plans = trajectories_by_key(read_artifact(optimized, TRAJECTORIES), str(optimized))
@@ -74,7 +77,7 @@ def propose(
                 best,
                 reward.features,
                 reward.descriptions,
-                float(params["irl.l2"]),
+                number(params, "irl.l2", params_file),
             )
         rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
     report_lm_use("propose", session, rows)

@@ -13,7 +13,14 @@ import typer
 from algae.artifacts import TRUE_REWARD, write_json
 from algae.errors import AlgaeError
 from algae.pipeline import fit, optimize, score
-from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos, read_rewards
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    load_params,
+    number,
+    read_demos,
+    read_rewards,
+)
 
 
 @clear_errors
@@ -26,7 +33,7 @@ def sanity(
     """Fit IRL on the true features, optimize, and report the normalized true reward."""
     if len(demos_dirs) != len(hidden):
         raise AlgaeError("sanity: give one --hidden file for every --demos folder")
-    l2 = float(load_params(params_file, "irl.l2")["irl.l2"])
+    l2 = number(load_params(params_file, "irl.l2"), "irl.l2", params_file)
     report: dict[str, dict] = {}
     for demos_dir, hidden_file in zip(demos_dirs, hidden, strict=True):
         scenes, demos = read_demos(demos_dir)

@@ -61,6 +61,11 @@ def synthesize(
     for key, by_id in scenes.items():
         if key not in proposed:
             raise AlgaeError(f"{proposals}: no proposal for {key[1]}/seed {key[2]}")
+        if len(proposed[key]) != 1:
+            raise AlgaeError(
+                f"{proposals}: {len(proposed[key])} proposals for {key[1]}/seed {key[2]}, "
+                "expected one"
+            )
         (proposal,) = proposed[key]
         if proposal["status"] != ACCEPTED:
             outcome = Outcome(SKIPPED, f"no proposal to write code for ({proposal['status']})")

@@ -25,6 +25,7 @@ from stages.common import (
     clear_errors,
     configure_sandbox,
     load_params,
+    number,
     provenance,
     read_demos,
     read_rewards,
@@ -55,8 +56,8 @@ def validate(
     params = load_params(params_file, *keys)
     configure_sandbox(params["sandbox"])
     mode = params["validate.mode"]
-    threshold = float(
-        params["validate.epsilon"] if mode == "oracle" else params["validate.rank_fraction"]
+    threshold = number(
+        params, "validate.epsilon" if mode == "oracle" else "validate.rank_fraction", params_file
     )
     if mode not in MODES:
         raise AlgaeError(f"{params_file}: validate.mode is '{mode}', expected one of {MODES}")

@@ -57,6 +57,8 @@ def body(line: str) -> str:
             "'Match'",
         ),
         (body("return (y := states[:, 0])"), "'NamedExpr'"),
+        (body("np.pi = 4.0\n    return states[:, 0]"), "assigning to the attribute '.pi'"),
+        (body("np.sum = np.max\n    return states[:, 0]"), "assigning to the attribute '.sum'"),
         (body("return [x for x in ().__class__.__base__.__subclasses__()]"), "__class__"),
         (GOOD + "\ndef helper(states, scene):\n    return 0\n", "exactly one function, found 2"),
         ("def feature(s):\n    return s\n", "signature must be feature(states, scene)"),

@@ -124,6 +124,8 @@ class TrajectorySet:
 
     def index_of(self, trajectory: np.ndarray) -> int:
         """Index of a trajectory in the set; -1 if it is not a member."""
+        if trajectory.shape != self.states.shape[1:]:
+            return -1
         hits = np.flatnonzero(np.all(np.isclose(self.states, trajectory[None]), axis=(1, 2)))
         return int(hits[0]) if hits.size else -1
 

@@ -333,6 +333,9 @@ def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[s
 
 def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
     line = getattr(node, "lineno", 0)
+    if isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store | ast.Del):
+        # np.pi = 4 or np.sum = np.max would change every later feature in the process
+        return [CodeProblem(line, f"assigning to the attribute '.{node.attr}' is not allowed")]
     if isinstance(node, _FORBIDDEN_NODES):
         return [CodeProblem(line, f"'{type(node).__name__}' is not allowed in a feature")]
     if isinstance(node, ast.Name):

@@ -215,3 +215,17 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
         rank_params,
     )
     assert missing.exit_code == 1 and "needs --weights" in missing.output
+
+
+def test_a_parameter_that_is_not_a_number_names_its_field(tmp_path, collected):
+    params, demos, hidden = collected
+    data = yaml.safe_load(params.read_text())
+    data["validate"]["epsilon"] = "small"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    weights, plan = tmp_path / "w.parquet", tmp_path / "o.parquet"
+    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
+    assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
+    result = validate(bad, demos, plan, hidden, tmp_path / "v.parquet")
+    assert result.exit_code == 1
+    assert "field 'validate.epsilon' should be a number, got 'small'" in result.output

@@ -36,3 +36,37 @@ def test_sampled_trajectories_keep_their_ends_and_the_joint_limits():
     assert np.unique(trajectories.round(6), axis=0).shape[0] == 200  # all different
     steps = np.abs(np.diff(trajectories, axis=1)).max()
     assert steps < 1.0  # smooth: no jump of a radian between neighbouring waypoints
+
+
+def test_arm_features_on_known_poses():
+    import pytest
+
+    from algae.domains.jaco_states import TABLE_TOP_Z, arm_feature
+
+    state = np.zeros(STATE_SIZE)
+    state[88:91] = [-0.1, 0.05, TABLE_TOP_Z + 0.2]  # end effector 5 cm beside the laptop's xy
+    state[61:70] = np.eye(3).ravel()  # upright cup
+    state[91:94] = HUMAN
+    state[94:97] = LAPTOP
+    assert arm_feature(state, "table") == pytest.approx(0.2)
+    assert arm_feature(state, "coffee") == pytest.approx(0.0)
+    assert arm_feature(state, "laptop", radius=0.3) == pytest.approx(0.25)
+    assert arm_feature(state, "human", radius=0.4) == 0.0  # 0.78 m away in xy
+    tipped = state.copy()
+    tipped[61:70] = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float).ravel()
+    assert arm_feature(tipped, "coffee") == pytest.approx(1.0)
+    goal = np.array([-0.1, 0.05, TABLE_TOP_Z])
+    assert arm_feature(state, "goal", goal=goal) == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="unknown arm feature 'warmth'"):
+        arm_feature(state, "warmth")
+
+
+def test_arm_features_on_fk_states_are_consistent():
+    from algae.domains.jaco_states import arm_feature
+
+    q = np.random.default_rng(3).uniform(1.0, 5.0, size=(50, 7))
+    states = state_vectors(q, HUMAN, LAPTOP)
+    _, rotations = forward_kinematics(q)
+    tilt = arm_feature(states, "coffee")
+    np.testing.assert_allclose(tilt, 1.0 - rotations[:, 6, 2, 2])
+    assert np.all((tilt >= 0.0) & (tilt <= 2.0))

@@ -1,21 +1,27 @@
-# The ALGAE pipeline for the 2D navigation group (params.yaml: groups.nav2d), one stage per step
-# for all its domains, scenarios and seeds (DVC costs ~1-2 s per stage, so stages stay coarse).
+# The ALGAE pipeline, one stage per step and per group of domains (params.yaml: groups): nav2d
+# (GridRobot, Lavaland, Island) and jaco (the JACO arm). A stage covers every domain, scenario
+# and seed of its group (DVC costs ~1-2 s per stage, so stages stay coarse); report joins the
+# groups into one Table 1.
 #
 # Who may read the HIDDEN true reward (data/<group>/hidden/, and the scene specs in scenes/) is
 # visible in each stage's deps: collect-demos writes it; validate (oracle mode), evaluate and
 # sanity read it, with the test scenes next to it (an Object shift shows which object matters);
 # every other stage is a learning stage and never does. tests/test_dvc_pipeline.py checks that.
 vars:
-  - G: data/nav2d
+  - groups_run:
+      - nav2d
+      - jaco
 
 plots:
   - reports/figures
 
 stages:
   collect-demos:
+    matrix:
+      group: ${groups_run}
     cmd: >-
-      algae collect-demos --group nav2d --demos ${G}/demos
-      --hidden ${G}/hidden/true_reward.parquet --test-scenes ${G}/hidden/test_scenes.parquet
+      algae collect-demos --group ${item.group} --demos data/${item.group}/demos
+      --hidden data/${item.group}/hidden/true_reward.parquet --test-scenes data/${item.group}/hidden/test_scenes.parquet
     deps:
       - algae
       - stages
@@ -24,216 +30,257 @@ stages:
       - seeds
       - demos
       - scenes
-      - groups.nav2d
+      - groups.${item.group}
       - domains
     outs:
-      - ${G}/demos
-      - ${G}/hidden/true_reward.parquet
-      - ${G}/hidden/test_scenes.parquet
+      - data/${item.group}/demos
+      - data/${item.group}/hidden/true_reward.parquet
+      - data/${item.group}/hidden/test_scenes.parquet
 
   init-features:
-    cmd: algae init-features --demos ${G}/demos --out ${G}/iter-0/features.parquet
+    matrix:
+      group: ${groups_run}
+    cmd: algae init-features --demos data/${item.group}/demos --out data/${item.group}/iter-0/features.parquet
     deps:
       - algae
       - stages
-      - ${G}/demos
+      - data/${item.group}/demos
     params:
       - features
     outs:
-      - ${G}/iter-0/features.parquet
+      - data/${item.group}/iter-0/features.parquet
 
   # ALGAE's loop, unrolled: fit-irl -> optimize -> validate -> propose -> synthesize.
   fit-irl:
-    foreach: ${loop.fits}
-    do:
-      cmd: >-
-        algae fit-irl --demos ${G}/demos --features ${G}/iter-${item.k}/features.parquet
-        --out ${G}/iter-${item.k}/weights.parquet
-      deps:
-        - algae
-        - stages
-        - ${G}/demos
-        - ${G}/iter-${item.k}/features.parquet
-      params:
-        - irl
-        - sandbox
-      outs:
-        - ${G}/iter-${item.k}/weights.parquet
-
-  optimize:
-    foreach: ${loop.fits}
-    do:
-      cmd: >-
-        algae optimize --demos ${G}/demos --weights ${G}/iter-${item.k}/weights.parquet
-        --out ${G}/iter-${item.k}/optimized.parquet
-      deps:
-        - algae
-        - stages
-        - ${G}/demos
-        - ${G}/iter-${item.k}/weights.parquet
-      params:
-        - sandbox
-      outs:
-        - ${G}/iter-${item.k}/optimized.parquet
-
-  validate-0:
+    matrix:
+      group: ${groups_run}
+      it: ${loop.fits}
     cmd: >-
-      algae validate --demos ${G}/demos --optimized ${G}/iter-0/optimized.parquet
-      --weights ${G}/iter-0/weights.parquet --hidden ${G}/hidden/true_reward.parquet
-      --iteration 0 --out ${G}/iter-0/validation.parquet --verdicts ${G}/iter-0/verdicts.parquet
+      algae fit-irl --demos data/${item.group}/demos --features data/${item.group}/iter-${item.it.k}/features.parquet
+      --out data/${item.group}/iter-${item.it.k}/weights.parquet
     deps:
       - algae
       - stages
-      - ${G}/demos
-      - ${G}/iter-0/optimized.parquet
-      - ${G}/iter-0/weights.parquet
-      - ${G}/hidden/true_reward.parquet
+      - data/${item.group}/demos
+      - data/${item.group}/iter-${item.it.k}/features.parquet
+    params:
+      - irl
+      - sandbox
+    outs:
+      - data/${item.group}/iter-${item.it.k}/weights.parquet
+
+  optimize:
+    matrix:
+      group: ${groups_run}
+      it: ${loop.fits}
+    cmd: >-
+      algae optimize --demos data/${item.group}/demos --weights data/${item.group}/iter-${item.it.k}/weights.parquet
+      --out data/${item.group}/iter-${item.it.k}/optimized.parquet
+    deps:
+      - algae
+      - stages
+      - data/${item.group}/demos
+      - data/${item.group}/iter-${item.it.k}/weights.parquet
+    params:
+      - sandbox
+    outs:
+      - data/${item.group}/iter-${item.it.k}/optimized.parquet
+
+  validate-0:
+    matrix:
+      group: ${groups_run}
+    cmd: >-
+      algae validate --demos data/${item.group}/demos --optimized data/${item.group}/iter-0/optimized.parquet
+      --weights data/${item.group}/iter-0/weights.parquet --hidden data/${item.group}/hidden/true_reward.parquet
+      --iteration 0 --out data/${item.group}/iter-0/validation.parquet --verdicts data/${item.group}/iter-0/verdicts.parquet
+    deps:
+      - algae
+      - stages
+      - data/${item.group}/demos
+      - data/${item.group}/iter-0/optimized.parquet
+      - data/${item.group}/iter-0/weights.parquet
+      - data/${item.group}/hidden/true_reward.parquet
     params:
       - validate
       - sandbox
     outs:
-      - ${G}/iter-0/validation.parquet
-      - ${G}/iter-0/verdicts.parquet
+      - data/${item.group}/iter-0/validation.parquet
+      - data/${item.group}/iter-0/verdicts.parquet
 
   validate:
-    foreach: ${loop.checks}
-    do:
-      cmd: >-
-        algae validate --demos ${G}/demos --optimized ${G}/iter-${item.k}/optimized.parquet
-        --weights ${G}/iter-${item.k}/weights.parquet --hidden ${G}/hidden/true_reward.parquet
-        --previous ${G}/iter-${item.prev}/verdicts.parquet --iteration ${item.k}
-        --out ${G}/iter-${item.k}/validation.parquet --verdicts ${G}/iter-${item.k}/verdicts.parquet
-      deps:
-        - algae
-        - stages
-        - ${G}/demos
-        - ${G}/iter-${item.k}/optimized.parquet
-        - ${G}/iter-${item.k}/weights.parquet
-        - ${G}/hidden/true_reward.parquet
-        - ${G}/iter-${item.prev}/verdicts.parquet
-      params:
-        - validate
-        - sandbox
-      outs:
-        - ${G}/iter-${item.k}/validation.parquet
-        - ${G}/iter-${item.k}/verdicts.parquet
+    matrix:
+      group: ${groups_run}
+      it: ${loop.checks}
+    cmd: >-
+      algae validate --demos data/${item.group}/demos --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
+      --weights data/${item.group}/iter-${item.it.k}/weights.parquet --hidden data/${item.group}/hidden/true_reward.parquet
+      --previous data/${item.group}/iter-${item.it.prev}/verdicts.parquet --iteration ${item.it.k}
+      --out data/${item.group}/iter-${item.it.k}/validation.parquet --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet
+    deps:
+      - algae
+      - stages
+      - data/${item.group}/demos
+      - data/${item.group}/iter-${item.it.k}/optimized.parquet
+      - data/${item.group}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/hidden/true_reward.parquet
+      - data/${item.group}/iter-${item.it.prev}/verdicts.parquet
+    params:
+      - validate
+      - sandbox
+    outs:
+      - data/${item.group}/iter-${item.it.k}/validation.parquet
+      - data/${item.group}/iter-${item.it.k}/verdicts.parquet
 
   # Feature specification: the language model (offline by default) names one missing feature
   # and writes its code. It reads only the verdicts (which scenarios are done: Algorithm 1
   # stops there), not the oracle's distances.
   propose:
-    foreach: ${loop.asks}
-    do:
-      cmd: >-
-        algae propose --demos ${G}/demos --weights ${G}/iter-${item.k}/weights.parquet
-        --optimized ${G}/iter-${item.k}/optimized.parquet
-        --verdicts ${G}/iter-${item.k}/verdicts.parquet --iteration ${item.k}
-        --out ${G}/iter-${item.k}/proposals.parquet
-      deps:
-        - algae
-        - stages
-        - prompts
-        - ${G}/demos
-        - ${G}/iter-${item.k}/weights.parquet
-        - ${G}/iter-${item.k}/optimized.parquet
-        - ${G}/iter-${item.k}/verdicts.parquet
-      params:
-        - lm
-        - irl
-        - sandbox
-      outs:
-        - ${G}/iter-${item.k}/proposals.parquet
-
-  synthesize:
-    foreach: ${loop.asks}
-    do:
-      cmd: >-
-        algae synthesize --demos ${G}/demos --proposals ${G}/iter-${item.k}/proposals.parquet
-        --weights ${G}/iter-${item.k}/weights.parquet --iteration ${item.k}
-        --features-in ${G}/iter-${item.k}/features.parquet
-        --features-out ${G}/iter-${item.next}/features.parquet
-        --out ${G}/iter-${item.k}/synthesis.parquet
-      deps:
-        - algae
-        - stages
-        - prompts
-        - ${G}/demos
-        - ${G}/iter-${item.k}/proposals.parquet
-        - ${G}/iter-${item.k}/weights.parquet
-        - ${G}/iter-${item.k}/features.parquet
-      params:
-        - lm
-        - sandbox
-      outs:
-        - ${G}/iter-${item.next}/features.parquet
-        - ${G}/iter-${item.k}/synthesis.parquet
-
-  baselines:
+    matrix:
+      group: ${groups_run}
+      it: ${loop.asks}
     cmd: >-
-      algae baselines --demos ${G}/demos --out ${G}/baselines/rewards.parquet
-      --records ${G}/baselines/lm_records.parquet
+      algae propose --demos data/${item.group}/demos --weights data/${item.group}/iter-${item.it.k}/weights.parquet
+      --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
+      --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet --iteration ${item.it.k}
+      --out data/${item.group}/iter-${item.it.k}/proposals.parquet
     deps:
       - algae
       - stages
       - prompts
-      - ${G}/demos
+      - data/${item.group}/demos
+      - data/${item.group}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/iter-${item.it.k}/optimized.parquet
+      - data/${item.group}/iter-${item.it.k}/verdicts.parquet
+    params:
+      - lm
+      - irl
+      - sandbox
+    outs:
+      - data/${item.group}/iter-${item.it.k}/proposals.parquet
+
+  synthesize:
+    matrix:
+      group: ${groups_run}
+      it: ${loop.asks}
+    cmd: >-
+      algae synthesize --demos data/${item.group}/demos --proposals data/${item.group}/iter-${item.it.k}/proposals.parquet
+      --weights data/${item.group}/iter-${item.it.k}/weights.parquet --iteration ${item.it.k}
+      --features-in data/${item.group}/iter-${item.it.k}/features.parquet
+      --features-out data/${item.group}/iter-${item.it.next}/features.parquet
+      --out data/${item.group}/iter-${item.it.k}/synthesis.parquet
+    deps:
+      - algae
+      - stages
+      - prompts
+      - data/${item.group}/demos
+      - data/${item.group}/iter-${item.it.k}/proposals.parquet
+      - data/${item.group}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/iter-${item.it.k}/features.parquet
+    params:
+      - lm
+      - sandbox
+    outs:
+      - data/${item.group}/iter-${item.it.next}/features.parquet
+      - data/${item.group}/iter-${item.it.k}/synthesis.parquet
+
+  baselines:
+    matrix:
+      group: ${groups_run}
+    cmd: >-
+      algae baselines --demos data/${item.group}/demos --out data/${item.group}/baselines/rewards.parquet
+      --records data/${item.group}/baselines/lm_records.parquet
+    deps:
+      - algae
+      - stages
+      - prompts
+      - data/${item.group}/demos
     params:
       - lm
       - irl
       - features
       - sandbox
     outs:
-      - ${G}/baselines
+      - data/${item.group}/baselines
 
   evaluate:
+    matrix:
+      group: ${groups_run}
     cmd: >-
-      algae evaluate --demos ${G}/demos --hidden ${G}/hidden/true_reward.parquet
-      --test-scenes ${G}/hidden/test_scenes.parquet
-      --weights ${G}/iter-0/weights.parquet --weights ${G}/iter-1/weights.parquet
-      --weights ${G}/iter-2/weights.parquet --weights ${G}/iter-3/weights.parquet
-      --baselines ${G}/baselines/rewards.parquet --out ${G}/evaluation.parquet
+      algae evaluate --demos data/${item.group}/demos --hidden data/${item.group}/hidden/true_reward.parquet
+      --test-scenes data/${item.group}/hidden/test_scenes.parquet
+      --weights data/${item.group}/iter-0/weights.parquet --weights data/${item.group}/iter-1/weights.parquet
+      --weights data/${item.group}/iter-2/weights.parquet --weights data/${item.group}/iter-3/weights.parquet
+      --baselines data/${item.group}/baselines/rewards.parquet --out data/${item.group}/evaluation.parquet
     deps:
       - algae
       - stages
-      - ${G}/demos
-      - ${G}/hidden/true_reward.parquet
-      - ${G}/hidden/test_scenes.parquet
-      - ${G}/iter-0/weights.parquet
-      - ${G}/iter-1/weights.parquet
-      - ${G}/iter-2/weights.parquet
-      - ${G}/iter-3/weights.parquet
-      - ${G}/baselines
+      - data/${item.group}/demos
+      - data/${item.group}/hidden/true_reward.parquet
+      - data/${item.group}/hidden/test_scenes.parquet
+      - data/${item.group}/iter-0/weights.parquet
+      - data/${item.group}/iter-1/weights.parquet
+      - data/${item.group}/iter-2/weights.parquet
+      - data/${item.group}/iter-3/weights.parquet
+      - data/${item.group}/baselines
     params:
       - sandbox
     outs:
-      - ${G}/evaluation.parquet
+      - data/${item.group}/evaluation.parquet
 
   report:
     cmd: >-
-      algae report --evaluation ${G}/evaluation.parquet
-      --lm-records ${G}/iter-0/proposals.parquet --lm-records ${G}/iter-1/proposals.parquet
-      --lm-records ${G}/iter-2/proposals.parquet --lm-records ${G}/iter-0/synthesis.parquet
-      --lm-records ${G}/iter-1/synthesis.parquet --lm-records ${G}/iter-2/synthesis.parquet
-      --lm-records ${G}/baselines/lm_records.parquet --demos ${G}/demos
-      --optimized ${G}/iter-0/optimized.parquet --optimized ${G}/iter-1/optimized.parquet
-      --optimized ${G}/iter-2/optimized.parquet --optimized ${G}/iter-3/optimized.parquet
-      --out reports
+      algae report --evaluation data/nav2d/evaluation.parquet
+      --lm-records data/nav2d/iter-0/proposals.parquet
+      --lm-records data/nav2d/iter-1/proposals.parquet
+      --lm-records data/nav2d/iter-2/proposals.parquet
+      --lm-records data/nav2d/iter-0/synthesis.parquet
+      --lm-records data/nav2d/iter-1/synthesis.parquet
+      --lm-records data/nav2d/iter-2/synthesis.parquet
+      --lm-records data/nav2d/baselines/lm_records.parquet --demos data/nav2d/demos
+      --optimized data/nav2d/iter-0/optimized.parquet
+      --optimized data/nav2d/iter-1/optimized.parquet
+      --optimized data/nav2d/iter-2/optimized.parquet
+      --optimized data/nav2d/iter-3/optimized.parquet --evaluation data/jaco/evaluation.parquet
+      --lm-records data/jaco/iter-0/proposals.parquet
+      --lm-records data/jaco/iter-1/proposals.parquet
+      --lm-records data/jaco/iter-2/proposals.parquet
+      --lm-records data/jaco/iter-0/synthesis.parquet
+      --lm-records data/jaco/iter-1/synthesis.parquet
+      --lm-records data/jaco/iter-2/synthesis.parquet
+      --lm-records data/jaco/baselines/lm_records.parquet --demos data/jaco/demos
+      --optimized data/jaco/iter-0/optimized.parquet
+      --optimized data/jaco/iter-1/optimized.parquet
+      --optimized data/jaco/iter-2/optimized.parquet
+      --optimized data/jaco/iter-3/optimized.parquet --out reports
     deps:
       - algae
       - stages
-      - ${G}/evaluation.parquet
-      - ${G}/iter-0/proposals.parquet
-      - ${G}/iter-1/proposals.parquet
-      - ${G}/iter-2/proposals.parquet
-      - ${G}/iter-0/synthesis.parquet
-      - ${G}/iter-1/synthesis.parquet
-      - ${G}/iter-2/synthesis.parquet
-      - ${G}/baselines
-      - ${G}/demos
-      - ${G}/iter-0/optimized.parquet
-      - ${G}/iter-1/optimized.parquet
-      - ${G}/iter-2/optimized.parquet
-      - ${G}/iter-3/optimized.parquet
+      - data/nav2d/evaluation.parquet
+      - data/nav2d/iter-0/proposals.parquet
+      - data/nav2d/iter-1/proposals.parquet
+      - data/nav2d/iter-2/proposals.parquet
+      - data/nav2d/iter-0/synthesis.parquet
+      - data/nav2d/iter-1/synthesis.parquet
+      - data/nav2d/iter-2/synthesis.parquet
+      - data/nav2d/baselines/lm_records.parquet
+      - data/nav2d/demos
+      - data/nav2d/iter-0/optimized.parquet
+      - data/nav2d/iter-1/optimized.parquet
+      - data/nav2d/iter-2/optimized.parquet
+      - data/nav2d/iter-3/optimized.parquet
+      - data/jaco/evaluation.parquet
+      - data/jaco/iter-0/proposals.parquet
+      - data/jaco/iter-1/proposals.parquet
+      - data/jaco/iter-2/proposals.parquet
+      - data/jaco/iter-0/synthesis.parquet
+      - data/jaco/iter-1/synthesis.parquet
+      - data/jaco/iter-2/synthesis.parquet
+      - data/jaco/baselines/lm_records.parquet
+      - data/jaco/demos
+      - data/jaco/iter-0/optimized.parquet
+      - data/jaco/iter-1/optimized.parquet
+      - data/jaco/iter-2/optimized.parquet
+      - data/jaco/iter-3/optimized.parquet
     params:
       - lm
       - seeds
@@ -253,13 +300,16 @@ stages:
 
   sanity:
     cmd: >-
-      algae sanity --demos ${G}/demos --hidden ${G}/hidden/true_reward.parquet
+      algae sanity --demos data/nav2d/demos --hidden data/nav2d/hidden/true_reward.parquet
+      --demos data/jaco/demos --hidden data/jaco/hidden/true_reward.parquet
       --out reports/sanity.json
     deps:
       - algae
       - stages
-      - ${G}/demos
-      - ${G}/hidden/true_reward.parquet
+      - data/nav2d/demos
+      - data/nav2d/hidden/true_reward.parquet
+      - data/jaco/demos
+      - data/jaco/hidden/true_reward.parquet
     params:
       - irl
     metrics:

@@ -8,6 +8,8 @@ groups:              # domains run together by one pipeline (one stage per step 
     - GridRobot
     - Lavaland
     - Island
+  jaco:
+    - JACO
 domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:
     - scenes/gridrobot_stove.yaml
@@ -16,11 +18,18 @@ domains:             # scene spec files per domain (see README, "Scene specs")
   Island:
     - scenes/island_water.yaml
     - scenes/island_water_dinosaur.yaml
+  JACO:
+    - scenes/jaco_laptop.yaml
+    - scenes/jaco_table.yaml
+    - scenes/jaco_orientation.yaml
+    - scenes/jaco_human.yaml
+    - scenes/jaco_laptop_orientation.yaml
 demos:
   per_scene: 3       # demonstrations in each training scene
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)
 scenes:
   test_per_shift: 5  # test scenes per shift (Goal, Object)
+  sampled_set_size: 1000  # trajectories in a sampled set (JACO, Spot); the grid's is every walk
 loop:                # ALGAE's iterations, unrolled for DVC (it has no arithmetic): K = 3
   fits:              # fit-irl and optimize at k = 0..K
     - {k: 0}

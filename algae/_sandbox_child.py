@@ -1,9 +1,9 @@
 """The process that runs feature functions inside the sandbox (see algae/sandbox.py).
 
-Reads an npz from stdin: the codes, the scenes as JSON and one states array per (job, input),
-where a job is one code run on its inputs. Each code runs in its own namespace with only
-allowlisted builtins; a failing job is reported by itself and the others go on. Writes an npz
-of values and a JSON list of errors to stdout. It never touches files.
+Reads an npz from stdin: a JSON manifest (the scenes, and per job a code and the indices of
+the inputs it runs on) and one states array per distinct input. Each code runs in its own
+namespace with only allowlisted builtins; a failing job is reported by itself and the others
+go on. Writes an npz of values and a JSON list of errors to stdout. It never touches files.
 """
 
 import builtins
@@ -25,30 +25,31 @@ def _restricted_import(name, globals=None, locals=None, fromlist=(), level=0):
     return builtins.__import__(name, globals, locals, fromlist, level)
 
 
-def _run_job(code: str, scenes: list, bundle, job: int) -> dict:
+def _run_job(code: str, refs: list[int], scenes: list, bundle, job: int) -> dict:
     safe = {n: getattr(builtins, n) for n in BUILTINS if hasattr(builtins, n)}
     safe["__import__"] = _restricted_import
     namespace = {"__builtins__": safe}
     exec(compile(code, "<feature>", "exec"), namespace)
     function = namespace[FUNCTION_NAME]
     out = {}
-    for i, scene in enumerate(scenes):
-        states = np.array(bundle[f"states_{job}_{i}"], dtype=float)
-        out[f"values_{job}_{i}"] = np.asarray(function(states, scene), dtype=float)
+    for i, ref in enumerate(refs):
+        states = np.array(bundle[f"states_{ref}"], dtype=float)  # a fresh copy per job
+        out[f"values_{job}_{i}"] = np.asarray(function(states, scenes[ref]), dtype=float)
     return out
 
 
 def main() -> int:
     try:
         bundle = np.load(io.BytesIO(sys.stdin.buffer.read()), allow_pickle=False)
-        jobs = json.loads(bytes(bundle["jobs"]).decode())
+        manifest = json.loads(bytes(bundle["manifest"]).decode())
+        scenes, jobs = manifest["scenes"], manifest["jobs"]
     except BaseException as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return 3
     values, errors = {}, []
-    for job, (code, scenes) in enumerate(jobs):
+    for job, (code, refs) in enumerate(jobs):
         try:
-            values.update(_run_job(code, scenes, bundle, job))
+            values.update(_run_job(code, refs, scenes, bundle, job))
             errors.append(None)
         except BaseException as exc:  # report everything, including SystemExit from the code
             errors.append(f"{type(exc).__name__}: {exc}"[:500])

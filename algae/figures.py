@@ -23,6 +23,8 @@ _COLORS = {
     "white": "#dddddd",
     "purple": "#9467bd",
     "cyan": "#17becf",
+    "brown": "#8c564b",
+    "tan": "#d2b48c",
 }
 
 
@@ -88,14 +90,48 @@ def _draw_grid(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> 
     axis.set_title(title, fontsize=8)
 
 
+def _draw_arm(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> None:
+    """The end effector's path in 3D over the table, with the objects and start and goal."""
+    from algae.domains.jaco_states import EE_POSITION
+
+    ee = path[:, EE_POSITION]
+    top = float(scene.layout.get("table_top", 0.625))
+    xs, ys = np.meshgrid([-0.6, 0.45], [-0.7, 0.9])
+    axis.plot_surface(xs, ys, np.full_like(xs, top), color="#8c564b", alpha=0.15)
+    for o in scene.objects:
+        if o.type == "table":
+            continue
+        axis.scatter(*o.position, s=60, color=_COLORS.get(o.color, "#999999"), depthshade=False)
+        axis.text(*o.position, f" {o.type}", fontsize=6)
+    axis.plot(ee[:, 0], ee[:, 1], ee[:, 2], "-o", color=color, markersize=2, linewidth=1.5)
+    axis.text(*scene.start, "S", fontsize=8, weight="bold")
+    axis.text(*scene.goal, "G", fontsize=8, weight="bold")
+    axis.set_xlim(-0.6, 0.45)
+    axis.set_ylim(-0.7, 0.9)
+    axis.set_zlim(top, top + 0.6)
+    axis.set_xlabel("x", fontsize=6)
+    axis.set_ylabel("y", fontsize=6)
+    axis.tick_params(labelsize=5)
+    axis.view_init(elev=35, azim=-60)
+    axis.set_title(title, fontsize=8)
+
+
 def training_scene_figure(
     scene: Scene, demo: np.ndarray, plans: Sequence[np.ndarray], scores: Sequence[float]
 ):
-    """The demonstration beside the optimized trajectory of every iteration, on the grid."""
-    figure, axes = plt.subplots(1, len(plans) + 1, figsize=(2.4 * (len(plans) + 1), 2.7))
-    _draw_grid(axes[0], scene, demo, "demonstration", "black")
+    """The demonstration beside the optimized trajectory of every iteration: on the grid, or
+    as the arm's end-effector path in 3D."""
+    panels = len(plans) + 1
+    if scene.kind == "arm":
+        figure = plt.figure(figsize=(3.0 * panels, 3.0))
+        axes = [figure.add_subplot(1, panels, i + 1, projection="3d") for i in range(panels)]
+        draw = _draw_arm
+    else:
+        figure, axes = plt.subplots(1, panels, figsize=(2.4 * panels, 2.7))
+        draw = _draw_grid
+    draw(axes[0], scene, demo, "demonstration", "black")
     for k, (axis, plan, score) in enumerate(zip(axes[1:], plans, scores, strict=True)):
-        _draw_grid(axis, scene, plan, f"iteration {k}: reward {score:.2f}", "#1f77b4")
+        draw(axis, scene, plan, f"iteration {k}: reward {score:.2f}", "#1f77b4")
     figure.suptitle(f"{scene.domain} / {scene.scenario}", fontsize=9)
     figure.tight_layout()
     return figure

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae.demos import sample_demonstrations
-from algae.domains import domain_for
+from algae.domains import Scenario, domain_for
 from algae.domains.base import Scene, TrajectorySet, demo_feature_matrix, feature_matrix
-from algae.domains.grid import GridScenario
 from algae.evaluate import normalized_reward
 from algae.features.spec import FeatureSpec
 from algae.irl import IrlFit, fit_maxent
@@ -37,10 +36,19 @@ def demo_stream(seed: int, domain: str, scenario: str) -> np.random.Generator:
 
 
 def collect(
-    scenario: GridScenario, seed: int, n_demos: int, rationality: float, n_test: int
+    scenario: Scenario,
+    seed: int,
+    n_demos: int,
+    rationality: float,
+    n_test: int,
+    set_size: int = 1000,
 ) -> Collected:
-    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward."""
-    scenes = scenario.sample_scenes(seed, n_test)
+    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward.
+
+    set_size is the number of trajectories of a sampled set (the arm's); the grid's sets are
+    every walk whatever it says.
+    """
+    scenes = scenario.sample_scenes(seed, n_test, set_size)
     train = scenes[0]
     trajectories = domain_for(scenario.kind).trajectory_set(train)
     true_rewards = true_reward_of_set(train, trajectories, scenario.true_reward)

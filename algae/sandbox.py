@@ -179,15 +179,28 @@ def _alone(job, limits: SandboxLimits) -> list[np.ndarray] | CodeRejected:
 
 
 def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRejected]:
-    """Raises CodeRejected when the child process itself fails (a limit, a crash)."""
-    arrays = {
-        f"states_{j}_{i}": np.asarray(states, dtype=float)
-        for j, (_, inputs) in enumerate(jobs)
-        for i, (states, _) in enumerate(inputs)
-    }
-    manifest = [[source, [scene for _, scene in inputs]] for source, inputs in jobs]
+    """Raises CodeRejected when the child process itself fails (a limit, a crash).
+
+    An input that several jobs share (the same array object, e.g. one trajectory set under
+    every candidate feature) is sent once, so a batch costs the size of its distinct inputs.
+    """
+    slots: dict[tuple[int, str], int] = {}
+    arrays: dict[str, np.ndarray] = {}
+    scenes: list = []
+    manifest = []
+    for source, inputs in jobs:
+        refs = []
+        for states, scene in inputs:
+            key = (id(states), json.dumps(scene, sort_keys=True))
+            if key not in slots:
+                slots[key] = len(scenes)
+                arrays[f"states_{len(scenes)}"] = np.asarray(states, dtype=float)
+                scenes.append(scene)
+            refs.append(slots[key])
+        manifest.append([source, refs])
     bundle = io.BytesIO()
-    np.savez(bundle, jobs=np.frombuffer(json.dumps(manifest).encode(), dtype=np.uint8), **arrays)
+    payload = json.dumps({"scenes": scenes, "jobs": manifest}).encode()
+    np.savez(bundle, manifest=np.frombuffer(payload, dtype=np.uint8), **arrays)
     if limits.isolation == "process":
         print(
             "warning: running generated code with process isolation only (no bubblewrap)",

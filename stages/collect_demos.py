@@ -30,7 +30,13 @@ def collect_demos(
     reward, and the test scenes, whose Object shift would tell which object matters) go to
     separate artifacts so that the pipeline shows which stage may read which.
     """
-    keys = ("seeds", "demos.per_scene", "demos.rationality", "scenes.test_per_shift")
+    keys = (
+        "seeds",
+        "demos.per_scene",
+        "demos.rationality",
+        "scenes.test_per_shift",
+        "scenes.sampled_set_size",
+    )
     params = load_params(params_file, *keys, f"groups.{group}")
     domains = params[f"groups.{group}"]
     if not isinstance(domains, list) or not domains:
@@ -51,6 +57,7 @@ def collect_demos(
                 int(params["demos.per_scene"]),
                 number(params, "demos.rationality", params_file),
                 int(params["scenes.test_per_shift"]),
+                int(params["scenes.sampled_set_size"]),
             )
             for scene in got.scenes:
                 (scene_rows if scene.split == "train" else test_rows).append(

@@ -189,3 +189,13 @@ def test_several_codes_in_one_process_fail_only_on_their_own():
     good, runaway = run_feature_jobs([(GOOD, [(STATES, SCENE)]), (loop, [(STATES, SCENE)])], FAST)
     np.testing.assert_allclose(good[0], [1.5, 0.5, 0.0])
     assert isinstance(runaway, CodeRejected) and "CPU-time limit" in str(runaway)
+
+
+def test_a_shared_states_array_keeps_each_scene():
+    """One states array under two scenes is two inputs: each code sees its own scene."""
+    from algae.sandbox import run_feature_jobs
+
+    elsewhere = {"objects": [{"type": "stove", "color": "red", "position": [0.0, 2.0]}]}
+    (values,) = run_feature_jobs([(GOOD, [(STATES, SCENE), (STATES, elsewhere)])], FAST)
+    np.testing.assert_allclose(values[0], [1.5, 0.5, 0.0])
+    np.testing.assert_allclose(values[1], [0.0, 0.0, 1.5])

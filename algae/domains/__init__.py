@@ -6,12 +6,14 @@ from pathlib import Path
 
 import yaml
 
-from algae.domains import grid
+from algae.domains import arm, grid
 from algae.domains.base import Domain
 from algae.errors import AlgaeError
 
-DOMAINS: dict[str, Domain] = {grid.KIND: grid.GridDomain()}
-_SCENARIO_PARSERS = {grid.KIND: grid.parse_scenario}
+DOMAINS: dict[str, Domain] = {grid.KIND: grid.GridDomain(), arm.KIND: arm.ArmDomain()}
+_SCENARIO_PARSERS = {grid.KIND: grid.parse_scenario, arm.KIND: arm.parse_scenario}
+
+Scenario = grid.GridScenario | arm.ArmScenario
 
 
 def domain_for(kind: str) -> Domain:
@@ -20,7 +22,7 @@ def domain_for(kind: str) -> Domain:
     return DOMAINS[kind]
 
 
-def load_scenario(path: Path) -> grid.GridScenario:
+def load_scenario(path: Path) -> Scenario:
     """Read a scene spec file; its 'kind' field (default grid) picks the domain family."""
     path = Path(path)
     if not path.exists():

@@ -75,8 +75,9 @@ class GridScenario:
 
     kind: str = KIND
 
-    def sample_scenes(self, seed: int, n_test: int) -> list[Scene]:
-        """The training scene and n_test Goal-shift and n_test Object-shift test scenes."""
+    def sample_scenes(self, seed: int, n_test: int, set_size: int = 0) -> list[Scene]:
+        """The training scene and n_test Goal-shift and n_test Object-shift test scenes (the
+        grid's set is every walk, so set_size does not apply)."""
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         occupied = {self.start, self.goal, *(cell for _, cell in self.fixed)}
         objects = list(self.fixed)

@@ -16,9 +16,10 @@ STATE_SIZE = 97
 N_LINKS = 7
 
 
-def state_vectors(q: np.ndarray, human: np.ndarray, laptop: np.ndarray) -> np.ndarray:
-    """States (..., 97) for joint angles (..., 7) in a scene with the human and the laptop."""
-    positions, rotations = forward_kinematics(q)
+def state_vectors(q: np.ndarray, human: np.ndarray, laptop: np.ndarray, frames=None) -> np.ndarray:
+    """States (..., 97) for joint angles (..., 7) in a scene with the human and the laptop;
+    `frames` passes forward_kinematics(q) when the caller has it already."""
+    positions, rotations = frames if frames is not None else forward_kinematics(q)
     batch = q.shape[:-1]
     parts = [
         q,
@@ -37,7 +38,7 @@ def sample_joint_trajectories(
     rng: np.random.Generator,
     waypoints: int = WAYPOINTS,
     max_bends: int = 3,
-    amplitude: float = 0.8,
+    amplitude: float = 0.5,
 ) -> np.ndarray:
     """The straight line in joint space from start to goal, then `count - 1` smooth random
     deformations of it: sums of 1 to max_bends half-sine bumps per joint, zero at both ends,
@@ -45,18 +46,15 @@ def sample_joint_trajectories(
     chain = load_chain()
     t = np.linspace(0.0, 1.0, waypoints)
     line = start + (goal - start) * t[:, None]
-    out = np.empty((count, waypoints, len(start)))
-    out[0] = line
-    for i in range(1, count):
-        bends = int(rng.integers(1, max_bends + 1))
-        deformation = np.zeros_like(line)
-        for _ in range(bends):
-            k = int(rng.integers(1, 4))  # 1, 2 or 3 half waves
-            deformation += (
-                rng.normal(0.0, amplitude / bends, size=len(start)) * np.sin(np.pi * k * t)[:, None]
-            )
-        deformation[[0, -1]] = 0.0  # sin(pi k) is not exactly 0 in floating point
-        out[i] = line + deformation
+    n, joints = count - 1, len(start)
+    bends = rng.integers(1, max_bends + 1, size=n)
+    waves = rng.integers(1, 4, size=(n, max_bends))  # 1, 2 or 3 half waves per bump
+    scale = rng.normal(0.0, 1.0, size=(n, max_bends, joints)) * (amplitude / bends)[:, None, None]
+    scale[np.arange(max_bends)[None, :] >= bends[:, None]] = 0.0  # only `bends` bumps count
+    shapes = np.sin(np.pi * waves[..., None] * t)  # (n, bumps, waypoints)
+    deformation = np.einsum("nbw,nbj->nwj", shapes, scale)
+    deformation[:, [0, -1]] = 0.0  # sin(pi k) is not exactly 0 in floating point
+    out = np.concatenate([line[None], line + deformation], axis=0)
     return np.clip(out, chain.lower, chain.upper)
 
 

@@ -12,10 +12,31 @@ from algae.domains.base import Scene
 from algae.features.spec import FeatureSpec
 
 GRID_RADII = (1.5, 2.5)
+#: The arm's proximity radii (m): a doubling ladder from a hand's width to an arm's reach.
+ARM_RADII = (0.1, 0.2, 0.4)
+ARM_RELATIONS = ("distance", "xy_distance", "z_distance")
+ARM_AXES = ("x", "y", "z")
+
+
+def candidates(scene: Scene) -> list[FeatureSpec]:
+    """Every vocabulary feature of the scene's domain over its object types, in a fixed order."""
+    if scene.kind == "arm":
+        return arm_candidates(scene)
+    return grid_candidates(scene)
+
+
+def candidate_code(scene: Scene, spec: FeatureSpec, description: str) -> str | None:
+    """Source of `feature(states, scene)` for a candidate of the scene's grammar (or the task's
+    own distance to the goal); None for anything else."""
+    if spec not in [*candidates(scene), FeatureSpec("distance", "goal")]:
+        return None
+    header = f'import numpy as np\n\n\ndef feature(states, scene):\n    """{description}."""\n'
+    if scene.kind == "arm":
+        return header + _arm_body(spec)
+    return header + _grid_body(spec)
 
 
 def grid_candidates(scene: Scene) -> list[FeatureSpec]:
-    """Every grid vocabulary feature over the scene's object types, in a fixed order."""
     out: list[FeatureSpec] = []
     for object_type in scene.object_types():
         count = sum(o.type == object_type for o in scene.objects)
@@ -27,16 +48,33 @@ def grid_candidates(scene: Scene) -> list[FeatureSpec]:
     return out
 
 
+def arm_candidates(scene: Scene) -> list[FeatureSpec]:
+    """Relations of the cup to every object, at a few radii, and its tilt per axis; the table
+    is a plane, so only the height above it counts (its centre point means nothing)."""
+    out: list[FeatureSpec] = []
+    for object_type in scene.object_types():
+        if object_type == "table":
+            out.append(FeatureSpec("z_distance", object_type))
+            continue
+        out += [FeatureSpec(relation, object_type) for relation in ARM_RELATIONS]
+        out += [FeatureSpec("proximity", object_type, r) for r in ARM_RADII]
+        out += [FeatureSpec("xy_proximity", object_type, r) for r in ARM_RADII]
+    return out + [FeatureSpec("tilt", axis) for axis in ARM_AXES]
+
+
 _TARGETS = """    targets = np.array(
         [o["position"] for o in scene["objects"] if o["type"] == {object!r}], dtype=float
     )
 """
 _GOAL = """    targets = np.array([scene["goal"]], dtype=float)
 """
-_DISTANCES = """    d = np.linalg.norm(states[:, None, :] - targets[None, :, :], axis=-1)
-"""
 
-_RESULT = {
+
+def _targets(spec: FeatureSpec) -> str:
+    return _GOAL if spec.object == "goal" else _TARGETS.format(object=spec.object)
+
+
+_GRID_RESULT = {
     "distance": "    return d.mean(axis=1)\n",
     "nearest_distance": "    return d.min(axis=1)\n",
     "proximity": "    return np.maximum(0.0, {radius!r} - d.min(axis=1))\n",
@@ -44,9 +82,32 @@ _RESULT = {
 }
 
 
-def grid_code(spec: FeatureSpec, description: str) -> str:
-    """Source of `feature(states, scene)` computing a grid vocabulary feature."""
-    targets = _GOAL if spec.object == "goal" else _TARGETS.format(object=spec.object)
-    body = targets + _DISTANCES + _RESULT[spec.kind].format(radius=spec.radius)
-    header = f'import numpy as np\n\n\ndef feature(states, scene):\n    """{description}."""\n'
-    return header + body
+def _grid_body(spec: FeatureSpec) -> str:
+    distances = "    d = np.linalg.norm(states[:, None, :] - targets[None, :, :], axis=-1)\n"
+    return _targets(spec) + distances + _GRID_RESULT[spec.kind].format(radius=spec.radius)
+
+
+_ARM_DISTANCE = {
+    "distance": "    d = np.linalg.norm(offset, axis=-1).min(axis=1)\n",
+    "proximity": "    d = np.linalg.norm(offset, axis=-1).min(axis=1)\n",
+    "xy_distance": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
+    "xy_proximity": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
+    "z_distance": "    d = np.abs(offset[:, :, 2]).min(axis=1)\n",
+}
+
+
+def _arm_body(spec: FeatureSpec) -> str:
+    if spec.kind == "tilt":
+        column = ARM_AXES.index(spec.object)
+        return (
+            "    rotation = states[:, 61:70].reshape(-1, 3, 3)  # the end effector's, row-major\n"
+            f"    return 1.0 - rotation[:, 2, {column}]\n"
+        )
+    body = (
+        _targets(spec)
+        + "    offset = states[:, None, 88:91] - targets[None, :, :]  # from the end effector\n"
+        + _ARM_DISTANCE[spec.kind]
+    )
+    if spec.radius is not None:
+        return body + f"    return np.maximum(0.0, {spec.radius!r} - d)\n"
+    return body + "    return d\n"

@@ -8,6 +8,7 @@ several times (fitting, planning, validation) and each sandbox start costs ~0.2 
 from __future__ import annotations
 
 import hashlib
+import weakref
 
 import numpy as np
 
@@ -62,43 +63,89 @@ def code_values(code: str, inputs: list[tuple[Scene, np.ndarray]]) -> list[np.nd
     return result
 
 
+#: The states one sandbox process receives at most; larger requests are split into batches
+#: of whole inputs, so that a child stays well inside its memory limit.
+BATCH_BYTES = 192 << 20
+
+
 def code_values_many(
     jobs: list[tuple[str, list[tuple[Scene, np.ndarray]]]],
 ) -> list[list[np.ndarray] | CodeRejected]:
-    """Several code features, each on its (scene, states) inputs, in ONE sandbox process."""
-    keys = [[_memo_key(code, scene, states) for scene, states in inputs] for code, inputs in jobs]
-    todo = [
-        (j, [i for i, key in enumerate(job_keys) if key not in _memo])
+    """Several code features, each on its (scene, states) inputs, in as few sandbox processes
+    as the batch size allows; an input shared by several codes is sent once per process."""
+    inputs: dict[str, tuple[Scene, np.ndarray]] = {}
+    keys = []
+    for _, job_inputs in jobs:
+        job_keys = []
+        for scene, states in job_inputs:
+            key = _input_key(scene, states)
+            inputs.setdefault(key, (scene, states))
+            job_keys.append(key)
+        keys.append(job_keys)
+    missing = {
+        j: [key for key in dict.fromkeys(job_keys) if _code_key(jobs[j][0], key) not in _memo]
         for j, job_keys in enumerate(keys)
-    ]
-    todo = [(j, missing) for j, missing in todo if missing]
+    }
     failed: dict[int, CodeRejected] = {}
-    if todo:
+    for batch in _batches([k for j in missing for k in missing[j]], inputs):
+        flat = {key: _flat(inputs[key][1]) for key in batch}
+        todo = [(j, [k for k in missing[j] if k in flat]) for j in missing if j not in failed]
+        todo = [(j, wanted) for j, wanted in todo if wanted]
         sandbox_jobs = [
-            (
-                jobs[j][0],
-                [
-                    (
-                        jobs[j][1][i][1].reshape(-1, jobs[j][1][i][1].shape[-1]),
-                        scene_for_code(jobs[j][1][i][0]),
-                    )
-                    for i in missing
-                ],
-            )
-            for j, missing in todo
+            (jobs[j][0], [(flat[k], scene_for_code(inputs[k][0])) for k in wanted])
+            for j, wanted in todo
         ]
-        for (j, missing), result in zip(todo, run_feature_jobs(sandbox_jobs, _limits), strict=True):
+        for (j, wanted), result in zip(todo, run_feature_jobs(sandbox_jobs, _limits), strict=True):
             if isinstance(result, CodeRejected):
                 failed[j] = result
                 continue
-            for i, values in zip(missing, result, strict=True):
-                _memo[keys[j][i]] = values.reshape(jobs[j][1][i][1].shape[:-1])
-    return [failed[j] if j in failed else [_memo[k] for k in keys[j]] for j in range(len(jobs))]
+            for key, values in zip(wanted, result, strict=True):
+                _memo[_code_key(jobs[j][0], key)] = values.reshape(inputs[key][1].shape[:-1])
+    return [
+        failed[j] if j in failed else [_memo[_code_key(jobs[j][0], k)] for k in keys[j]]
+        for j in range(len(jobs))
+    ]
 
 
-def _memo_key(code: str, scene: Scene, states: np.ndarray) -> str:
-    digest = hashlib.sha256(code.encode())
-    digest.update(scene.to_json().encode())
+def _flat(states: np.ndarray) -> np.ndarray:
+    return states.reshape(-1, states.shape[-1])
+
+
+def _batches(wanted: list[str], inputs: dict[str, tuple[Scene, np.ndarray]]) -> list[list[str]]:
+    """The distinct wanted inputs, in first-use order, cut into batches of BATCH_BYTES."""
+    batches: list[list[str]] = [[]]
+    size = 0
+    for key in dict.fromkeys(wanted):
+        nbytes = inputs[key][1].size * 8
+        if batches[-1] and size + nbytes > BATCH_BYTES:
+            batches.append([])
+            size = 0
+        batches[-1].append(key)
+        size += nbytes
+    return [b for b in batches if b]
+
+
+def _code_key(code: str, input_key: str) -> str:
+    return hashlib.sha256(code.encode()).hexdigest() + input_key
+
+
+#: Digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once per
+#: feature would cost more than evaluating the feature.
+_array_digests: dict[int, tuple[weakref.ref, str]] = {}
+
+
+def _input_key(scene: Scene, states: np.ndarray) -> str:
+    digest = hashlib.sha256(scene.to_json().encode())
     digest.update(str(states.shape).encode())
-    digest.update(np.ascontiguousarray(states, dtype=float).tobytes())
+    digest.update(_states_digest(states).encode())
     return digest.hexdigest()
+
+
+def _states_digest(states: np.ndarray) -> str:
+    cached = _array_digests.get(id(states))
+    if cached is not None and cached[0]() is states:
+        return cached[1]
+    value = hashlib.sha256(np.ascontiguousarray(states, dtype=float).tobytes()).hexdigest()
+    if not states.flags.writeable:
+        _array_digests[id(states)] = (weakref.ref(states), value)
+    return value

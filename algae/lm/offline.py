@@ -26,7 +26,7 @@ from scipy.special import log_softmax, softmax
 from algae.domains import domain_for
 from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
-from algae.features.grammar import grid_candidates, grid_code
+from algae.features.grammar import candidate_code, candidates
 from algae.features.spec import CODE, FeatureSpec, parse_name
 from algae.irl import fit_maxent
 from algae.lm.cache import Reply
@@ -136,9 +136,22 @@ class Ranked:
 def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
     """How the demonstration and the plan differ around each object type, in plain words.
 
-    Per type: the closest approach and the number of steps spent on its cells; the types whose
-    numbers differ most come first, since a small model can only use a contrast it is told.
+    Per type: the closest approach (and, on the grid, the number of steps spent on its cells);
+    for the arm also how upright the cup stayed. The largest differences come first, since a
+    small model can only use a contrast it is told.
     """
+    if scene.kind == "arm":
+        said = _arm_contrast(scene, demo, best)
+    else:
+        said = _grid_contrast(scene, demo, best)
+    said = [(size, text) for size, text in said if size >= 0.05]
+    if not said:
+        return "The person's path and the robot's plan keep the same distances to every object."
+    said.sort(key=lambda item: -item[0])
+    return "Compared with the robot's plan: " + "; ".join(t for _, t in said[:3]) + "."
+
+
+def _grid_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tuple[float, str]]:
     said = []
     for object_type in scene.object_types():
         targets = scene.positions_of(object_type)
@@ -147,8 +160,6 @@ def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
             _closest_approach(best, targets),
         )
         size = abs(demo_near - plan_near) + abs(demo_on - plan_on)
-        if size < 0.05:
-            continue
         if demo_on != plan_on:
             text = (
                 f"the person's path stood on the {object_type} {demo_on} times and the "
@@ -160,10 +171,40 @@ def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
                 f"{object_type}, the robot's plan {plan_near:.1f} cells"
             )
         said.append((size, text))
-    if not said:
-        return "The person's path and the robot's plan keep the same distances to every object."
-    said.sort(key=lambda item: -item[0])
-    return "Compared with the robot's plan: " + "; ".join(t for _, t in said[:3]) + "."
+    return said
+
+
+def _arm_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tuple[float, str]]:
+    """Closest approach of the cup to each object, horizontally and in height, in metres
+    (scaled by 10 to weigh like grid cells), and the cup's mean tilt."""
+    domain = domain_for(scene.kind)
+    said = []
+    for object_type in scene.object_types():
+        for relation, words in (("xy_distance", "horizontally"), ("z_distance", "in height")):
+            spec = FeatureSpec(relation, object_type)
+            demo_near, plan_near = (
+                float(domain.state_features(scene, path, spec).min()) for path in (demo, best)
+            )
+            said.append(
+                (
+                    10 * abs(demo_near - plan_near),
+                    f"the person's path came within {demo_near:.2f} m of the {object_type} "
+                    f"{words}, the robot's plan within {plan_near:.2f} m",
+                )
+            )
+    tilt = FeatureSpec("tilt", "z")
+    demo_tilt, plan_tilt = (
+        float(domain.state_features(scene, path, tilt).mean()) for path in (demo, best)
+    )
+    more = "more" if demo_tilt < plan_tilt else "less"
+    said.append(
+        (
+            10 * abs(demo_tilt - plan_tilt),
+            f"the person's path held the cup {more} upright (mean tilt {demo_tilt:.2f}, the "
+            f"robot's plan {plan_tilt:.2f})",
+        )
+    )
+    return said
 
 
 def _closest_approach(states: np.ndarray, targets: np.ndarray) -> tuple[float, int]:
@@ -189,7 +230,7 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     base = fit_maxent(known_set, known_demo, context.l2).log_likelihood
     taken = _known_names(context.known)
     rows = []
-    for spec in grid_candidates(scene):
+    for spec in candidates(scene):
         if spec.name in taken:
             continue
         column = feature_matrix(domain, scene, states, [spec])
@@ -231,14 +272,14 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     """
     scene = context.scene
     domain = domain_for(scene.kind)
-    candidates = grid_candidates(scene)
-    descriptions = [domain.describe(c) for c in candidates]
+    options = candidates(scene)
+    descriptions = [domain.describe(c) for c in options]
     types = ", ".join(scene.object_types())
     prompt = f"Task: {scene.task}\nObjects: {types}.\nA feature the person may care about:"
     probabilities = softmax(prior.log_scores(prompt, descriptions))
-    chosen = [i for i, p in enumerate(probabilities) if p > 1.0 / len(candidates) + 1e-12]
+    chosen = [i for i, p in enumerate(probabilities) if p > 1.0 / len(options) + 1e-12]
     if not chosen:  # a uniform prior likes everything equally: keep them all
-        chosen = list(range(len(candidates)))
+        chosen = list(range(len(options)))
     picked = [descriptions[i] for i in chosen]
     if context.with_weights:
         task = f"Task: {scene.task}\nObjects: {types}.\n"
@@ -246,7 +287,7 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
         low = prior.log_scores(task + "The person wants the robot to keep this low:", picked)
     out = []
     for j, i in enumerate(chosen):
-        entry = {"name": candidates[i].name, "description": descriptions[i]}
+        entry = {"name": options[i].name, "description": descriptions[i]}
         if context.with_weights:
             entry["weight"] = 1.0 if float(high[j]) >= float(low[j]) else -1.0
         out.append(entry)
@@ -308,7 +349,7 @@ class OfflineBackend:
             spec = parse_name(context.name, "offline backend")
         except AlgaeError:
             return f"I can only write code for features of my grammar, not '{context.name}'."
-        known = [*grid_candidates(context.scene), FeatureSpec("distance", "goal")]
-        if context.scene.kind != "grid" or spec not in known:
+        code = candidate_code(context.scene, spec, context.description.rstrip("."))
+        if code is None:
             return f"I can only write code for features of my grammar, not '{context.name}'."
-        return "```python\n" + grid_code(spec, context.description.rstrip(".")) + "```"
+        return "```python\n" + code + "```"

@@ -6,7 +6,7 @@ import yaml
 
 from algae.domains import domain_for, load_scenario
 from algae.domains.grid import describe, parse_scenario
-from algae.features.grammar import grid_candidates, grid_code
+from algae.features.grammar import candidate_code, grid_candidates
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
 from algae.lm.offline import OfflineBackend, ProposeContext, UniformPrior, rank_candidates
@@ -30,7 +30,7 @@ def test_grammar_code_computes_the_vocabulary_feature_in_the_sandbox():
     candidates = grid_candidates(scene)
     assert {c.kind for c in candidates} == {"distance", "nearest_distance", "proximity", "on"}
     for spec in candidates:
-        (values,) = code_values(grid_code(spec, describe(spec)), [(scene, states)])
+        (values,) = code_values(candidate_code(scene, spec, describe(spec)), [(scene, states)])
         np.testing.assert_allclose(values, domain_for("grid").state_features(scene, states, spec))
 
 

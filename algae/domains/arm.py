@@ -1,0 +1,416 @@
+"""The JACO 7-DoF arm carrying a cup over a table: scene specs, sampled trajectory sets, features.
+
+A scene fixes the arm's start and goal joint angles and where the objects stand. Its trajectory
+set is the straight line in joint space plus smooth random deformations of it (jaco_states),
+drawn from a stream seeded by the scene itself, so every stage rebuilds the same set; a
+trajectory that brings any link below the table top is dropped. The set is a sample, so the
+MaxEnt partition function over it is the importance-sampled estimate (uniform proposal).
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from algae.domains.base import Scene, SceneObject, TrajectorySet
+from algae.domains.jaco_kinematics import forward_kinematics, load_chain
+from algae.domains.jaco_states import (
+    EE_POSITION,
+    EE_ROTATION,
+    WAYPOINTS,
+    sample_joint_trajectories,
+    state_vectors,
+)
+from algae.errors import AlgaeError
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, from_mapping
+
+KIND = "arm"
+#: The objects whose xyz every state carries, in the state's order ([91:94], [94:97]).
+STATE_OBJECTS = ("human", "laptop")
+AXES = ("x", "y", "z")
+
+#: The arm's per-state vocabulary, kind -> what it measures (the end effector is link 7).
+FEATURE_KINDS = {
+    "distance": "distance from the end effector to the nearest object of a type (m)",
+    "xy_distance": "distance in the horizontal plane from the end effector to an object (m)",
+    "z_distance": "vertical distance between the end effector and an object (m)",
+    "proximity": "closeness within a radius: max(0, r - distance)",
+    "xy_proximity": "closeness in the horizontal plane: max(0, r - xy distance)",
+    "tilt": "1 - (an end-effector axis . world up): 0 when that axis points straight up",
+}
+
+#: Where the arm's poses may be: the end effector above the table and in front of the base.
+EE_BOX = ((-0.5, 0.4), (-0.6, 0.6), (0.75, 1.1))
+#: Lowest height any link from 2 on may reach on a path, and at a start or goal pose, above
+#: the table top.
+CLEARANCE = 0.02
+POSE_CLEARANCE = 0.05
+#: Rounds of sampling (each twice the set size) before a scene counts as too cramped.
+SAMPLING_ROUNDS = 6
+
+
+class TooFewClear(AlgaeError):
+    """Too few sampled trajectories of a scene clear the table."""
+
+
+def describe(spec: FeatureSpec) -> str:
+    """A feature in words, as a user or a language model would read it."""
+    if spec.kind == CODE:
+        return spec.description or spec.name
+    if spec.kind == COORDINATE:
+        return f"state number {spec.index} of the arm at waypoint {spec.step}"
+    what = spec.object
+    if spec.kind == "distance":
+        return f"distance from the cup to the {what}"
+    if spec.kind == "xy_distance":
+        return f"horizontal distance from the cup to the {what}"
+    if spec.kind == "z_distance":
+        return f"height of the cup above or below the {what}"
+    if spec.kind == "proximity":
+        return f"how close the cup comes to the {what}, within {spec.radius:g} m"
+    if spec.kind == "xy_proximity":
+        return f"how close the cup passes over or beside the {what}, within {spec.radius:g} m"
+    if spec.kind == "tilt":
+        return f"how far the cup's {what} axis tilts away from pointing straight up"
+    return spec.name
+
+
+# --------------------------------------------------------------------------------------------
+# Scene specs.
+
+
+@dataclass(frozen=True)
+class ArmObject:
+    type: str
+    color: str
+    position: tuple[float, float, float]
+    region: tuple[tuple[float, float], tuple[float, float]] | None  # where a shift may put it
+
+
+@dataclass(frozen=True)
+class ArmScenario:
+    """A benchmark scenario read from a scene spec; holds the HIDDEN true reward."""
+
+    source: str
+    domain: str
+    scenario: str
+    task: str
+    objects: tuple[ArmObject, ...]
+    shift_objects: tuple[str, ...]
+    min_travel: float
+    relevance: float
+    true_reward: tuple[tuple[FeatureSpec, float], ...]
+
+    kind: str = KIND
+
+    def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
+        """The training scene, then n_test Goal-shift and n_test Object-shift test scenes.
+
+        Every scene is drawn again until the hidden preference matters in it: the trajectory
+        of the set that is best for the distance to the goal alone must score below
+        `relevance` under the true reward (else the scene could not tell a learner that knows
+        the preference from one that does not).
+        """
+        rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
+        objects = {o.type: o.position for o in self.objects}
+
+        def draw(scene_id: str, split: str, make) -> Scene:
+            for _ in range(200):
+                start, goal, placed = make()
+                scene = self._scene(scene_id, split, start, goal, placed, set_size)
+                try:
+                    if self._matters(scene):
+                        return scene
+                except TooFewClear:
+                    continue  # poses so near the table that hardly any path clears it
+            raise AlgaeError(
+                f"{self.source}: found no {split} scene where the preference matters in 200 "
+                f"draws; lower 'relevance' or change the objects"
+            )
+
+        train = draw("train", "train", lambda: (*self._start_goal(rng), objects))
+        start = tuple(train.layout["start_joints"])
+        scenes = [train]
+        for i in range(n_test):
+            scenes.append(
+                draw(f"goal-{i}", "goal", lambda: (start, self._goal_from(rng, start), objects))
+            )
+        goal = tuple(train.layout["goal_joints"])
+        for i in range(n_test):
+            scenes.append(
+                draw(f"object-{i}", "object", lambda: (start, goal, self._moved(rng, objects)))
+            )
+        return scenes
+
+    def _start_goal(self, rng: np.random.Generator):
+        start = _pose(rng, self.source)
+        return start, self._goal_from(rng, start)
+
+    def _goal_from(self, rng: np.random.Generator, start) -> tuple[float, ...]:
+        start_ee = end_effector(np.array(start))
+        for _ in range(1000):
+            goal = _pose(rng, self.source)
+            if np.linalg.norm(end_effector(np.array(goal)) - start_ee) >= self.min_travel:
+                return goal
+        raise AlgaeError(f"{self.source}: no goal pose {self.min_travel} m from the start found")
+
+    def _moved(self, rng: np.random.Generator, objects: dict) -> dict:
+        moved = dict(objects)
+        for o in self.objects:
+            if o.type in self.shift_objects:
+                (x0, x1), (y0, y1) = o.region
+                moved[o.type] = (
+                    float(rng.uniform(x0, x1)),
+                    float(rng.uniform(y0, y1)),
+                    o.position[2],
+                )
+        return moved
+
+    def _scene(self, scene_id, split, start, goal, placed: dict, set_size: int) -> Scene:
+        start_q, goal_q = np.array(start), _nearest_turn(np.array(start), np.array(goal))
+        return Scene(
+            kind=KIND,
+            domain=self.domain,
+            scenario=self.scenario,
+            scene_id=scene_id,
+            split=split,
+            task=self.task,
+            start=tuple(round(float(v), 6) for v in end_effector(start_q)),
+            goal=tuple(round(float(v), 6) for v in end_effector(goal_q)),
+            objects=tuple(
+                SceneObject(o.type, o.color, tuple(float(v) for v in placed[o.type]))
+                for o in self.objects
+            ),
+            layout={
+                "start_joints": [round(float(v), 6) for v in start_q],
+                "goal_joints": [round(float(v), 6) for v in goal_q],
+                "waypoints": WAYPOINTS,
+                "trajectories": int(set_size),
+                "table_top": float(placed["table"][2]),
+            },
+        )
+
+    def _matters(self, scene: Scene) -> bool:
+        from algae.evaluate import normalized_reward
+        from algae.pipeline import true_reward_of_set
+
+        trajectories = ArmDomain().trajectory_set(scene)
+        truth = true_reward_of_set(scene, trajectories, self.true_reward)
+        goal_only = ArmDomain().state_features(
+            scene, trajectories.states, FeatureSpec("distance", "goal")
+        )
+        closest = int(np.argmin(goal_only.sum(axis=1)))
+        return normalized_reward(truth, closest) < self.relevance
+
+
+def end_effector(q: np.ndarray) -> np.ndarray:
+    positions, _ = forward_kinematics(q)
+    return positions[..., 6, :]
+
+
+def _pose(rng: np.random.Generator, source: str) -> tuple[float, ...]:
+    """Joint angles, uniform within the limits, whose end effector lies in EE_BOX and whose
+    links stay above the table."""
+    chain = load_chain()
+    low = np.where(np.isfinite(chain.lower), chain.lower, -np.pi)
+    high = np.where(np.isfinite(chain.upper), chain.upper, np.pi)
+    for _ in range(50):
+        q = rng.uniform(low, high, size=(256, len(low)))
+        positions, _ = forward_kinematics(q)
+        ee = positions[:, 6]
+        inside = np.all(
+            [(ee[:, i] >= lo) & (ee[:, i] <= hi) for i, (lo, hi) in enumerate(EE_BOX)], 0
+        )
+        clear = positions[:, 1:7, 2].min(axis=1) >= _table_top() + POSE_CLEARANCE
+        good = np.flatnonzero(inside & clear)
+        if good.size:
+            return tuple(round(float(v), 6) for v in q[good[0]])
+    raise AlgaeError(f"{source}: could not sample an arm pose above the table")
+
+
+def _table_top() -> float:
+    from algae.domains.jaco_states import TABLE_TOP_Z
+
+    return TABLE_TOP_Z
+
+
+def _nearest_turn(start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """The goal's continuous joints turned by whole turns to lie within π of the start, so the
+    straight line takes the short way round."""
+    chain = load_chain()
+    free = ~np.isfinite(chain.lower)
+    out = goal.copy()
+    out[free] = start[free] + (goal[free] - start[free] + np.pi) % (2 * np.pi) - np.pi
+    return out
+
+
+def _number_list(value, size: int, where: str) -> tuple[float, ...]:
+    if (
+        not isinstance(value, list)
+        or len(value) != size
+        or not all(isinstance(v, int | float) for v in value)
+    ):
+        raise AlgaeError(f"{where} should be a list of {size} numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
+    """Read an arm scene spec (already parsed from YAML) into a scenario, checking every field."""
+    for name in ("domain", "scenario", "task"):
+        if not isinstance(data.get(name), str):
+            raise AlgaeError(f"{source}: field '{name}' should be a string")
+    raw_objects = data.get("objects")
+    if not isinstance(raw_objects, dict):
+        raise AlgaeError(f"{source}: field 'objects' should map object names to their fields")
+    objects = []
+    for name, props in raw_objects.items():
+        where = f"{source}: objects.{name}"
+        if not isinstance(props, dict) or not isinstance(props.get("color"), str):
+            raise AlgaeError(f"{where} needs a 'color' string")
+        position = _number_list(props.get("position"), 3, f"{where}.position")
+        region = None
+        if "region" in props:
+            r = props["region"]
+            if not isinstance(r, list) or len(r) != 2:
+                raise AlgaeError(f"{where}.region should be [[x min, x max], [y min, y max]]")
+            region = tuple(_number_list(side, 2, f"{where}.region") for side in r)
+        objects.append(ArmObject(name, props["color"], position, region))
+    names = {o.type for o in objects}
+    for needed in (*STATE_OBJECTS, "table"):
+        if needed not in names:
+            raise AlgaeError(f"{source}: objects needs a '{needed}' (the arm's state holds it)")
+    shift = data.get("shift_objects")
+    if not isinstance(shift, list) or not shift:
+        raise AlgaeError(f"{source}: field 'shift_objects' should list the objects a shift moves")
+    for name in shift:
+        found = [o for o in objects if o.type == name]
+        if not found:
+            raise AlgaeError(f"{source}: shift_objects: unknown object '{name}'")
+        if found[0].region is None:
+            raise AlgaeError(f"{source}: objects.{name} moves in a shift, so it needs a 'region'")
+    preference = data.get("preference")
+    if not isinstance(preference, list) or not preference:
+        raise AlgaeError(f"{source}: field 'preference' should list weighted features")
+    true_reward = []
+    for i, entry in enumerate(preference):
+        where = f"{source}: preference[{i}]"
+        spec = from_mapping(entry, where)
+        check_kind(spec, names, where)
+        weight = entry.get("weight")
+        if not isinstance(weight, int | float):
+            raise AlgaeError(f"{where} needs a numeric 'weight'")
+        true_reward.append((spec, float(weight)))
+    min_travel = data.get("min_travel", 0.4)
+    relevance = data.get("relevance", 0.9)
+    for name, value in (("min_travel", min_travel), ("relevance", relevance)):
+        if not isinstance(value, int | float) or value <= 0:
+            raise AlgaeError(f"{source}: field '{name}' should be a positive number")
+    return ArmScenario(
+        source=source,
+        domain=data["domain"],
+        scenario=data["scenario"],
+        task=data["task"],
+        objects=tuple(objects),
+        shift_objects=tuple(shift),
+        min_travel=float(min_travel),
+        relevance=float(relevance),
+        true_reward=tuple(true_reward),
+    )
+
+
+def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
+    if spec.kind not in FEATURE_KINDS:
+        raise AlgaeError(
+            f"{where}: unknown feature '{spec.kind}'; the arm offers {', '.join(FEATURE_KINDS)}"
+        )
+    if spec.kind.endswith("proximity") != (spec.radius is not None):
+        raise AlgaeError(f"{where}: 'radius' is required by the proximities and only by them")
+    known = AXES if spec.kind == "tilt" else (*sorted(object_types), "goal", "start")
+    if spec.object not in known:
+        raise AlgaeError(
+            f"{where}: feature {spec.kind} takes one of {', '.join(known)}, not '{spec.object}'"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Trajectory sets and features.
+
+
+@lru_cache(maxsize=24)
+def _trajectory_set(scene_json: str) -> TrajectorySet:
+    scene = Scene.from_json(scene_json)
+    layout = scene.layout
+    start, goal = np.array(layout["start_joints"]), np.array(layout["goal_joints"])
+    rng = np.random.default_rng(zlib.crc32(scene_json.encode()))
+    wanted = int(layout["trajectories"])
+    table_top = float(layout["table_top"])
+    human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
+    kept_q, kept_frames = [], []
+    for _ in range(SAMPLING_ROUNDS):
+        q = sample_joint_trajectories(start, goal, 2 * wanted, rng, int(layout["waypoints"]))
+        if kept_q:
+            q = q[1:]  # the straight line comes first, once
+        positions, rotations = forward_kinematics(q)
+        clear = positions[..., 1:7, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
+        kept_q.append(q[clear])
+        kept_frames.append((positions[clear], rotations[clear]))
+        if sum(len(k) for k in kept_q) >= wanted:
+            break
+    found = sum(len(k) for k in kept_q)
+    if found < wanted:
+        raise TooFewClear(
+            f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: only {found} of "
+            f"{wanted} sampled trajectories stay above the table"
+        )
+    q = np.concatenate(kept_q)[:wanted]
+    frames = tuple(np.concatenate([f[i] for f in kept_frames])[:wanted] for i in range(2))
+    states = state_vectors(q, human, laptop, frames)
+    states.setflags(write=False)
+    return TrajectorySet(states=states, exact=False)
+
+
+class ArmDomain:
+    """The JACO family behind the Domain interface."""
+
+    kind = KIND
+
+    def describe(self, spec: FeatureSpec) -> str:
+        return describe(spec)
+
+    def state_layout(self, scene: Scene) -> list[str]:
+        names = [f"joint_{i + 1}" for i in range(7)]
+        names += [f"link_{i + 1}_R{r}{c}" for i in range(7) for r in range(3) for c in range(3)]
+        names += [f"link_{i + 1}_{a}" for i in range(7) for a in AXES]
+        return names + [f"{o}_{a}" for o in STATE_OBJECTS for a in AXES]
+
+    def trajectory_set(self, scene: Scene) -> TrajectorySet:
+        return _trajectory_set(scene.to_json())
+
+    def positions(self, states: np.ndarray) -> np.ndarray:
+        """The end effector's xyz at every state."""
+        return states[..., EE_POSITION]
+
+    def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
+        check_kind(spec, scene.object_types(), f"feature {spec.name}")
+
+    def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+        self.check_feature(scene, spec)
+        if spec.kind == "tilt":
+            rotation = states[..., EE_ROTATION].reshape(*states.shape[:-1], 3, 3)
+            return 1.0 - rotation[..., 2, AXES.index(spec.object)]
+        ee = states[..., EE_POSITION]
+        targets = scene.positions_of(spec.object)
+        offset = ee[..., None, :] - targets
+        if spec.kind in ("xy_distance", "xy_proximity"):
+            d = np.linalg.norm(offset[..., :2], axis=-1).min(axis=-1)
+        elif spec.kind == "z_distance":
+            d = np.abs(offset[..., 2]).min(axis=-1)
+        else:
+            d = np.linalg.norm(offset, axis=-1).min(axis=-1)
+        if spec.kind.endswith("proximity"):
+            return np.maximum(0.0, spec.radius - d)
+        return d

@@ -1,0 +1,145 @@
+"""The JACO arm domain: scene specs, sampled scenes and sets, and its feature vocabulary."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from algae.domains import domain_for, load_scenario
+from algae.domains.arm import CLEARANCE, describe, end_effector, parse_scenario
+from algae.domains.jaco_kinematics import forward_kinematics
+from algae.domains.jaco_states import arm_feature
+from algae.errors import AlgaeError
+from algae.evaluate import normalized_reward
+from algae.features.grammar import arm_candidates, candidate_code
+from algae.features.spec import FeatureSpec
+from algae.features.values import code_values
+from algae.pipeline import true_reward_of_set
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = ROOT / "scenes" / "jaco_laptop.yaml"
+SIZE = 120  # a small set keeps the tests fast; the pipeline's size is in params.yaml
+
+
+@pytest.fixture(scope="module")
+def scenes():
+    return load_scenario(SPEC).sample_scenes(0, 2, SIZE)
+
+
+def spec_data() -> dict:
+    return yaml.safe_load(SPEC.read_text())
+
+
+def test_scenes_share_the_start_and_shift_only_what_they_should(scenes):
+    train, goals, objects = scenes[0], scenes[1:3], scenes[3:5]
+    assert [s.split for s in scenes] == ["train", "goal", "goal", "object", "object"]
+    for scene in goals:
+        assert scene.layout["start_joints"] == train.layout["start_joints"]
+        assert scene.goal != train.goal and scene.objects == train.objects
+        travel = np.linalg.norm(np.subtract(scene.goal, scene.start))
+        assert travel >= load_scenario(SPEC).min_travel
+    for scene in objects:
+        assert scene.goal == train.goal
+        moved = {o.type for o, t in zip(scene.objects, train.objects, strict=True) if o != t}
+        assert moved == {"laptop"}
+        laptop = scene.positions_of("laptop")[0]
+        assert -0.4 <= laptop[0] <= 0.25 and -0.4 <= laptop[1] <= 0.4
+    np.testing.assert_allclose(
+        train.goal, end_effector(np.array(train.layout["goal_joints"])), atol=1e-6
+    )
+
+
+def test_sampling_is_deterministic_per_seed(scenes):
+    again = load_scenario(SPEC).sample_scenes(0, 2, SIZE)
+    assert [s.to_json() for s in again] == [s.to_json() for s in scenes]
+    other = load_scenario(SPEC).sample_scenes(1, 2, SIZE)
+    assert other[0].to_json() != scenes[0].to_json()
+
+
+def test_the_preference_matters_in_every_scene(scenes):
+    scenario = load_scenario(SPEC)
+    domain = domain_for("arm")
+    for scene in scenes:
+        states = domain.trajectory_set(scene).states
+        truth = true_reward_of_set(scene, domain.trajectory_set(scene), scenario.true_reward)
+        goal_only = domain.state_features(scene, states, FeatureSpec("distance", "goal")).sum(1)
+        assert normalized_reward(truth, int(np.argmin(goal_only))) < scenario.relevance
+
+
+def test_trajectory_sets_start_with_the_straight_line_and_clear_the_table(scenes):
+    import algae.domains.arm as arm
+
+    scene = scenes[0]
+    states = domain_for("arm").trajectory_set(scene).states
+    assert states.shape == (SIZE, 21, 97) and not states.flags.writeable
+    start, goal = (np.array(scene.layout[k]) for k in ("start_joints", "goal_joints"))
+    np.testing.assert_allclose(states[0, :, :7], np.linspace(start, goal, 21), atol=1e-12)
+    np.testing.assert_allclose(states[:, 0, :7], np.tile(start, (SIZE, 1)))
+    np.testing.assert_allclose(states[:, -1, :7], np.tile(goal, (SIZE, 1)))
+    positions, _ = forward_kinematics(states[..., :7])
+    assert positions[..., 1:7, 2].min() >= scene.layout["table_top"] + CLEARANCE - 1e-12
+    np.testing.assert_allclose(
+        states[..., 91:94], np.broadcast_to(scene.positions_of("human")[0], (SIZE, 21, 3))
+    )
+    np.testing.assert_allclose(
+        states[..., 94:97], np.broadcast_to(scene.positions_of("laptop")[0], (SIZE, 21, 3))
+    )
+    arm._trajectory_set.cache_clear()  # rebuilt from the scene alone: the same set
+    np.testing.assert_array_equal(domain_for("arm").trajectory_set(scene).states, states)
+
+
+def test_vocabulary_matches_the_authors_feature_definitions(scenes):
+    scene = scenes[0]
+    domain = domain_for("arm")
+    states = domain.trajectory_set(scene).states[:20]
+    tilt = domain.state_features(scene, states, FeatureSpec("tilt", "z"))
+    np.testing.assert_allclose(tilt, arm_feature(states, "coffee"))
+    laptop = domain.state_features(scene, states, FeatureSpec("xy_proximity", "laptop", 0.3))
+    np.testing.assert_allclose(laptop, arm_feature(states, "laptop", radius=0.3))
+    height = domain.state_features(scene, states, FeatureSpec("z_distance", "table"))
+    np.testing.assert_allclose(height, arm_feature(states, "table"))
+    goal = domain.state_features(scene, states, FeatureSpec("distance", "goal"))
+    np.testing.assert_allclose(goal, arm_feature(states, "goal", goal=scene.goal))
+
+
+def test_grammar_code_computes_the_vocabulary_feature_in_the_sandbox(scenes):
+    scene = scenes[0]
+    domain = domain_for("arm")
+    states = domain.trajectory_set(scene).states[:10]
+    candidates = arm_candidates(scene)
+    assert FeatureSpec("z_distance", "table") in candidates
+    assert not any(c.object == "table" and c.kind != "z_distance" for c in candidates)
+    assert {c.object for c in candidates if c.kind == "tilt"} == {"x", "y", "z"}
+    for spec in [*candidates, FeatureSpec("distance", "goal")]:
+        (values,) = code_values(candidate_code(scene, spec, describe(spec)), [(scene, states)])
+        np.testing.assert_allclose(values, domain.state_features(scene, states, spec), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["objects"].pop("human"), "objects needs a 'human'"),
+        (lambda d: d["objects"]["laptop"].pop("region"), "objects.laptop moves in a shift"),
+        (lambda d: d.update(shift_objects=["sofa"]), "unknown object 'sofa'"),
+        (
+            lambda d: d["preference"].append({"feature": "hover", "object": "laptop", "weight": 1}),
+            "unknown feature 'hover'",
+        ),
+        (
+            lambda d: d["preference"].append({"feature": "tilt", "object": "w", "weight": 1}),
+            "takes one of x, y, z",
+        ),
+        (lambda d: d["preference"][1].pop("radius"), "'radius' is required"),
+        (
+            lambda d: d["objects"]["laptop"].update(position=[0, 0]),
+            "objects.laptop.position should be a list of 3",
+        ),
+        (lambda d: d.update(relevance=0), "'relevance' should be a positive number"),
+    ],
+)
+def test_bad_specs_name_the_field(change, message):
+    data = spec_data()
+    change(data)
+    with pytest.raises(AlgaeError, match=message):
+        parse_scenario(data, "jaco.yaml")

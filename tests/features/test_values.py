@@ -1,0 +1,43 @@
+"""Code-feature values: memoized per (code, input), batched into few sandbox processes."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from algae.domains import load_scenario
+from algae.domains.grid import GridDomain
+from algae.features import values
+from algae.features.grammar import candidate_code
+from algae.features.spec import FeatureSpec
+from algae.sandbox import CodeRejected
+
+ROOT = Path(__file__).resolve().parents[2]
+STOVE = FeatureSpec("proximity", "stove", radius=1.5)
+CRASH = "import numpy as np\n\ndef feature(states, scene):\n    return scene['nothing']\n"
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenes = scenario.sample_scenes(0, 2)[:3]
+    return [(scene, GridDomain().trajectory_set(scene).states) for scene in scenes]
+
+
+def test_batches_give_the_same_values_as_one_process(inputs, monkeypatch):
+    code = candidate_code(inputs[0][0], STOVE, "closeness to the stove")
+    direct = [GridDomain().state_features(s, x, STOVE) for s, x in inputs]
+    values._memo.clear()
+    calls = []
+    real = values.run_feature_jobs
+    monkeypatch.setattr(values, "run_feature_jobs", lambda j, lim: calls.append(j) or real(j, lim))
+    monkeypatch.setattr(values, "BATCH_BYTES", min(x.nbytes for _, x in inputs))
+    good, failed = values.code_values_many([(code, inputs), (CRASH, inputs[:2])])
+    assert len(calls) == len(inputs)  # one input per process at this batch size
+    for got, want in zip(good, direct, strict=True):
+        np.testing.assert_allclose(got, want)
+    assert isinstance(failed, CodeRejected) and "KeyError" in str(failed)
+    # memoized: asking again starts no process
+    again = values.code_values_many([(code, inputs[::-1])])
+    assert len(calls) == len(inputs)
+    np.testing.assert_allclose(again[0][0], direct[-1])

@@ -14,7 +14,10 @@ ORACLE_STAGES = ("collect-demos", "validate", "validate-0", "evaluate", "sanity"
 HIDDEN = (
     "data/nav2d/hidden/true_reward.parquet",
     "data/nav2d/hidden/test_scenes.parquet",
+    "data/jaco/hidden/true_reward.parquet",
+    "data/jaco/hidden/test_scenes.parquet",
     "scenes/gridrobot_stove.yaml",
+    "scenes/jaco_laptop.yaml",
 )
 
 
@@ -85,3 +88,17 @@ def test_the_barrier_check_catches_a_leak(tmp_path, dep, cmd, stage):
 def test_dvc_config_turns_off_analytics_and_update_checks():
     config = (ROOT / ".dvc" / "config").read_text()
     assert "analytics = false" in config and "check_update = false" in config
+
+
+def test_every_group_of_params_runs_every_step_and_reaches_the_report():
+    """A group in params.yaml but not in dvc.yaml's groups_run would silently never run."""
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    pipeline = yaml.safe_load((ROOT / "dvc.yaml").read_text())
+    groups_run = next(v["groups_run"] for v in pipeline["vars"] if "groups_run" in v)
+    assert sorted(groups_run) == sorted(params["groups"])
+    stages = resolved_stages(ROOT)
+    names = {name for name, _, _ in stages}
+    report_deps = next(deps for name, _, deps in stages if name == "report")
+    for group in groups_run:
+        assert {f"collect-demos@{group}", f"fit-irl@{group}-it0", f"evaluate@{group}"} <= names
+        assert f"data/{group}/evaluation.parquet" in report_deps

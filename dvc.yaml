@@ -284,6 +284,7 @@ stages:
     params:
       - lm
       - seeds
+      - domains
     outs:
       - reports/table1.md:
           cache: false

@@ -17,7 +17,7 @@ from algae.domains.base import Scene, feature_matrix
 from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward
 from algae.features.spec import CODE, FeatureSpec
-from algae.features.values import code_values_many
+from algae.features.values import run_code_features
 from algae.pipeline import true_reward_of_set
 from algae.planning import best_index
 from algae.sandbox import CodeRejected
@@ -51,19 +51,18 @@ def prefetch_code_features(
     `uses` holds (scenario label, rewards, scenes). A feature that fails on a test scene is an
     error naming the method, the feature and the scenario.
     """
-    inputs: dict[str, list] = {}
     users: dict[str, list[str]] = {}
+    requests = []
     for label, rewards, scenes in uses:
         for reward in rewards:
             for spec in reward.features or ():
-                if spec.kind != CODE or not spec.code:
-                    continue
-                users.setdefault(spec.code, []).append(f"{reward.method} {spec.name} ({label})")
-                inputs.setdefault(spec.code, []).extend(
-                    (scene, domain_for(scene.kind).trajectory_set(scene).states) for scene in scenes
-                )
-    codes = sorted(inputs)
-    for code, result in zip(codes, code_values_many([(c, inputs[c]) for c in codes]), strict=True):
+                if spec.kind == CODE and spec.code:
+                    users.setdefault(spec.code, []).append(f"{reward.method} {spec.name} ({label})")
+            requests += [
+                (scene, domain_for(scene.kind).trajectory_set(scene).states, reward.features or ())
+                for scene in scenes
+            ]
+    for code, result in sorted(run_code_features(requests).items()):
         if isinstance(result, CodeRejected):
             raise AlgaeError(
                 f"evaluate: the feature {', '.join(sorted(set(users[code])))} failed on a scene "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -90,13 +91,30 @@ def _draw_grid(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> 
     axis.set_title(title, fontsize=8)
 
 
-def _draw_arm(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> None:
+def _arm_bounds(scene: Scene, paths: Sequence[np.ndarray]) -> np.ndarray:
+    """(3, 2) axis limits that hold every path's end effector and every object, from the table
+    top up, so that all panels of a figure share one frame."""
+    from algae.domains.jaco_states import EE_POSITION
+
+    top = float(scene.layout.get("table_top", 0.625))
+    points = np.vstack(
+        [p[:, EE_POSITION] for p in paths]
+        + [np.array([o.position for o in scene.objects if o.type != "table"]).reshape(-1, 3)]
+    )
+    low, high = points.min(axis=0) - 0.1, points.max(axis=0) + 0.1
+    low[2], high[2] = top, max(high[2], top + 0.3)
+    return np.stack([low, high], axis=1)
+
+
+def _draw_arm(
+    axis, scene: Scene, path: np.ndarray, title: str, color: str, bounds: np.ndarray
+) -> None:
     """The end effector's path in 3D over the table, with the objects and start and goal."""
     from algae.domains.jaco_states import EE_POSITION
 
     ee = path[:, EE_POSITION]
     top = float(scene.layout.get("table_top", 0.625))
-    xs, ys = np.meshgrid([-0.6, 0.45], [-0.7, 0.9])
+    xs, ys = np.meshgrid(bounds[0], bounds[1])
     axis.plot_surface(xs, ys, np.full_like(xs, top), color="#8c564b", alpha=0.15)
     for o in scene.objects:
         if o.type == "table":
@@ -106,9 +124,9 @@ def _draw_arm(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> N
     axis.plot(ee[:, 0], ee[:, 1], ee[:, 2], "-o", color=color, markersize=2, linewidth=1.5)
     axis.text(*scene.start, "S", fontsize=8, weight="bold")
     axis.text(*scene.goal, "G", fontsize=8, weight="bold")
-    axis.set_xlim(-0.6, 0.45)
-    axis.set_ylim(-0.7, 0.9)
-    axis.set_zlim(top, top + 0.6)
+    axis.set_xlim(*bounds[0])
+    axis.set_ylim(*bounds[1])
+    axis.set_zlim(*bounds[2])
     axis.set_xlabel("x", fontsize=6)
     axis.set_ylabel("y", fontsize=6)
     axis.tick_params(labelsize=5)
@@ -125,7 +143,7 @@ def training_scene_figure(
     if scene.kind == "arm":
         figure = plt.figure(figsize=(3.0 * panels, 3.0))
         axes = [figure.add_subplot(1, panels, i + 1, projection="3d") for i in range(panels)]
-        draw = _draw_arm
+        draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, [demo, *plans]))
     else:
         figure, axes = plt.subplots(1, panels, figsize=(2.4 * panels, 2.7))
         draw = _draw_grid

@@ -43,11 +43,15 @@ def final_iteration(rows: Sequence[dict]) -> int:
     return max(iterations)
 
 
-def table1(rows: Sequence[dict]) -> dict:
-    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, ALGAE at its final iteration."""
+def table1(rows: Sequence[dict], domain_order: Sequence[str] = ()) -> dict:
+    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, ALGAE at its final iteration.
+
+    Columns go by `domain_order` (params.yaml's domains), then by first appearance.
+    """
     last = final_iteration(rows)
-    columns = sorted(
-        {(r["domain"], r["scenario"]) for r in rows if not is_iterative(r["scenario"])}
+    columns = _column_order(
+        [(r["domain"], r["scenario"]) for r in rows if not is_iterative(r["scenario"])],
+        domain_order,
     )
     out: dict = {}
     for method in METHODS:
@@ -75,7 +79,7 @@ def iterative(rows: Sequence[dict]) -> dict:
     over both shifts' test scenes; prompting-only baselines do not iterate (a flat line)."""
     last = final_iteration(rows)
     out: dict = {}
-    for domain, scenario in sorted({(r["domain"], r["scenario"]) for r in rows}):
+    for domain, scenario in _column_order([(r["domain"], r["scenario"]) for r in rows], ()):
         if not is_iterative(scenario):
             continue
         test = [
@@ -95,8 +99,14 @@ def _curve_point(rows, method: str, iteration: int) -> dict[str, float]:
     return mean_se(list(_per_seed(rows, method=method, iteration=iteration).values()))
 
 
+def _column_order(pairs: Sequence[tuple[str, str]], domain_order: Sequence[str]) -> list:
+    seen = list(dict.fromkeys(pairs))
+    rank = {d: i for i, d in enumerate(domain_order)}
+    return sorted(seen, key=lambda pair: rank.get(pair[0], len(rank)))  # stable: keeps the rest
+
+
 def table1_markdown(table: dict) -> str:
-    columns = sorted({c for cells in table.values() for c in cells})
+    columns = list(dict.fromkeys(c for cells in table.values() for c in cells))
     head = "| Shift | Method | " + " | ".join(columns) + " |"
     lines = [head, "|" + "---|" * (len(columns) + 2)]
     for shift in SHIFTS:

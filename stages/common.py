@@ -136,3 +136,17 @@ def report_lm_use(stage: str, session, rows: list[dict]) -> None:
         f"reached the backend, {sent} tokens in, {got} out",
         err=True,
     )
+
+
+def prefetch_training_features(scenes, feature_sets) -> None:
+    """Run the code features of every scenario on its training scene's set, all in as few
+    sandbox processes as batching allows, before a stage goes through the scenarios one by
+    one (each would otherwise start its own process, ~0.2 s apiece). A failure is left for
+    the scenario's own computation to raise."""
+    from algae.domains import domain_for
+    from algae.features.values import run_code_features
+
+    run_code_features(
+        (train, domain_for(train.kind).trajectory_set(train).states, feature_sets[key])
+        for key, train in ((key, by_id["train"]) for key, by_id in scenes.items())
+    )

@@ -74,12 +74,12 @@ def evaluate(
         rewards.append(Reward("Random", -1, None, None))
         rewards_of[key] = rewards
     require_keys(scenes, {k[:3] for k in by_method}, str(baselines), "baseline rewards")
-    prefetch_code_features(
-        (f"{key[0]}/{key[1]}/seed {key[2]}", rewards_of[key], list(by_id.values()))
-        for key, by_id in scenes.items()
-    )
     rows = []
     for key, by_id in scenes.items():
+        # One scenario at a time: its sets stay in the domain's cache while every method is
+        # scored on them, and only its states are held at once.
+        label = f"{key[0]}/{key[1]}/seed {key[2]}"
+        prefetch_code_features([(label, rewards_of[key], list(by_id.values()))])
         true = list(zip(truth[key].features, truth[key].weights, strict=True))
         for scene in by_id.values():
             for score in evaluate_scene(scene, true, rewards_of[key], key[2]):

@@ -17,6 +17,7 @@ from stages.common import (
     configure_sandbox,
     load_params,
     number,
+    prefetch_training_features,
     provenance,
     read_demos,
     read_rewards,
@@ -43,6 +44,7 @@ def fit_irl(
     else:
         learned = read_rewards(features, FEATURES, scenes)
         feature_sets = {key: learned[key].features for key in scenes}
+    prefetch_training_features(scenes, feature_sets)
     rows = []
     for key, by_id in scenes.items():
         train, specs = by_id["train"], feature_sets[key]

@@ -14,6 +14,7 @@ from stages.common import (
     clear_errors,
     configure_sandbox,
     load_params,
+    prefetch_training_features,
     provenance,
     read_demos,
     read_rewards,
@@ -32,6 +33,7 @@ def optimize(
     configure_sandbox(params["sandbox"])
     scenes, _ = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
+    prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
     rows = []
     for key, by_id in scenes.items():
         reward = learned[key]

@@ -26,6 +26,7 @@ from stages.common import (
     configure_sandbox,
     load_params,
     number,
+    prefetch_training_features,
     provenance,
     read_demos,
     read_rewards,
@@ -61,6 +62,8 @@ def propose(
             if all(r["passed"] for r in rows):
                 passed.add(key)
     session = make_session(params["lm"], "propose")
+    asked = {key: by_id for key, by_id in scenes.items() if key not in passed}
+    prefetch_training_features(asked, {key: learned[key].features for key in asked})
     rows = []
     for key, by_id in scenes.items():
         if key in passed:

@@ -10,7 +10,6 @@ from pathlib import Path
 import typer
 
 from algae.artifacts import EVALUATION, LM_RECORDS, TRAJECTORIES, read_artifact, write_json
-from algae.figures import iterative_figure, save, training_scene_figure
 from algae.loop import contrast_demo
 from algae.records import trajectories_by_key
 from algae.report import final_iteration, iterative, table1, table1_markdown
@@ -29,10 +28,10 @@ def report(
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Write table1.md, metrics.json, iterative.csv and figures/*.png under --out."""
-    params = load_params(params_file, "lm", "seeds")
+    params = load_params(params_file, "lm", "seeds", "domains")
     rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
     records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
-    table, curves = table1(rows), iterative(rows)
+    table, curves = table1(rows, list(params["domains"])), iterative(rows)
     identity = json.loads(records[0]["backend"]) if records else {}
     metrics = {
         "table1": table,
@@ -50,6 +49,9 @@ def report(
     write_json(out / "metrics.json", metrics)
     _write_text(out / "table1.md", _table_page(table, rows))
     _write_text(out / "iterative.csv", _iterative_csv(curves))
+    # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
+    from algae.figures import iterative_figure, save
+
     for column, by_method in curves.items():
         name = column.replace("/", "_").replace("+", "_")
         save(iterative_figure(column, by_method), out / "figures" / f"iterative_{name}.png")
@@ -86,6 +88,8 @@ def _write_text(path: Path, text: str) -> None:
 
 
 def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
+    from algae.figures import save, training_scene_figure
+
     plans_by_iteration = [
         trajectories_by_key(read_artifact(p, TRAJECTORIES), str(p)) for p in optimized
     ]

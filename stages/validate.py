@@ -26,6 +26,7 @@ from stages.common import (
     configure_sandbox,
     load_params,
     number,
+    prefetch_training_features,
     provenance,
     read_demos,
     read_rewards,
@@ -73,6 +74,7 @@ def validate(
         truth = read_rewards(hidden, TRUE_REWARD, scenes)
     else:
         learned = read_rewards(weights, WEIGHTS, scenes)
+        prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
     rows = []
     for key, by_id in scenes.items():
         (states,) = plans[key].values()

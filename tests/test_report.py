@@ -77,11 +77,29 @@ def test_shipped_metrics_have_the_agreed_shape():
     assert set(metrics) == {"table1", "iterative", "run"}
     assert set(metrics["table1"]) == {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
     for cells in metrics["table1"].values():
-        assert set(cells) == {"GridRobot/Stove", "Lavaland/Lava", "Island/Water"}
+        assert list(cells) == [
+            "GridRobot/Stove",
+            "Lavaland/Lava",
+            "Island/Water",
+            "JACO/Laptop",
+            "JACO/Table",
+            "JACO/Orientation",
+            "JACO/Human",
+        ]
         for cell in cells.values():
             assert set(cell) == {"goal", "object"}
             assert all(set(v) == {"mean", "se"} for v in cell.values())
-    curves = metrics["iterative"]["Island/Water+Dinosaur"]
-    assert {"ALGAE", "LM-Feature", "LM-Reward"} <= set(curves)
-    assert all(isinstance(v, float) for v in curves["ALGAE"])
+    assert set(metrics["iterative"]) == {"Island/Water+Dinosaur", "JACO/Laptop+Orientation"}
+    for curves in metrics["iterative"].values():
+        assert {"ALGAE", "LM-Feature", "LM-Reward"} <= set(curves)
+        assert all(isinstance(v, float) for v in curves["ALGAE"])
     assert set(metrics["run"]) == {"lm_backend", "lm_model", "lm_calls", "seeds"}
+
+
+def test_columns_follow_the_domains_order_then_the_evaluation_order():
+    renamed = [{**r, "domain": "Zeta"} for r in rows()] + [{**r, "domain": "Alpha"} for r in rows()]
+    table = table1(renamed)
+    assert list(table["ALGAE"]) == ["Zeta/Stove", "Alpha/Stove"]
+    assert table1_markdown(table).index("Zeta/Stove") < table1_markdown(table).index("Alpha")
+    # params.yaml's order of domains comes first
+    assert list(table1(renamed, ["Alpha", "Zeta"])["ALGAE"]) == ["Alpha/Stove", "Zeta/Stove"]

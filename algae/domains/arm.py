@@ -49,7 +49,7 @@ EE_BOX = ((-0.5, 0.4), (-0.6, 0.6), (0.75, 1.1))
 #: the table top.
 CLEARANCE = 0.02
 POSE_CLEARANCE = 0.05
-#: Rounds of sampling (each twice the set size) before a scene counts as too cramped.
+#: Rounds of sampling before a scene counts as too cramped.
 SAMPLING_ROUNDS = 6
 
 
@@ -151,10 +151,10 @@ class ArmScenario:
         return start, self._goal_from(rng, start)
 
     def _goal_from(self, rng: np.random.Generator, start) -> tuple[float, ...]:
-        start_ee = end_effector(np.array(start))
+        start_ee = end_effector(start)
         for _ in range(1000):
             goal = _pose(rng, self.source)
-            if np.linalg.norm(end_effector(np.array(goal)) - start_ee) >= self.min_travel:
+            if np.linalg.norm(end_effector(goal) - start_ee) >= self.min_travel:
                 return goal
         raise AlgaeError(f"{self.source}: no goal pose {self.min_travel} m from the start found")
 
@@ -179,8 +179,8 @@ class ArmScenario:
             scene_id=scene_id,
             split=split,
             task=self.task,
-            start=tuple(round(float(v), 6) for v in end_effector(start_q)),
-            goal=tuple(round(float(v), 6) for v in end_effector(goal_q)),
+            start=tuple(round(float(v), 6) for v in end_effector(tuple(start_q))),
+            goal=tuple(round(float(v), 6) for v in end_effector(tuple(goal_q))),
             objects=tuple(
                 SceneObject(o.type, o.color, tuple(float(v) for v in placed[o.type]))
                 for o in self.objects
@@ -207,9 +207,14 @@ class ArmScenario:
         return normalized_reward(truth, closest) < self.relevance
 
 
-def end_effector(q: np.ndarray) -> np.ndarray:
-    positions, _ = forward_kinematics(q)
-    return positions[..., 6, :]
+@lru_cache(maxsize=4096)
+def end_effector(q: tuple[float, ...]) -> np.ndarray:
+    """The end effector's xyz at one pose; memoized, since sampling a scenario's scenes asks
+    for the same start pose again and again."""
+    positions, _ = forward_kinematics(np.array(q))
+    out = positions[6]
+    out.setflags(write=False)
+    return out
 
 
 def _pose(rng: np.random.Generator, source: str) -> tuple[float, ...]:
@@ -350,17 +355,22 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     table_top = float(layout["table_top"])
     human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
     kept_q, kept_frames = [], []
+    found = drawn = 0
     for _ in range(SAMPLING_ROUNDS):
-        q = sample_joint_trajectories(start, goal, 2 * wanted, rng, int(layout["waypoints"]))
+        # draw what the clearance rate seen so far says is missing, with a margin: forward
+        # kinematics of the draws is most of a set's cost
+        rate = max(found / drawn, 0.05) if drawn else 1.0
+        count = min(int(np.ceil(1.25 * (wanted - found) / rate)) + 16, 8 * wanted)
+        q = sample_joint_trajectories(start, goal, count, rng, int(layout["waypoints"]))
         if kept_q:
             q = q[1:]  # the straight line comes first, once
         positions, rotations = forward_kinematics(q)
         clear = positions[..., 1:7, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
         kept_q.append(q[clear])
         kept_frames.append((positions[clear], rotations[clear]))
-        if sum(len(k) for k in kept_q) >= wanted:
+        found, drawn = found + int(clear.sum()), drawn + len(q)
+        if found >= wanted:
             break
-    found = sum(len(k) for k in kept_q)
     if found < wanted:
         raise TooFewClear(
             f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: only {found} of "

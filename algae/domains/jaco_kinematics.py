@@ -92,41 +92,80 @@ def forward_kinematics(
 
     Returns positions (..., n_joints, 3) and rotations (..., n_joints, 3, 3); for the JACO,
     links 1-7 and then the end effector (0.16 m beyond joint 7 along link 7's -z).
+
+    Each matrix entry is kept as one vector over the whole batch (structure of arrays), so a
+    3x3 product is 27 long vector operations; entries of the fixed joint origins that are
+    exactly 0 are skipped. This is several times faster than broadcasting (..., 3, 3) arrays.
     """
     chain = chain or load_chain()
     q = np.asarray(q, dtype=float)
     batch = q.shape[:-1]
-    rotation = np.broadcast_to(np.eye(3), (*batch, 3, 3))
-    position = np.broadcast_to(np.asarray(base_position, dtype=float), (*batch, 3))
-    positions, rotations = [], []
+    angles = q.reshape(-1, q.shape[-1]).T  # (n_movable, n): each joint's angles contiguous
+    n = angles.shape[1]
+    rotation: list[list] = [[1.0 if i == j else 0.0 for j in range(3)] for i in range(3)]
+    position: list = [float(v) for v in base_position]
+    positions = np.empty((len(chain.origins), 3, n))
+    rotations = np.empty((len(chain.origins), 3, 3, n))
     k = 0
-    for origin, moves in zip(chain.origins, chain.movable, strict=True):
+    for link, (origin, moves) in enumerate(zip(chain.origins, chain.movable, strict=True)):
         offset = origin[:3, 3]
-        position = position + sum(rotation[..., :, j] * offset[j] for j in range(3) if offset[j])
-        step = origin[:3, :3]
+        position = [
+            _sum(position[i], *(rotation[i][j] * offset[j] for j in range(3) if offset[j]))
+            for i in range(3)
+        ]
+        step: list[list] = [[_scalar(v) for v in row] for row in origin[:3, :3]]
         if moves:
-            # turning about the joint's own z: R_origin @ Rz(q), built in one go per waypoint
-            c, s = np.cos(q[..., k])[..., None], np.sin(q[..., k])[..., None]
-            step = np.stack(
+            # turning about the joint's own z: R_origin @ Rz(q)
+            c, s = np.cos(angles[k]), np.sin(angles[k])
+            fixed = origin[:3, :3]
+            step = [
                 [
-                    step[:, 0] * c + step[:, 1] * s,
-                    step[:, 1] * c - step[:, 0] * s,
-                    np.broadcast_to(step[:, 2], (*batch, 3)),
-                ],
-                axis=-1,
-            )
+                    _sum(_scaled(c, fixed[r, 0]), _scaled(s, fixed[r, 1])),
+                    _sum(_scaled(c, fixed[r, 1]), _scaled(s, -fixed[r, 0])),
+                    _scalar(fixed[r, 2]),
+                ]
+                for r in range(3)
+            ]
             k += 1
-        rotation = _times(rotation, step)
-        positions.append(position)
-        rotations.append(rotation)
-    return np.stack(positions, axis=-2), np.stack(rotations, axis=-3)
-
-
-def _times(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Stacked 3x3 products a @ b as three broadcast multiply-adds: numpy's matmul loops over
-    tiny matrices one by one and is several times slower for this shape."""
+        rotation = [
+            [
+                _sum(
+                    *(
+                        rotation[i][m] * step[m][j]
+                        for m in range(3)
+                        if not _is_zero(rotation[i][m]) and not _is_zero(step[m][j])
+                    )
+                )
+                for j in range(3)
+            ]
+            for i in range(3)
+        ]
+        for i in range(3):
+            positions[link, i] = position[i]
+            for j in range(3):
+                rotations[link, i, j] = rotation[i][j]
     return (
-        a[..., :, 0, None] * b[..., None, 0, :]
-        + a[..., :, 1, None] * b[..., None, 1, :]
-        + a[..., :, 2, None] * b[..., None, 2, :]
+        np.moveaxis(positions, -1, 0).reshape(*batch, len(chain.origins), 3),
+        np.moveaxis(rotations, -1, 0).reshape(*batch, len(chain.origins), 3, 3),
     )
+
+
+def _scalar(value: float) -> float:
+    return float(value)
+
+
+def _is_zero(value) -> bool:
+    return isinstance(value, float) and value == 0.0
+
+
+def _scaled(vector: np.ndarray, factor: float):
+    """factor * vector, as the scalar 0.0 when factor is exactly 0 (a term to skip)."""
+    return 0.0 if factor == 0.0 else vector * factor
+
+
+def _sum(*terms):
+    """The sum of terms (vectors or floats), left to right; 0.0 for none."""
+    total = 0.0
+    for term in terms:
+        total = term if _is_zero(total) else total + term
+    return total

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import weakref
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -50,9 +51,23 @@ def state_values(domain: Domain, scene: Scene, states: np.ndarray, spec: Feature
 def prefetch(scene: Scene, states: np.ndarray, specs) -> None:
     """Evaluate every code feature of a set on the same states in one sandbox process; a
     failure is left for state_values to raise, with its reason."""
-    codes = sorted({s.code for s in specs if s.kind == CODE and s.code})
-    if len(codes) > 1:
-        code_values_many([(code, [(scene, states)]) for code in codes])
+    run_code_features([(scene, states, specs)])
+
+
+def run_code_features(
+    uses: Iterable[tuple[Scene, np.ndarray, Sequence[FeatureSpec]]],
+) -> dict[str, list[np.ndarray] | CodeRejected]:
+    """Every code feature of every (scene, states, features) use, in as few sandbox processes
+    as the batch size allows (each costs ~0.2 s to start): a stage that asks for its scenes
+    one by one afterwards finds the values memoized. Returns each code's result."""
+    inputs: dict[str, list[tuple[Scene, np.ndarray]]] = {}
+    for scene, states, specs in uses:
+        for spec in specs:
+            if spec.kind == CODE and spec.code:
+                inputs.setdefault(spec.code, []).append((scene, states))
+    codes = sorted(inputs)
+    results = code_values_many([(code, inputs[code]) for code in codes])
+    return dict(zip(codes, results, strict=True))
 
 
 def code_values(code: str, inputs: list[tuple[Scene, np.ndarray]]) -> list[np.ndarray]:

@@ -55,6 +55,7 @@ class SmolLMPrior:
     def __init__(self) -> None:
         self.path = model_path()
         self._memo: dict[tuple[str, str], float] = {}
+        self._evaluated: list[int] = []  # the prompt tokens whose keys and values llama holds
 
     @cached_property
     def identity(self) -> dict[str, Any]:
@@ -98,11 +99,18 @@ class SmolLMPrior:
 
     def _score(self, context: str, candidates: list[str]) -> np.ndarray:
         """Evaluate the prompt once; then each candidate in one batch after the prompt's cache,
-        reading the log-probability of each of its tokens from the row before it."""
+        reading the log-probability of each of its tokens from the row before it.
+
+        Prompts share their start (the system text, the task, the first words of the
+        contrast): only what follows the part already in llama's cache is evaluated, which
+        halves the cost of a stage's prompts (about 15 ms per token on one thread).
+        """
         llm = self._llm
         prompt = self._prompt_tokens(context)
-        llm.reset()
-        llm.eval(prompt)
+        shared = _common_prefix(self._evaluated, prompt, limit=len(prompt) - 1)
+        llm.n_tokens = shared  # eval drops the cache beyond this point
+        llm.eval(prompt[shared:])
+        self._evaluated = list(prompt)
         n = len(prompt)
         scores = []
         for candidate in candidates:
@@ -114,3 +122,14 @@ class SmolLMPrior:
             log_probs = rows - top - np.log(np.exp(rows - top).sum(axis=1, keepdims=True))
             scores.append(log_probs[np.arange(len(tokens)), tokens].mean())
         return np.array(scores)
+
+
+def _common_prefix(a: list[int], b: list[int], limit: int) -> int:
+    """How many leading tokens a and b share, at most `limit` (the prompt's last token is
+    always evaluated again, so that its row of logits is fresh)."""
+    n = 0
+    for x, y in zip(a[:limit], b[:limit], strict=False):
+        if x != y:
+            break
+        n += 1
+    return n

@@ -46,7 +46,7 @@ def test_scenes_share_the_start_and_shift_only_what_they_should(scenes):
         laptop = scene.positions_of("laptop")[0]
         assert -0.4 <= laptop[0] <= 0.25 and -0.4 <= laptop[1] <= 0.4
     np.testing.assert_allclose(
-        train.goal, end_effector(np.array(train.layout["goal_joints"])), atol=1e-6
+        train.goal, end_effector(tuple(train.layout["goal_joints"])), atol=1e-6
     )
 
 

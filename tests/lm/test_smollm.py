@@ -37,6 +37,18 @@ def test_scores_are_deterministic_finite_and_length_normalized(prior):
     assert first[1] > 3 * first[0]
 
 
+def test_a_prompt_scores_the_same_after_one_that_shares_its_start(prior):
+    """The shared start of prompts is evaluated once; the scores must not depend on that."""
+    from algae.lm.smollm import SmolLMPrior
+
+    start = "Task: carry the cup. The person's path came within "
+    candidates = ["how close the cup comes to the human", "height of the cup above the table"]
+    prior.log_scores(start + "0.5 m of the human.", candidates)
+    reused = prior.log_scores(start + "0.2 m of the laptop.", candidates)
+    fresh = SmolLMPrior().log_scores(start + "0.2 m of the laptop.", candidates)
+    np.testing.assert_allclose(reused, fresh, rtol=0, atol=1e-6)
+
+
 def test_identity_names_the_model_file_by_hash(prior):
     identity = prior.identity
     assert identity["prior"] == "smollm2" and len(identity["model_sha256"]) == 64

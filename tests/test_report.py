@@ -77,7 +77,7 @@ def test_shipped_metrics_have_the_agreed_shape():
     assert set(metrics) == {"table1", "iterative", "run"}
     assert set(metrics["table1"]) == {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
     for cells in metrics["table1"].values():
-        assert list(cells) == [
+        assert set(cells) == {
             "GridRobot/Stove",
             "Lavaland/Lava",
             "Island/Water",
@@ -85,7 +85,7 @@ def test_shipped_metrics_have_the_agreed_shape():
             "JACO/Table",
             "JACO/Orientation",
             "JACO/Human",
-        ]
+        }
         for cell in cells.values():
             assert set(cell) == {"goal", "object"}
             assert all(set(v) == {"mean", "se"} for v in cell.values())

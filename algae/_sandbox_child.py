@@ -25,7 +25,7 @@ def _restricted_import(name, globals=None, locals=None, fromlist=(), level=0):
     return builtins.__import__(name, globals, locals, fromlist, level)
 
 
-def _run_job(code: str, refs: list[int], scenes: list, bundle, job: int) -> dict:
+def _run_job(code: str, refs: list[int], scenes: list, inputs, job: int) -> dict:
     safe = {n: getattr(builtins, n) for n in BUILTINS if hasattr(builtins, n)}
     safe["__import__"] = _restricted_import
     namespace = {"__builtins__": safe}
@@ -33,9 +33,25 @@ def _run_job(code: str, refs: list[int], scenes: list, bundle, job: int) -> dict
     function = namespace[FUNCTION_NAME]
     out = {}
     for i, ref in enumerate(refs):
-        states = np.array(bundle[f"states_{ref}"], dtype=float)  # a fresh copy per job
-        out[f"values_{job}_{i}"] = np.asarray(function(states, scenes[ref]), dtype=float)
+        out[f"values_{job}_{i}"] = np.asarray(function(inputs[ref], scenes[ref]), dtype=float)
     return out
+
+
+class _Inputs:
+    """The states arrays of the bundle, each read once and read-only: every job sees the same
+    numbers, and a code that writes into its input fails with numpy's own error instead of
+    changing what the next job gets (reading the npz member again per job, and copying it,
+    cost more than running the features)."""
+
+    def __init__(self, bundle) -> None:
+        self._bundle, self._loaded = bundle, {}
+
+    def __getitem__(self, ref: int) -> np.ndarray:
+        if ref not in self._loaded:
+            states = np.asarray(self._bundle[f"states_{ref}"], dtype=float)
+            states.setflags(write=False)
+            self._loaded[ref] = states
+        return self._loaded[ref]
 
 
 def main() -> int:
@@ -47,9 +63,10 @@ def main() -> int:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return 3
     values, errors = {}, []
+    inputs = _Inputs(bundle)
     for job, (code, refs) in enumerate(jobs):
         try:
-            values.update(_run_job(code, refs, scenes, bundle, job))
+            values.update(_run_job(code, refs, scenes, inputs, job))
             errors.append(None)
         except BaseException as exc:  # report everything, including SystemExit from the code
             errors.append(f"{type(exc).__name__}: {exc}"[:500])

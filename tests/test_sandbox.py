@@ -199,3 +199,15 @@ def test_a_shared_states_array_keeps_each_scene():
     (values,) = run_feature_jobs([(GOOD, [(STATES, SCENE), (STATES, elsewhere)])], FAST)
     np.testing.assert_allclose(values[0], [1.5, 0.5, 0.0])
     np.testing.assert_allclose(values[1], [0.0, 0.0, 1.5])
+
+
+def test_a_feature_cannot_change_the_states_the_next_feature_sees():
+    from algae.sandbox import run_feature_jobs
+
+    writer = body("states[:, 0] = 99.0\n    return states[:, 0]")
+    reader = body("return states[:, 0]")
+    written, read = run_feature_jobs(
+        [(writer, [(STATES, SCENE)]), (reader, [(STATES, SCENE)])], FAST
+    )
+    assert isinstance(written, CodeRejected) and "read-only" in str(written)
+    np.testing.assert_allclose(read[0], STATES[:, 0])

@@ -15,7 +15,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from algae.errors import AlgaeError
-from algae.features.spec import FeatureSpec
+from algae.features.spec import COORDINATE, FeatureSpec
 
 
 @dataclass(frozen=True)
@@ -163,7 +163,13 @@ def feature_matrix(
     from algae.features.values import prefetch, state_values
 
     prefetch(scene, states, specs)
-    columns = [state_values(domain, scene, states, s).sum(axis=-1) for s in specs]
+    columns = [
+        # a raw state number at one step (Full-State) sums to itself: no per-state array
+        states[..., s.step, s.index]
+        if s.kind == COORDINATE
+        else state_values(domain, scene, states, s).sum(axis=-1)
+        for s in specs
+    ]
     if not columns:
         return np.zeros((states.shape[0], 0))
     return np.stack(columns, axis=-1)

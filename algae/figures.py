@@ -134,6 +134,16 @@ def _draw_arm(
     axis.set_title(title, fontsize=8)
 
 
+def _draw_frame(axis, scene: Scene, demo: np.ndarray) -> None:
+    """The arm at the demonstration's middle waypoint, rendered by PyBullet's TinyRenderer."""
+    from algae.domains.jaco_world import render_poses
+
+    (frame,) = render_poses(scene, [demo[len(demo) // 2, :7]], width=400, height=300)
+    axis.imshow(frame)
+    axis.set_axis_off()
+    axis.set_title("demonstration, halfway (PyBullet)", fontsize=8)
+
+
 def training_scene_figure(
     scene: Scene, demo: np.ndarray, plans: Sequence[np.ndarray], scores: Sequence[float]
 ):
@@ -141,8 +151,10 @@ def training_scene_figure(
     as the arm's end-effector path in 3D."""
     panels = len(plans) + 1
     if scene.kind == "arm":
-        figure = plt.figure(figsize=(3.0 * panels, 3.0))
-        axes = [figure.add_subplot(1, panels, i + 1, projection="3d") for i in range(panels)]
+        # first a PyBullet frame of the arm halfway along the demonstration, then the paths
+        figure = plt.figure(figsize=(3.0 * (panels + 1), 3.0))
+        _draw_frame(figure.add_subplot(1, panels + 1, 1), scene, demo)
+        axes = [figure.add_subplot(1, panels + 1, i + 2, projection="3d") for i in range(panels)]
         draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, [demo, *plans]))
     else:
         figure, axes = plt.subplots(1, panels, figsize=(2.4 * panels, 2.7))

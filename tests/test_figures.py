@@ -1,0 +1,25 @@
+"""The report's figures draw what they say: one panel per iteration, the arm also a frame."""
+
+from pathlib import Path
+
+import pytest
+
+from algae.domains import domain_for, load_scenario
+from algae.figures import save, training_scene_figure
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize(
+    ("spec", "extra_panels"), [("gridrobot_stove.yaml", 0), ("jaco_laptop.yaml", 1)]
+)
+def test_training_figure_has_a_panel_per_iteration(tmp_path, spec, extra_panels):
+    scenario = load_scenario(ROOT / "scenes" / spec)
+    train = scenario.sample_scenes(0, 0, set_size=40)[0]
+    states = domain_for(train.kind).trajectory_set(train).states
+    figure = training_scene_figure(train, states[1], [states[0], states[2]], [0.3, 1.0])
+    titles = [axis.get_title() for axis in figure.axes]
+    assert len(figure.axes) == 3 + extra_panels
+    assert "iteration 1: reward 1.00" in titles and "demonstration" in titles
+    save(figure, tmp_path / "scene.png")
+    assert (tmp_path / "scene.png").stat().st_size > 1000

@@ -26,7 +26,7 @@ from algae.domains.jaco_states import (
     state_vectors,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, from_mapping
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
 
 KIND = "arm"
 #: The objects whose xyz every state carries, in the state's order ([91:94], [94:97]).
@@ -297,18 +297,11 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
             raise AlgaeError(f"{source}: shift_objects: unknown object '{name}'")
         if found[0].region is None:
             raise AlgaeError(f"{source}: objects.{name} moves in a shift, so it needs a 'region'")
-    preference = data.get("preference")
-    if not isinstance(preference, list) or not preference:
-        raise AlgaeError(f"{source}: field 'preference' should list weighted features")
-    true_reward = []
-    for i, entry in enumerate(preference):
-        where = f"{source}: preference[{i}]"
-        spec = from_mapping(entry, where)
-        check_kind(spec, names, where)
-        weight = entry.get("weight")
-        if not isinstance(weight, int | float):
-            raise AlgaeError(f"{where} needs a numeric 'weight'")
-        true_reward.append((spec, float(weight)))
+    true_reward = parse_preference(
+        data.get("preference"),
+        source,
+        lambda spec, where: check_kind(spec, names, f"{source}: {where}"),
+    )
     min_travel = data.get("min_travel", 0.4)
     relevance = data.get("relevance", 0.9)
     for name, value in (("min_travel", min_travel), ("relevance", relevance)):
@@ -323,7 +316,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
         shift_objects=tuple(shift),
         min_travel=float(min_travel),
         relevance=float(relevance),
-        true_reward=tuple(true_reward),
+        true_reward=true_reward,
     )
 
 

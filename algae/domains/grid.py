@@ -17,7 +17,7 @@ import numpy as np
 
 from algae.domains.base import Scene, SceneObject, TrajectorySet
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, from_mapping
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
 
 KIND = "grid"
 MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1)], dtype=np.int64)
@@ -242,17 +242,11 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
     if not any(t == shift_object for t, _ in fixed):
         raise AlgaeError(f"{source}: shift_object '{shift_object}' is not on the map")
 
-    preference = _field(data, "preference", list, source)
-    true_reward = []
-    for i, entry in enumerate(preference):
-        where = f"preference[{i}]"
-        spec = from_mapping(entry, f"{source}: {where}")
+    def check(spec: FeatureSpec, where: str) -> None:
         known(spec.object, where)
         check_kind(spec, f"{source}: {where}")
-        weight = entry.get("weight")
-        if not isinstance(weight, int | float):
-            raise AlgaeError(f"{source}: {where} needs a numeric 'weight'")
-        true_reward.append((spec, float(weight)))
+
+    true_reward = parse_preference(data.get("preference"), source, check)
     return GridScenario(
         source=source,
         domain=domain,
@@ -267,7 +261,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
         colors=colors,
         distractors=distractors,
         shift_object=shift_object,
-        true_reward=tuple(true_reward),
+        true_reward=true_reward,
     )
 
 

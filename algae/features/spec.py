@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -91,3 +92,23 @@ def from_mapping(entry: Any, where: str) -> FeatureSpec:
     if radius is not None and (not isinstance(radius, int | float) or radius <= 0):
         raise AlgaeError(f"{where}: 'radius' must be a positive number, got {radius!r}")
     return FeatureSpec(kind=kind, object=obj, radius=None if radius is None else float(radius))
+
+
+def parse_preference(
+    entries: Any, source: str, check: Callable[[FeatureSpec, str], None]
+) -> tuple[tuple[FeatureSpec, float], ...]:
+    """A scene spec's HIDDEN preference: a non-empty list of features, each with a numeric
+    'weight'. `check(spec, where)` applies the domain's own rules (vocabulary, objects);
+    `where` is the entry's label, such as "preference[2]"."""
+    if not isinstance(entries, list) or not entries:
+        raise AlgaeError(f"{source}: field 'preference' should list weighted features")
+    out = []
+    for i, entry in enumerate(entries):
+        where = f"preference[{i}]"
+        spec = from_mapping(entry, f"{source}: {where}")
+        check(spec, where)
+        weight = entry.get("weight")
+        if not isinstance(weight, int | float):
+            raise AlgaeError(f"{source}: {where} needs a numeric 'weight'")
+        out.append((spec, float(weight)))
+    return tuple(out)

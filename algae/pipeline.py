@@ -66,6 +66,18 @@ def true_reward_of_set(
     return phi @ np.array([w for _, w in reward], dtype=float)
 
 
+def goal_only_score(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
+    """Normalized true reward of the set's trajectory that is best for the distance to the goal
+    alone: what a learner that knows only the task gets in this scene. Oracle code: scene
+    sampling keeps the scenes where this is low, where the hidden preference matters."""
+    trajectories = domain_for(scene.kind).trajectory_set(scene)
+    goal_only = feature_matrix(
+        domain_for(scene.kind), scene, trajectories.states, [FeatureSpec("distance", "goal")]
+    )
+    truth = true_reward_of_set(scene, trajectories, reward)
+    return normalized_reward(truth, int(np.argmin(goal_only[:, 0])))
+
+
 def fit(scene: Scene, demos: np.ndarray, features: Sequence[FeatureSpec], l2: float) -> IrlFit:
     """MaxEnt IRL weights for a feature set from the demonstrations of a scene."""
     domain = domain_for(scene.kind)

@@ -6,14 +6,22 @@ from pathlib import Path
 
 import yaml
 
-from algae.domains import arm, grid
+from algae.domains import arm, grid, mobile
 from algae.domains.base import Domain
 from algae.errors import AlgaeError
 
-DOMAINS: dict[str, Domain] = {grid.KIND: grid.GridDomain(), arm.KIND: arm.ArmDomain()}
-_SCENARIO_PARSERS = {grid.KIND: grid.parse_scenario, arm.KIND: arm.parse_scenario}
+DOMAINS: dict[str, Domain] = {
+    grid.KIND: grid.GridDomain(),
+    arm.KIND: arm.ArmDomain(),
+    mobile.KIND: mobile.MobileDomain(),
+}
+_SCENARIO_PARSERS = {
+    grid.KIND: grid.parse_scenario,
+    arm.KIND: arm.parse_scenario,
+    mobile.KIND: mobile.parse_scenario,
+}
 
-Scenario = grid.GridScenario | arm.ArmScenario
+Scenario = grid.GridScenario | arm.ArmScenario | mobile.MobileScenario
 
 
 def domain_for(kind: str) -> Domain:

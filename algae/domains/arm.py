@@ -195,16 +195,9 @@ class ArmScenario:
         )
 
     def _matters(self, scene: Scene) -> bool:
-        from algae.evaluate import normalized_reward
-        from algae.pipeline import true_reward_of_set
+        from algae.pipeline import goal_only_score
 
-        trajectories = ArmDomain().trajectory_set(scene)
-        truth = true_reward_of_set(scene, trajectories, self.true_reward)
-        goal_only = ArmDomain().state_features(
-            scene, trajectories.states, FeatureSpec("distance", "goal")
-        )
-        closest = int(np.argmin(goal_only.sum(axis=1)))
-        return normalized_reward(truth, closest) < self.relevance
+        return goal_only_score(scene, self.true_reward) < self.relevance
 
 
 @lru_cache(maxsize=4096)

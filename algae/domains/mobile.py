@@ -1,0 +1,441 @@
+"""A simulated Spot: a legged base with an arm, moving a hand through a room of objects.
+
+The robot is kinematic: a state is the paper's 10 numbers, the body's xyz, the hand's xyz and
+the hand's rotation as a unit quaternion (x, y, z, w). A trajectory is 5 states from the start
+pose to the goal pose. A scene's set is the straight interpolation (body and hand position
+linearly, the hand's rotation by normalized quaternion interpolation) plus smooth random
+deformations of it, drawn from a stream seeded by the scene itself, as for the arm; a state
+whose hand is out of the arm's reach or below the floor is clipped back into it. The set is a
+sample, so the MaxEnt partition function over it is the sampled estimate.
+
+Poses at test time are drawn only within the scene spec's safe zone. Objects may stand on a
+table or the floor: an object's position is its top's centre, so changing the plant pot's
+height moves its z.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from algae.domains.base import Scene, SceneObject, TrajectorySet
+from algae.errors import AlgaeError
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+
+KIND = "mobile"
+STATES = 5
+STATE_SIZE = 10
+BODY, HAND, QUATERNION = slice(0, 3), slice(3, 6), slice(6, 10)
+#: Height of the body's centre above the floor, how far the hand reaches from the body in the
+#: horizontal plane, and the hand's height range.
+BODY_HEIGHT = 0.5
+REACH = 0.9
+HAND_Z = (0.1, 1.6)
+
+#: The robot's per-state vocabulary, kind -> what it measures (T is an object type or goal).
+FEATURE_KINDS = {
+    "distance": "distance from the robot's body to T (m)",
+    "robot_xy_distance": "distance in the horizontal plane from the robot's body to T",
+    "hand_distance": "distance from the hand to T",
+    "hand_xy_distance": "distance in the horizontal plane from the hand to T",
+    "hand_z_distance": "vertical distance between the hand and T",
+    "hand_height_above": "vertical distance of the hand from the point r metres above T",
+    "robot_xy_proximity": "closeness of the body in the plane: max(0, r - xy distance)",
+    "hand_xy_proximity": "closeness of the hand in the plane: max(0, r - xy distance)",
+    "hand_tilt": "1 - (the hand's z axis . world up): 0 while it points straight up",
+}
+_RADIUS_KINDS = ("hand_height_above", "robot_xy_proximity", "hand_xy_proximity")
+
+
+def describe(spec: FeatureSpec) -> str:
+    """A feature in words, as a user or a language model would read it."""
+    if spec.kind == CODE:
+        return spec.description or spec.name
+    if spec.kind == COORDINATE:
+        return f"state number {spec.index} of the robot at state {spec.step}"
+    what = spec.object.replace("_", " ")
+    words = {
+        "distance": f"distance from the robot to the {what}",
+        "robot_xy_distance": f"horizontal distance from the robot's body to the {what}",
+        "hand_distance": f"distance from the robot's hand to the {what}",
+        "hand_xy_distance": f"horizontal distance from the robot's hand to the {what}",
+        "hand_z_distance": f"height of the robot's hand above or below the {what}",
+        "hand_height_above": f"how far the hand is from {spec.radius or 0:g} m above the {what}",
+        "robot_xy_proximity": f"how close the robot's body comes to the {what}, "
+        f"within {spec.radius or 0:g} m",
+        "hand_xy_proximity": f"how close the hand passes over or beside the {what}, "
+        f"within {spec.radius or 0:g} m",
+        "hand_tilt": "how far the hand tilts away from pointing straight up",
+    }
+    return words.get(spec.kind, spec.name)
+
+
+# --------------------------------------------------------------------------------------------
+# Scene specs.
+
+Box = tuple[tuple[float, float], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class MobileObject:
+    type: str
+    color: str
+    position: tuple[float, float, float]  # the top's centre
+    region: Box | None  # where an Object shift may move it in the plane
+    heights: tuple[float, float] | None  # the range an Object shift may give its top's z
+
+
+@dataclass(frozen=True)
+class MobileScenario:
+    """A benchmark scenario read from a scene spec; holds the HIDDEN true reward."""
+
+    source: str
+    domain: str
+    scenario: str
+    task: str
+    objects: tuple[MobileObject, ...]
+    safe_zone: Box
+    shift_objects: tuple[str, ...]
+    min_travel: float
+    relevance: float
+    true_reward: tuple[tuple[FeatureSpec, float], ...]
+
+    kind: str = KIND
+
+    def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
+        """The training scene, then n_test Goal-shift (a new goal pose in the safe zone) and
+        n_test Object-shift test scenes (each shift object moved in its region or given a new
+        height, the poses kept). Every scene is drawn again until the hidden preference
+        matters in it, as for the arm: the set's best trajectory for the distance to the goal
+        alone must score below `relevance` under the true reward."""
+        from algae.pipeline import goal_only_score
+
+        rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
+        placed = {o.type: o.position for o in self.objects}
+
+        def draw(scene_id: str, split: str, make) -> Scene:
+            for _ in range(200):
+                scene = self._scene(scene_id, split, *make(), set_size)
+                if goal_only_score(scene, self.true_reward) < self.relevance:
+                    return scene
+            raise AlgaeError(
+                f"{self.source}: found no {split} scene where the preference matters in 200 "
+                f"draws; lower 'relevance' or change the objects"
+            )
+
+        train = draw("train", "train", lambda: (*self._start_goal(rng), placed))
+        start = np.array(train.layout["start_pose"])
+        goal = np.array(train.layout["goal_pose"])
+        scenes = [train]
+        for i in range(n_test):
+            scenes.append(
+                draw(f"goal-{i}", "goal", lambda: (start, self._goal_from(rng, start), placed))
+            )
+        for i in range(n_test):
+            scenes.append(draw(f"object-{i}", "object", lambda: (start, goal, self._moved(rng))))
+        return scenes
+
+    def _start_goal(self, rng: np.random.Generator):
+        start = self._pose(rng)
+        return start, self._goal_from(rng, start)
+
+    def _pose(self, rng: np.random.Generator) -> np.ndarray:
+        (x0, x1), (y0, y1) = self.safe_zone
+        body = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), BODY_HEIGHT])
+        angle, distance = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, REACH)
+        hand = body + np.array([distance * np.cos(angle), distance * np.sin(angle), 0.0])
+        hand[2] = rng.uniform(0.4, 1.2)
+        return np.concatenate([body, hand, _random_upright(rng)])
+
+    def _goal_from(self, rng: np.random.Generator, start: np.ndarray) -> np.ndarray:
+        for _ in range(1000):
+            goal = self._pose(rng)
+            if np.linalg.norm(goal[:2] - start[:2]) >= self.min_travel:
+                return goal
+        raise AlgaeError(f"{self.source}: no goal {self.min_travel} m from the start found")
+
+    def _moved(self, rng: np.random.Generator) -> dict:
+        placed = {}
+        for o in self.objects:
+            x, y, z = o.position
+            if o.type in self.shift_objects:
+                if o.region is not None:
+                    (x0, x1), (y0, y1) = o.region
+                    x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
+                if o.heights is not None:
+                    z = rng.uniform(*o.heights)
+            placed[o.type] = (float(x), float(y), float(z))
+        return placed
+
+    def _scene(self, scene_id, split, start, goal, placed: dict, set_size: int) -> Scene:
+        return Scene(
+            kind=KIND,
+            domain=self.domain,
+            scenario=self.scenario,
+            scene_id=scene_id,
+            split=split,
+            task=self.task,
+            start=tuple(round(float(v), 6) for v in start[BODY]),
+            goal=tuple(round(float(v), 6) for v in goal[BODY]),
+            objects=tuple(
+                SceneObject(o.type, o.color, tuple(round(float(v), 6) for v in placed[o.type]))
+                for o in self.objects
+            ),
+            layout={
+                "start_pose": [round(float(v), 6) for v in start],
+                "goal_pose": [round(float(v), 6) for v in goal],
+                "states": STATES,
+                "trajectories": int(set_size),
+            },
+        )
+
+
+def _random_upright(rng: np.random.Generator) -> np.ndarray:
+    """A hand rotation: any heading, tilted at most ~0.3 rad from upright; (x, y, z, w)."""
+    yaw = rng.uniform(-np.pi, np.pi)
+    tilt_axis = rng.uniform(-np.pi, np.pi)
+    tilt = rng.uniform(0.0, 0.3)
+    q_yaw = np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
+    axis = np.array([np.cos(tilt_axis), np.sin(tilt_axis), 0.0])
+    q_tilt = np.append(axis * np.sin(tilt / 2), np.cos(tilt / 2))
+    return _quaternion_product(q_tilt, q_yaw)
+
+
+def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a * b for quaternions (..., 4) stored as (x, y, z, w)."""
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
+
+
+def _box(value: Any, where: str) -> Box:
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(
+            isinstance(side, list)
+            and len(side) == 2
+            and all(isinstance(v, int | float) for v in side)
+            and side[0] < side[1]
+            for side in value
+        )
+    ):
+        raise AlgaeError(f"{where} should be [[x min, x max], [y min, y max]] with min < max")
+    return tuple(tuple(float(v) for v in side) for side in value)  # type: ignore[return-value]
+
+
+def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
+    """Read a mobile-manipulator scene spec (parsed YAML) into a scenario, checking every field."""
+    for name in ("domain", "scenario", "task"):
+        if not isinstance(data.get(name), str):
+            raise AlgaeError(f"{source}: field '{name}' should be a string")
+    raw_objects = data.get("objects")
+    if not isinstance(raw_objects, dict) or not raw_objects:
+        raise AlgaeError(f"{source}: field 'objects' should map object names to their fields")
+    objects = []
+    for name, props in raw_objects.items():
+        where = f"{source}: objects.{name}"
+        if not isinstance(props, dict) or not isinstance(props.get("color"), str):
+            raise AlgaeError(f"{where} needs a 'color' string")
+        position = props.get("position")
+        if (
+            not isinstance(position, list)
+            or len(position) != 3
+            or not all(isinstance(v, int | float) for v in position)
+        ):
+            raise AlgaeError(f"{where}.position should be [x, y, z] (the top's centre, m)")
+        region = _box(props["region"], f"{where}.region") if "region" in props else None
+        heights = props.get("heights")
+        if heights is not None and (
+            not isinstance(heights, list)
+            or len(heights) != 2
+            or not all(isinstance(v, int | float) for v in heights)
+            or not 0 <= heights[0] < heights[1]
+        ):
+            raise AlgaeError(f"{where}.heights should be [lowest, highest] top z with 0 <= lo < hi")
+        objects.append(
+            MobileObject(
+                name,
+                props["color"],
+                tuple(float(v) for v in position),  # type: ignore[arg-type]
+                region,
+                tuple(float(v) for v in heights) if heights else None,  # type: ignore[arg-type]
+            )
+        )
+    names = {o.type for o in objects}
+    safe_zone = _box(data.get("safe_zone"), f"{source}: safe_zone")
+    shift = data.get("shift_objects")
+    if not isinstance(shift, list) or not shift:
+        raise AlgaeError(f"{source}: field 'shift_objects' should list the objects a shift moves")
+    for name in shift:
+        found = [o for o in objects if o.type == name]
+        if not found:
+            raise AlgaeError(f"{source}: shift_objects: unknown object '{name}'")
+        if found[0].region is None and found[0].heights is None:
+            raise AlgaeError(
+                f"{source}: objects.{name} changes in a shift, so it needs a 'region' or 'heights'"
+            )
+    min_travel, relevance = data.get("min_travel", 1.0), data.get("relevance", 0.9)
+    for name, value in (("min_travel", min_travel), ("relevance", relevance)):
+        if not isinstance(value, int | float) or value <= 0:
+            raise AlgaeError(f"{source}: field '{name}' should be a positive number")
+    true_reward = parse_preference(
+        data.get("preference"),
+        source,
+        lambda spec, where: check_kind(spec, names, f"{source}: {where}"),
+    )
+    return MobileScenario(
+        source=source,
+        domain=data["domain"],
+        scenario=data["scenario"],
+        task=data["task"],
+        objects=tuple(objects),
+        safe_zone=safe_zone,
+        shift_objects=tuple(shift),
+        min_travel=float(min_travel),
+        relevance=float(relevance),
+        true_reward=true_reward,
+    )
+
+
+def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
+    if spec.kind not in FEATURE_KINDS:
+        raise AlgaeError(
+            f"{where}: unknown feature '{spec.kind}'; the robot offers {', '.join(FEATURE_KINDS)}"
+        )
+    if (spec.kind in _RADIUS_KINDS) != (spec.radius is not None):
+        raise AlgaeError(
+            f"{where}: 'radius' is required by {', '.join(_RADIUS_KINDS)} and only by them"
+        )
+    known = ("z",) if spec.kind == "hand_tilt" else (*sorted(object_types), "goal", "start")
+    if spec.object not in known:
+        raise AlgaeError(
+            f"{where}: feature {spec.kind} takes one of {', '.join(known)}, not '{spec.object}'"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Trajectory sets and features.
+
+
+def sample_trajectories(
+    start: np.ndarray, goal: np.ndarray, count: int, rng: np.random.Generator
+) -> np.ndarray:
+    """The straight interpolation from start to goal, then `count - 1` smooth deformations
+    (1-2 half-sine bumps on the body's path, the hand's offset from the body and the hand's
+    rotation), within reach and above the floor. Returns (count, STATES, 10)."""
+    t = np.linspace(0.0, 1.0, STATES)[:, None]
+    body = start[BODY] + (goal[BODY] - start[BODY]) * t
+    offset = (start[HAND] - start[BODY]) + (
+        (goal[HAND] - goal[BODY]) - (start[HAND] - start[BODY])
+    ) * t
+    q_goal = goal[QUATERNION] * (1.0 if start[QUATERNION] @ goal[QUATERNION] >= 0 else -1.0)
+    quaternion = start[QUATERNION] + (q_goal - start[QUATERNION]) * t
+    n = count - 1
+    waves = rng.integers(1, 3, size=(n, 1, 1))
+    bump = np.sin(np.pi * waves * t[None])  # (n, STATES, 1), zero at both ends
+    body_path = body[None] + bump * rng.normal(0.0, 0.6, size=(n, 1, 3)) * [1.0, 1.0, 0.0]
+    offsets = offset[None] + bump * rng.normal(0.0, 0.25, size=(n, 1, 3))
+    turn = bump * rng.normal(0.0, 0.25, size=(n, 1, 3))  # small rotation vectors, rad
+    rotated = _quaternion_product(_from_rotation_vector(turn), quaternion[None])
+    out = np.concatenate(
+        [
+            np.concatenate([body, body + offset, quaternion], axis=-1)[None],
+            np.concatenate([body_path, body_path + offsets, rotated], axis=-1),
+        ]
+    )
+    return _feasible(out)
+
+
+def _from_rotation_vector(v: np.ndarray) -> np.ndarray:
+    angle = np.linalg.norm(v, axis=-1, keepdims=True)
+    axis = np.divide(v, angle, out=np.zeros_like(v), where=angle > 0)
+    return np.concatenate([axis * np.sin(angle / 2), np.cos(angle / 2)], axis=-1)
+
+
+def _feasible(states: np.ndarray) -> np.ndarray:
+    """Hands pulled back within reach and the height range, quaternions of unit length."""
+    out = states.copy()
+    offset = out[..., 3:5] - out[..., 0:2]
+    length = np.linalg.norm(offset, axis=-1, keepdims=True)
+    out[..., 3:5] = out[..., 0:2] + offset * np.minimum(1.0, REACH / np.maximum(length, 1e-12))
+    out[..., 5] = np.clip(out[..., 5], *HAND_Z)
+    out[..., QUATERNION] /= np.linalg.norm(out[..., QUATERNION], axis=-1, keepdims=True)
+    return out
+
+
+@lru_cache(maxsize=24)
+def _trajectory_set(scene_json: str) -> TrajectorySet:
+    scene = Scene.from_json(scene_json)
+    layout = scene.layout
+    rng = np.random.default_rng(zlib.crc32(scene_json.encode()))
+    states = sample_trajectories(
+        np.array(layout["start_pose"]),
+        np.array(layout["goal_pose"]),
+        int(layout["trajectories"]),
+        rng,
+    )
+    states.setflags(write=False)
+    return TrajectorySet(states=states, exact=False)
+
+
+class MobileDomain:
+    """The simulated Spot behind the Domain interface."""
+
+    kind = KIND
+
+    def describe(self, spec: FeatureSpec) -> str:
+        return describe(spec)
+
+    def state_layout(self, scene: Scene) -> list[str]:
+        return [
+            *(f"body_{a}" for a in "xyz"),
+            *(f"hand_{a}" for a in "xyz"),
+            *(f"hand_q{a}" for a in "xyzw"),
+        ]
+
+    def trajectory_set(self, scene: Scene) -> TrajectorySet:
+        return _trajectory_set(scene.to_json())
+
+    def positions(self, states: np.ndarray) -> np.ndarray:
+        """The body's xyz at every state."""
+        return states[..., BODY]
+
+    def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
+        check_kind(spec, scene.object_types(), f"feature {spec.name}")
+
+    def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+        self.check_feature(scene, spec)
+        if spec.kind == "hand_tilt":
+            x, y = states[..., 6], states[..., 7]
+            return 2.0 * (x * x + y * y)  # 1 - R[2, 2] of the unit quaternion
+        part = (
+            states[..., BODY]
+            if spec.kind in ("distance", "robot_xy_distance", "robot_xy_proximity")
+            else states[..., HAND]
+        )
+        targets = scene.positions_of(spec.object)
+        offset = part[..., None, :] - targets
+        if spec.kind == "hand_height_above":
+            return np.abs(offset[..., 2] - spec.radius).min(axis=-1)
+        if spec.kind == "hand_z_distance":
+            return np.abs(offset[..., 2]).min(axis=-1)
+        if "xy" in spec.kind:
+            d = np.linalg.norm(offset[..., :2], axis=-1).min(axis=-1)
+        else:
+            d = np.linalg.norm(offset, axis=-1).min(axis=-1)
+        if spec.kind.endswith("proximity"):
+            return np.maximum(0.0, spec.radius - d)
+        return d

@@ -1,6 +1,6 @@
 # The ALGAE pipeline, one stage per step and per group of domains (params.yaml: groups): nav2d
-# (GridRobot, Lavaland, Island) and jaco (the JACO arm). A stage covers every domain, scenario
-# and seed of its group (DVC costs ~1-2 s per stage, so stages stay coarse); report joins the
+# (GridRobot, Lavaland, Island), jaco (the JACO arm) and spot (the simulated Spot). A stage
+# covers every domain, scenario and seed of its group (DVC costs ~1-2 s per stage, so stages stay coarse); report joins the
 # groups into one Table 1.
 #
 # Who may read the HIDDEN true reward (data/<group>/hidden/, and the scene specs in scenes/) is
@@ -11,6 +11,7 @@ vars:
   - groups_run:
       - nav2d
       - jaco
+      - spot
 
 plots:
   - reports/figures
@@ -251,7 +252,18 @@ stages:
       --optimized data/jaco/iter-0/optimized.parquet
       --optimized data/jaco/iter-1/optimized.parquet
       --optimized data/jaco/iter-2/optimized.parquet
-      --optimized data/jaco/iter-3/optimized.parquet --out reports
+      --optimized data/jaco/iter-3/optimized.parquet --evaluation data/spot/evaluation.parquet
+      --lm-records data/spot/iter-0/proposals.parquet
+      --lm-records data/spot/iter-1/proposals.parquet
+      --lm-records data/spot/iter-2/proposals.parquet
+      --lm-records data/spot/iter-0/synthesis.parquet
+      --lm-records data/spot/iter-1/synthesis.parquet
+      --lm-records data/spot/iter-2/synthesis.parquet
+      --lm-records data/spot/baselines/lm_records.parquet --demos data/spot/demos
+      --optimized data/spot/iter-0/optimized.parquet
+      --optimized data/spot/iter-1/optimized.parquet
+      --optimized data/spot/iter-2/optimized.parquet
+      --optimized data/spot/iter-3/optimized.parquet --out reports
     deps:
       - algae
       - stages
@@ -281,6 +293,19 @@ stages:
       - data/jaco/iter-1/optimized.parquet
       - data/jaco/iter-2/optimized.parquet
       - data/jaco/iter-3/optimized.parquet
+      - data/spot/evaluation.parquet
+      - data/spot/iter-0/proposals.parquet
+      - data/spot/iter-1/proposals.parquet
+      - data/spot/iter-2/proposals.parquet
+      - data/spot/iter-0/synthesis.parquet
+      - data/spot/iter-1/synthesis.parquet
+      - data/spot/iter-2/synthesis.parquet
+      - data/spot/baselines/lm_records.parquet
+      - data/spot/demos
+      - data/spot/iter-0/optimized.parquet
+      - data/spot/iter-1/optimized.parquet
+      - data/spot/iter-2/optimized.parquet
+      - data/spot/iter-3/optimized.parquet
     params:
       - lm
       - seeds
@@ -303,6 +328,7 @@ stages:
     cmd: >-
       algae sanity --demos data/nav2d/demos --hidden data/nav2d/hidden/true_reward.parquet
       --demos data/jaco/demos --hidden data/jaco/hidden/true_reward.parquet
+      --demos data/spot/demos --hidden data/spot/hidden/true_reward.parquet
       --out reports/sanity.json
     deps:
       - algae
@@ -311,6 +337,8 @@ stages:
       - data/nav2d/hidden/true_reward.parquet
       - data/jaco/demos
       - data/jaco/hidden/true_reward.parquet
+      - data/spot/demos
+      - data/spot/hidden/true_reward.parquet
     params:
       - irl
     metrics:

@@ -10,6 +10,8 @@ groups:              # domains run together by one pipeline (one stage per step 
     - Island
   jaco:
     - JACO
+  spot:
+    - Spot
 domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:
     - scenes/gridrobot_stove.yaml
@@ -24,6 +26,10 @@ domains:             # scene spec files per domain (see README, "Scene specs")
     - scenes/jaco_orientation.yaml
     - scenes/jaco_human.yaml
     - scenes/jaco_laptop_orientation.yaml
+  Spot:
+    - scenes/spot_get_watering_can.yaml
+    - scenes/spot_water_plant.yaml
+    - scenes/spot_throw_away_rag.yaml
 demos:
   per_scene: 3       # demonstrations in each training scene
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)

@@ -7,6 +7,7 @@ go on. Writes an npz of values and a JSON list of errors to stdout. It never tou
 """
 
 import builtins
+import copy
 import io
 import json
 import sys
@@ -33,7 +34,8 @@ def _run_job(code: str, refs: list[int], scenes: list, inputs, job: int) -> dict
     function = namespace[FUNCTION_NAME]
     out = {}
     for i, ref in enumerate(refs):
-        out[f"values_{job}_{i}"] = np.asarray(function(inputs[ref], scenes[ref]), dtype=float)
+        scene = copy.deepcopy(scenes[ref])  # its own copy: a code may change the dict it gets
+        out[f"values_{job}_{i}"] = np.asarray(function(inputs[ref], scene), dtype=float)
     return out
 
 

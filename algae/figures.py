@@ -91,6 +91,25 @@ def _draw_grid(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> 
     axis.set_title(title, fontsize=8)
 
 
+def _draw_mobile(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> None:
+    """Spot from above: the body's path (solid) and the hand's (dashed), the objects with the
+    height of their tops, and start and goal."""
+    for o in scene.objects:
+        x, y, z = o.position
+        axis.scatter([x], [y], s=60, color=_COLORS.get(o.color, "#999999"), edgecolor="black")
+        axis.text(x, y + 0.12, f"{o.type.replace('_', ' ')} ({z:.2f} m)", ha="center", fontsize=5)
+    axis.plot(path[:, 0], path[:, 1], "-o", color=color, markersize=3, linewidth=1.5)
+    axis.plot(path[:, 3], path[:, 4], "--", color=color, linewidth=1.0, alpha=0.7)
+    for body, hand in zip(path[:, 0:2], path[:, 3:5], strict=True):
+        axis.plot(*zip(body, hand, strict=True), color=color, linewidth=0.5, alpha=0.4)
+    axis.text(*scene.start[:2], "S", ha="center", va="center", fontsize=9, weight="bold")
+    axis.text(*scene.goal[:2], "G", ha="center", va="center", fontsize=9, weight="bold")
+    axis.set_aspect("equal")
+    axis.grid(True, color="#eeeeee")
+    axis.tick_params(labelsize=5)
+    axis.set_title(title, fontsize=8)
+
+
 def _arm_bounds(scene: Scene, paths: Sequence[np.ndarray]) -> np.ndarray:
     """(3, 2) axis limits that hold every path's end effector and every object, from the table
     top up, so that all panels of a figure share one frame."""
@@ -156,6 +175,11 @@ def training_scene_figure(
         _draw_frame(figure.add_subplot(1, panels + 1, 1), scene, demo)
         axes = [figure.add_subplot(1, panels + 1, i + 2, projection="3d") for i in range(panels)]
         draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, [demo, *plans]))
+    elif scene.kind == "mobile":
+        figure, axes = plt.subplots(
+            1, panels, figsize=(2.8 * panels, 2.9), sharex=True, sharey=True
+        )
+        draw = _draw_mobile
     else:
         figure, axes = plt.subplots(1, panels, figsize=(2.4 * panels, 2.7))
         draw = _draw_grid

@@ -11,7 +11,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize(
-    ("spec", "extra_panels"), [("gridrobot_stove.yaml", 0), ("jaco_laptop.yaml", 1)]
+    ("spec", "extra_panels"),
+    [("gridrobot_stove.yaml", 0), ("jaco_laptop.yaml", 1), ("spot_water_plant.yaml", 0)],
 )
 def test_training_figure_has_a_panel_per_iteration(tmp_path, spec, extra_panels):
     scenario = load_scenario(ROOT / "scenes" / spec)

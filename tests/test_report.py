@@ -85,6 +85,9 @@ def test_shipped_metrics_have_the_agreed_shape():
             "JACO/Table",
             "JACO/Orientation",
             "JACO/Human",
+            "Spot/GetWateringCan",
+            "Spot/WaterPlant",
+            "Spot/ThrowAwayRag",
         }
         for cell in cells.values():
             assert set(cell) == {"goal", "object"}

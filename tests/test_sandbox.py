@@ -211,3 +211,11 @@ def test_a_feature_cannot_change_the_states_the_next_feature_sees():
     )
     assert isinstance(written, CodeRejected) and "read-only" in str(written)
     np.testing.assert_allclose(read[0], STATES[:, 0])
+
+
+def test_a_feature_cannot_change_the_scene_the_next_feature_sees():
+    from algae.sandbox import run_feature_jobs
+
+    mover = body("scene['objects'][0]['position'][0] = 100.0\n    return states[:, 0]")
+    _, honest = run_feature_jobs([(mover, [(STATES, SCENE)]), (GOOD, [(STATES, SCENE)])], FAST)
+    np.testing.assert_allclose(honest[0], [1.5, 0.5, 0.0])

@@ -45,8 +45,8 @@ FEATURE_KINDS = {
 
 #: Where the arm's poses may be: the end effector above the table and in front of the base.
 EE_BOX = ((-0.5, 0.4), (-0.6, 0.6), (0.75, 1.1))
-#: Lowest height any link from 2 on may reach on a path, and at a start or goal pose, above
-#: the table top.
+#: Lowest height any link from 2 on, or the hand 0.16 m beyond link 7, may reach on a path,
+#: and at a start or goal pose, above the table top.
 CLEARANCE = 0.02
 POSE_CLEARANCE = 0.05
 #: Rounds of sampling before a scene counts as too cramped.
@@ -223,7 +223,7 @@ def _pose(rng: np.random.Generator, source: str) -> tuple[float, ...]:
         inside = np.all(
             [(ee[:, i] >= lo) & (ee[:, i] <= hi) for i, (lo, hi) in enumerate(EE_BOX)], 0
         )
-        clear = positions[:, 1:7, 2].min(axis=1) >= _table_top() + POSE_CLEARANCE
+        clear = positions[:, 1:, 2].min(axis=1) >= _table_top() + POSE_CLEARANCE
         good = np.flatnonzero(inside & clear)
         if good.size:
             return tuple(round(float(v), 6) for v in q[good[0]])
@@ -281,6 +281,12 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
     for needed in (*STATE_OBJECTS, "table"):
         if needed not in names:
             raise AlgaeError(f"{source}: objects needs a '{needed}' (the arm's state holds it)")
+    (table,) = [o for o in objects if o.type == "table"]
+    if abs(table.position[2] - _table_top()) > 1e-9:
+        raise AlgaeError(
+            f"{source}: objects.table.position: z is {table.position[2]:g}, but the arm stands "
+            f"on pybullet_data's table, whose top is at {_table_top():g} m"
+        )
     shift = data.get("shift_objects")
     if not isinstance(shift, list) or not shift:
         raise AlgaeError(f"{source}: field 'shift_objects' should list the objects a shift moves")
@@ -351,7 +357,7 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
         if kept_q:
             q = q[1:]  # the straight line comes first, once
         positions, rotations = forward_kinematics(q)
-        clear = positions[..., 1:7, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
+        clear = positions[..., 1:, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
         kept_q.append(q[clear])
         kept_frames.append((positions[clear], rotations[clear]))
         found, drawn = found + int(clear.sum()), drawn + len(q)

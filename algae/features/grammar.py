@@ -16,12 +16,18 @@ GRID_RADII = (1.5, 2.5)
 ARM_RADII = (0.1, 0.2, 0.4)
 ARM_RELATIONS = ("distance", "xy_distance", "z_distance")
 ARM_AXES = ("x", "y", "z")
+#: Spot's radii (m) around an object in the plane, and heights above an object for the hand.
+MOBILE_RADII = (0.25, 0.5, 1.0)
+MOBILE_HEIGHTS = (0.15, 0.3, 0.6)
+MOBILE_RELATIONS = ("robot_xy_distance", "hand_distance", "hand_xy_distance", "hand_z_distance")
 
 
 def candidates(scene: Scene) -> list[FeatureSpec]:
     """Every vocabulary feature of the scene's domain over its object types, in a fixed order."""
     if scene.kind == "arm":
         return arm_candidates(scene)
+    if scene.kind == "mobile":
+        return mobile_candidates(scene)
     return grid_candidates(scene)
 
 
@@ -33,6 +39,8 @@ def candidate_code(scene: Scene, spec: FeatureSpec, description: str) -> str | N
     header = f'import numpy as np\n\n\ndef feature(states, scene):\n    """{description}."""\n'
     if scene.kind == "arm":
         return header + _arm_body(spec)
+    if scene.kind == "mobile":
+        return header + _mobile_body(spec)
     return header + _grid_body(spec)
 
 
@@ -60,6 +68,18 @@ def arm_candidates(scene: Scene) -> list[FeatureSpec]:
         out += [FeatureSpec("proximity", object_type, r) for r in ARM_RADII]
         out += [FeatureSpec("xy_proximity", object_type, r) for r in ARM_RADII]
     return out + [FeatureSpec("tilt", axis) for axis in ARM_AXES]
+
+
+def mobile_candidates(scene: Scene) -> list[FeatureSpec]:
+    """Relations of the robot's body and hand to every object, at a few radii and heights
+    above it, and the hand's tilt."""
+    out: list[FeatureSpec] = []
+    for object_type in scene.object_types():
+        out += [FeatureSpec(relation, object_type) for relation in MOBILE_RELATIONS]
+        out += [FeatureSpec("hand_height_above", object_type, h) for h in MOBILE_HEIGHTS]
+        out += [FeatureSpec("robot_xy_proximity", object_type, r) for r in MOBILE_RADII]
+        out += [FeatureSpec("hand_xy_proximity", object_type, r) for r in MOBILE_RADII]
+    return [*out, FeatureSpec("hand_tilt", "z")]
 
 
 _TARGETS = """    targets = np.array(
@@ -109,5 +129,37 @@ def _arm_body(spec: FeatureSpec) -> str:
         + _ARM_DISTANCE[spec.kind]
     )
     if spec.radius is not None:
+        return body + f"    return np.maximum(0.0, {spec.radius!r} - d)\n"
+    return body + "    return d\n"
+
+
+_MOBILE_DISTANCE = {
+    "distance": "    d = np.linalg.norm(offset, axis=-1).min(axis=1)\n",
+    "robot_xy_distance": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
+    "robot_xy_proximity": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
+    "hand_distance": "    d = np.linalg.norm(offset, axis=-1).min(axis=1)\n",
+    "hand_xy_distance": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
+    "hand_xy_proximity": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
+    "hand_z_distance": "    d = np.abs(offset[:, :, 2]).min(axis=1)\n",
+}
+
+
+def _mobile_body(spec: FeatureSpec) -> str:
+    if spec.kind == "hand_tilt":
+        return (
+            "    x, y = states[:, 6], states[:, 7]  # the hand quaternion [6:10] is (x, y, z, w)\n"
+            "    return 2.0 * (x * x + y * y)\n"
+        )
+    robot = spec.kind in ("distance", "robot_xy_distance", "robot_xy_proximity")
+    part = (
+        "0:3] - targets[None, :, :]  # from the body"
+        if robot
+        else ("3:6] - targets[None, :, :]  # from the hand")
+    )
+    body = _targets(spec) + f"    offset = states[:, None, {part}\n"
+    if spec.kind == "hand_height_above":
+        return body + f"    return np.abs(offset[:, :, 2] - {spec.radius!r}).min(axis=1)\n"
+    body += _MOBILE_DISTANCE[spec.kind]
+    if spec.kind.endswith("proximity"):
         return body + f"    return np.maximum(0.0, {spec.radius!r} - d)\n"
     return body + "    return d\n"

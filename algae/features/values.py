@@ -161,6 +161,10 @@ def _states_digest(states: np.ndarray) -> str:
     if cached is not None and cached[0]() is states:
         return cached[1]
     value = hashlib.sha256(np.ascontiguousarray(states, dtype=float).tobytes()).hexdigest()
-    if not states.flags.writeable:
-        _array_digests[id(states)] = (weakref.ref(states), value)
+    # Only an array that owns its memory and is read-only cannot change under us (a read-only
+    # view of a writable array can); the entry goes when the array does.
+    if not states.flags.writeable and states.base is None:
+        key = id(states)
+        _array_digests[key] = (weakref.ref(states), value)
+        weakref.finalize(states, _array_digests.pop, key, None)
     return value

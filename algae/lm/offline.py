@@ -142,6 +142,8 @@ def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
     """
     if scene.kind == "arm":
         said = _arm_contrast(scene, demo, best)
+    elif scene.kind == "mobile":
+        said = _mobile_contrast(scene, demo, best)
     else:
         said = _grid_contrast(scene, demo, best)
     said = [(size, text) for size, text in said if size >= 0.05]
@@ -181,6 +183,8 @@ def _arm_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tupl
     said = []
     for object_type in scene.object_types():
         for relation, words in (("xy_distance", "horizontally"), ("z_distance", "in height")):
+            if object_type == "table" and relation == "xy_distance":
+                continue  # the table is a plane: its centre means nothing (as in the grammar)
             spec = FeatureSpec(relation, object_type)
             demo_near, plan_near = (
                 float(domain.state_features(scene, path, spec).min()) for path in (demo, best)
@@ -204,6 +208,41 @@ def _arm_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tupl
             f"robot's plan {plan_tilt:.2f})",
         )
     )
+    return said
+
+
+def _mobile_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tuple[float, str]]:
+    """Closest horizontal approach of the robot's body and of its hand to each object, and
+    the hand's height above the object there, in metres (scaled by 10 as for the arm)."""
+    said = []
+    for object_type in scene.object_types():
+        (target,) = scene.positions_of(object_type)[:1]
+        for part, words in ((slice(0, 3), "the robot"), (slice(3, 6), "the robot's hand")):
+            demo_near, plan_near = (
+                float(np.linalg.norm(path[:, part][:, :2] - target[:2], axis=-1).min())
+                for path in (demo, best)
+            )
+            said.append(
+                (
+                    10 * abs(demo_near - plan_near),
+                    f"in the person's path {words} came within {demo_near:.2f} m of the "
+                    f"{object_type.replace('_', ' ')} horizontally, in the robot's plan within "
+                    f"{plan_near:.2f} m",
+                )
+            )
+        demo_height, plan_height = (
+            float(path[np.argmin(np.linalg.norm(path[:, 3:5] - target[:2], axis=-1)), 5])
+            - float(target[2])
+            for path in (demo, best)
+        )
+        said.append(
+            (
+                10 * abs(demo_height - plan_height),
+                f"the person's path held the hand {demo_height:.2f} m above the "
+                f"{object_type.replace('_', ' ')} where it passed closest, the robot's plan "
+                f"{plan_height:.2f} m",
+            )
+        )
     return said
 
 

@@ -109,6 +109,7 @@ class SmolLMPrior:
         prompt = self._prompt_tokens(context)
         shared = _common_prefix(self._evaluated, prompt, limit=len(prompt) - 1)
         llm.n_tokens = shared  # eval drops the cache beyond this point
+        self._evaluated = list(prompt[:shared])  # all that is certain if eval fails midway
         llm.eval(prompt[shared:])
         self._evaluated = list(prompt)
         n = len(prompt)

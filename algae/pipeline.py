@@ -7,7 +7,7 @@ and call these; keeping the work here makes every step usable (and testable) wit
 from __future__ import annotations
 
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +15,7 @@ import numpy as np
 from algae.demos import sample_demonstrations
 from algae.domains import Scenario, domain_for
 from algae.domains.base import Scene, TrajectorySet, demo_feature_matrix, feature_matrix
+from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward
 from algae.features.spec import FeatureSpec
 from algae.irl import IrlFit, fit_maxent
@@ -76,6 +77,28 @@ def goal_only_score(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -
     )
     truth = true_reward_of_set(scene, trajectories, reward)
     return normalized_reward(truth, int(np.argmin(goal_only[:, 0])))
+
+
+def draw_relevant_scene(
+    make: Callable[[], Scene],
+    reward: Sequence[tuple[FeatureSpec, float]],
+    relevance: float,
+    where: str,
+    skip: tuple[type[Exception], ...] = (),
+) -> Scene:
+    """Draw scenes with `make` until one where the hidden preference matters (goal_only_score
+    below `relevance`); a draw that raises one of `skip` counts as a miss. 200 draws at most."""
+    for _ in range(200):
+        try:
+            scene = make()
+            if goal_only_score(scene, reward) < relevance:
+                return scene
+        except skip:
+            continue
+    raise AlgaeError(
+        f"{where}: found no scene where the preference matters in 200 draws; lower "
+        "'relevance' or change the objects"
+    )
 
 
 def fit(scene: Scene, demos: np.ndarray, features: Sequence[FeatureSpec], l2: float) -> IrlFit:

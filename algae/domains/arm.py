@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet
+from algae.domains.base import Scene, SceneObject, TrajectorySet, nearest_relation
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
     EE_POSITION,
@@ -26,7 +26,13 @@ from algae.domains.jaco_states import (
     state_vectors,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.spec import (
+    CODE,
+    COORDINATE,
+    FeatureSpec,
+    check_vocabulary,
+    parse_preference,
+)
 
 KIND = "arm"
 #: The objects whose xyz every state carries, in the state's order ([91:94], [94:97]).
@@ -119,17 +125,14 @@ class ArmScenario:
         objects = {o.type: o.position for o in self.objects}
 
         def draw(scene_id: str, split: str, make) -> Scene:
-            for _ in range(200):
-                start, goal, placed = make()
-                scene = self._scene(scene_id, split, start, goal, placed, set_size)
-                try:
-                    if self._matters(scene):
-                        return scene
-                except TooFewClear:
-                    continue  # poses so near the table that hardly any path clears it
-            raise AlgaeError(
-                f"{self.source}: found no {split} scene where the preference matters in 200 "
-                f"draws; lower 'relevance' or change the objects"
+            from algae.pipeline import draw_relevant_scene
+
+            return draw_relevant_scene(
+                lambda: self._scene(scene_id, split, *make(), set_size),
+                self.true_reward,
+                self.relevance,
+                f"{self.source} ({split} scene)",
+                skip=(TooFewClear,),  # poses so near the table that hardly any path clears it
             )
 
         train = draw("train", "train", lambda: (*self._start_goal(rng), objects))
@@ -193,11 +196,6 @@ class ArmScenario:
                 "table_top": float(placed["table"][2]),
             },
         )
-
-    def _matters(self, scene: Scene) -> bool:
-        from algae.pipeline import goal_only_score
-
-        return goal_only_score(scene, self.true_reward) < self.relevance
 
 
 @lru_cache(maxsize=4096)
@@ -320,17 +318,14 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
 
 
 def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
-    if spec.kind not in FEATURE_KINDS:
-        raise AlgaeError(
-            f"{where}: unknown feature '{spec.kind}'; the arm offers {', '.join(FEATURE_KINDS)}"
-        )
-    if spec.kind.endswith("proximity") != (spec.radius is not None):
-        raise AlgaeError(f"{where}: 'radius' is required by the proximities and only by them")
-    known = AXES if spec.kind == "tilt" else (*sorted(object_types), "goal", "start")
-    if spec.object not in known:
-        raise AlgaeError(
-            f"{where}: feature {spec.kind} takes one of {', '.join(known)}, not '{spec.object}'"
-        )
+    check_vocabulary(
+        spec,
+        where,
+        "the arm",
+        tuple(FEATURE_KINDS),
+        tuple(k for k in FEATURE_KINDS if k.endswith("proximity")),
+        AXES if spec.kind == "tilt" else (*sorted(object_types), "goal", "start"),
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -404,15 +399,7 @@ class ArmDomain:
         if spec.kind == "tilt":
             rotation = states[..., EE_ROTATION].reshape(*states.shape[:-1], 3, 3)
             return 1.0 - rotation[..., 2, AXES.index(spec.object)]
-        ee = states[..., EE_POSITION]
-        targets = scene.positions_of(spec.object)
-        offset = ee[..., None, :] - targets
-        if spec.kind in ("xy_distance", "xy_proximity"):
-            d = np.linalg.norm(offset[..., :2], axis=-1).min(axis=-1)
-        elif spec.kind == "z_distance":
-            d = np.abs(offset[..., 2]).min(axis=-1)
-        else:
-            d = np.linalg.norm(offset, axis=-1).min(axis=-1)
-        if spec.kind.endswith("proximity"):
-            return np.maximum(0.0, spec.radius - d)
-        return d
+        plane = "xy" if spec.kind.startswith("xy_") else "z" if spec.kind == "z_distance" else ""
+        return nearest_relation(
+            states[..., EE_POSITION], scene.positions_of(spec.object), plane, spec.radius
+        )

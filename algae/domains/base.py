@@ -156,6 +156,22 @@ class Domain(Protocol):
         ...
 
 
+def nearest_relation(
+    points: np.ndarray, targets: np.ndarray, plane: str, radius: float | None = None
+) -> np.ndarray:
+    """How a point (..., 3) relates to the nearest of some targets (k, 3): its distance in
+    space ('xyz'), in the horizontal plane ('xy') or in height ('z'); with a radius, the
+    closeness max(0, radius - distance). Shared by the arm's and Spot's vocabularies."""
+    offset = points[..., None, :] - targets
+    if plane == "xy":
+        d = np.linalg.norm(offset[..., :2], axis=-1).min(axis=-1)
+    elif plane == "z":
+        d = np.abs(offset[..., 2]).min(axis=-1)
+    else:
+        d = np.linalg.norm(offset, axis=-1).min(axis=-1)
+    return d if radius is None else np.maximum(0.0, radius - d)
+
+
 def feature_matrix(
     domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> np.ndarray:

@@ -22,9 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet
+from algae.domains.base import Scene, SceneObject, TrajectorySet, nearest_relation
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.spec import (
+    CODE,
+    COORDINATE,
+    FeatureSpec,
+    check_vocabulary,
+    parse_preference,
+)
 
 KIND = "mobile"
 STATES = 5
@@ -112,19 +118,17 @@ class MobileScenario:
         height, the poses kept). Every scene is drawn again until the hidden preference
         matters in it, as for the arm: the set's best trajectory for the distance to the goal
         alone must score below `relevance` under the true reward."""
-        from algae.pipeline import goal_only_score
+        from algae.pipeline import draw_relevant_scene
 
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         placed = {o.type: o.position for o in self.objects}
 
         def draw(scene_id: str, split: str, make) -> Scene:
-            for _ in range(200):
-                scene = self._scene(scene_id, split, *make(), set_size)
-                if goal_only_score(scene, self.true_reward) < self.relevance:
-                    return scene
-            raise AlgaeError(
-                f"{self.source}: found no {split} scene where the preference matters in 200 "
-                f"draws; lower 'relevance' or change the objects"
+            return draw_relevant_scene(
+                lambda: self._scene(scene_id, split, *make(), set_size),
+                self.true_reward,
+                self.relevance,
+                f"{self.source} ({split} scene)",
             )
 
         train = draw("train", "train", lambda: (*self._start_goal(rng), placed))
@@ -311,19 +315,14 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
 
 
 def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
-    if spec.kind not in FEATURE_KINDS:
-        raise AlgaeError(
-            f"{where}: unknown feature '{spec.kind}'; the robot offers {', '.join(FEATURE_KINDS)}"
-        )
-    if (spec.kind in _RADIUS_KINDS) != (spec.radius is not None):
-        raise AlgaeError(
-            f"{where}: 'radius' is required by {', '.join(_RADIUS_KINDS)} and only by them"
-        )
-    known = ("z",) if spec.kind == "hand_tilt" else (*sorted(object_types), "goal", "start")
-    if spec.object not in known:
-        raise AlgaeError(
-            f"{where}: feature {spec.kind} takes one of {', '.join(known)}, not '{spec.object}'"
-        )
+    check_vocabulary(
+        spec,
+        where,
+        "the robot",
+        tuple(FEATURE_KINDS),
+        _RADIUS_KINDS,
+        ("z",) if spec.kind == "hand_tilt" else (*sorted(object_types), "goal", "start"),
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -427,15 +426,7 @@ class MobileDomain:
             else states[..., HAND]
         )
         targets = scene.positions_of(spec.object)
-        offset = part[..., None, :] - targets
-        if spec.kind == "hand_height_above":
-            return np.abs(offset[..., 2] - spec.radius).min(axis=-1)
-        if spec.kind == "hand_z_distance":
-            return np.abs(offset[..., 2]).min(axis=-1)
-        if "xy" in spec.kind:
-            d = np.linalg.norm(offset[..., :2], axis=-1).min(axis=-1)
-        else:
-            d = np.linalg.norm(offset, axis=-1).min(axis=-1)
-        if spec.kind.endswith("proximity"):
-            return np.maximum(0.0, spec.radius - d)
-        return d
+        if spec.kind == "hand_height_above":  # the distance in height to a point above T
+            return np.abs((part[..., None, :] - targets)[..., 2] - spec.radius).min(axis=-1)
+        plane = "xy" if "xy" in spec.kind else "z" if spec.kind == "hand_z_distance" else ""
+        return nearest_relation(part, targets, plane, spec.radius)

@@ -81,3 +81,38 @@ def test_continuous_states_render_to_a_tenth_of_a_millimetre():
 
     text = format_trajectory(np.array([[0.123456, 1.0, -2.5]]), scene("arm"))
     assert text == "0: [0.1235, 1, -2.5]"
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        "gridrobot_stove.yaml",
+        "island_water_dinosaur.yaml",
+        "jaco_laptop_orientation.yaml",
+        "jaco_table.yaml",
+        "spot_water_plant.yaml",
+    ],
+)
+def test_nothing_the_model_or_its_code_sees_names_the_benchmark(spec):
+    """The scenario's name says what the hidden preference is ("Laptop+Orientation"): no
+    prompt, and no scene that generated code receives, may carry it. (The robot's name, such
+    as JACO or Spot, is no secret: the prompts describe the robot.)"""
+    import json
+
+    from algae.domains import domain_for, load_scenario
+    from algae.features.values import scene_for_code
+    from algae.lm.prompts import QUERIES
+
+    scenario = load_scenario(ROOT / "scenes" / spec)
+    for scene in scenario.sample_scenes(0, 1, set_size=30):
+        states = domain_for(scene.kind).trajectory_set(scene).states
+        texts = [json.dumps(scene_for_code(scene))]
+        prompts = [
+            propose_prompt(PROMPTS, scene, states[0], states[1], [], []),
+            synthesize_prompt(PROMPTS, scene, "f", "a feature"),
+            *(render(PROMPTS, scene.kind, q, **scene_fields(scene, 0)) for q in QUERIES[2:]),
+        ]
+        texts += [p.system + p.user for p in prompts]
+        for text in texts:
+            for name in {scenario.scenario, *scenario.scenario.split("+")}:
+                assert name not in text, f"'{name}' reaches the model or its code"

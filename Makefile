@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: pipeline test lint
+.PHONY: pipeline example test lint
 
 # bubblewrap isolates language-model-written feature code (see README, "The sandbox").
 $(STAMP): pyproject.toml
@@ -18,6 +18,10 @@ $(STAMP): pyproject.toml
 pipeline: $(STAMP)
 	DVC=$(BIN)/dvc scripts/offline-plots-template
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro
+
+# ALGAE on the shipped Spot recording: import-demos, the loop (demo-rank validation), a summary.
+example: $(STAMP)
+	PATH="$(BIN):$$PATH" $(BIN)/dvc repro data/examples/spot_kitchen/dvc.yaml
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

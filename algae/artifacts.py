@@ -345,11 +345,16 @@ def group_rows(table: pa.Table, keys: tuple[str, ...]) -> dict[tuple, list[dict[
 
 def write_json(path: Path, value: Any) -> None:
     """Write a JSON report atomically (temporary file, then rename), keys sorted."""
+    write_text(path, json.dumps(value, indent=2, sort_keys=True) + "\n")
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write a text report atomically (temporary file, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temporary_sibling(path)
     try:
-        tmp.write_text(json.dumps(value, indent=2, sort_keys=True) + "\n")
+        tmp.write_text(text)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)

@@ -164,10 +164,11 @@ def _draw_frame(axis, scene: Scene, demo: np.ndarray) -> None:
 
 
 def training_scene_figure(
-    scene: Scene, demo: np.ndarray, plans: Sequence[np.ndarray], scores: Sequence[float]
+    scene: Scene, demo: np.ndarray, plans: Sequence[np.ndarray], captions: Sequence[str]
 ):
-    """The demonstration beside the optimized trajectory of every iteration: on the grid, or
-    as the arm's end-effector path in 3D."""
+    """The demonstration beside the optimized trajectory of every iteration (captioned, e.g.
+    with its true reward): on the grid, as the arm's end-effector path in 3D, or Spot from
+    above."""
     panels = len(plans) + 1
     if scene.kind == "arm":
         # first a PyBullet frame of the arm halfway along the demonstration, then the paths
@@ -184,8 +185,8 @@ def training_scene_figure(
         figure, axes = plt.subplots(1, panels, figsize=(2.4 * panels, 2.7))
         draw = _draw_grid
     draw(axes[0], scene, demo, "demonstration", "black")
-    for k, (axis, plan, score) in enumerate(zip(axes[1:], plans, scores, strict=True)):
-        draw(axis, scene, plan, f"iteration {k}: reward {score:.2f}", "#1f77b4")
+    for k, (axis, plan, caption) in enumerate(zip(axes[1:], plans, captions, strict=True)):
+        draw(axis, scene, plan, f"iteration {k}: {caption}", "#1f77b4")
     figure.suptitle(f"{scene.domain} / {scene.scenario}", fontsize=9)
     figure.tight_layout()
     return figure

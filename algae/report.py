@@ -118,3 +118,35 @@ def table1_markdown(table: dict) -> str:
                 cells.append(f"{value['mean']:.2f} ({value['se']:.2f})" if value else "–")
             lines.append(f"| {label} | {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def learned_reward_markdown(
+    scenario: str, n_demos: int, rewards: Sequence, validations: Sequence[dict]
+) -> str:
+    """What the loop learned in a scene that has no hidden reward (a recording): the features
+    and weights after each iteration, and the reward-free validation's statistic and verdict.
+    `rewards` are LearnedRewards of iterations 0..K, `validations` their validation rows."""
+    if len(rewards) != len(validations):
+        raise AlgaeError(
+            f"report: {len(rewards)} weights files but {len(validations)} validation files; "
+            "expected one of each per iteration"
+        )
+    modes = sorted({v["mode"] for v in validations})
+    lines = [
+        f"# What ALGAE learned from {scenario} ({n_demos} demonstrations)\n",
+        f"Validation: {', '.join(modes)}. The statistic is the largest fraction of the "
+        "trajectory set that the learned reward scores above a demonstration; an iteration "
+        "passes when it is at most the threshold. Produced by `algae summarize`.\n",
+        "| Iteration | Features (weight) | Log-likelihood | Statistic | Threshold | Passed |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k, (reward, check) in enumerate(zip(rewards, validations, strict=True)):
+        features = "<br>".join(
+            f"{d} (`{s.name}`, {w:+.3g})"
+            for s, d, w in zip(reward.features, reward.descriptions, reward.weights, strict=True)
+        )
+        lines.append(
+            f"| {k} | {features} | {reward.log_likelihood:.2f} | {check['distance']:.3f} | "
+            f"{check['epsilon']:.3f} | {'yes' if check['passed'] else 'no'} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -16,11 +16,13 @@ from stages.check_feature import check_feature  # noqa: E402
 from stages.collect_demos import collect_demos  # noqa: E402
 from stages.evaluate import evaluate  # noqa: E402
 from stages.fit_irl import fit_irl  # noqa: E402
+from stages.import_demos import import_demos  # noqa: E402
 from stages.init_features import init_features  # noqa: E402
 from stages.optimize import optimize  # noqa: E402
 from stages.propose import propose  # noqa: E402
 from stages.report import report  # noqa: E402
 from stages.sanity import sanity  # noqa: E402
+from stages.summarize import summarize  # noqa: E402
 from stages.synthesize import synthesize  # noqa: E402
 from stages.validate import validate  # noqa: E402
 
@@ -30,6 +32,7 @@ app = typer.Typer(
     help="ALGAE: learn reward features from demonstrations. Each command is one pipeline stage.",
 )
 app.command("collect-demos")(collect_demos)
+app.command("import-demos")(import_demos)
 app.command("init-features")(init_features)
 app.command("fit-irl")(fit_irl)
 app.command("optimize")(optimize)
@@ -40,6 +43,7 @@ app.command("baselines")(baselines)
 app.command("evaluate")(evaluate)
 app.command("report")(report)
 app.command("sanity")(sanity)
+app.command("summarize")(summarize)
 app.command("check-feature")(check_feature)
 
 if __name__ == "__main__":

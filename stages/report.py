@@ -9,7 +9,14 @@ from pathlib import Path
 
 import typer
 
-from algae.artifacts import EVALUATION, LM_RECORDS, TRAJECTORIES, read_artifact, write_json
+from algae.artifacts import (
+    EVALUATION,
+    LM_RECORDS,
+    TRAJECTORIES,
+    read_artifact,
+    write_json,
+    write_text,
+)
 from algae.loop import contrast_demo
 from algae.records import trajectories_by_key
 from algae.report import final_iteration, iterative, table1, table1_markdown
@@ -47,8 +54,8 @@ def report(
         },
     }
     write_json(out / "metrics.json", metrics)
-    _write_text(out / "table1.md", _table_page(table, rows))
-    _write_text(out / "iterative.csv", _iterative_csv(curves))
+    write_text(out / "table1.md", _table_page(table, rows))
+    write_text(out / "iterative.csv", _iterative_csv(curves))
     # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
     from algae.figures import iterative_figure, save
 
@@ -80,13 +87,6 @@ def _iterative_csv(curves: dict) -> str:
     return buffer.getvalue()
 
 
-def _write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
     from algae.figures import save, training_scene_figure
 
@@ -105,6 +105,7 @@ def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
             plans = [next(iter(plan.values())) for plan in iterations]
             scores = [score.get((*key, k), float("nan")) for k in range(len(plans))]
             demo = demos[key][contrast_demo(len(demos[key]), key[2], 0, key[1])]
-            figure = training_scene_figure(by_id["train"], demo, plans, scores)
+            captions = [f"reward {score:.2f}" for score in scores]
+            figure = training_scene_figure(by_id["train"], demo, plans, captions)
             name = f"train_{key[0]}_{key[1].replace('+', '_')}_seed{key[2]}.png"
             save(figure, folder / name)

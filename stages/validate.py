@@ -45,6 +45,9 @@ def validate(
     out: Path = typer.Option(..., help="Output validation file (statistics; oracle side)."),
     verdicts: Path = typer.Option(..., help="Output verdicts file (passed only; for learners)."),
     iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
+    mode: str | None = typer.Option(
+        None, help="oracle | demo-rank; default validate.mode in params (a recording: demo-rank)."
+    ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Whether the optimized trajectory explains the demonstrations, by validate.mode:
@@ -56,12 +59,13 @@ def validate(
     keys = ("validate.mode", "validate.epsilon", "validate.rank_fraction", "sandbox")
     params = load_params(params_file, *keys)
     configure_sandbox(params["sandbox"])
-    mode = params["validate.mode"]
+    source = "validate: --mode" if mode else f"{params_file}: validate.mode"
+    mode = mode or params["validate.mode"]
+    if mode not in MODES:
+        raise AlgaeError(f"{source} is '{mode}', expected one of {MODES}")
     threshold = number(
         params, "validate.epsilon" if mode == "oracle" else "validate.rank_fraction", params_file
     )
-    if mode not in MODES:
-        raise AlgaeError(f"{params_file}: validate.mode is '{mode}', expected one of {MODES}")
     needed = hidden if mode == "oracle" else weights
     if needed is None:
         flag = "--hidden" if mode == "oracle" else "--weights"

@@ -11,6 +11,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # The hidden reward lives in data/<group>/hidden/ (with the test scenes); the scene specs hold
 # it too (their 'preference' section).
 ORACLE_STAGES = ("collect-demos", "validate", "validate-0", "evaluate", "sanity")
+# Reporting stages feed no learning stage, so they may show validation statistics.
+REPORT_STAGES = ("summarize",)
 HIDDEN = (
     "data/nav2d/hidden/true_reward.parquet",
     "data/nav2d/hidden/test_scenes.parquet",
@@ -27,7 +29,7 @@ def resolved_stages(root: Path):
 
     with Repo(str(root)) as repo:
         return [
-            (stage.name, stage.cmd, [str(d.def_path) for d in stage.deps])
+            (stage.addressing, stage.cmd, [str(d.def_path) for d in stage.deps])
             for stage in repo.index.stages
         ]
 
@@ -47,7 +49,7 @@ def _reaches_hidden(path: str) -> bool:
 def barrier_violations(stages) -> list[str]:
     found = []
     for name, cmd, deps in stages:
-        if name.split("@")[0] in ORACLE_STAGES:
+        if name.split(":")[-1].split("@")[0] in ORACLE_STAGES + REPORT_STAGES:
             continue
         found += [f"{name} depends on {dep}" for dep in deps if _reaches_hidden(dep)]
         tokens = (cmd if isinstance(cmd, str) else " ".join(cmd)).split()
@@ -60,6 +62,26 @@ def test_learning_stages_never_read_the_hidden_reward():
     names = {name.split("@")[0] for name, _, _ in stages}
     assert {"collect-demos", "fit-irl", "optimize", "propose", "synthesize", "evaluate"} <= names
     assert barrier_violations(stages) == []
+
+
+def test_the_recorded_example_reads_no_hidden_reward_at_all():
+    """A recording has no hidden reward: no stage of its pipeline, validate included, may
+    reach one, and it validates with demo-rank."""
+    example = "data/examples/spot_kitchen/dvc.yaml:"
+    stages = [s for s in resolved_stages(ROOT) if s[0].startswith(example)]
+    assert {"import-demos", "fit-irl@0", "validate@2", "summarize"} <= {
+        name.removeprefix(example) for name, _, _ in stages
+    }
+    hidden = [
+        f"{name} depends on {dep}"
+        for name, _, deps in stages
+        for dep in deps
+        if "hidden" in dep.split("/") or dep.split("/")[0] == "scenes"
+    ]
+    assert hidden == []
+    for name, cmd, _ in stages:
+        if "algae validate" in cmd:
+            assert "--mode demo-rank" in cmd and "--hidden" not in cmd, name
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,9 @@ def test_training_figure_has_a_panel_per_iteration(tmp_path, spec, extra_panels)
     scenario = load_scenario(ROOT / "scenes" / spec)
     train = scenario.sample_scenes(0, 0, set_size=40)[0]
     states = domain_for(train.kind).trajectory_set(train).states
-    figure = training_scene_figure(train, states[1], [states[0], states[2]], [0.3, 1.0])
+    figure = training_scene_figure(
+        train, states[1], [states[0], states[2]], ["reward 0.30", "reward 1.00"]
+    )
     titles = [axis.get_title() for axis in figure.axes]
     assert len(figure.axes) == 3 + extra_panels
     assert "iteration 1: reward 1.00" in titles and "demonstration" in titles

@@ -30,17 +30,23 @@ def domain_for(kind: str) -> Domain:
     return DOMAINS[kind]
 
 
-def load_scenario(path: Path) -> Scenario:
-    """Read a scene spec file; its 'kind' field (default grid) picks the domain family."""
+def read_mapping(path: Path, what: str) -> dict:
+    """A YAML (or JSON) file whose top level is a mapping of fields, or a clear error."""
     path = Path(path)
     if not path.exists():
-        raise AlgaeError(f"{path}: scene spec not found")
+        raise AlgaeError(f"{path}: {what} not found")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise AlgaeError(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise AlgaeError(f"{path}: expected a mapping of fields at the top level")
+    return data
+
+
+def load_scenario(path: Path) -> Scenario:
+    """Read a scene spec file; its 'kind' field (default grid) picks the domain family."""
+    data = read_mapping(path, "scene spec")
     kind = data.get("kind", grid.KIND)
     if kind not in _SCENARIO_PARSERS:
         raise AlgaeError(f"{path}: field 'kind' is '{kind}'; known: {', '.join(_SCENARIO_PARSERS)}")

@@ -56,6 +56,16 @@ FEATURE_KINDS = {
 }
 _RADIUS_KINDS = ("hand_height_above", "robot_xy_proximity", "hand_xy_proximity")
 
+#: The objects this Spot knows, with the colour its figures draw them in: the benchmark's room
+#: (see the scene specs) and what an imported recording's scene file may name.
+KNOWN_OBJECTS = {
+    "watering_can": "green",
+    "plant_pot": "brown",
+    "apple": "red",
+    "towel": "white",
+    "textbook": "blue",
+}
+
 
 def describe(spec: FeatureSpec) -> str:
     """A feature in words, as a user or a language model would read it."""
@@ -176,26 +186,46 @@ class MobileScenario:
         return placed
 
     def _scene(self, scene_id, split, start, goal, placed: dict, set_size: int) -> Scene:
-        return Scene(
-            kind=KIND,
-            domain=self.domain,
-            scenario=self.scenario,
-            scene_id=scene_id,
-            split=split,
-            task=self.task,
-            start=tuple(round(float(v), 6) for v in start[BODY]),
-            goal=tuple(round(float(v), 6) for v in goal[BODY]),
-            objects=tuple(
-                SceneObject(o.type, o.color, tuple(round(float(v), 6) for v in placed[o.type]))
-                for o in self.objects
-            ),
-            layout={
-                "start_pose": [round(float(v), 6) for v in start],
-                "goal_pose": [round(float(v), 6) for v in goal],
-                "states": STATES,
-                "trajectories": int(set_size),
-            },
+        objects = [(o.type, o.color, placed[o.type]) for o in self.objects]
+        return mobile_scene(
+            self.domain, self.scenario, self.task, scene_id, split, start, goal, objects, set_size
         )
+
+
+def mobile_scene(
+    domain: str,
+    scenario: str,
+    task: str,
+    scene_id: str,
+    split: str,
+    start: np.ndarray,
+    goal: np.ndarray,
+    objects: list[tuple[str, str, tuple[float, float, float]]],
+    set_size: int,
+) -> Scene:
+    """A learner-visible Spot scene from its start and goal poses (10 numbers each) and its
+    objects (type, colour, top centre): what a sampled benchmark scene and an imported
+    recording both become."""
+    return Scene(
+        kind=KIND,
+        domain=domain,
+        scenario=scenario,
+        scene_id=scene_id,
+        split=split,
+        task=task,
+        start=tuple(round(float(v), 6) for v in start[BODY]),
+        goal=tuple(round(float(v), 6) for v in goal[BODY]),
+        objects=tuple(
+            SceneObject(name, color, tuple(round(float(v), 6) for v in xyz))
+            for name, color, xyz in objects
+        ),
+        layout={
+            "start_pose": [round(float(v), 6) for v in start],
+            "goal_pose": [round(float(v), 6) for v in goal],
+            "states": STATES,
+            "trajectories": int(set_size),
+        },
+    )
 
 
 def _random_upright(rng: np.random.Generator) -> np.ndarray:

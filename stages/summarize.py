@@ -1,0 +1,62 @@
+"""summarize: what the loop learned from demonstrations that come with no hidden reward."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from algae.artifacts import TRAJECTORIES, VALIDATION, WEIGHTS, read_artifact, write_text
+from algae.errors import AlgaeError
+from algae.loop import contrast_demo
+from algae.records import require_keys, trajectories_by_key
+from algae.report import learned_reward_markdown
+from stages.common import clear_errors, read_demos, read_rewards
+
+
+@clear_errors
+def summarize(
+    demos_dir: Path = typer.Option(..., "--demos", help="The import-demos output folder."),
+    weights: list[Path] = typer.Option(..., help="fit-irl weights, iterations 0..K in order."),
+    validation: list[Path] = typer.Option(..., help="validate outputs, iterations 0..K."),
+    optimized: list[Path] = typer.Option(..., help="optimize outputs, iterations 0..K."),
+    out: Path = typer.Option(..., help="Output folder: learned_reward.md and figures."),
+) -> None:
+    """Per scene: learned_reward.md (features, weights and the validation per iteration) and a
+    figure of a demonstration beside each iteration's optimized trajectory. Nothing here
+    scores against a true reward: a recording has none, so this is what there is to inspect."""
+    if not len(weights) == len(validation) == len(optimized):
+        raise AlgaeError(
+            "summarize: give one --weights, --validation and --optimized per iteration "
+            f"(got {len(weights)}, {len(validation)}, {len(optimized)})"
+        )
+    scenes, demos = read_demos(demos_dir)
+    rewards = [read_rewards(path, WEIGHTS, scenes) for path in weights]
+    checks = []
+    for path in validation:
+        rows = {
+            (r["domain"], r["scenario"], r["seed"]): r
+            for r in read_artifact(path, VALIDATION).to_pylist()
+        }
+        require_keys(scenes, rows, str(path), "validation")
+        checks.append(rows)
+    plans = [trajectories_by_key(read_artifact(p, TRAJECTORIES), str(p)) for p in optimized]
+    for path, by_key in zip(optimized, plans, strict=True):
+        require_keys(scenes, by_key, str(path), "optimized trajectory")
+    from algae.figures import save, training_scene_figure  # matplotlib only here
+
+    for key, by_id in scenes.items():
+        domain, scenario, seed = key
+        name = f"{domain}_{scenario}_seed{seed}"
+        page = learned_reward_markdown(
+            scenario, len(demos[key]), [r[key] for r in rewards], [c[key] for c in checks]
+        )
+        write_text(out / f"learned_reward_{name}.md", page)
+        demo = demos[key][contrast_demo(len(demos[key]), seed, 0, scenario)]
+        figure = training_scene_figure(
+            by_id["train"],
+            demo,
+            [next(iter(p[key].values())) for p in plans],
+            [f"worst demo in top {100 * c[key]['distance']:.1f}%" for c in checks],
+        )
+        save(figure, out / f"train_{name}.png")

@@ -1,0 +1,128 @@
+"""import-demos on the shipped Spot recording and on broken copies of it, and the loop's
+reward-free steps on what it writes."""
+
+import pandas as pd
+import pytest
+import yaml
+
+from algae.artifacts import DEMOS, SCENES, VALIDATION, read_artifact
+from stages.common import read_demos
+from tests.stages.conftest import ROOT, run
+
+EXAMPLE = ROOT / "data" / "examples" / "spot_kitchen"
+
+
+def small_params(tmp_path):
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data["scenes"]["sampled_set_size"] = 200
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def import_demos(params, trajectories, scene, out):
+    return run(
+        "import-demos",
+        "--trajectories",
+        trajectories,
+        "--scene",
+        scene,
+        "--demos",
+        out,
+        "--params",
+        params,
+    )
+
+
+def test_the_example_imports_and_the_loop_validates_it_without_a_hidden_reward(tmp_path):
+    params, demos = small_params(tmp_path), tmp_path / "demos"
+    result = import_demos(params, EXAMPLE / "demos.csv", EXAMPLE / "scene.yaml", demos)
+    assert result.exit_code == 0, result.output
+    scenes = read_artifact(demos / "scenes.parquet", SCENES).to_pylist()
+    assert [(r["domain"], r["scenario"], r["split"]) for r in scenes] == [
+        ("Spot", "Kitchen", "train")
+    ]
+    assert len(read_artifact(demos / "demos.parquet", DEMOS)) == 3 * 5
+    _, stacked = read_demos(demos)
+    assert stacked[("Spot", "Kitchen", 0)].shape == (3, 5, 10)
+    weights, plan = tmp_path / "w.parquet", tmp_path / "plan.parquet"
+    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
+    steps = ("optimize", "--demos", demos, "--weights", weights, "--out", plan)
+    assert run(*steps, "--params", params).exit_code == 0
+    out, verdicts = tmp_path / "v.parquet", tmp_path / "verdicts.parquet"
+    result = run(
+        "validate",
+        "--mode",
+        "demo-rank",
+        "--demos",
+        demos,
+        "--optimized",
+        plan,
+        "--weights",
+        weights,
+        "--out",
+        out,
+        "--verdicts",
+        verdicts,
+        "--params",
+        params,
+    )
+    assert result.exit_code == 0, result.output
+    (row,) = read_artifact(out, VALIDATION).to_pylist()
+    assert row["mode"] == "demo-rank" and 0.0 <= row["distance"] <= 1.0
+
+
+def broken_copy(tmp_path, how):
+    table = pd.read_csv(EXAMPLE / "demos.csv")
+    scene = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    if how == "missing column":
+        table = table.drop(columns=["robot_z"])
+    elif how == "nan":
+        table.loc[4, "hand_qx"] = float("nan")
+    elif how == "wrong length":
+        table = table.drop(index=table.index[-1])
+    elif how == "unknown object":
+        scene["objects"][1]["name"] = "garden gnome"
+    table.to_csv(tmp_path / "demos.csv", index=False)
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
+    return tmp_path / "demos.csv", tmp_path / "scene.yaml"
+
+
+@pytest.mark.parametrize(
+    ("how", "message"),
+    [
+        ("missing column", "demos.csv: missing column 'robot_z'"),
+        ("nan", "demos.csv: column 'hand_qx' at line 6 is empty"),
+        ("wrong length", "has 4 rows with timesteps [0, 1, 2, 3]; a Spot demonstration has 5"),
+        ("unknown object", "scene.yaml: objects[1]: unknown object 'garden gnome'"),
+    ],
+)
+def test_a_broken_copy_is_refused_clearly_and_writes_nothing(tmp_path, how, message):
+    trajectories, scene = broken_copy(tmp_path, how)
+    out = tmp_path / "demos"
+    result = import_demos(small_params(tmp_path), trajectories, scene, out)
+    assert result.exit_code == 1
+    assert message in " ".join(result.output.split())
+    assert not out.exists()
+
+
+def test_an_unknown_validation_mode_names_the_option(tmp_path):
+    params, demos = small_params(tmp_path), tmp_path / "demos"
+    import_demos(params, EXAMPLE / "demos.csv", EXAMPLE / "scene.yaml", demos)
+    result = run(
+        "validate",
+        "--mode",
+        "gut-feeling",
+        "--demos",
+        demos,
+        "--optimized",
+        tmp_path / "plan.parquet",
+        "--out",
+        tmp_path / "v.parquet",
+        "--verdicts",
+        tmp_path / "verdicts.parquet",
+        "--params",
+        params,
+    )
+    assert result.exit_code == 1
+    assert "--mode is 'gut-feeling'" in result.output

@@ -1,0 +1,139 @@
+"""The reader of recorded Spot demonstrations and perception scene files, on the shipped example
+and on deliberately broken copies of it."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from algae.domains import domain_for
+from algae.errors import AlgaeError
+from algae.recorded import read_scene_file, read_trajectories, recorded_scene
+from tests.stages.conftest import ROOT
+
+EXAMPLE = ROOT / "data" / "examples" / "spot_kitchen"
+
+
+@pytest.fixture
+def example_csv(tmp_path):
+    """A writable copy of the shipped trajectory file, as a DataFrame and its new path."""
+    table = pd.read_csv(EXAMPLE / "demos.csv")
+    return table, tmp_path / "demos.csv"
+
+
+def test_the_shipped_example_reads_as_three_five_state_demonstrations():
+    demos = read_trajectories(EXAMPLE / "demos.csv")
+    assert demos.shape == (3, 5, 10)
+    assert np.allclose(np.linalg.norm(demos[..., 6:], axis=-1), 1.0)
+    raw = pd.read_csv(EXAMPLE / "demos.csv")
+    first = raw[(raw.demo_id == raw.demo_id.min()) & (raw.timestep == 0)].iloc[0]
+    assert demos[0, 0, 0] == pytest.approx(first.robot_x) and demos[0, 0, 5] == first.hand_z
+
+
+def test_rows_in_any_order_and_parquet_give_the_same_demonstrations(tmp_path, example_csv):
+    table, _ = example_csv
+    shuffled = table.sample(frac=1.0, random_state=0)
+    shuffled.to_parquet(tmp_path / "demos.parquet")
+    assert np.array_equal(
+        read_trajectories(tmp_path / "demos.parquet"), read_trajectories(EXAMPLE / "demos.csv")
+    )
+
+
+def test_a_missing_column_is_named(example_csv):
+    table, path = example_csv
+    table.drop(columns=["hand_qw"]).to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=r"demos.csv: missing column 'hand_qw'"):
+        read_trajectories(path)
+
+
+def test_a_nan_names_its_column_and_line(example_csv):
+    table, path = example_csv
+    table.loc[6, "hand_y"] = np.nan
+    table.to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=r"demos.csv: column 'hand_y' at line 8 is empty"):
+        read_trajectories(path)
+
+
+def test_text_in_a_number_column_is_refused(example_csv):
+    table, path = example_csv
+    table["robot_x"] = table["robot_x"].astype(object)
+    table.loc[2, "robot_x"] = "n/a"
+    table.to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=r"column 'robot_x' at line 4 is 'n/a'"):
+        read_trajectories(path)
+
+
+def test_a_demonstration_of_the_wrong_length_is_named(example_csv):
+    table, path = example_csv
+    second = table.demo_id.unique()[1]
+    drop = table.index[(table.demo_id == second) & (table.timestep == 3)]
+    table.drop(index=drop).to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=rf"demo_id {second} has 4 rows .* 5 states"):
+        read_trajectories(path)
+
+
+def test_a_repeated_timestep_is_refused(example_csv):
+    table, path = example_csv
+    table.loc[1, "timestep"] = 0
+    table.to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=r"timesteps \[0, 0, 2, 3, 4\]"):
+        read_trajectories(path)
+
+
+def test_a_quaternion_that_is_not_a_rotation_is_refused(example_csv):
+    table, path = example_csv
+    table.loc[3, ["hand_qx", "hand_qy", "hand_qz", "hand_qw"]] = [0.0, 0.0, 0.0, 2.0]
+    table.to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=r"timestep 3: the hand quaternion .* length 2.000"):
+        read_trajectories(path)
+
+
+def test_the_scene_file_names_objects_by_their_types():
+    scene = read_scene_file(EXAMPLE / "scene.yaml")
+    assert scene.scenario == "Kitchen"
+    assert [kind for kind, _, _ in scene.objects][:2] == ["watering_can", "plant_pot"]
+
+
+def write_scene(tmp_path, change):
+    data = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    change(data)
+    path = tmp_path / "scene.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_an_unknown_object_is_named(tmp_path):
+    path = write_scene(tmp_path, lambda d: d["objects"][2].update(name="banana"))
+    with pytest.raises(AlgaeError, match=r"scene.yaml: objects\[2\]: unknown object 'banana'"):
+        read_scene_file(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["objects"][0].update(xyz=[0.1, 0.2]), r"objects\[0\] \(watering_can\): 'xyz'"),
+        (lambda d: d.pop("task"), r"field 'task'"),
+        (lambda d: d.update(colour="red"), r"unknown field 'colour'"),
+        (lambda d: d.update(objects=[]), r"field 'objects'"),
+    ],
+)
+def test_a_malformed_scene_file_is_refused(tmp_path, change, message):
+    with pytest.raises(AlgaeError, match=message):
+        read_scene_file(write_scene(tmp_path, change))
+
+
+def test_the_scene_joins_the_demonstrations_mean_start_and_goal():
+    demos = read_trajectories(EXAMPLE / "demos.csv")
+    scene = recorded_scene(read_scene_file(EXAMPLE / "scene.yaml"), demos, 50, "demos.csv")
+    assert np.allclose(scene.start, demos[:, 0, :3].mean(0), atol=1e-6)
+    assert np.allclose(scene.goal, demos[:, -1, :3].mean(0), atol=1e-6)
+    states = domain_for(scene.kind).trajectory_set(scene).states
+    assert states.shape == (50, 5, 10)
+    assert np.allclose(states[:, 0, :3], scene.start, atol=1e-6)
+
+
+def test_demonstrations_from_different_starts_are_refused():
+    demos = read_trajectories(EXAMPLE / "demos.csv")
+    demos[1, 0, :2] += 2.0
+    with pytest.raises(AlgaeError, match=r"demonstration 1 starts"):
+        recorded_scene(read_scene_file(EXAMPLE / "scene.yaml"), demos, 50, "demos.csv")

@@ -1,0 +1,61 @@
+"""How long a no-op `dvc repro` takes, and what ruamel.yaml's C parser buys it.
+
+A no-op repro of the 68-stage pipeline is mostly YAML parsing: DVC reads params.yaml once per
+stage and dvc.lock twice. The script times the project's own params.yaml and dvc.lock parsed
+the way DVC parses them (YAML(typ="safe"), which uses the C parser when ruamel.yaml.clib is
+installed) against ruamel's pure-Python parser in the same run, then times one no-op
+`dvc repro` (target: under 5 s; run it after `make pipeline`, so that every stage is up to
+date).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ruamel.yaml import YAML
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def parse_seconds(texts: list[str], pure: bool, rounds: int = 3) -> float:
+    """Best-of-rounds time to parse every text once, as DVC's parse_yaml does."""
+    best = float("inf")
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for text in texts:
+            YAML(typ="safe", pure=pure).load(text)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    stages = 68  # params.yaml per stage, plus the lock twice
+    params = (ROOT / "params.yaml").read_text()
+    lock = (ROOT / "dvc.lock").read_text()
+    texts = [params] * stages + [lock] * 2
+    c_parser = parse_seconds(texts, pure=False)
+    python_parser = parse_seconds(texts, pure=True)
+    dvc = Path(sys.executable).with_name("dvc")
+    start = time.perf_counter()
+    done = subprocess.run([str(dvc), "repro"], cwd=ROOT, capture_output=True, text=True)
+    noop = time.perf_counter() - start
+    up_to_date = "Data and pipelines are up to date" in done.stdout
+    print(
+        json.dumps(
+            {
+                "yaml_parse_s": {"c": round(c_parser, 3), "python": round(python_parser, 3)},
+                "yaml_speedup": round(python_parser / c_parser, 1),
+                "noop_repro_s": round(noop, 2),
+                "noop_was_up_to_date": up_to_date,
+            },
+            indent=2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -73,3 +73,30 @@ def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path):
         "--params",
         params,
     )
+
+
+def fit_optimize_rank_validate(tmp_path: Path, demos: Path, params: Path, *validate_args):
+    """fit-irl, optimize, then validate with the learned weights (demo-rank when the params or
+    validate_args say so); returns (validate's result, validation file, verdicts file)."""
+    weights, plan = tmp_path / "w.parquet", tmp_path / "o.parquet"
+    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
+    steps = ("optimize", "--demos", demos, "--weights", weights, "--out", plan)
+    assert run(*steps, "--params", params).exit_code == 0
+    out, verdicts = tmp_path / "v.parquet", tmp_path / "verdicts.parquet"
+    result = run(
+        "validate",
+        *validate_args,
+        "--demos",
+        demos,
+        "--optimized",
+        plan,
+        "--weights",
+        weights,
+        "--out",
+        out,
+        "--verdicts",
+        verdicts,
+        "--params",
+        params,
+    )
+    return result, out, verdicts

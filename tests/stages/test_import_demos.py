@@ -7,7 +7,7 @@ import yaml
 
 from algae.artifacts import DEMOS, SCENES, VALIDATION, read_artifact
 from stages.common import read_demos
-from tests.stages.conftest import ROOT, run
+from tests.stages.conftest import ROOT, fit_optimize_rank_validate, run
 
 EXAMPLE = ROOT / "data" / "examples" / "spot_kitchen"
 
@@ -45,28 +45,7 @@ def test_the_example_imports_and_the_loop_validates_it_without_a_hidden_reward(t
     assert len(read_artifact(demos / "demos.parquet", DEMOS)) == 3 * 5
     _, stacked = read_demos(demos)
     assert stacked[("Spot", "Kitchen", 0)].shape == (3, 5, 10)
-    weights, plan = tmp_path / "w.parquet", tmp_path / "plan.parquet"
-    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
-    steps = ("optimize", "--demos", demos, "--weights", weights, "--out", plan)
-    assert run(*steps, "--params", params).exit_code == 0
-    out, verdicts = tmp_path / "v.parquet", tmp_path / "verdicts.parquet"
-    result = run(
-        "validate",
-        "--mode",
-        "demo-rank",
-        "--demos",
-        demos,
-        "--optimized",
-        plan,
-        "--weights",
-        weights,
-        "--out",
-        out,
-        "--verdicts",
-        verdicts,
-        "--params",
-        params,
-    )
+    result, out, _ = fit_optimize_rank_validate(tmp_path, demos, params, "--mode", "demo-rank")
     assert result.exit_code == 0, result.output
     (row,) = read_artifact(out, VALIDATION).to_pylist()
     assert row["mode"] == "demo-rank" and 0.0 <= row["distance"] <= 1.0

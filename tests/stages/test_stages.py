@@ -5,7 +5,14 @@ import pyarrow.parquet as pq
 import yaml
 
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, WEIGHTS, read_artifact
-from tests.stages.conftest import ROOT, collect_demos, run, small_params, validate
+from tests.stages.conftest import (
+    ROOT,
+    collect_demos,
+    fit_optimize_rank_validate,
+    run,
+    small_params,
+    validate,
+)
 
 
 def test_collect_demos_writes_visible_and_hidden_artifacts(collected):
@@ -177,25 +184,7 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
     data["validate"]["mode"] = "demo-rank"
     rank_params = tmp_path / "rank.yaml"
     rank_params.write_text(yaml.safe_dump(data))
-    weights, plan = tmp_path / "w.parquet", tmp_path / "o.parquet"
-    assert run("fit-irl", "--demos", demos, "--out", weights, "--params", params).exit_code == 0
-    assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
-    out, verdicts = tmp_path / "v.parquet", tmp_path / "verdicts.parquet"
-    result = run(
-        "validate",
-        "--demos",
-        demos,
-        "--optimized",
-        plan,
-        "--weights",
-        weights,
-        "--out",
-        out,
-        "--verdicts",
-        verdicts,
-        "--params",
-        rank_params,
-    )
+    result, out, verdicts = fit_optimize_rank_validate(tmp_path, demos, rank_params)
     assert result.exit_code == 0, result.output
     rows = pq.read_table(out).to_pylist()
     assert {r["mode"] for r in rows} == {"demo-rank"}
@@ -206,7 +195,7 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
         "--demos",
         demos,
         "--optimized",
-        plan,
+        tmp_path / "o.parquet",
         "--out",
         out,
         "--verdicts",

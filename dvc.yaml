@@ -83,6 +83,7 @@ stages:
       - data/${item.group}/demos
       - data/${item.group}/iter-${item.it.k}/weights.parquet
     params:
+      - planning
       - sandbox
     outs:
       - data/${item.group}/iter-${item.it.k}/optimized.parquet
@@ -224,6 +225,7 @@ stages:
       - data/${item.group}/iter-3/weights.parquet
       - data/${item.group}/baselines
     params:
+      - planning
       - sandbox
     outs:
       - data/${item.group}/evaluation.parquet

@@ -55,6 +55,12 @@ features:
     - distance(goal)
 irl:
   l2: 0.1            # L2 penalty on the standardized-feature weights
+planning:            # argmax over the set, then optionally a local search beyond it
+  refine: false      # refine plans by differential evolution (scipy) over smooth deformations: the arm only
+  generations: 15    # generations after the first population
+  population: 6      # scipy's popsize: candidates per generation = population x (waves x 7 joints)
+  amplitude: 0.3     # bound on each half-sine bump's coefficient (rad)
+  waves: 2           # bumps of 1..waves half waves per joint
 validate:
   mode: oracle       # oracle (true-feature distance, the paper's) | demo-rank (no hidden reward)
   epsilon: 0.1       # oracle: threshold on the distance, true features scaled to [0, 1] over the set

@@ -13,13 +13,13 @@ import numpy as np
 
 from algae.baselines import random_index
 from algae.domains import domain_for
-from algae.domains.base import Scene, feature_matrix
+from algae.domains.base import Scene, TrajectorySet
 from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward
 from algae.features.spec import CODE, FeatureSpec
 from algae.features.values import run_code_features
-from algae.pipeline import true_reward_of_set
-from algae.planning import best_index
+from algae.pipeline import optimize, true_reward_of_set
+from algae.refine import Refinement
 from algae.sandbox import CodeRejected
 
 
@@ -75,28 +75,41 @@ def evaluate_scene(
     true_reward: Sequence[tuple[FeatureSpec, float]],
     rewards: Sequence[Reward],
     seed: int,
+    refinement: Refinement | None = None,
 ) -> list[Score]:
-    """Each reward's optimized trajectory in one scene, scored by the hidden true reward."""
+    """Each reward's optimized trajectory in one scene, scored by the hidden true reward.
+
+    With refinement, plans may leave the set (traj_index -1), and the scene's 0 and 1 are the
+    worst and best true reward over the set and every refined plan of the scene alike."""
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
     truth = true_reward_of_set(scene, trajectories, true_reward)
-    scores = []
+    picks = []  # (reward, set index or -1, the plan's true reward)
     for reward in rewards:
         if reward.features is None:
             index = random_index(
                 len(trajectories), seed, scene.scene_id, scene.scenario, scene.domain
             )
-        else:
-            phi = feature_matrix(domain, scene, trajectories.states, reward.features)
-            index = best_index(phi, reward.weights)
-        scores.append(
-            Score(
-                reward.method,
-                reward.iteration,
-                scene.scene_id,
-                scene.split,
-                index,
-                normalized_reward(truth, index),
+            picks.append((reward, index, float(truth[index])))
+            continue
+        plan = optimize(scene, reward.features, reward.weights, refinement)
+        value = (
+            float(truth[plan.index])
+            if plan.index >= 0
+            else float(
+                true_reward_of_set(scene, TrajectorySet(plan.states[None], False), true_reward)[0]
             )
         )
-    return scores
+        picks.append((reward, plan.index, value))
+    everything = np.concatenate([truth, [value for _, _, value in picks]])
+    return [
+        Score(
+            reward.method,
+            reward.iteration,
+            scene.scene_id,
+            scene.split,
+            index,
+            normalized_reward(everything, len(truth) + i),
+        )
+        for i, (reward, index, _) in enumerate(picks)
+    ]

@@ -21,6 +21,7 @@ from algae.features.spec import FeatureSpec
 from algae.irl import IrlFit, fit_maxent
 from algae.loop import contrast_demo, oracle_distance
 from algae.planning import best_index
+from algae.refine import Refinement, refine
 
 
 @dataclass(frozen=True)
@@ -117,13 +118,25 @@ class Plan:
     learned_reward: float
 
 
-def optimize(scene: Scene, features: Sequence[FeatureSpec], weights: np.ndarray) -> Plan:
-    """The best trajectory of the scene's set under a learned reward."""
+def optimize(
+    scene: Scene,
+    features: Sequence[FeatureSpec],
+    weights: np.ndarray,
+    refinement: Refinement | None = None,
+) -> Plan:
+    """The best trajectory of the scene's set under a learned reward, refined beyond the set
+    when `refinement` is given (index -1 then: the plan is no member of the set)."""
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
     set_phi = feature_matrix(domain, scene, trajectories.states, features)
     index = best_index(set_phi, weights)
-    return Plan(index, trajectories.states[index], float(set_phi[index] @ weights))
+    best = trajectories.states[index]
+    if refinement is not None:
+        refined = refine(scene, features, weights, best, refinement)
+        if not np.array_equal(refined, best):
+            value = float(feature_matrix(domain, scene, refined[None], features)[0] @ weights)
+            return Plan(-1, refined, value)
+    return Plan(index, best, float(set_phi[index] @ weights))
 
 
 @dataclass(frozen=True)

@@ -120,11 +120,27 @@ def table1_markdown(table: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: What each validation mode's statistic is, in words (VALIDATION's 'distance' column).
+STATISTICS = {
+    "demo-rank": "the largest fraction of the trajectory set that the learned reward scores "
+    "above a demonstration",
+    "oracle": "the distance in true-feature space between the optimized trajectory and a "
+    "demonstration",
+}
+
+
+def validation_caption(check: dict) -> str:
+    """A validation row in a few words, for a figure panel."""
+    if check["mode"] == "demo-rank":
+        return f"worst demo in top {100 * check['distance']:.1f}%"
+    return f"{check['mode']} distance {check['distance']:.3f}"
+
+
 def learned_reward_markdown(
     scenario: str, n_demos: int, rewards: Sequence, validations: Sequence[dict]
 ) -> str:
     """What the loop learned in a scene that has no hidden reward (a recording): the features
-    and weights after each iteration, and the reward-free validation's statistic and verdict.
+    and weights after each iteration, and the validation's statistic and verdict.
     `rewards` are LearnedRewards of iterations 0..K, `validations` their validation rows."""
     if len(rewards) != len(validations):
         raise AlgaeError(
@@ -132,11 +148,14 @@ def learned_reward_markdown(
             "expected one of each per iteration"
         )
     modes = sorted({v["mode"] for v in validations})
+    unknown = [m for m in modes if m not in STATISTICS]
+    if unknown:
+        raise AlgaeError(f"report: validation mode '{unknown[0]}'; known: {', '.join(STATISTICS)}")
+    said = "; ".join(f"{m}: {STATISTICS[m]}" for m in modes)
     lines = [
         f"# What ALGAE learned from {scenario} ({n_demos} demonstrations)\n",
-        f"Validation: {', '.join(modes)}. The statistic is the largest fraction of the "
-        "trajectory set that the learned reward scores above a demonstration; an iteration "
-        "passes when it is at most the threshold. Produced by `algae summarize`.\n",
+        f"Validation statistic ({said}). An iteration passes when it is at most the threshold "
+        "(a scenario that passed stays passed). Produced by `algae summarize`.\n",
         "| Iteration | Features (weight) | Log-likelihood | Statistic | Threshold | Passed |",
         "|---|---|---|---|---|---|",
     ]

@@ -21,6 +21,7 @@ from algae.errors import AlgaeError
 from algae.evaluation import Reward, evaluate_scene, prefetch_code_features
 from algae.features.spec import FeatureSpec
 from algae.records import key_columns, require_keys, scenes_by_key
+from algae.refine import Refinement
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -45,8 +46,9 @@ def evaluate(
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Optimize each learned reward in each training and test scene; score with R*."""
-    params = load_params(params_file, "sandbox")
+    params = load_params(params_file, "sandbox", "planning")
     configure_sandbox(params["sandbox"])
+    refinement = Refinement.from_params(params["planning"], f"{params_file}: planning")
     scenes, _ = read_demos(demos_dir)
     tests = scenes_by_key(read_artifact(test_scenes, SCENES), str(test_scenes))
     require_keys(scenes, tests, str(test_scenes), "test scenes")
@@ -82,7 +84,7 @@ def evaluate(
         prefetch_code_features([(label, rewards_of[key], list(by_id.values()))])
         true = list(zip(truth[key].features, truth[key].weights, strict=True))
         for scene in by_id.values():
-            for score in evaluate_scene(scene, true, rewards_of[key], key[2]):
+            for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement):
                 rows.append({**key_columns(key), **score.__dict__})
     prov = provenance("evaluate", next(iter(scenes))[0], params)
     write_artifact(out, EVALUATION, build_table(EVALUATION, rows), prov)

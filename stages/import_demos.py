@@ -18,7 +18,9 @@ SEED = 0
 @clear_errors
 def import_demos(
     trajectories: Path = typer.Option(..., help="Recorded states: CSV or Parquet (see README)."),
-    scene: Path = typer.Option(..., help="The scene file: task and objects with xyz (YAML)."),
+    scene: Path = typer.Option(
+        ..., help="The scene file: task and objects with xyz (YAML or JSON)."
+    ),
     demos_dir: Path = typer.Option(..., "--demos", help="Output folder: scenes and demos."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
@@ -29,17 +31,16 @@ def import_demos(
     """
     params = load_params(params_file, "scenes.sampled_set_size")
     recorded = read_scene_file(scene)
-    demos = read_trajectories(trajectories)
-    train = recorded_scene(
-        recorded, demos, int(params["scenes.sampled_set_size"]), str(trajectories)
-    )
+    recording = read_trajectories(trajectories)
+    size = int(params["scenes.sampled_set_size"])
+    train = recorded_scene(recorded, recording, size, str(trajectories))
     key = (DOMAIN, recorded.scenario, SEED)
     scene_rows = [
         {**key_columns(key), "scene_id": "train", "split": "train", "description": train.to_json()}
     ]
     demo_rows = [
         row
-        for demo_id, states in enumerate(demos)
+        for demo_id, states in enumerate(recording.demos)
         for row in trajectory_rows(key, "train", "demo_id", demo_id, states)
     ]
     prov = provenance("import-demos", DOMAIN, params)
@@ -50,7 +51,7 @@ def import_demos(
         ]
     )
     typer.echo(
-        f"import-demos: {len(demos)} demonstrations of {recorded.scenario} in a scene of "
+        f"import-demos: {len(recording.demos)} demonstrations of {recorded.scenario} in a scene of "
         f"{len(recorded.objects)} objects -> {demos_dir}",
         err=True,
     )

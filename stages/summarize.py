@@ -10,7 +10,7 @@ from algae.artifacts import TRAJECTORIES, VALIDATION, WEIGHTS, read_artifact, wr
 from algae.errors import AlgaeError
 from algae.loop import contrast_demo
 from algae.records import require_keys, trajectories_by_key
-from algae.report import learned_reward_markdown
+from algae.report import learned_reward_markdown, validation_caption
 from stages.common import clear_errors, read_demos, read_rewards
 
 
@@ -22,8 +22,8 @@ def summarize(
     optimized: list[Path] = typer.Option(..., help="optimize outputs, iterations 0..K."),
     out: Path = typer.Option(..., help="Output folder: learned_reward.md and figures."),
 ) -> None:
-    """Per scene: learned_reward.md (features, weights and the validation per iteration) and a
-    figure of a demonstration beside each iteration's optimized trajectory. Nothing here
+    """Per scene: learned_reward_*.md (features, weights and the validation per iteration) and
+    a figure of a demonstration beside each iteration's optimized trajectory. Nothing here
     scores against a true reward: a recording has none, so this is what there is to inspect."""
     if not len(weights) == len(validation) == len(optimized):
         raise AlgaeError(
@@ -57,6 +57,6 @@ def summarize(
             by_id["train"],
             demo,
             [next(iter(p[key].values())) for p in plans],
-            [f"worst demo in top {100 * c[key]['distance']:.1f}%" for c in checks],
+            [validation_caption(c[key]) for c in checks],
         )
         save(figure, out / f"train_{name}.png")

@@ -61,6 +61,7 @@ def validate(
     configure_sandbox(params["sandbox"])
     source = "validate: --mode" if mode else f"{params_file}: validate.mode"
     mode = mode or params["validate.mode"]
+    params["validate.mode"] = mode  # the provenance's params hash records the mode that ran
     if mode not in MODES:
         raise AlgaeError(f"{source} is '{mode}', expected one of {MODES}")
     threshold = number(

@@ -34,26 +34,31 @@ def resolved_stages(root: Path):
         ]
 
 
-def _reaches_hidden(path: str) -> bool:
-    """True for a hidden path, anything inside one, or a folder that contains one."""
+def _reaches_hidden(path: str, report: bool = False) -> bool:
+    """True for a hidden path, anything inside one, or a folder that contains one; for a
+    learning stage also the validation statistics (a report stage may show those)."""
     clean = os.path.normpath(path.split("=", 1)[-1]).lstrip("./")
     parts = clean.split("/")
-    if "hidden" in parts or parts[0] == "scenes" or parts[-1] == "validation.parquet":
-        return True  # validation.parquet holds the oracle's true-feature distances
+    if "hidden" in parts or parts[0] == "scenes":
+        return True
+    if parts[-1] == "validation.parquet":
+        return not report  # it holds the oracle's true-feature distances
     return any(h == clean or h.startswith(clean.rstrip("/") + "/") for h in HIDDEN) or clean in (
         ".",
         "",
     )
 
 
-def barrier_violations(stages) -> list[str]:
+def barrier_violations(stages, oracle_stages=ORACLE_STAGES) -> list[str]:
     found = []
     for name, cmd, deps in stages:
-        if name.split(":")[-1].split("@")[0] in ORACLE_STAGES + REPORT_STAGES:
+        kind = name.split(":")[-1].split("@")[0]
+        if kind in oracle_stages:
             continue
-        found += [f"{name} depends on {dep}" for dep in deps if _reaches_hidden(dep)]
+        report = kind in REPORT_STAGES
+        found += [f"{name} depends on {dep}" for dep in deps if _reaches_hidden(dep, report)]
         tokens = (cmd if isinstance(cmd, str) else " ".join(cmd)).split()
-        found += [f"{name} passes {t}" for t in tokens if "/" in t and _reaches_hidden(t)]
+        found += [f"{name} passes {t}" for t in tokens if "/" in t and _reaches_hidden(t, report)]
     return found
 
 
@@ -72,13 +77,10 @@ def test_the_recorded_example_reads_no_hidden_reward_at_all():
     assert {"import-demos", "fit-irl@0", "validate@2", "summarize"} <= {
         name.removeprefix(example) for name, _, _ in stages
     }
-    hidden = [
-        f"{name} depends on {dep}"
-        for name, _, deps in stages
-        for dep in deps
-        if "hidden" in dep.split("/") or dep.split("/")[0] == "scenes"
-    ]
-    assert hidden == []
+    assert barrier_violations(stages) == []
+    validating = [s for s in stages if s[0].split(":")[-1].startswith("validate")]
+    assert len(validating) == 4  # validate-0 and validate@0..2: they write validation.parquet
+    assert barrier_violations([(n, "", deps) for n, _, deps in validating], ()) == []
     for name, cmd, _ in stages:
         if "algae validate" in cmd:
             assert "--mode demo-rank" in cmd and "--hidden" not in cmd, name
@@ -97,14 +99,16 @@ def test_the_recorded_example_reads_no_hidden_reward_at_all():
         ("data/nav2d/iter-0/validation.parquet", "algae propose"),
     ],
 )
-@pytest.mark.parametrize("stage", ["fit-irl", "baselines", "a-new-stage"])
+@pytest.mark.parametrize("stage", ["fit-irl", "baselines", "a-new-stage", "summarize"])
 def test_the_barrier_check_catches_a_leak(tmp_path, dep, cmd, stage):
-    """The check above must fail on a pipeline where a learning stage can see the reward."""
+    """The check above must fail on a pipeline where a learning stage can see the reward (a
+    report stage may show the validation statistics, and nothing else of the oracle's)."""
     pipeline = {"stages": {stage: {"cmd": cmd, "deps": [dep]}}}
     (tmp_path / "dvc.yaml").write_text(yaml.safe_dump(pipeline))
     (tmp_path / ".dvc").mkdir()
     (tmp_path / ".dvc" / "config").write_text("[core]\n    no_scm = true\n")
-    assert barrier_violations(resolved_stages(tmp_path)) != []
+    allowed = stage == "summarize" and dep.endswith("validation.parquet")
+    assert (barrier_violations(resolved_stages(tmp_path)) == []) == allowed
 
 
 def test_dvc_config_turns_off_analytics_and_update_checks():

@@ -22,8 +22,9 @@ def example_csv(tmp_path):
 
 
 def test_the_shipped_example_reads_as_three_five_state_demonstrations():
-    demos = read_trajectories(EXAMPLE / "demos.csv")
-    assert demos.shape == (3, 5, 10)
+    recording = read_trajectories(EXAMPLE / "demos.csv")
+    demos = recording.demos
+    assert demos.shape == (3, 5, 10) and recording.ids == (1, 2, 3)
     assert np.allclose(np.linalg.norm(demos[..., 6:], axis=-1), 1.0)
     raw = pd.read_csv(EXAMPLE / "demos.csv")
     first = raw[(raw.demo_id == raw.demo_id.min()) & (raw.timestep == 0)].iloc[0]
@@ -35,7 +36,8 @@ def test_rows_in_any_order_and_parquet_give_the_same_demonstrations(tmp_path, ex
     shuffled = table.sample(frac=1.0, random_state=0)
     shuffled.to_parquet(tmp_path / "demos.parquet")
     assert np.array_equal(
-        read_trajectories(tmp_path / "demos.parquet"), read_trajectories(EXAMPLE / "demos.csv")
+        read_trajectories(tmp_path / "demos.parquet").demos,
+        read_trajectories(EXAMPLE / "demos.csv").demos,
     )
 
 
@@ -54,12 +56,19 @@ def test_a_nan_names_its_column_and_line(example_csv):
         read_trajectories(path)
 
 
-def test_text_in_a_number_column_is_refused(example_csv):
+@pytest.mark.parametrize(
+    ("column", "row", "text", "message"),
+    [
+        ("robot_x", 2, "n/a", r"column 'robot_x' at line 4 is 'n/a'"),
+        ("demo_id", 0, "run_03", r"column 'demo_id' at line 2 is 'run_03'"),
+    ],
+)
+def test_text_in_a_number_column_is_refused(example_csv, column, row, text, message):
     table, path = example_csv
-    table["robot_x"] = table["robot_x"].astype(object)
-    table.loc[2, "robot_x"] = "n/a"
+    table[column] = table[column].astype(object)
+    table.loc[row, column] = text
     table.to_csv(path, index=False)
-    with pytest.raises(AlgaeError, match=r"column 'robot_x' at line 4 is 'n/a'"):
+    with pytest.raises(AlgaeError, match=message):
         read_trajectories(path)
 
 
@@ -115,6 +124,9 @@ def test_an_unknown_object_is_named(tmp_path):
         (lambda d: d.pop("task"), r"field 'task'"),
         (lambda d: d.update(colour="red"), r"unknown field 'colour'"),
         (lambda d: d.update(objects=[]), r"field 'objects'"),
+        (lambda d: d["objects"][0].update(colour="red"), r"objects\[0\]: unknown field 'colour'"),
+        (lambda d: d["objects"][1].update(xyz=[True, 0, 0]), r"objects\[1\] \(plant_pot\): 'xyz'"),
+        (lambda d: d.update(scenario="my kitchen"), r"letters, digits, '_', '\+' and '-'"),
     ],
 )
 def test_a_malformed_scene_file_is_refused(tmp_path, change, message):
@@ -123,8 +135,9 @@ def test_a_malformed_scene_file_is_refused(tmp_path, change, message):
 
 
 def test_the_scene_joins_the_demonstrations_mean_start_and_goal():
-    demos = read_trajectories(EXAMPLE / "demos.csv")
-    scene = recorded_scene(read_scene_file(EXAMPLE / "scene.yaml"), demos, 50, "demos.csv")
+    recording = read_trajectories(EXAMPLE / "demos.csv")
+    scene = recorded_scene(read_scene_file(EXAMPLE / "scene.yaml"), recording, 50, "demos.csv")
+    demos = recording.demos
     assert np.allclose(scene.start, demos[:, 0, :3].mean(0), atol=1e-6)
     assert np.allclose(scene.goal, demos[:, -1, :3].mean(0), atol=1e-6)
     states = domain_for(scene.kind).trajectory_set(scene).states
@@ -132,8 +145,40 @@ def test_the_scene_joins_the_demonstrations_mean_start_and_goal():
     assert np.allclose(states[:, 0, :3], scene.start, atol=1e-6)
 
 
-def test_demonstrations_from_different_starts_are_refused():
-    demos = read_trajectories(EXAMPLE / "demos.csv")
-    demos[1, 0, :2] += 2.0
-    with pytest.raises(AlgaeError, match=r"demonstration 1 starts"):
-        recorded_scene(read_scene_file(EXAMPLE / "scene.yaml"), demos, 50, "demos.csv")
+@pytest.mark.parametrize(("columns", "part"), [(slice(0, 2), "body"), (slice(3, 5), "hand")])
+def test_demonstrations_from_different_starts_are_refused_by_their_own_id(columns, part):
+    recording = read_trajectories(EXAMPLE / "demos.csv")
+    recording.demos[1, 0, columns] += 2.0
+    with pytest.raises(AlgaeError, match=rf"demo_id 2 starts with its {part} \d.\d\d m"):
+        recorded_scene(read_scene_file(EXAMPLE / "scene.yaml"), recording, 50, "demos.csv")
+
+
+def test_a_boolean_parquet_column_is_not_taken_for_numbers(tmp_path, example_csv):
+    table, _ = example_csv
+    table["robot_z"] = table["robot_z"] > 0.5
+    table.to_parquet(tmp_path / "demos.parquet")
+    with pytest.raises(AlgaeError, match=r"column 'robot_z' holds bool values"):
+        read_trajectories(tmp_path / "demos.parquet")
+
+
+def test_a_repeated_header_is_refused(example_csv):
+    table, path = example_csv
+    table.rename(columns={"time_s": "robot_x"}).to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=r"column 'robot_x' appears more than once"):
+        read_trajectories(path)
+
+
+def test_line_numbers_count_blank_lines(example_csv):
+    table, path = example_csv
+    lines = table.to_csv(index=False).splitlines()
+    path.write_text("\n".join([lines[0], lines[1], "", *lines[2:]]) + "\n")
+    with pytest.raises(AlgaeError, match=r"column 'demo_id' at line 3 is empty"):
+        read_trajectories(path)
+
+
+def test_without_a_scenario_field_the_file_name_is_the_label(tmp_path):
+    data = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    del data["scenario"]
+    path = tmp_path / "my kitchen.v2.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert read_scene_file(path).scenario == "my_kitchen_v2"

@@ -3,9 +3,20 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from algae.report import iterative, mean_se, table1, table1_markdown
+from algae.errors import AlgaeError
+from algae.features.spec import FeatureSpec
+from algae.records import LearnedReward
+from algae.report import (
+    iterative,
+    learned_reward_markdown,
+    mean_se,
+    table1,
+    table1_markdown,
+    validation_caption,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -106,3 +117,19 @@ def test_columns_follow_the_domains_order_then_the_evaluation_order():
     assert table1_markdown(table).index("Zeta/Stove") < table1_markdown(table).index("Alpha")
     # params.yaml's order of domains comes first
     assert list(table1(renamed, ["Alpha", "Zeta"])["ALGAE"]) == ["Alpha/Stove", "Zeta/Stove"]
+
+
+def test_the_learned_reward_page_says_what_each_validation_statistic_is():
+    reward = LearnedReward(
+        (FeatureSpec("distance", "goal"),), ("to the goal",), np.array([-1.5]), -3.0, True
+    )
+    check = {"mode": "oracle", "distance": 0.05, "epsilon": 0.1, "passed": True}
+    page = learned_reward_markdown("Kitchen", 3, [reward], [check])
+    assert "oracle: the distance in true-feature space" in page
+    assert "| 0 | to the goal (`distance(goal)`, -1.5) | -3.00 | 0.050 | 0.100 | yes |" in page
+    assert validation_caption(check) == "oracle distance 0.050"
+    assert validation_caption({**check, "mode": "demo-rank"}) == "worst demo in top 5.0%"
+    with pytest.raises(AlgaeError, match="validation mode 'vibes'"):
+        learned_reward_markdown("Kitchen", 3, [reward], [{**check, "mode": "vibes"}])
+    with pytest.raises(AlgaeError, match="1 weights files but 2 validation files"):
+        learned_reward_markdown("Kitchen", 3, [reward], [check, check])

@@ -332,6 +332,12 @@ def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
 # Trajectory sets and features.
 
 
+def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
+    """Which trajectories keep links 2-7 and the hand (frames 1-7 of forward_kinematics, per
+    waypoint) at least CLEARANCE above the table top: (n, waypoints, 8, 3) -> (n,)."""
+    return positions[..., 1:, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
+
+
 @lru_cache(maxsize=24)
 def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
@@ -352,7 +358,7 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
         if kept_q:
             q = q[1:]  # the straight line comes first, once
         positions, rotations = forward_kinematics(q)
-        clear = positions[..., 1:, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
+        clear = clear_of_table(positions, table_top)
         kept_q.append(q[clear])
         kept_frames.append((positions[clear], rotations[clear]))
         found, drawn = found + int(clear.sum()), drawn + len(q)
@@ -374,6 +380,7 @@ class ArmDomain:
     """The JACO family behind the Domain interface."""
 
     kind = KIND
+    deformed_coordinates = 7  # the joints that `deformations` bends
 
     def describe(self, spec: FeatureSpec) -> str:
         return describe(spec)
@@ -390,6 +397,24 @@ class ArmDomain:
     def positions(self, states: np.ndarray) -> np.ndarray:
         """The end effector's xyz at every state."""
         return states[..., EE_POSITION]
+
+    def deformations(
+        self, scene: Scene, base: np.ndarray, coefficients: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Trajectories near `base` (waypoints, 97) for a local optimizer (algae/refine.py):
+        coefficients (n, waves, 7) scale 1..waves half-sine bumps per joint, zero at both
+        ends, so start and goal stay; joint limits clip as for the set. Returns the states
+        (n, waypoints, 97) and which ones keep every link and the hand clear of the table."""
+        chain = load_chain()
+        t = np.linspace(0.0, 1.0, base.shape[0])
+        shapes = np.sin(np.pi * np.arange(1, coefficients.shape[1] + 1)[:, None] * t)
+        shapes[:, [0, -1]] = 0.0
+        bumps = np.einsum("bw,nbj->nwj", shapes, coefficients)
+        q = np.clip(base[None, :, :7] + bumps, chain.lower, chain.upper)
+        frames = forward_kinematics(q)
+        clear = clear_of_table(frames[0], float(scene.layout["table_top"]))
+        human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
+        return state_vectors(q, human, laptop, frames), clear
 
     def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
         check_kind(spec, scene.object_types(), f"feature {spec.name}")

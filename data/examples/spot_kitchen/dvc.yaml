@@ -4,6 +4,8 @@
 # oracle and nothing to evaluate against). Run from the repository root:
 #   dvc repro data/examples/spot_kitchen/dvc.yaml
 # Every stage runs in the repository root (wdir), so paths and params.yaml are the root's.
+# validate-0 and summarize name iterations 0..3 by hand (DVC has no arithmetic): with another
+# K in params.yaml's `loop`, change their lists too.
 vars:
   - ../../../params.yaml:loop
   - run: data/examples/spot_kitchen/run
@@ -67,6 +69,7 @@ stages:
         - ${run}/demos
         - ${run}/iter-${item.k}/weights.parquet
       params:
+        - planning
         - sandbox
       outs:
         - ${run}/iter-${item.k}/optimized.parquet

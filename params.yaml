@@ -56,10 +56,10 @@ features:
 irl:
   l2: 0.1            # L2 penalty on the standardized-feature weights
 planning:            # argmax over the set, then optionally a local search beyond it
-  refine: false      # refine plans by differential evolution (scipy) over smooth deformations: the arm only
+  refine: false      # refine plans by differential evolution (scipy) over smooth deformations: JACO, Spot
   generations: 15    # generations after the first population
-  population: 6      # scipy's popsize: candidates per generation = population x (waves x 7 joints)
-  amplitude: 0.3     # bound on each half-sine bump's coefficient (rad)
+  population: 6      # scipy's popsize: candidates per generation = population x waves x coordinates
+  amplitude: 0.3     # bound on each half-sine bump's coefficient (rad for JACO's joints, m for Spot)
   waves: 2           # bumps of 1..waves half waves per joint
 validate:
   mode: oracle       # oracle (true-feature distance, the paper's) | demo-rank (no hidden reward)

@@ -34,7 +34,7 @@ class Refinement:
 
     generations: int = 15  # differential-evolution generations after the first population
     population: int = 6  # scipy's popsize: candidates per generation = population x dimensions
-    amplitude: float = 0.3  # bound on each bump's coefficient (rad for the arm's joints)
+    amplitude: float = 0.3  # bound on each bump's coefficient (rad for the arm, m for Spot)
     waves: int = 2  # bumps of 1..waves half waves per coordinate
 
     @staticmethod

@@ -1,5 +1,6 @@
 """The pipeline's structure: who may read the hidden true reward, and that DVC can load it."""
 
+import itertools
 import os
 from pathlib import Path
 
@@ -128,3 +129,31 @@ def test_every_group_of_params_runs_every_step_and_reaches_the_report():
     for group in groups_run:
         assert {f"collect-demos@{group}", f"fit-irl@{group}-it0", f"evaluate@{group}"} <= names
         assert f"data/{group}/evaluation.parquet" in report_deps
+
+
+def test_the_hand_written_iteration_lists_match_the_loop_length():
+    """DVC has no arithmetic, so evaluate, report and the example's validate-0 and summarize
+    name iterations 0..K by hand: a K in params.yaml's `loop` that they do not follow would
+    leave iterations out of Table 1 or read files nothing writes."""
+    loop = yaml.safe_load((ROOT / "params.yaml").read_text())["loop"]
+    k = len(loop["fits"]) - 1
+    assert [f["k"] for f in loop["fits"]] == list(range(k + 1))
+    assert [c["k"] for c in loop["checks"]] == list(range(1, k + 1))
+    assert [a["k"] for a in loop["asks"]] == list(range(k))
+    by_name = {name: cmd for name, cmd, _ in resolved_stages(ROOT)}
+
+    def iterations(cmd: str, flag: str, file: str) -> list[int]:
+        tokens = cmd.split()
+        paths = [b for a, b in itertools.pairwise(tokens) if a == flag and file in b]
+        return sorted(int(p.split("iter-")[1].split("/")[0]) for p in paths)
+
+    groups = [n.split("@")[1] for n in by_name if n.startswith("evaluate@")]
+    for group in groups:
+        assert iterations(by_name[f"evaluate@{group}"], "--weights", group) == list(range(k + 1))
+        report = by_name["report"]
+        assert iterations(report, "--optimized", f"data/{group}/") == list(range(k + 1))
+        proposals = iterations(report, "--lm-records", f"data/{group}/iter-")
+        assert proposals == sorted(list(range(k)) * 2)  # proposals and synthesis of 0..K-1
+    example = "data/examples/spot_kitchen/dvc.yaml:summarize"
+    for flag in ("--weights", "--validation", "--optimized"):
+        assert iterations(by_name[example], flag, "iter-") == list(range(k + 1))

@@ -55,6 +55,18 @@ def test_refinement_never_returns_a_worse_plan(arm_scenes):
     assert learned_value(train, out) >= learned_value(train, base)
 
 
+def test_a_refined_spot_plan_scores_higher_and_keeps_its_ends_and_reach():
+    scene = load_scenario(ROOT / "scenes" / "spot_get_watering_can.yaml").sample_scenes(0, 0, 40)[0]
+    features = (FeatureSpec("distance", "goal"), FeatureSpec("robot_xy_distance", "watering_can"))
+    weights = np.array([-1.0, -2.0])
+    plain = optimize(scene, features, weights)
+    refined = optimize(scene, features, weights, QUICK)
+    assert refined.index == -1 and refined.learned_reward > plain.learned_reward
+    assert np.allclose(refined.states[[0, -1]], plain.states[[0, -1]])
+    reach = np.linalg.norm(refined.states[:, 3:5] - refined.states[:, 0:2], axis=-1)
+    assert reach.max() <= 0.9 + 1e-9
+
+
 def test_a_grid_plan_is_left_as_it_is():
     scene = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml").sample_scenes(0, 0)[0]
     base = domain_for(scene.kind).trajectory_set(scene).states[3]

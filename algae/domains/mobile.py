@@ -442,6 +442,25 @@ class MobileDomain:
         """The body's xyz at every state."""
         return states[..., BODY]
 
+    #: what `deformations` bends: the body's x and y, and the hand's offset from the body
+    deformed_coordinates = 5
+
+    def deformations(
+        self, scene: Scene, base: np.ndarray, coefficients: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Trajectories near `base` (5, 10) for a local optimizer (algae/refine.py):
+        coefficients (n, waves, 5) scale 1..waves half-sine bumps, zero at both ends, on the
+        body's xy and the hand's offset from the body; hands are pulled back within reach and
+        the height range as for the set, so every one is feasible."""
+        t = np.linspace(0.0, 1.0, base.shape[0])
+        shapes = np.sin(np.pi * np.arange(1, coefficients.shape[1] + 1)[:, None] * t)
+        shapes[:, [0, -1]] = 0.0
+        bumps = np.einsum("bw,nbc->nwc", shapes, coefficients)
+        out = np.repeat(base[None], len(coefficients), axis=0)
+        out[..., 0:2] += bumps[..., 0:2]
+        out[..., HAND] += bumps[..., 0:3] * [1.0, 1.0, 0.0] + bumps[..., 2:5]
+        return _feasible(out), np.ones(len(out), dtype=bool)
+
     def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
         check_kind(spec, scene.object_types(), f"feature {spec.name}")
 

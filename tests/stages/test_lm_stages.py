@@ -69,6 +69,16 @@ def iteration(tmp_path, params, demos, out):
     return paths
 
 
+def refit(tmp_path, params, demos, features):
+    """fit-irl with the features an iteration added; returns the weights file."""
+    weights = tmp_path / "w1.parquet"
+    result = run(
+        "fit-irl", "--demos", demos, "--features", features, "--out", weights, "--params", params
+    )
+    assert result.exit_code == 0, result.output
+    return weights
+
+
 def test_offline_iteration_adds_a_stove_feature(tmp_path, collected):
     params, demos, _ = collected
     params = lm_params(tmp_path, params)
@@ -84,19 +94,7 @@ def test_offline_iteration_adds_a_stove_feature(tmp_path, collected):
     assert all("def feature(states, scene)" in s["code"] for s in synthesis)
     features = read_artifact(paths["features"], FEATURES).to_pylist()
     assert [f["added_in"] for f in features if f["seed"] == 0] == [-1, 0]
-    weights = tmp_path / "w1.parquet"
-    result = run(
-        "fit-irl",
-        "--demos",
-        demos,
-        "--features",
-        paths["features"],
-        "--out",
-        weights,
-        "--params",
-        params,
-    )
-    assert result.exit_code == 0, result.output
+    weights = refit(tmp_path, params, demos, paths["features"])
     learned = [r for r in read_artifact(weights, WEIGHTS).to_pylist() if r["seed"] == 0]
     assert len(learned) == 2 and learned[1]["weight"] < 0  # closeness to the stove is penalized
 

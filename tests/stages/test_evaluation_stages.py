@@ -1,0 +1,92 @@
+"""init-features, baselines, evaluate and report as commands: from demonstrations to Table 1
+and metrics.json on a small GridRobot run (two seeds, one ALGAE iteration)."""
+
+import json
+
+from algae.artifacts import EVALUATION, FEATURES, METHOD_REWARDS, read_artifact
+from tests.stages.conftest import ROOT, run
+from tests.stages.test_lm_stages import iteration, lm_params, refit
+
+
+def ok(*args):
+    result = run(*args)
+    assert result.exit_code == 0, (args[0], result.output)
+    return result
+
+
+def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, collected):
+    params, demos, hidden = collected
+    params = lm_params(tmp_path, params)
+    features0 = tmp_path / "f0.parquet"
+    ok("init-features", "--demos", demos, "--out", features0, "--params", params)
+    assert {r["feature"] for r in read_artifact(features0, FEATURES).to_pylist()} == {
+        "distance(goal)"
+    }
+    paths = iteration(tmp_path, params, demos, tmp_path / "it0")
+    weights1 = refit(tmp_path, params, demos, paths["features"])
+    rewards, records = tmp_path / "b" / "rewards.parquet", tmp_path / "b" / "records.parquet"
+    ok(
+        "baselines",
+        "--demos",
+        demos,
+        "--out",
+        rewards,
+        "--records",
+        records,
+        "--prompts",
+        ROOT / "prompts",
+        "--params",
+        params,
+    )
+    methods = {r["method"] for r in read_artifact(rewards, METHOD_REWARDS).to_pylist()}
+    assert {"Full-State", "LM-Feature"} <= methods
+    evaluation = tmp_path / "evaluation.parquet"
+    test_scenes = hidden.with_name(f"test_scenes_{hidden.stem}.parquet")
+    ok(
+        "evaluate",
+        "--demos",
+        demos,
+        "--hidden",
+        hidden,
+        "--test-scenes",
+        test_scenes,
+        "--weights",
+        paths["weights"],
+        "--weights",
+        weights1,
+        "--baselines",
+        rewards,
+        "--out",
+        evaluation,
+        "--params",
+        params,
+    )
+    rows = read_artifact(evaluation, EVALUATION).to_pylist()
+    assert all(0.0 <= r["normalized_reward"] <= 1.0 for r in rows)
+    assert {(r["method"], r["iteration"]) for r in rows} >= {("ALGAE", 0), ("ALGAE", 1)}
+    out = tmp_path / "reports"
+    ok(
+        "report",
+        "--evaluation",
+        evaluation,
+        "--lm-records",
+        paths["proposals"],
+        "--lm-records",
+        records,
+        "--demos",
+        demos,
+        "--optimized",
+        paths["optimized"],
+        "--out",
+        out,
+        "--params",
+        params,
+    )
+    metrics = json.loads((out / "metrics.json").read_text())
+    cell = metrics["table1"]["ALGAE"]["GridRobot/Stove"]
+    assert set(cell) == {"goal", "object"} and set(cell["goal"]) == {"mean", "se"}
+    assert set(metrics["table1"]) == {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
+    assert metrics["run"]["lm_backend"] == "offline" and metrics["run"]["seeds"] == 2
+    assert metrics["run"]["lm_calls"] > 0
+    assert "| **Goal** | ALGAE |" in (out / "table1.md").read_text()
+    assert list((out / "figures").glob("train_GridRobot_Stove_seed*.png"))

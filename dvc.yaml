@@ -329,18 +329,24 @@ stages:
   sanity:
     cmd: >-
       algae sanity --demos data/nav2d/demos --hidden data/nav2d/hidden/true_reward.parquet
+      --test-scenes data/nav2d/hidden/test_scenes.parquet
       --demos data/jaco/demos --hidden data/jaco/hidden/true_reward.parquet
+      --test-scenes data/jaco/hidden/test_scenes.parquet
       --demos data/spot/demos --hidden data/spot/hidden/true_reward.parquet
+      --test-scenes data/spot/hidden/test_scenes.parquet
       --out reports/sanity.json
     deps:
       - algae
       - stages
       - data/nav2d/demos
       - data/nav2d/hidden/true_reward.parquet
+      - data/nav2d/hidden/test_scenes.parquet
       - data/jaco/demos
       - data/jaco/hidden/true_reward.parquet
+      - data/jaco/hidden/test_scenes.parquet
       - data/spot/demos
       - data/spot/hidden/true_reward.parquet
+      - data/spot/hidden/test_scenes.parquet
     params:
       - irl
     metrics:

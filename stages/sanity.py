@@ -2,6 +2,9 @@
 
 This checks the learning machinery, not ALGAE: with the right features, the demonstrations'
 MaxEnt weights should make the optimized trajectory (near) the best under the true reward.
+The same weights scored under the Goal and Object shifts are the ceiling of any feature
+learner with these demonstrations: where ALGAE falls short of it, its features are to blame;
+where the ceiling itself is short, the weights from a few demonstrations are.
 """
 
 from __future__ import annotations
@@ -10,9 +13,12 @@ from pathlib import Path
 
 import typer
 
-from algae.artifacts import TRUE_REWARD, write_json
+from algae.artifacts import SCENES, TRUE_REWARD, read_artifact, write_json
 from algae.errors import AlgaeError
+from algae.evaluation import Reward, evaluate_scene
 from algae.pipeline import fit, optimize, score
+from algae.records import require_keys, scenes_by_key
+from algae.report import mean_se
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -27,27 +33,45 @@ from stages.common import (
 def sanity(
     demos_dirs: list[Path] = typer.Option(..., "--demos", help="collect-demos folders."),
     hidden: list[Path] = typer.Option(..., help="The matching HIDDEN true-reward files."),
+    test_scenes: list[Path] = typer.Option(..., help="The matching HIDDEN test-scene files."),
     out: Path = typer.Option(Path("reports/sanity.json"), help="Output JSON report."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Fit IRL on the true features, optimize, and report the normalized true reward."""
-    if len(demos_dirs) != len(hidden):
-        raise AlgaeError("sanity: give one --hidden file for every --demos folder")
+    """Fit IRL on the true features; report the normalized true reward of the optimized
+    trajectory in each training scene and, per shift, mean (se) across seeds in the test
+    scenes, as Table 1 averages them."""
+    if not len(demos_dirs) == len(hidden) == len(test_scenes):
+        raise AlgaeError(
+            "sanity: give one --hidden and one --test-scenes file for every --demos folder"
+        )
     l2 = number(load_params(params_file, "irl.l2"), "irl.l2", params_file)
     report: dict[str, dict] = {}
-    for demos_dir, hidden_file in zip(demos_dirs, hidden, strict=True):
+    for demos_dir, hidden_file, tests_file in zip(demos_dirs, hidden, test_scenes, strict=True):
         scenes, demos = read_demos(demos_dir)
         truth = read_rewards(hidden_file, TRUE_REWARD, scenes)
+        tests = scenes_by_key(read_artifact(tests_file, SCENES), str(tests_file))
+        require_keys(scenes, tests, str(tests_file), "test scenes")
+        shifted: dict[tuple[str, str, str], dict[int, list[float]]] = {}
         for key, by_id in scenes.items():
             domain, scenario, seed = key
             train, true = by_id["train"], truth[key]
+            reward = list(zip(true.features, true.weights, strict=True))
             result = fit(train, demos[key], true.features, l2)
             best = optimize(train, true.features, result.weights)
-            value = score(train, best.states, list(zip(true.features, true.weights, strict=True)))
+            value = score(train, best.states, reward)
             entry = report.setdefault(domain, {"by_scenario": {}, "seeds": []})
             entry["by_scenario"].setdefault(scenario, {})[str(seed)] = round(value, 6)
             if seed not in entry["seeds"]:
                 entry["seeds"].append(seed)
+            fitted = [Reward("True-Features", 0, true.features, result.weights)]
+            for scene in tests[key].values():
+                (got,) = evaluate_scene(scene, reward, fitted, seed)
+                per_seed = shifted.setdefault((domain, scenario, scene.split), {})
+                per_seed.setdefault(seed, []).append(got.normalized_reward)
+        for (domain, scenario, split), per_seed in shifted.items():
+            means = [sum(v) / len(v) for _, v in sorted(per_seed.items())]
+            ceiling = report[domain].setdefault("under_shifts", {}).setdefault(scenario, {})
+            ceiling[split] = mean_se(means)
     for entry in report.values():
         values = [v for by_seed in entry["by_scenario"].values() for v in by_seed.values()]
         entry["min_normalized_reward"] = min(values)

@@ -70,11 +70,18 @@ def test_fit_optimize_validate_chain(tmp_path, collected):
 def test_fit_irl_with_true_features_reaches_the_best_trajectory(tmp_path, collected):
     params, demos, hidden = collected
     out = tmp_path / "sanity.json"
-    result = run("sanity", "--demos", demos, "--hidden", hidden, "--out", out, "--params", params)
+    tests = hidden.with_name(f"test_scenes_{hidden.stem}.parquet")
+    args = ("sanity", "--demos", demos, "--hidden", hidden, "--test-scenes", tests)
+    result = run(*args, "--out", out, "--params", params)
     assert result.exit_code == 0, result.output
     report = json.loads(out.read_text())
     assert report["GridRobot"]["seeds"] == [0, 1]
     assert report["GridRobot"]["min_normalized_reward"] >= 0.99
+    ceiling = report["GridRobot"]["under_shifts"]["Stove"]
+    assert set(ceiling) == {"goal", "object"} and 0.0 <= ceiling["goal"]["mean"] <= 1.0
+    assert set(ceiling["goal"]) == {"mean", "se"}
+    missing = run("sanity", "--demos", demos, "--hidden", hidden, "--out", out)
+    assert missing.exit_code != 0
 
 
 def test_validate_passes_when_the_plan_is_a_demonstration(tmp_path, collected):

@@ -68,16 +68,32 @@ def true_reward_of_set(
     return phi @ np.array([w for _, w in reward], dtype=float)
 
 
-def goal_only_score(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
-    """Normalized true reward of the set's trajectory that is best for the distance to the goal
-    alone: what a learner that knows only the task gets in this scene. Oracle code: scene
-    sampling keeps the scenes where this is low, where the hidden preference matters."""
-    trajectories = domain_for(scene.kind).trajectory_set(scene)
-    goal_only = feature_matrix(
-        domain_for(scene.kind), scene, trajectories.states, [FeatureSpec("distance", "goal")]
-    )
-    truth = true_reward_of_set(scene, trajectories, reward)
-    return normalized_reward(truth, int(np.argmin(goal_only[:, 0])))
+def score_missing_one(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
+    """The best normalized true reward that a learner missing any ONE of the hidden
+    preferences reaches in this scene: for each feature of the true reward but the distance
+    to the goal (the task itself, which every learner starts with), the set's best trajectory
+    under the true reward without that feature, scored with it; the highest such score.
+
+    With one preference this is the learner that knows only the task. With two (the iterative
+    experiment) it is low only where each preference changes the plan on its own, so a scene
+    that passes can show a learner adding both, one per iteration; where one of them is
+    implied by the other (an upright cup that happens to keep off the laptop) it could not.
+    Oracle code: scene sampling keeps the scenes where this is low.
+    """
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    specs = [spec for spec, _ in reward]
+    weights = np.array([w for _, w in reward], dtype=float)
+    phi = feature_matrix(domain, scene, trajectories.states, specs)
+    truth = phi @ weights
+    goal = FeatureSpec("distance", "goal")
+    scores = []
+    for j, spec in enumerate(specs):
+        if spec == goal:
+            continue
+        kept = np.arange(len(specs)) != j
+        scores.append(normalized_reward(truth, int(np.argmax(phi[:, kept] @ weights[kept]))))
+    return max(scores, default=1.0)
 
 
 def draw_relevant_scene(
@@ -87,12 +103,13 @@ def draw_relevant_scene(
     where: str,
     skip: tuple[type[Exception], ...] = (),
 ) -> Scene:
-    """Draw scenes with `make` until one where the hidden preference matters (goal_only_score
-    below `relevance`); a draw that raises one of `skip` counts as a miss. 200 draws at most."""
+    """Draw scenes with `make` until one where every hidden preference matters
+    (score_missing_one below `relevance`); a draw that raises one of `skip` counts as a miss.
+    200 draws at most."""
     for _ in range(200):
         try:
             scene = make()
-            if goal_only_score(scene, reward) < relevance:
+            if score_missing_one(scene, reward) < relevance:
                 return scene
         except skip:
             continue

@@ -67,7 +67,7 @@ validate:
   rank_fraction: 0.02  # demo-rank: every demo must be in this top fraction of the set
 lm:
   backend: offline   # offline (embedded, no key) | anthropic (Claude) | replay (cache only)
-  cache: lm-cache    # the response cache folder; commit it or track it with DVC to share it
+  cache: data/lm-cache  # the response cache folder; commit it or track it with DVC to share it
   max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
   replay_of: anthropic
   offline:

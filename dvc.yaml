@@ -315,6 +315,8 @@ stages:
     outs:
       - reports/table1.md:
           cache: false
+      - reports/index.html:
+          cache: false
       - reports/figures:
           cache: false
     metrics:

@@ -105,19 +105,42 @@ def _column_order(pairs: Sequence[tuple[str, str]], domain_order: Sequence[str])
     return sorted(seen, key=lambda pair: rank.get(pair[0], len(rank)))  # stable: keeps the rest
 
 
-def table1_markdown(table: dict) -> str:
+def table1_layout(table: dict) -> tuple[list[str], list[tuple[str, str, list[str]]]]:
+    """Table 1's columns and its rows as (shift or "", method, "mean (se)" cells), the Goal
+    block then the Object block: one layout for the Markdown page and the HTML report."""
     columns = list(dict.fromkeys(c for cells in table.values() for c in cells))
-    head = "| Shift | Method | " + " | ".join(columns) + " |"
-    lines = [head, "|" + "---|" * (len(columns) + 2)]
+    rows = []
     for shift in SHIFTS:
         for i, method in enumerate(m for m in METHODS if m in table):
-            label = {"goal": "**Goal**", "object": "**Object**"}[shift] if i == 0 else ""
             cells = []
             for column in columns:
                 value = table[method].get(column, {}).get(shift)
                 cells.append(f"{value['mean']:.2f} ({value['se']:.2f})" if value else "–")
-            lines.append(f"| {label} | {method} | " + " | ".join(cells) + " |")
+            rows.append((shift.capitalize() if i == 0 else "", method, cells))
+    return columns, rows
+
+
+def table1_markdown(table: dict) -> str:
+    columns, rows = table1_layout(table)
+    lines = ["| Shift | Method | " + " | ".join(columns) + " |", "|" + "---|" * (len(columns) + 2)]
+    for shift, method, cells in rows:
+        label = f"**{shift}**" if shift else ""
+        lines.append(f"| {label} | {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def added_features(records: Iterable[dict]) -> dict[str, dict[int, list[tuple[int, str]]]]:
+    """What ALGAE added, from the synthesize records: {"Domain/Scenario": {seed: [(iteration,
+    feature name), ...]}}, in iteration order; a proposal whose code failed added nothing."""
+    out: dict[str, dict[int, list[tuple[int, str]]]] = {}
+    for r in records:
+        if r["query"] == "synthesize" and r["status"] == "accepted":
+            column = f"{r['domain']}/{r['scenario']}"
+            out.setdefault(column, {}).setdefault(r["seed"], []).append((r["iteration"], r["name"]))
+    return {
+        column: {seed: sorted(found) for seed, found in sorted(by_seed.items())}
+        for column, by_seed in sorted(out.items())
+    }
 
 
 #: What each validation mode's statistic is, in words (VALIDATION's 'distance' column).

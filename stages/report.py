@@ -17,9 +17,10 @@ from algae.artifacts import (
     write_json,
     write_text,
 )
+from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
 from algae.records import trajectories_by_key
-from algae.report import final_iteration, iterative, table1, table1_markdown
+from algae.report import added_features, final_iteration, iterative, table1, table1_markdown
 from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos
 
 
@@ -34,7 +35,8 @@ def report(
     out: Path = typer.Option(Path("reports"), help="Output folder."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Write table1.md, metrics.json, iterative.csv and figures/*.png under --out."""
+    """Write table1.md, metrics.json, iterative.csv, figures/*.png and index.html (all of them
+    on one page that opens offline) under --out."""
     params = load_params(params_file, "lm", "seeds", "domains")
     rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
     records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
@@ -59,10 +61,16 @@ def report(
     # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
     from algae.figures import iterative_figure, save
 
+    figures = []
     for column, by_method in curves.items():
         name = column.replace("/", "_").replace("+", "_")
         save(iterative_figure(column, by_method), out / "figures" / f"iterative_{name}.png")
-    _training_figures(demos_dir, optimized, rows, out / "figures")
+        figures.append(Figure(f"figures/iterative_{name}.png", column))
+    figures += _training_figures(demos_dir, optimized, rows, out / "figures")
+    page = html_report(
+        table, curves, metrics["run"], added_features(records), figures, final_iteration(rows)
+    )
+    write_text(out / "index.html", page)
 
 
 def _table_page(table: dict, rows: list[dict]) -> str:
@@ -87,7 +95,7 @@ def _iterative_csv(curves: dict) -> str:
     return buffer.getvalue()
 
 
-def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
+def _training_figures(demos_dirs, optimized, rows, folder: Path) -> list[Figure]:
     from algae.figures import save, training_scene_figure
 
     plans_by_iteration = [
@@ -98,6 +106,7 @@ def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
         for r in rows
         if r["method"] == "ALGAE" and r["split"] == "train"
     }
+    made = []
     for demos_dir in demos_dirs:
         scenes, demos = read_demos(demos_dir)
         for key, by_id in scenes.items():
@@ -109,3 +118,5 @@ def _training_figures(demos_dirs, optimized, rows, folder: Path) -> None:
             figure = training_scene_figure(by_id["train"], demo, plans, captions)
             name = f"train_{key[0]}_{key[1].replace('+', '_')}_seed{key[2]}.png"
             save(figure, folder / name)
+            made.append(Figure(f"{folder.name}/{name}", f"{key[0]}/{key[1]}", key[2]))
+    return made

@@ -2,6 +2,7 @@
 and metrics.json on a small GridRobot run (two seeds, one ALGAE iteration)."""
 
 import json
+import re
 
 from algae.artifacts import EVALUATION, FEATURES, METHOD_REWARDS, read_artifact
 from tests.stages.conftest import ROOT, run
@@ -90,3 +91,5 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     assert metrics["run"]["lm_calls"] > 0
     assert "| **Goal** | ALGAE |" in (out / "table1.md").read_text()
     assert list((out / "figures").glob("train_GridRobot_Stove_seed*.png"))
+    linked = re.findall(r'<img src="([^"]+)"', (out / "index.html").read_text())
+    assert linked and all((out / path).is_file() for path in linked)

@@ -1,0 +1,128 @@
+"""The HTML report: Table 1, the iterative curves, what ALGAE added and every figure on one page.
+
+`dvc plots show` writes its own page, but that page loads its scripts from the internet and
+shows only the plots; this one opens offline (no scripts, no remote styles, figures by path
+relative to the page) and carries the whole run, as reports/index.html beside the figures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from html import escape
+
+from algae.report import table1_layout
+
+_STYLE = """
+body { font-family: sans-serif; margin: 2em; max-width: 90em; color: #222; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: right; }
+th:first-child, td:first-child, td.name { text-align: left; }
+tr.block td { border-top: 2px solid #444; }
+figure { display: inline-block; margin: 0.5em; vertical-align: top; }
+figure img { max-width: 36em; }
+figcaption { font-size: 0.85em; color: #555; }
+"""
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure file relative to the page, and the Table 1 column and seed it belongs to."""
+
+    path: str
+    column: str
+    seed: int | None = None
+
+
+def html_report(
+    table: dict,
+    curves: dict,
+    run: dict,
+    added: dict[str, dict[int, list[tuple[int, str]]]],
+    figures: Sequence[Figure],
+    final_iteration: int,
+) -> str:
+    """The page, from what `report` computes anyway (metrics' table and curves, run facts)."""
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8"><title>ALGAE run report</title>',
+        f"<style>{_STYLE}</style></head><body>",
+        "<h1>ALGAE run report</h1>",
+        _run_facts(run, final_iteration),
+        "<h2>Table 1: normalized true reward under test-time shifts</h2>",
+        "<p>Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is "
+        "the worst trajectory of a scene's set and 1 the best, under the hidden true reward. "
+        f"ALGAE after {final_iteration} iterations.</p>",
+        _table1(table),
+    ]
+    if curves:
+        parts.append("<h2>Several missing features: normalized reward per iteration</h2>")
+        for column, by_method in curves.items():
+            parts.append(f"<h3>{escape(column)}</h3>" + _curve_table(by_method))
+            parts += [_figure(f) for f in figures if f.column == column and f.seed is None]
+    parts.append("<h2>What ALGAE added, per scenario and seed</h2>")
+    parts.append(_added(added))
+    parts.append("<h2>Training scenes: the demonstration beside the plan at each iteration</h2>")
+    for column in dict.fromkeys(f.column for f in figures if f.seed is not None):
+        parts.append(f"<h3>{escape(column)}</h3>")
+        parts += [_figure(f) for f in figures if f.column == column and f.seed is not None]
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
+
+
+def _run_facts(run: dict, final_iteration: int) -> str:
+    facts = [
+        ("language-model backend", run.get("lm_backend", "")),
+        ("model or prior", run.get("lm_model", "")),
+        ("language-model exchanges (cached or not)", run.get("lm_calls", "")),
+        ("seeds", run.get("seeds", "")),
+        ("ALGAE iterations", final_iteration),
+    ]
+    rows = "".join(f"<tr><td>{escape(k)}</td><td>{escape(str(v))}</td></tr>" for k, v in facts)
+    return f"<table>{rows}</table>"
+
+
+def _table1(table: dict) -> str:
+    columns, rows = table1_layout(table)
+    head = "<tr><th>Shift</th><th>Method</th>" + "".join(f"<th>{escape(c)}</th>" for c in columns)
+    body = []
+    for shift, method, cells in rows:
+        kind = ' class="block"' if shift else ""
+        body.append(
+            f"<tr{kind}><td><b>{escape(shift)}</b></td><td class=name>{escape(method)}</td>"
+            + "".join(f"<td>{escape(c)}</td>" for c in cells)
+            + "</tr>"
+        )
+    return f"<table>{head}</tr>{''.join(body)}</table>"
+
+
+def _curve_table(by_method: dict) -> str:
+    n = max(len(points) for points in by_method.values())
+    head = "<tr><th>Method</th>" + "".join(f"<th>after {k}</th>" for k in range(n)) + "</tr>"
+    body = "".join(
+        f"<tr><td>{escape(method)}</td>"
+        + "".join(f"<td>{p['mean']:.2f} ({p['se']:.2f})</td>" for p in points)
+        + "</tr>"
+        for method, points in by_method.items()
+    )
+    return f"<table>{head}{body}</table>"
+
+
+def _added(added: dict[str, dict[int, list[tuple[int, str]]]]) -> str:
+    if not added:
+        return "<p>ALGAE added no feature in this run.</p>"
+    rows = []
+    for column, by_seed in added.items():
+        for seed, found in by_seed.items():
+            names = "; ".join(f"{k + 1}: {escape(name)}" for k, name in found)
+            rows.append(f"<tr><td>{escape(column)}</td><td>{seed}</td><td class=name>{names}</td>")
+    head = "<tr><th>Scenario</th><th>Seed</th><th>feature added in iteration k</th></tr>"
+    return f"<table>{head}{''.join(r + '</tr>' for r in rows)}</table>"
+
+
+def _figure(figure: Figure) -> str:
+    caption = figure.column if figure.seed is None else f"{figure.column}, seed {figure.seed}"
+    return (
+        f'<figure><img src="{escape(figure.path, quote=True)}" alt="{escape(caption)}">'
+        f"<figcaption>{escape(caption)}</figcaption></figure>"
+    )

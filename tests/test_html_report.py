@@ -1,0 +1,60 @@
+"""The offline HTML report: Table 1, the curves, ALGAE's added features and the figures."""
+
+import re
+
+from algae.html_report import Figure, html_report
+from algae.report import added_features, iterative, table1
+from tests.test_report import rows
+
+RUN = {"lm_backend": "offline", "lm_model": "smollm2", "lm_calls": 7, "seeds": 2}
+
+
+def record(seed: int, iteration: int, status: str, name: str, query="synthesize") -> dict:
+    return {
+        "domain": "D",
+        "scenario": "Stove",
+        "seed": seed,
+        "iteration": iteration,
+        "query": query,
+        "status": status,
+        "name": name,
+    }
+
+
+def page(figures=(), added=None) -> str:
+    evaluation = rows()
+    return html_report(table1(evaluation), iterative(evaluation), RUN, added or {}, figures, 2)
+
+
+def test_the_page_carries_table1_the_curves_and_the_run():
+    html = page()
+    assert html.startswith("<!DOCTYPE html>") and html.rstrip().endswith("</html>")
+    # Table 1 holds each method's cell as the Markdown table does: ALGAE at its final iteration
+    assert "<td>D/Stove</td>" not in html and "<th>D/Stove</th>" in html
+    algae_goal = re.search(r"<td><b>Goal</b></td><td class=name>ALGAE</td><td>([^<]*)</td>", html)
+    assert algae_goal and algae_goal.group(1) == "1.00 (0.00)"
+    assert "<h3>D/Water+Dinosaur</h3>" in html and "<th>after 2</th>" in html
+    assert "<td>offline</td>" in html and "<td>7</td>" in html
+
+
+def test_the_page_opens_offline_and_escapes_what_it_shows():
+    html = page(
+        [Figure("figures/train_D_Stove_seed0.png", "D/Stove", 0)],
+        {"D/<Stove>": {0: [(0, "proximity(stove, r=1.5) & <b>")]}},
+    )
+    assert "<script" not in html and "http://" not in html and "https://" not in html
+    assert '<img src="figures/train_D_Stove_seed0.png"' in html
+    assert "&lt;b&gt;" in html and "D/&lt;Stove&gt;" in html and "<b>)" not in html
+
+
+def test_added_features_are_algae_accepted_code_in_iteration_order():
+    records = [
+        record(0, 1, "accepted", "on(water)"),
+        record(0, 0, "accepted", "distance(stove)"),
+        record(1, 0, "failed", "broken"),
+        record(1, 0, "accepted", "ignored", query="propose"),
+    ]
+    assert added_features(records) == {"D/Stove": {0: [(0, "distance(stove)"), (1, "on(water)")]}}
+    html = page(added=added_features(records))
+    assert "1: distance(stove); 2: on(water)" in html
+    assert "broken" not in html and "ignored" not in html

@@ -56,7 +56,9 @@ class Provenance:
     stage: str
     domain: str
     params_hash: str
-    extra: tuple[tuple[str, str], ...] = ()
+    #: The language-model backends (identity JSON, as in LM records) whose answers this
+    #: artifact rests on, directly or through its inputs; empty where no model was asked.
+    lm_backends: tuple[str, ...] = ()
 
     def as_json(self, kind: ArtifactKind) -> bytes:
         record = {
@@ -66,7 +68,7 @@ class Provenance:
             "stage": self.stage,
             "domain": self.domain,
             "params_hash": self.params_hash,
-            **dict(self.extra),
+            "lm_backends": [json.loads(b) for b in self.lm_backends],
         }
         return json.dumps(record, sort_keys=True).encode()
 
@@ -318,6 +320,17 @@ def _read_schema(path: Path) -> pa.Schema:
         raise AlgaeError(
             f"{path}: not a readable Parquet file (truncated or corrupt?): {exc}"
         ) from None
+
+
+def lm_backends_of(paths: Iterable[Path]) -> tuple[str, ...]:
+    """The language-model backends that the artifacts at `paths` rest on, each once, sorted:
+    what an artifact made from them records, so that every artifact says which model's
+    answers (if any) are behind it."""
+    found = set()
+    for path in paths:
+        for identity in read_metadata(path).get("lm_backends", []):
+            found.add(json.dumps(identity, sort_keys=True))
+    return tuple(sorted(found))
 
 
 def read_artifact(path: Path, kind: ArtifactKind) -> pa.Table:

@@ -14,6 +14,7 @@ from algae.lm.factory import make_session
 from algae.records import key_columns, lm_record_row
 from stages.common import (
     PARAMS_OPTION,
+    asked_backend,
     clear_errors,
     configure_sandbox,
     load_params,
@@ -70,7 +71,9 @@ def baselines(
                     lm_record_row(key, -1, f"{method}:{query}", outcome, session.backend.identity)
                 )
     report_lm_use("baselines", session, record_rows)
-    prov = provenance("baselines", next(iter(scenes))[0], params)
+    prov = provenance(
+        "baselines", next(iter(scenes))[0], params, backend=asked_backend(session, record_rows)
+    )
     write_artifacts(
         [
             (out, METHOD_REWARDS, build_table(METHOD_REWARDS, reward_rows), prov),

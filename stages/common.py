@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import typer
 import yaml
 
-from algae.artifacts import Provenance, params_hash
+from algae.artifacts import Provenance, lm_backends_of, params_hash
 from algae.errors import AlgaeError
 
 PARAMS_OPTION = typer.Option(Path("params.yaml"), "--params", help="The pipeline's params file.")
@@ -44,8 +45,25 @@ def number(params: dict[str, Any], key: str, where: Path) -> float:
     return float(value)
 
 
-def provenance(stage: str, domain: str, params: dict[str, Any]) -> Provenance:
-    return Provenance(stage=stage, domain=domain, params_hash=params_hash(params))
+def provenance(
+    stage: str,
+    domain: str,
+    params: dict[str, Any],
+    inputs: Sequence[Path | None] = (),
+    backend: dict[str, Any] | None = None,
+) -> Provenance:
+    """The record a stage's outputs carry: its params' hash, and the language-model backends
+    behind them: those its input artifacts name, plus `backend` where the stage asked one."""
+    backends = set(lm_backends_of(p for p in inputs if p is not None))
+    if backend is not None:
+        backends.add(json.dumps(backend, sort_keys=True))
+    return Provenance(stage, domain, params_hash(params), tuple(sorted(backends)))
+
+
+def asked_backend(session: Any, records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The session's backend identity if any of the stage's LM records holds an exchange
+    (cached or not); None where every query was skipped, so nothing was asked of a model."""
+    return session.backend.identity if any(r["n_exchanges"] for r in records) else None
 
 
 def clear_errors(command: Callable[..., None]) -> Callable[..., None]:

@@ -86,7 +86,7 @@ def evaluate(
         for scene in by_id.values():
             for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement):
                 rows.append({**key_columns(key), **score.__dict__})
-    prov = provenance("evaluate", next(iter(scenes))[0], params)
+    prov = provenance("evaluate", next(iter(scenes))[0], params, inputs=[*weights, baselines])
     write_artifact(out, EVALUATION, build_table(EVALUATION, rows), prov)
 
 

@@ -58,7 +58,7 @@ def fit_irl(
             log_likelihood=result.log_likelihood,
             converged=result.converged,
         )
-    prov = provenance("fit-irl", _domain_of(scenes), params)
+    prov = provenance("fit-irl", _domain_of(scenes), params, inputs=[features])
     write_artifact(out, WEIGHTS, build_table(WEIGHTS, rows), prov)
 
 

@@ -44,5 +44,5 @@ def optimize(
         rows += trajectory_rows(
             key, "train", "traj_index", best.index, best.states, learned_reward=best.learned_reward
         )
-    prov = provenance("optimize", next(iter(scenes))[0], params)
+    prov = provenance("optimize", next(iter(scenes))[0], params, inputs=[weights])
     write_artifact(out, TRAJECTORIES, build_table(TRAJECTORIES, rows), prov)

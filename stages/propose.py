@@ -22,6 +22,7 @@ from algae.loop import contrast_demo
 from algae.records import lm_record_row, require_keys, trajectories_by_key
 from stages.common import (
     PARAMS_OPTION,
+    asked_backend,
     clear_errors,
     configure_sandbox,
     load_params,
@@ -84,5 +85,11 @@ def propose(
             )
         rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
     report_lm_use("propose", session, rows)
-    prov = provenance("propose", next(iter(scenes))[0], params)
+    prov = provenance(
+        "propose",
+        next(iter(scenes))[0],
+        params,
+        inputs=[weights, optimized],
+        backend=asked_backend(session, rows),
+    )
     write_artifact(out, LM_RECORDS, build_table(LM_RECORDS, rows), prov)

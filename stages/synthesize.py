@@ -21,6 +21,7 @@ from algae.lm.queries import ACCEPTED, SKIPPED, Outcome, synthesize_feature
 from algae.records import feature_rows, lm_record_row
 from stages.common import (
     PARAMS_OPTION,
+    asked_backend,
     clear_errors,
     configure_sandbox,
     load_params,
@@ -85,7 +86,13 @@ def synthesize(
             added.append(iteration)
         features += feature_rows(key, specs, descriptions, added)
     report_lm_use("synthesize", session, records)
-    prov = provenance("synthesize", next(iter(scenes))[0], params)
+    prov = provenance(
+        "synthesize",
+        next(iter(scenes))[0],
+        params,
+        inputs=[proposals, weights, features_in],
+        backend=asked_backend(session, records),
+    )
     write_artifacts(
         [
             (features_out, FEATURES, build_table(FEATURES, features), prov),

@@ -109,7 +109,7 @@ def validate(
                 "passed": passed,
             }
         )
-    prov = provenance("validate", next(iter(scenes))[0], params)
+    prov = provenance("validate", next(iter(scenes))[0], params, inputs=[optimized, weights])
     verdict_rows = [{k: r[k] for k in ("domain", "scenario", "seed", "passed")} for r in rows]
     write_artifacts(
         [

@@ -4,7 +4,7 @@ and metrics.json on a small GridRobot run (two seeds, one ALGAE iteration)."""
 import json
 import re
 
-from algae.artifacts import EVALUATION, FEATURES, METHOD_REWARDS, read_artifact
+from algae.artifacts import EVALUATION, FEATURES, METHOD_REWARDS, read_artifact, read_metadata
 from tests.stages.conftest import ROOT, run
 from tests.stages.test_lm_stages import iteration, lm_params, refit
 
@@ -63,6 +63,11 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
         params,
     )
     rows = read_artifact(evaluation, EVALUATION).to_pylist()
+    # every artifact names the language-model backends behind it, through its inputs too
+    assert read_metadata(features0)["lm_backends"] == []
+    for path in (paths["features"], weights1, rewards, evaluation):
+        (backend,) = read_metadata(path)["lm_backends"]
+        assert backend["backend"] == "offline", path
     assert all(0.0 <= r["normalized_reward"] <= 1.0 for r in rows)
     assert {(r["method"], r["iteration"]) for r in rows} >= {("ALGAE", 0), ("ALGAE", 1)}
     out = tmp_path / "reports"

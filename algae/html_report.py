@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from html import escape
+from urllib.parse import quote
 
-from algae.report import table1_layout
+from algae.report import TABLE1_CAPTION, table1_layout
 
 _STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 90em; color: #222; }
@@ -50,9 +51,7 @@ def html_report(
         "<h1>ALGAE run report</h1>",
         _run_facts(run, final_iteration),
         "<h2>Table 1: normalized true reward under test-time shifts</h2>",
-        "<p>Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is "
-        "the worst trajectory of a scene's set and 1 the best, under the hidden true reward. "
-        f"ALGAE after {final_iteration} iterations.</p>",
+        f"<p>{escape(TABLE1_CAPTION)} ALGAE after {final_iteration} iterations.</p>",
         _table1(table),
     ]
     if curves:
@@ -114,15 +113,20 @@ def _added(added: dict[str, dict[int, list[tuple[int, str]]]]) -> str:
     rows = []
     for column, by_seed in added.items():
         for seed, found in by_seed.items():
+            # asked at iteration k, the feature is in the reward of iteration k + 1 on (the
+            # curves' "after k + 1"): label it with that iteration
             names = "; ".join(f"{k + 1}: {escape(name)}" for k, name in found)
             rows.append(f"<tr><td>{escape(column)}</td><td>{seed}</td><td class=name>{names}</td>")
-    head = "<tr><th>Scenario</th><th>Seed</th><th>feature added in iteration k</th></tr>"
+    head = (
+        "<tr><th>Scenario</th><th>Seed</th>"
+        "<th>k: the feature in the reward from iteration k on (asked for at k - 1)</th></tr>"
+    )
     return f"<table>{head}{''.join(r + '</tr>' for r in rows)}</table>"
 
 
 def _figure(figure: Figure) -> str:
     caption = figure.column if figure.seed is None else f"{figure.column}, seed {figure.seed}"
     return (
-        f'<figure><img src="{escape(figure.path, quote=True)}" alt="{escape(caption)}">'
+        f'<figure><img src="{escape(quote(figure.path), quote=True)}" alt="{escape(caption)}">'
         f"<figcaption>{escape(caption)}</figcaption></figure>"
     )

@@ -6,6 +6,7 @@ and call these; keeping the work here makes every step usable (and testable) wit
 
 from __future__ import annotations
 
+import itertools
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -68,17 +69,17 @@ def true_reward_of_set(
     return phi @ np.array([w for _, w in reward], dtype=float)
 
 
-def score_missing_one(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
-    """The best normalized true reward that a learner missing any ONE of the hidden
-    preferences reaches in this scene: for each feature of the true reward but the distance
-    to the goal (the task itself, which every learner starts with), the set's best trajectory
-    under the true reward without that feature, scored with it; the highest such score.
+def score_missing_some(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
+    """The best normalized true reward that a learner missing some of the hidden preferences
+    reaches in this scene: for every non-empty subset of the true reward's features but the
+    distance to the goal (the task itself, which every learner starts with), the set's best
+    trajectory under the true reward without them, scored with them; the highest such score.
 
     With one preference this is the learner that knows only the task. With two (the iterative
-    experiment) it is low only where each preference changes the plan on its own, so a scene
-    that passes can show a learner adding both, one per iteration; where one of them is
-    implied by the other (an upright cup that happens to keep off the laptop) it could not.
-    Oracle code: scene sampling keeps the scenes where this is low.
+    experiment) it is low only where the task alone falls short AND each preference changes
+    the plan on its own, so a scene that passes can show a learner adding both, one per
+    iteration; where one is implied by the other (an upright cup that happens to keep off the
+    laptop) it could not. Oracle code: scene sampling keeps the scenes where this is low.
     """
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
@@ -86,13 +87,13 @@ def score_missing_one(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]])
     weights = np.array([w for _, w in reward], dtype=float)
     phi = feature_matrix(domain, scene, trajectories.states, specs)
     truth = phi @ weights
-    goal = FeatureSpec("distance", "goal")
+    preferences = [j for j, spec in enumerate(specs) if spec != FeatureSpec("distance", "goal")]
     scores = []
-    for j, spec in enumerate(specs):
-        if spec == goal:
-            continue
-        kept = np.arange(len(specs)) != j
-        scores.append(normalized_reward(truth, int(np.argmax(phi[:, kept] @ weights[kept]))))
+    for size in range(1, len(preferences) + 1):
+        for missing in itertools.combinations(preferences, size):
+            kept = np.isin(np.arange(len(specs)), missing, invert=True)
+            plan = int(np.argmax(phi[:, kept] @ weights[kept]))
+            scores.append(normalized_reward(truth, plan))
     return max(scores, default=1.0)
 
 
@@ -104,17 +105,17 @@ def draw_relevant_scene(
     skip: tuple[type[Exception], ...] = (),
 ) -> Scene:
     """Draw scenes with `make` until one where every hidden preference matters
-    (score_missing_one below `relevance`); a draw that raises one of `skip` counts as a miss.
+    (score_missing_some below `relevance`); a draw that raises one of `skip` counts as a miss.
     200 draws at most."""
     for _ in range(200):
         try:
             scene = make()
-            if score_missing_one(scene, reward) < relevance:
+            if score_missing_some(scene, reward) < relevance:
                 return scene
         except skip:
             continue
     raise AlgaeError(
-        f"{where}: found no scene where the preference matters in 200 draws; lower "
+        f"{where}: found no scene where each preference matters in 200 draws; lower "
         "'relevance' or change the objects"
     )
 

@@ -105,6 +105,13 @@ def _column_order(pairs: Sequence[tuple[str, str]], domain_order: Sequence[str])
     return sorted(seen, key=lambda pair: rank.get(pair[0], len(rank)))  # stable: keeps the rest
 
 
+#: What a Table 1 cell is, for the pages that show it (Markdown and HTML).
+TABLE1_CAPTION = (
+    "Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is the "
+    "worst trajectory of a scene's set and 1 the best, under the hidden true reward."
+)
+
+
 def table1_layout(table: dict) -> tuple[list[str], list[tuple[str, str, list[str]]]]:
     """Table 1's columns and its rows as (shift or "", method, "mean (se)" cells), the Goal
     block then the Object block: one layout for the Markdown page and the HTML report."""
@@ -130,8 +137,9 @@ def table1_markdown(table: dict) -> str:
 
 
 def added_features(records: Iterable[dict]) -> dict[str, dict[int, list[tuple[int, str]]]]:
-    """What ALGAE added, from the synthesize records: {"Domain/Scenario": {seed: [(iteration,
-    feature name), ...]}}, in iteration order; a proposal whose code failed added nothing."""
+    """What ALGAE added, from the synthesize records: {"Domain/Scenario": {seed: [(k, feature
+    name), ...]}} with k the iteration that asked for it (so the feature is in the reward of
+    iteration k + 1 on), in order; a proposal whose code failed added nothing."""
     out: dict[str, dict[int, list[tuple[int, str]]]] = {}
     for r in records:
         if r["query"] == "synthesize" and r["status"] == "accepted":

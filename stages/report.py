@@ -20,7 +20,14 @@ from algae.artifacts import (
 from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
 from algae.records import trajectories_by_key
-from algae.report import added_features, final_iteration, iterative, table1, table1_markdown
+from algae.report import (
+    TABLE1_CAPTION,
+    added_features,
+    final_iteration,
+    iterative,
+    table1,
+    table1_markdown,
+)
 from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos
 
 
@@ -77,10 +84,8 @@ def _table_page(table: dict, rows: list[dict]) -> str:
     last = final_iteration(rows)
     return (
         "# Table 1: normalized true reward under test-time shifts\n\n"
-        "Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is the "
-        "worst trajectory of a scene's set and 1 the best, under the hidden true reward. "
-        f"ALGAE after {last} iterations. Produced by `algae report` from the evaluation.\n\n"
-        + table1_markdown(table)
+        f"{TABLE1_CAPTION} ALGAE after {last} iterations. Produced by `algae report` from the "
+        "evaluation.\n\n" + table1_markdown(table)
     )
 
 

@@ -39,12 +39,17 @@ def test_the_page_carries_table1_the_curves_and_the_run():
 
 def test_the_page_opens_offline_and_escapes_what_it_shows():
     html = page(
-        [Figure("figures/train_D_Stove_seed0.png", "D/Stove", 0)],
+        [
+            Figure("figures/train_D_Stove_seed0.png", "D/Stove", 0),
+            Figure("figures/train_D_Stove#2.png", "D/Stove", 1),
+        ],
         {"D/<Stove>": {0: [(0, "proximity(stove, r=1.5) & <b>")]}},
     )
     assert "<script" not in html and "http://" not in html and "https://" not in html
     assert '<img src="figures/train_D_Stove_seed0.png"' in html
-    assert "&lt;b&gt;" in html and "D/&lt;Stove&gt;" in html and "<b>)" not in html
+    assert '<img src="figures/train_D_Stove%232.png"' in html  # a '#' would cut the link
+    assert "1: proximity(stove, r=1.5) &amp; &lt;b&gt;</td>" in html
+    assert "D/&lt;Stove&gt;" in html
 
 
 def test_added_features_are_algae_accepted_code_in_iteration_order():

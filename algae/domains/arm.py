@@ -116,10 +116,11 @@ class ArmScenario:
     def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
         """The training scene, then n_test Goal-shift and n_test Object-shift test scenes.
 
-        Every scene is drawn again until the hidden preference matters in it: the trajectory
-        of the set that is best for the distance to the goal alone must score below
-        `relevance` under the true reward (else the scene could not tell a learner that knows
-        the preference from one that does not).
+        Every scene is drawn again until each hidden preference matters in it
+        (`score_missing_some` below `relevance`): the set's best trajectory for the true
+        reward without any of them, or without any one, must score low under the true reward
+        (else the scene could not tell a learner that knows the preference from one that
+        does not).
         """
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         objects = {o.type: o.position for o in self.objects}

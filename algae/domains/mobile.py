@@ -126,8 +126,8 @@ class MobileScenario:
         """The training scene, then n_test Goal-shift (a new goal pose in the safe zone) and
         n_test Object-shift test scenes (each shift object moved in its region or given a new
         height, the poses kept). Every scene is drawn again until the hidden preference
-        matters in it, as for the arm: the set's best trajectory for the distance to the goal
-        alone must score below `relevance` under the true reward."""
+        matters in it, as for the arm (`score_missing_some` below `relevance`; with Spot's one
+        preference: the set's best trajectory for the distance to the goal alone)."""
         from algae.pipeline import draw_relevant_scene
 
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])

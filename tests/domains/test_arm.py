@@ -15,7 +15,7 @@ from algae.evaluate import normalized_reward
 from algae.features.grammar import arm_candidates, candidate_code
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
-from algae.pipeline import score_missing_one, true_reward_of_set
+from algae.pipeline import score_missing_some, true_reward_of_set
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "scenes" / "jaco_laptop.yaml"
@@ -69,8 +69,8 @@ def test_the_preference_matters_in_every_scene(scenes):
 
 def test_with_two_preferences_each_one_matters_on_its_own():
     """The iterative experiment's scenes need both missing features: the set's best plan for
-    the true reward without either one scores below `relevance` (so neither is implied by the
-    other, as an upright cup that happens to keep off the laptop would be)."""
+    the true reward without either one, or without both, scores below `relevance` (so neither
+    is implied by the other, as an upright cup that happens to keep off the laptop would be)."""
     scenario = load_scenario(ROOT / "scenes" / "jaco_laptop_orientation.yaml")
     domain = domain_for("arm")
     specs = [spec for spec, _ in scenario.true_reward]
@@ -78,11 +78,12 @@ def test_with_two_preferences_each_one_matters_on_its_own():
     for scene in scenario.sample_scenes(0, 1, SIZE):
         phi = domain_feature_sums(domain, scene, specs)
         truth = phi @ weights
-        for dropped in (1, 2):  # the laptop, the tilt; 0 is the distance to the goal
-            kept = np.arange(3) != dropped
+        # 0 is the distance to the goal; drop the laptop, the tilt, or both (the task alone)
+        for dropped in ([1], [2], [1, 2]):
+            kept = np.isin(np.arange(len(specs)), dropped, invert=True)
             plan = int(np.argmax(phi[:, kept] @ weights[kept]))
-            assert normalized_reward(truth, plan) < scenario.relevance
-        assert score_missing_one(scene, scenario.true_reward) < scenario.relevance
+            assert normalized_reward(truth, plan) < scenario.relevance, dropped
+        assert score_missing_some(scene, scenario.true_reward) < scenario.relevance
 
 
 def domain_feature_sums(domain, scene, specs) -> np.ndarray:

@@ -10,7 +10,7 @@ from algae.domains import load_scenario
 from algae.domains.mobile import HAND_Z, REACH, MobileDomain, parse_scenario
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
-from algae.pipeline import score_missing_one
+from algae.pipeline import score_missing_some
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ("spot_get_watering_can", "spot_water_plant", "spot_throw_away_rag")
@@ -46,7 +46,7 @@ def test_sampling_is_deterministic_and_the_preference_matters(sampled):
     again = scenario.sample_scenes(1, 3, set_size=SIZE)
     assert [s.to_json() for s in again] == [s.to_json() for s in scenes]
     for scene in scenes:
-        assert score_missing_one(scene, scenario.true_reward) < scenario.relevance
+        assert score_missing_some(scene, scenario.true_reward) < scenario.relevance
 
 
 def test_sets_start_with_the_straight_path_and_stay_feasible(sampled):

@@ -65,7 +65,14 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     rows = read_artifact(evaluation, EVALUATION).to_pylist()
     # every artifact names the language-model backends behind it, through its inputs too
     assert read_metadata(features0)["lm_backends"] == []
-    for path in (paths["features"], weights1, rewards, evaluation):
+    assert read_metadata(paths["optimized"])["lm_backends"] == []  # iteration 0: no model yet
+    for path in (
+        paths["proposals"],
+        paths["features"],
+        weights1,
+        rewards,
+        evaluation,
+    ):
         (backend,) = read_metadata(path)["lm_backends"]
         assert backend["backend"] == "offline", path
     assert all(0.0 <= r["normalized_reward"] <= 1.0 for r in rows)
@@ -77,6 +84,8 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
         evaluation,
         "--lm-records",
         paths["proposals"],
+        "--lm-records",
+        paths["synthesis"],
         "--lm-records",
         records,
         "--demos",
@@ -96,5 +105,7 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     assert metrics["run"]["lm_calls"] > 0
     assert "| **Goal** | ALGAE |" in (out / "table1.md").read_text()
     assert list((out / "figures").glob("train_GridRobot_Stove_seed*.png"))
+    page = (out / "index.html").read_text()
+    assert re.search(r"<td>GridRobot/Stove</td><td>\d</td><td class=name>1: \w+\(", page)
     linked = re.findall(r'<img src="([^"]+)"', (out / "index.html").read_text())
     assert linked and all((out / path).is_file() for path in linked)

@@ -40,7 +40,10 @@ def main() -> None:
     c_parser = parse_seconds(texts, pure=False)
     python_parser = parse_seconds(texts, pure=True)
     dvc = Path(sys.executable).with_name("dvc")
-    status = subprocess.run([str(dvc), "status"], cwd=ROOT, capture_output=True, text=True)
+    # the root pipeline only: the example's (data/examples) runs with `make example`, not here
+    status = subprocess.run(
+        [str(dvc), "status", "dvc.yaml"], cwd=ROOT, capture_output=True, text=True
+    )
     if "up to date" not in status.stdout:  # a repro now would run stages, not time a no-op
         sys.exit("benchmarks/dvc_noop.py: the pipeline is not up to date; run `make pipeline`")
     start = time.perf_counter()

@@ -42,8 +42,10 @@ def html_report(
     added: dict[str, dict[int, list[tuple[int, str]]]],
     figures: Sequence[Figure],
     final_iteration: int,
+    bases: dict[tuple[str, int, int], dict] | None = None,
 ) -> str:
-    """The page, from what `report` computes anyway (metrics' table and curves, run facts)."""
+    """The page, from what `report` computes anyway (metrics' table and curves, run facts),
+    with each added feature's runners-up where the backend said what it based them on."""
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8"><title>ALGAE run report</title>',
@@ -60,7 +62,7 @@ def html_report(
             parts.append(f"<h3>{escape(column)}</h3>" + _curve_table(by_method))
             parts += [_figure(f) for f in figures if f.column == column and f.seed is None]
     parts.append("<h2>What ALGAE added, per scenario and seed</h2>")
-    parts.append(_added(added))
+    parts.append(_added(added, bases or {}))
     parts.append("<h2>Training scenes: the demonstration beside the plan at each iteration</h2>")
     for column in dict.fromkeys(f.column for f in figures if f.seed is not None):
         parts.append(f"<h3>{escape(column)}</h3>")
@@ -107,7 +109,9 @@ def _curve_table(by_method: dict) -> str:
     return f"<table>{head}{body}</table>"
 
 
-def _added(added: dict[str, dict[int, list[tuple[int, str]]]]) -> str:
+def _added(
+    added: dict[str, dict[int, list[tuple[int, str]]]], bases: dict[tuple[str, int, int], dict]
+) -> str:
     if not added:
         return "<p>ALGAE added no feature in this run.</p>"
     rows = []
@@ -115,13 +119,29 @@ def _added(added: dict[str, dict[int, list[tuple[int, str]]]]) -> str:
         for seed, found in by_seed.items():
             # asked at iteration k, the feature is in the reward of iteration k + 1 on (the
             # curves' "after k + 1"): label it with that iteration
-            names = "; ".join(f"{k + 1}: {escape(name)}" for k, name in found)
+            names = "<br>".join(
+                f"{k + 1}: {escape(name)}{_runners_up(bases.get((column, seed, k)), name)}"
+                for k, name in found
+            )
             rows.append(f"<tr><td>{escape(column)}</td><td>{seed}</td><td class=name>{names}</td>")
     head = (
         "<tr><th>Scenario</th><th>Seed</th>"
-        "<th>k: the feature in the reward from iteration k on (asked for at k - 1)</th></tr>"
+        "<th>k: the feature in the reward from iteration k on (asked for at k - 1); in grey, "
+        "the evidence (nats of demonstration log-likelihood gained) of it and of the next "
+        "candidates, where the backend said</th></tr>"
     )
     return f"<table>{head}{''.join(r + '</tr>' for r in rows)}</table>"
+
+
+def _runners_up(basis: dict | None, chosen: str) -> str:
+    if not basis or not basis.get("ranked"):
+        return ""
+    ranked = basis["ranked"]
+    shown = [r for r in ranked if r["name"] == chosen][:1] + [
+        r for r in ranked if r["name"] != chosen
+    ][:3]
+    text = ", ".join(f"{r['name']} {r['evidence']:.2f}" for r in shown)
+    return f' <span style="color:#777">({escape(text)})</span>'
 
 
 def _figure(figure: Figure) -> str:

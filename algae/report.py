@@ -151,6 +151,22 @@ def added_features(records: Iterable[dict]) -> dict[str, dict[int, list[tuple[in
     }
 
 
+def proposal_bases(records: Iterable[dict]) -> dict[tuple[str, int, int], dict]:
+    """What each accepted ALGAE proposal was based on, where its backend said (the offline
+    one's ranked candidates): {("Domain/Scenario", seed, iteration): basis} from the answer
+    that was accepted, the last exchange of its record."""
+    import json
+
+    out = {}
+    for r in records:
+        if r["query"] == "propose" and r["status"] == "accepted":
+            exchanges = json.loads(r["exchanges"])
+            basis = exchanges[-1].get("basis") if exchanges else None
+            if basis:
+                out[(f"{r['domain']}/{r['scenario']}", r["seed"], r["iteration"])] = basis
+    return out
+
+
 #: What each validation mode's statistic is, in words (VALIDATION's 'distance' column).
 STATISTICS = {
     "demo-rank": "the largest fraction of the trajectory set that the learned reward scores "

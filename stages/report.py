@@ -25,6 +25,7 @@ from algae.report import (
     added_features,
     final_iteration,
     iterative,
+    proposal_bases,
     table1,
     table1_markdown,
 )
@@ -75,7 +76,13 @@ def report(
         figures.append(Figure(f"figures/iterative_{name}.png", column))
     figures += _training_figures(demos_dir, optimized, rows, out / "figures")
     page = html_report(
-        table, curves, metrics["run"], added_features(records), figures, final_iteration(rows)
+        table,
+        curves,
+        metrics["run"],
+        added_features(records),
+        figures,
+        final_iteration(rows),
+        proposal_bases(records),
     )
     write_text(out / "index.html", page)
 

@@ -1,9 +1,10 @@
 """The offline HTML report: Table 1, the curves, ALGAE's added features and the figures."""
 
+import json
 import re
 
 from algae.html_report import Figure, html_report
-from algae.report import added_features, iterative, table1
+from algae.report import added_features, iterative, proposal_bases, table1
 from tests.test_report import rows
 
 RUN = {"lm_backend": "offline", "lm_model": "smollm2", "lm_calls": 7, "seeds": 2}
@@ -61,5 +62,25 @@ def test_added_features_are_algae_accepted_code_in_iteration_order():
     ]
     assert added_features(records) == {"D/Stove": {0: [(0, "distance(stove)"), (1, "on(water)")]}}
     html = page(added=added_features(records))
-    assert "1: distance(stove); 2: on(water)" in html
+    assert "1: distance(stove)<br>2: on(water)" in html
     assert "broken" not in html and "ignored" not in html
+
+
+def test_an_added_feature_shows_the_evidence_of_its_runners_up():
+    basis = {
+        "contrast": "...",
+        "ranked": [
+            {"name": "tilt(x)", "evidence": 3.91, "log_prior": -1.0, "posterior": 0.4},
+            {"name": "on(water)", "evidence": 3.43, "log_prior": -0.5, "posterior": 0.6},
+        ],
+    }
+    proposal = {
+        **record(0, 0, "accepted", "on(water)", query="propose"),
+        "exchanges": json.dumps([{"answer": "bad", "basis": {}}, {"answer": "ok", "basis": basis}]),
+    }
+    skipped = {**record(1, 0, "skipped", "", query="propose"), "exchanges": "[]"}
+    bases = proposal_bases([proposal, skipped])
+    assert bases == {("D/Stove", 0, 0): basis}  # the accepted answer is the last exchange
+    added = added_features([record(0, 0, "accepted", "on(water)")])
+    html = html_report(table1(rows()), {}, RUN, added, [], 2, bases)
+    assert "1: on(water) <span" in html and "(on(water) 3.43, tilt(x) 3.91)" in html

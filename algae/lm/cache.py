@@ -15,7 +15,7 @@ import hashlib
 import json
 import os
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,10 @@ class Reply:
     text: str
     stop_reason: str
     usage: dict[str, int]
+    #: What the answer was based on, where a backend can say (the offline one: its ranked
+    #: candidates with their evidence and prior), kept beside the answer so that a reader of
+    #: the LM records can see why this feature and not the runner-up. Empty for Claude.
+    basis: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -336,6 +336,29 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     return out
 
 
+#: How many of the ranked candidates a proposal's basis lists (the answer and its runners-up).
+BASIS_SIZE = 6
+
+
+def proposal_basis(context: ProposeContext, ranked: list[Ranked]) -> dict[str, Any]:
+    """Why the answer is this feature: the contrast the prior was told and the best-ranked
+    candidates with their evidence (nats of demonstration log-likelihood gained), log prior
+    and posterior, rounded so that the records' bytes are stable."""
+    words = contrast_in_words(context.scene, context.demos[context.contrast_demo], context.best)
+    return {
+        "contrast": words,
+        "ranked": [
+            {
+                "name": r.spec.name,
+                "evidence": round(r.evidence, 4),
+                "log_prior": round(r.prior, 4),
+                "posterior": round(r.posterior, 4),
+            }
+            for r in ranked[:BASIS_SIZE]
+        ],
+    }
+
+
 def _collinear(column: np.ndarray, known: np.ndarray) -> bool:
     for j in range(known.shape[1]):
         other = known[:, j]
@@ -359,8 +382,10 @@ class OfflineBackend:
         }
 
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
+        basis: dict[str, Any] = {}
         if isinstance(context, ProposeContext):
             ranked = rank_candidates(context, self.prior)
+            basis = proposal_basis(context, ranked)
             if not ranked:
                 text = "Every feature I can express is already in the reward."
             else:
@@ -379,7 +404,10 @@ class OfflineBackend:
         else:
             raise AlgaeError("offline backend: this query needs a propose or synthesize context")
         return Reply(
-            text=text, stop_reason="end_turn", usage={"input_tokens": 0, "output_tokens": 0}
+            text=text,
+            stop_reason="end_turn",
+            usage={"input_tokens": 0, "output_tokens": 0},
+            basis=basis,
         )
 
     @staticmethod

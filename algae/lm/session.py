@@ -34,6 +34,7 @@ class Exchange:
     usage: dict[str, int]
     from_cache: bool
     parse_error: str | None
+    basis: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -99,6 +100,7 @@ class Session:
                     reply.usage,
                     from_cache,
                     error,
+                    reply.basis,
                 )
             )
             if error is None:

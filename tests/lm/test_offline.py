@@ -85,3 +85,30 @@ def test_backend_answers_in_the_requested_formats():
     assert "def feature(states, scene)" in code
     refusal = backend.complete("", [], SynthesizeContext(ctx.scene, "warmth_of_kitchen", "x")).text
     assert "```" not in refusal
+
+
+def test_a_proposal_says_what_it_was_based_on_and_the_records_keep_it(tmp_path):
+    """The answer, its runners-up with their evidence and prior, and the contrast in words go
+    into the reply's basis, through the cache, into the LM records' exchanges."""
+    import json
+
+    from algae.lm.cache import ResponseCache
+    from algae.lm.parsing import parse_proposal
+    from algae.lm.prompts import Prompt
+    from algae.lm.queries import ACCEPTED, Outcome
+    from algae.lm.session import Session
+
+    ctx = context("gridrobot_stove.yaml")
+    reply = OfflineBackend(UniformPrior()).complete("", [], ctx)
+    basis = reply.basis
+    assert basis["ranked"][0]["name"] == parse_proposal(reply.text).name
+    evidence = [r["evidence"] for r in basis["ranked"]]
+    assert len(evidence) > 1 and evidence[0] == max(evidence)  # a uniform prior: evidence rules
+    assert "stove" in basis["contrast"]
+    prompt = Prompt("propose", "system", "user")
+    for attempt in range(2):  # the second answer comes from the cache, with its basis
+        session = Session(OfflineBackend(UniformPrior()), ResponseCache(tmp_path))
+        answer = session.ask(prompt, parse_proposal, ctx, ctx.digest())
+        assert answer.exchanges[0].from_cache == (attempt == 1)
+        (recorded,) = json.loads(Outcome(ACCEPTED, "", exchanges=answer.exchanges).exchanges_json())
+        assert recorded["basis"] == basis

@@ -127,8 +127,8 @@ def _added(
     head = (
         "<tr><th>Scenario</th><th>Seed</th>"
         "<th>k: the feature in the reward from iteration k on (asked for at k - 1); in grey, "
-        "the evidence (nats of demonstration log-likelihood gained) of it and of the next "
-        "candidates, where the backend said</th></tr>"
+        "for it and the next candidates, where the backend said: evidence (nats of "
+        "demonstration log-likelihood gained) / posterior (evidence and language prior)</th></tr>"
     )
     return f"<table>{head}{''.join(r + '</tr>' for r in rows)}</table>"
 
@@ -140,7 +140,7 @@ def _runners_up(basis: dict | None, chosen: str) -> str:
     shown = [r for r in ranked if r["name"] == chosen][:1] + [
         r for r in ranked if r["name"] != chosen
     ][:3]
-    text = ", ".join(f"{r['name']} {r['evidence']:.2f}" for r in shown)
+    text = ", ".join(f"{r['name']} {r['evidence']:.2f} / {r['posterior']:.2f}" for r in shown)
     return f' <span style="color:#777">({escape(text)})</span>'
 
 

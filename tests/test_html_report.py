@@ -83,4 +83,4 @@ def test_an_added_feature_shows_the_evidence_of_its_runners_up():
     assert bases == {("D/Stove", 0, 0): basis}  # the accepted answer is the last exchange
     added = added_features([record(0, 0, "accepted", "on(water)")])
     html = html_report(table1(rows()), {}, RUN, added, [], 2, bases)
-    assert "1: on(water) <span" in html and "(on(water) 3.43, tilt(x) 3.91)" in html
+    assert "1: on(water) <span" in html and "(on(water) 3.43 / 0.60, tilt(x) 3.91 / 0.40)" in html

@@ -16,7 +16,8 @@ demonstrations' exact log-likelihood at each (algae's model), and the time each 
 It needs torch and imitation, which the project does not depend on; in a separate venv:
     python -m venv /tmp/peer && /tmp/peer/bin/pip install torch==2.13.0 imitation
     PYTHONPATH=. /tmp/peer/bin/python benchmarks/irl_peer.py
-Not a test: the numbers are a measurement, printed as JSON.
+Not a test: the numbers are a measurement, printed as JSON and written to
+benchmarks/results/irl_peer.json.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from algae.irl import fit_maxent, log_likelihood
 from algae.pipeline import collect
 
 ROOT = Path(__file__).resolve().parents[1]
+RESULT = ROOT / "benchmarks" / "results" / "irl_peer.json"  # the last run's numbers, committed
 SIZE, HORIZON = 5, 8
 MOVES = np.array([(0, 1), (0, -1), (1, 0), (-1, 0)])
 FEATURES = (
@@ -157,7 +159,10 @@ def main() -> None:
     results["algae"]["log_likelihood"] = round(log_likelihood(ours, set_phi, demo_phi)[0], 4)
     best = min(v["seconds"] for v in results["imitation_mce_irl"].values())
     results["speedup_vs_fastest_peer_run"] = round(best / sum(our_seconds), 1)
-    print(json.dumps(results, indent=2))
+    text = json.dumps(results, indent=2) + "\n"
+    RESULT.parent.mkdir(exist_ok=True)
+    RESULT.write_text(text)
+    print(text, end="")
 
 
 if __name__ == "__main__":

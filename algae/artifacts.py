@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from algae import __version__
@@ -30,6 +31,8 @@ class Column:
     name: str
     type: pa.DataType
     doc: str
+    #: Numbers (and state vectors) must be finite unless NaN has a meaning here ("none").
+    allow_nan: bool = False
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,8 @@ class ArtifactKind:
     name: str
     doc: str
     columns: tuple[Column, ...]
+    #: The columns that identify a row: no two rows of a table may share them.
+    key: tuple[str, ...] = ()
 
     @property
     def schema(self) -> pa.Schema:
@@ -84,6 +89,7 @@ _KEY = (
     Column("scenario", pa.string(), "scenario name, e.g. Stove"),
     Column("seed", pa.int64(), "the seed that sampled the scenes and demonstrations"),
 )
+_KEY_NAMES = tuple(c.name for c in _KEY)
 _STATE = pa.list_(pa.float64())
 
 SCENES = ArtifactKind(
@@ -95,6 +101,7 @@ SCENES = ArtifactKind(
         Column("split", pa.string(), "train | goal | object"),
         Column("description", pa.string(), "the scene as JSON: kind, task, objects, start, goal"),
     ),
+    key=(*_KEY_NAMES, "scene_id"),
 )
 DEMOS = ArtifactKind(
     "demos",
@@ -106,6 +113,7 @@ DEMOS = ArtifactKind(
         Column("t", pa.int64(), "time step"),
         Column("state", _STATE, "the state vector; its layout is the domain's"),
     ),
+    key=(*_KEY_NAMES, "scene_id", "demo_id", "t"),
 )
 TRUE_REWARD = ArtifactKind(
     "true_reward",
@@ -116,6 +124,7 @@ TRUE_REWARD = ArtifactKind(
         Column("spec", pa.string(), "the feature as JSON (kind, object, parameters)"),
         Column("weight", pa.float64(), "its weight in the true reward"),
     ),
+    key=(*_KEY_NAMES, "feature"),
 )
 WEIGHTS = ArtifactKind(
     "weights",
@@ -129,6 +138,7 @@ WEIGHTS = ArtifactKind(
         Column("log_likelihood", pa.float64(), "demonstrations' log-likelihood at the optimum"),
         Column("converged", pa.bool_(), "whether the optimizer reported convergence"),
     ),
+    key=(*_KEY_NAMES, "feature"),
 )
 TRAJECTORIES = ArtifactKind(
     "trajectories",
@@ -141,6 +151,7 @@ TRAJECTORIES = ArtifactKind(
         Column("state", _STATE, "the state vector"),
         Column("learned_reward", pa.float64(), "the trajectory's reward under the learned weights"),
     ),
+    key=(*_KEY_NAMES, "scene_id", "t"),
 )
 VALIDATION = ArtifactKind(
     "validation",
@@ -153,6 +164,7 @@ VALIDATION = ArtifactKind(
         Column("epsilon", pa.float64(), "the threshold"),
         Column("passed", pa.bool_(), "distance < epsilon"),
     ),
+    key=(*_KEY_NAMES,),
 )
 
 VERDICTS = ArtifactKind(
@@ -162,6 +174,7 @@ VERDICTS = ArtifactKind(
         *_KEY,
         Column("passed", pa.bool_(), "the reward explains the demonstrations; stop asking"),
     ),
+    key=(*_KEY_NAMES,),
 )
 FEATURES = ArtifactKind(
     "features",
@@ -173,6 +186,7 @@ FEATURES = ArtifactKind(
         Column("description", pa.string(), "the feature in words"),
         Column("added_in", pa.int64(), "the iteration that added it; -1 for the initial set"),
     ),
+    key=(*_KEY_NAMES, "feature"),
 )
 LM_RECORDS = ArtifactKind(
     "lm_records",
@@ -185,7 +199,7 @@ LM_RECORDS = ArtifactKind(
         Column("reason", pa.string(), "why it was rejected, failed or skipped; empty if accepted"),
         Column("name", pa.string(), "the feature's name"),
         Column("description", pa.string(), "the feature's description"),
-        Column("confidence", pa.float64(), "the stated confidence (NaN where none)"),
+        Column("confidence", pa.float64(), "the stated confidence (NaN where none)", True),
         Column("code", pa.string(), "synthesized source (empty for other queries)"),
         Column("backend", pa.string(), "the backend's identity as JSON"),
         Column("exchanges", pa.string(), "every prompt and answer as JSON, re-asks included"),
@@ -206,6 +220,7 @@ METHOD_REWARDS = ArtifactKind(
         Column("description", pa.string(), "the feature in words"),
         Column("weight", pa.float64(), "its weight (IRL, or the language model's for LM-Reward)"),
     ),
+    key=(*_KEY_NAMES, "method", "feature"),
 )
 EVALUATION = ArtifactKind(
     "evaluation",
@@ -219,6 +234,7 @@ EVALUATION = ArtifactKind(
         Column("traj_index", pa.int64(), "the chosen trajectory in the scene's set"),
         Column("normalized_reward", pa.float64(), "0 = worst trajectory of the set, 1 = best"),
     ),
+    key=(*_KEY_NAMES, "method", "iteration", "scene_id"),
 )
 
 KINDS = {
@@ -230,6 +246,7 @@ KINDS = {
         WEIGHTS,
         TRAJECTORIES,
         VALIDATION,
+        VERDICTS,
         FEATURES,
         LM_RECORDS,
         METHOD_REWARDS,
@@ -270,11 +287,20 @@ def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenan
             tmp = _temporary_sibling(path)
             staged.append((tmp, path))  # before writing, so a failed write is cleaned up too
             pq.write_table(table, tmp, compression="zstd")
+        _require_replaceable([path for _, path in staged])
         for tmp, path in staged:
             os.replace(tmp, path)
     finally:
         for tmp, _ in staged:
             tmp.unlink(missing_ok=True)
+
+
+def _require_replaceable(paths: list[Path]) -> None:
+    """Refuse before the first rename what would make a later one fail (a folder where a file
+    should go), so that a set of outputs is replaced all together or not at all."""
+    for path in paths:
+        if path.is_dir():
+            raise AlgaeError(f"{path}: is a folder; expected a file path to write to")
 
 
 def write_artifact(path: Path, kind: ArtifactKind, table: pa.Table, prov: Provenance) -> None:
@@ -296,7 +322,53 @@ def _conform(table: pa.Table, kind: ArtifactKind, where: str) -> pa.Table:
             )
         if table.column(column.name).null_count:
             raise AlgaeError(f"{where}: column '{column.name}' has missing values")
+        if not column.allow_nan:
+            _require_finite(table, column.name, kind, where)
+    _require_unique(table, kind, where)
     return table.select(kind.column_names).cast(kind.schema)
+
+
+def _require_finite(table: pa.Table, name: str, kind: ArtifactKind, where: str) -> None:
+    """NaN or inf in a number or a state would pass silently through IRL and planning."""
+    values = table.column(name).combine_chunks()
+    per_row = None
+    if pa.types.is_list(values.type) and pa.types.is_floating(values.type.value_type):
+        flat = pc.is_finite(values.flatten())
+        if pc.all(flat).as_py() is not False:
+            return
+        row_of = pc.list_parent_indices(values)
+        per_row = int(pc.take(row_of, pc.indices_nonzero(pc.invert(flat)))[0].as_py())
+    elif pa.types.is_floating(values.type):
+        finite = pc.is_finite(values)
+        if pc.all(finite).as_py() is not False:
+            return
+        per_row = int(pc.indices_nonzero(pc.invert(finite))[0].as_py())
+    else:
+        return
+    raise AlgaeError(
+        f"{where}: column '{name}' holds a value that is not finite (NaN or inf) in row "
+        f"{per_row}{_row_key(table, kind, per_row)}"
+    )
+
+
+def _require_unique(table: pa.Table, kind: ArtifactKind, where: str) -> None:
+    if not kind.key or table.num_rows == 0:
+        return
+    counts = table.group_by(list(kind.key)).aggregate([([], "count_all")])
+    repeated = counts.filter(pc.greater(counts["count_all"], 1))
+    if repeated.num_rows:
+        first = {k: repeated[k][0].as_py() for k in kind.key}
+        raise AlgaeError(
+            f"{where}: {repeated.num_rows} row key(s) appear more than once, e.g. {first} "
+            f"(rows of a {kind.name} table are identified by {', '.join(kind.key)})"
+        )
+
+
+def _row_key(table: pa.Table, kind: ArtifactKind, row: int) -> str:
+    names = [k for k in kind.key if k in table.column_names] or [
+        k for k in ("domain", "scenario", "seed") if k in table.column_names
+    ]
+    return f" ({', '.join(f'{k}={table[k][row].as_py()!r}' for k in names)})" if names else ""
 
 
 def read_metadata(path: Path) -> dict[str, Any]:
@@ -363,11 +435,27 @@ def write_json(path: Path, value: Any) -> None:
 
 def write_text(path: Path, text: str) -> None:
     """Write a text report atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temporary_sibling(path)
+    write_files({Path(path): text})
+
+
+def write_files(files: Mapping[Path, bytes | str]) -> None:
+    """Write several outputs (text or bytes) so that all of them are replaced or none is:
+    each goes to a temporary file beside it, and only when every one is written are they
+    renamed into place."""
+    staged: list[tuple[Path, Path]] = []
     try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        for path, content in files.items():
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = _temporary_sibling(path)
+            staged.append((tmp, path))
+            if isinstance(content, str):
+                tmp.write_text(content)
+            else:
+                tmp.write_bytes(content)
+        _require_replaceable([path for _, path in staged])
+        for tmp, path in staged:
+            os.replace(tmp, path)
     finally:
-        tmp.unlink(missing_ok=True)
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from algae.artifacts import write_files
 from algae.domains.base import Scene
 
 _PNG = {"metadata": {"Software": None}, "dpi": 110}
@@ -29,13 +31,17 @@ _COLORS = {
 }
 
 
+def png_bytes(figure) -> bytes:
+    """The figure as PNG, closed afterwards; written later with the outputs it belongs to."""
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", **_PNG)
+    plt.close(figure)
+    return buffer.getvalue()
+
+
 def save(figure, path: Path) -> None:
     """Write a PNG atomically (temporary file, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    figure.savefig(tmp, format="png", **_PNG)
-    plt.close(figure)
-    tmp.replace(path)
+    write_files({path: png_bytes(figure)})
 
 
 def iterative_figure(title: str, curves: dict[str, list[dict[str, float]]]):

@@ -9,20 +9,25 @@ user chose the weaker `process` isolation explicitly.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
 import os
 import resource
+import selectors
 import shutil
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from algae._sandbox_child import killed_reason
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
 
@@ -77,7 +82,8 @@ def _command(isolation: str, workdir: str) -> list[str]:
         )
     env = [arg for key, value in _CHILD_ENV.items() for arg in ("--setenv", key, value)]
     binds = [arg for path in _visible_paths() for arg in _mount(path)]
-    namespaces = ["--unshare-all", "--die-with-parent", "--new-session"]
+    # --cap-drop ALL: run as root, bubblewrap would otherwise keep the capabilities
+    namespaces = ["--unshare-all", "--die-with-parent", "--new-session", "--cap-drop", "ALL"]
     mounts = [
         "--tmpfs",
         "/tmp",
@@ -206,52 +212,117 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
             "warning: running generated code with process isolation only (no bubblewrap)",
             file=sys.stderr,
         )
+    sizes = [[s.shape[0] for s, _ in inputs] for _, inputs in jobs]
+    # what the values of every job take, plus the npz and error texts around them
+    expected = sum(8 * n for job_sizes in sizes for n in job_sizes) + (1 << 16) * (len(jobs) + 1)
     with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
-        try:
-            done = subprocess.run(
-                _command(limits.isolation, workdir),
-                input=bundle.getvalue(),
-                capture_output=True,
-                timeout=limits.wall_seconds,
-                cwd=workdir,
-                env=dict(_CHILD_ENV),
-                preexec_fn=_set_limits(limits),
-                check=False,
-            )
-        except subprocess.TimeoutExpired:
-            raise CodeRejected(
-                f"exceeded the wall-time limit of {limits.wall_seconds:g} s"
-            ) from None
-    return _read_results(done, [[s.shape[0] for s, _ in inputs] for _, inputs in jobs], limits)
+        done = _bounded_run(
+            _command(limits.isolation, workdir), bundle.getvalue(), workdir, limits, expected
+        )
+    return _read_results(done, sizes, limits)
+
+
+#: What the caller keeps of the child's stderr: enough for the last line of a traceback.
+STDERR_BYTES = 1 << 16
+
+
+def _bounded_run(
+    command: list[str], stdin: bytes, workdir: str, limits: SandboxLimits, stdout_bytes: int
+) -> subprocess.CompletedProcess:
+    """Run the child under the wall-time limit, keeping at most `stdout_bytes` of its stdout
+    (the values it owes) and the last STDERR_BYTES of its stderr: a child that writes more
+    is stopped and rejected, so that it cannot fill the caller's memory."""
+    child = subprocess.Popen(
+        command,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=workdir,
+        env=dict(_CHILD_ENV),
+        preexec_fn=_set_limits(limits),
+    )
+    out, err = bytearray(), bytearray()
+    feeder = threading.Thread(target=_feed, args=(child.stdin, stdin), daemon=True)
+    feeder.start()
+    deadline = time.monotonic() + limits.wall_seconds
+    overflow = False
+    with selectors.DefaultSelector() as selector:
+        selector.register(child.stdout, selectors.EVENT_READ, out)
+        selector.register(child.stderr, selectors.EVENT_READ, err)
+        while selector.get_map() and not overflow:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                _stop(child)
+                raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s")
+            for key, _ in selector.select(timeout=left):
+                chunk = os.read(key.fd, 1 << 20)
+                if not chunk:
+                    selector.unregister(key.fileobj)
+                    continue
+                key.data.extend(chunk)
+                if key.data is err and len(err) > STDERR_BYTES:
+                    del err[:-STDERR_BYTES]
+                overflow = len(out) > stdout_bytes
+    if overflow:
+        _stop(child)
+        raise CodeRejected(f"the sandbox wrote more than the {stdout_bytes} bytes it owes")
+    try:
+        returncode = child.wait(timeout=max(0.0, deadline - time.monotonic()))
+    except subprocess.TimeoutExpired:
+        _stop(child)
+        raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s") from None
+    feeder.join()
+    return subprocess.CompletedProcess(command, returncode, bytes(out), bytes(err))
+
+
+def _feed(pipe, data: bytes) -> None:
+    """Write the bundle to the child's stdin; a child that exits early just closes it."""
+    with contextlib.suppress(BrokenPipeError, OSError):
+        pipe.write(data)
+    with contextlib.suppress(BrokenPipeError, OSError):
+        pipe.close()
+
+
+def _stop(child: subprocess.Popen) -> None:
+    child.kill()
+    child.wait()
+    for pipe in (child.stdout, child.stderr):
+        if pipe is not None:
+            pipe.close()
 
 
 def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], limits):
     if done.returncode == 3:
         try:
             reason = json.loads(done.stdout.decode() or "{}").get("error", "failed")
-        except ValueError:
+        except (ValueError, AttributeError):
             reason = "the sandbox's report was unreadable"
-        raise CodeRejected(str(reason))
+        raise CodeRejected(f"the sandbox could not read its input: {str(reason)[:500]}")
     if done.returncode != 0:
         # A signal shows as -N from a direct child and as 128 + N through bubblewrap.
         signal = -done.returncode if done.returncode < 0 else done.returncode - 128
-        if signal in (9, 24):  # SIGKILL / SIGXCPU: the CPU-time limit
-            raise CodeRejected(f"exceeded the CPU-time limit of {limits.cpu_seconds} s")
+        if signal > 0:
+            raise CodeRejected(f"the sandbox {killed_reason(signal, limits.cpu_seconds)}")
         tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
-        raise CodeRejected(f"sandbox exited with status {done.returncode}: {tail[0]}")
-    loaded = np.load(io.BytesIO(done.stdout), allow_pickle=False)
-    errors = json.loads(bytes(loaded["errors"]).decode())
-    results: list = []
-    for j, job_sizes in enumerate(sizes):
-        if errors[j] is not None:
-            results.append(CodeRejected(errors[j]))
-            continue
-        try:
-            results.append(
-                [_checked(loaded[f"values_{j}_{i}"], n) for i, n in enumerate(job_sizes)]
-            )
-        except CodeRejected as exc:
-            results.append(exc)
+        raise CodeRejected(f"sandbox exited with status {done.returncode}: {tail[0][:300]}")
+    try:
+        loaded = np.load(io.BytesIO(done.stdout), allow_pickle=False)
+        errors = json.loads(bytes(loaded["errors"]).decode())
+        if not isinstance(errors, list) or len(errors) != len(sizes):
+            raise ValueError("the error list does not match the jobs")
+        results: list = []
+        for j, job_sizes in enumerate(sizes):
+            if errors[j] is not None:
+                results.append(CodeRejected(str(errors[j])[:500]))
+                continue
+            try:
+                results.append(
+                    [_checked(loaded[f"values_{j}_{i}"], n) for i, n in enumerate(job_sizes)]
+                )
+            except CodeRejected as exc:
+                results.append(exc)
+    except (OSError, ValueError, KeyError, TypeError, EOFError) as exc:
+        raise CodeRejected(f"the sandbox's output was unreadable ({exc})"[:500]) from None
     return results
 
 

@@ -39,7 +39,7 @@ def baselines(
     scenes, demos = read_demos(demos_dir)
     where = f"{params_file}: features.initial"
     initial = [parse_name(n, where) for n in params["features.initial"]]
-    l2 = number(params, "irl.l2", params_file)
+    l2 = number(params, "irl.l2", params_file, at_least=0)
     session = make_session(params["lm"], "baselines")
     reward_rows, record_rows = [], []
     for key, by_id in scenes.items():

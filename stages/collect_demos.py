@@ -11,7 +11,15 @@ from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.pipeline import collect
 from algae.records import key_columns, reward_rows, trajectory_rows
-from stages.common import PARAMS_OPTION, clear_errors, load_params, number, provenance
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    load_params,
+    number,
+    provenance,
+    seed_list,
+    whole_number,
+)
 
 
 @clear_errors
@@ -49,15 +57,15 @@ def collect_demos(
             raise AlgaeError(
                 f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'"
             )
-        for seed in params["seeds"]:
-            key = (domain, scenario.scenario, int(seed))
+        for seed in seed_list(params, params_file):
+            key = (domain, scenario.scenario, seed)
             got = collect(
                 scenario,
-                int(seed),
-                int(params["demos.per_scene"]),
-                number(params, "demos.rationality", params_file),
-                int(params["scenes.test_per_shift"]),
-                int(params["scenes.sampled_set_size"]),
+                seed,
+                whole_number(params, "demos.per_scene", params_file, at_least=1),
+                number(params, "demos.rationality", params_file, at_least=0),
+                whole_number(params, "scenes.test_per_shift", params_file, at_least=1),
+                whole_number(params, "scenes.sampled_set_size", params_file, at_least=1),
             )
             for scene in got.scenes:
                 (scene_rows if scene.split == "train" else test_rows).append(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,12 +38,50 @@ def load_params(path: Path, *keys: str) -> dict[str, Any]:
     return values
 
 
-def number(params: dict[str, Any], key: str, where: Path) -> float:
-    """A numeric parameter, or a clear error naming the field."""
+def number(
+    params: dict[str, Any],
+    key: str,
+    where: Path,
+    at_least: float | None = None,
+    at_most: float | None = None,
+) -> float:
+    """A finite numeric parameter within its bounds, or a clear error naming the field."""
     value = params[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise AlgaeError(f"{where}: field '{key}' should be a number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise AlgaeError(f"{where}: field '{key}' should be a finite number, got {value!r}")
+    _require_within(value, key, where, at_least, at_most)
     return float(value)
+
+
+def whole_number(params: dict[str, Any], key: str, where: Path, at_least: int = 0) -> int:
+    """An integer parameter (a count, a size) of at least `at_least`, or a clear error."""
+    value = params[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise AlgaeError(f"{where}: field '{key}' should be a whole number, got {value!r}")
+    _require_within(value, key, where, at_least, None)
+    return value
+
+
+def seed_list(params: dict[str, Any], where: Path) -> list[int]:
+    """params.yaml `seeds`: distinct non-negative integers, at least one."""
+    seeds = params["seeds"]
+    if (
+        not isinstance(seeds, list)
+        or not seeds
+        or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)
+        or len(set(seeds)) != len(seeds)
+    ):
+        raise AlgaeError(
+            f"{where}: field 'seeds' should list distinct non-negative integers, got {seeds!r}"
+        )
+    return seeds
+
+
+def _require_within(value, key: str, where: Path, at_least, at_most) -> None:
+    if at_least is not None and value < at_least:
+        raise AlgaeError(f"{where}: field '{key}' is {value!r}, expected at least {at_least}")
+    if at_most is not None and value > at_most:
+        raise AlgaeError(f"{where}: field '{key}' is {value!r}, expected at most {at_most}")
 
 
 def provenance(
@@ -125,19 +164,19 @@ def configure_sandbox(section: dict) -> None:
     from algae.features.values import use_sandbox_limits
     from algae.sandbox import SandboxLimits
 
-    try:
-        use_sandbox_limits(
-            SandboxLimits(
-                cpu_seconds=int(section["cpu_seconds"]),
-                wall_seconds=float(section["wall_seconds"]),
-                memory_bytes=int(section["memory_mb"]) << 20,
-                isolation=str(section["isolation"]),
-            )
+    where = Path("params: sandbox")
+    if not isinstance(section, dict) or not {"cpu_seconds", "wall_seconds", "memory_mb"} <= set(
+        section
+    ):
+        raise AlgaeError(f"{where} needs cpu_seconds, wall_seconds, memory_mb, isolation")
+    use_sandbox_limits(
+        SandboxLimits(
+            cpu_seconds=whole_number(section, "cpu_seconds", where, at_least=1),
+            wall_seconds=number(section, "wall_seconds", where, at_least=0.1),
+            memory_bytes=whole_number(section, "memory_mb", where, at_least=64) << 20,
+            isolation=str(section.get("isolation")),
         )
-    except (KeyError, TypeError, ValueError) as exc:
-        raise AlgaeError(
-            f"params: sandbox needs cpu_seconds, wall_seconds, memory_mb, isolation ({exc})"
-        ) from None
+    )
 
 
 def report_lm_use(stage: str, session, rows: list[dict]) -> None:

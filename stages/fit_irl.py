@@ -49,7 +49,7 @@ def fit_irl(
     for key, by_id in scenes.items():
         train, specs = by_id["train"], feature_sets[key]
         describe = domain_for(train.kind).describe
-        result = fit(train, demos[key], specs, number(params, "irl.l2", params_file))
+        result = fit(train, demos[key], specs, number(params, "irl.l2", params_file, at_least=0))
         rows += reward_rows(
             key,
             specs,

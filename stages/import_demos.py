@@ -9,7 +9,7 @@ import typer
 from algae.artifacts import DEMOS, SCENES, build_table, write_artifacts
 from algae.recorded import DOMAIN, read_scene_file, read_trajectories, recorded_scene
 from algae.records import key_columns, trajectory_rows
-from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance
+from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance, whole_number
 
 #: A recording is one scene given once; its rows carry seed 0 like a one-seed benchmark run.
 SEED = 0
@@ -32,7 +32,7 @@ def import_demos(
     params = load_params(params_file, "scenes.sampled_set_size")
     recorded = read_scene_file(scene)
     recording = read_trajectories(trajectories)
-    size = int(params["scenes.sampled_set_size"])
+    size = whole_number(params, "scenes.sampled_set_size", params_file, at_least=1)
     train = recorded_scene(recorded, recording, size, str(trajectories))
     key = (DOMAIN, recorded.scenario, SEED)
     scene_rows = [

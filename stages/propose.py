@@ -81,7 +81,7 @@ def propose(
                 best,
                 reward.features,
                 reward.descriptions,
-                number(params, "irl.l2", params_file),
+                number(params, "irl.l2", params_file, at_least=0),
             )
         rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
     report_lm_use("propose", session, rows)

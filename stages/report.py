@@ -14,8 +14,7 @@ from algae.artifacts import (
     LM_RECORDS,
     TRAJECTORIES,
     read_artifact,
-    write_json,
-    write_text,
+    write_files,
 )
 from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
@@ -63,18 +62,23 @@ def report(
             "seeds": len(params["seeds"]),
         },
     }
-    write_json(out / "metrics.json", metrics)
-    write_text(out / "table1.md", _table_page(table, rows))
-    write_text(out / "iterative.csv", _iterative_csv(curves))
+    # every output is made before any is written, so that a bad input replaces none of them
+    outputs: dict[Path, str | bytes] = {
+        out / "metrics.json": json.dumps(metrics, indent=2, sort_keys=True) + "\n",
+        out / "table1.md": _table_page(table, rows),
+        out / "iterative.csv": _iterative_csv(curves),
+    }
     # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
-    from algae.figures import iterative_figure, save
+    from algae.figures import iterative_figure, png_bytes
 
     figures = []
     for column, by_method in curves.items():
         name = column.replace("/", "_").replace("+", "_")
-        save(iterative_figure(column, by_method), out / "figures" / f"iterative_{name}.png")
+        outputs[out / "figures" / f"iterative_{name}.png"] = png_bytes(
+            iterative_figure(column, by_method)
+        )
         figures.append(Figure(f"figures/iterative_{name}.png", column))
-    figures += _training_figures(demos_dir, optimized, rows, out / "figures")
+    figures += _training_figures(demos_dir, optimized, rows, out / "figures", outputs)
     page = html_report(
         table,
         curves,
@@ -84,7 +88,8 @@ def report(
         final_iteration(rows),
         proposal_bases(records),
     )
-    write_text(out / "index.html", page)
+    outputs[out / "index.html"] = page
+    write_files(outputs)
 
 
 def _table_page(table: dict, rows: list[dict]) -> str:
@@ -107,8 +112,12 @@ def _iterative_csv(curves: dict) -> str:
     return buffer.getvalue()
 
 
-def _training_figures(demos_dirs, optimized, rows, folder: Path) -> list[Figure]:
-    from algae.figures import save, training_scene_figure
+def _training_figures(
+    demos_dirs, optimized, rows, folder: Path, outputs: dict[Path, str | bytes]
+) -> list[Figure]:
+    """The demonstration beside each iteration's plan per training scene, added to
+    `outputs`; returns their entries for the HTML page."""
+    from algae.figures import png_bytes, training_scene_figure
 
     plans_by_iteration = [
         trajectories_by_key(read_artifact(p, TRAJECTORIES), str(p)) for p in optimized
@@ -129,6 +138,6 @@ def _training_figures(demos_dirs, optimized, rows, folder: Path) -> list[Figure]
             captions = [f"reward {score:.2f}" for score in scores]
             figure = training_scene_figure(by_id["train"], demo, plans, captions)
             name = f"train_{key[0]}_{key[1].replace('+', '_')}_seed{key[2]}.png"
-            save(figure, folder / name)
+            outputs[folder / name] = png_bytes(figure)
             made.append(Figure(f"{folder.name}/{name}", f"{key[0]}/{key[1]}", key[2]))
     return made

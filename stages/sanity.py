@@ -44,7 +44,7 @@ def sanity(
         raise AlgaeError(
             "sanity: give one --hidden and one --test-scenes file for every --demos folder"
         )
-    l2 = number(load_params(params_file, "irl.l2"), "irl.l2", params_file)
+    l2 = number(load_params(params_file, "irl.l2"), "irl.l2", params_file, at_least=0)
     report: dict[str, dict] = {}
     for demos_dir, hidden_file, tests_file in zip(demos_dirs, hidden, test_scenes, strict=True):
         scenes, demos = read_demos(demos_dir)

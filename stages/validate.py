@@ -64,9 +64,10 @@ def validate(
     params["validate.mode"] = mode  # the provenance's params hash records the mode that ran
     if mode not in MODES:
         raise AlgaeError(f"{source} is '{mode}', expected one of {MODES}")
-    threshold = number(
-        params, "validate.epsilon" if mode == "oracle" else "validate.rank_fraction", params_file
-    )
+    if mode == "oracle":
+        threshold = number(params, "validate.epsilon", params_file, at_least=0)
+    else:
+        threshold = number(params, "validate.rank_fraction", params_file, at_least=0, at_most=1)
     needed = hidden if mode == "oracle" else weights
     if needed is None:
         flag = "--hidden" if mode == "oracle" else "--weights"

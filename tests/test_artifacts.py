@@ -5,6 +5,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from algae.artifacts import (
+    LM_RECORDS,
+    TRAJECTORIES,
     VALIDATION,
     WEIGHTS,
     Provenance,
@@ -117,3 +119,53 @@ def test_a_write_that_fails_midway_leaves_no_temporary_file(tmp_path, monkeypatc
             tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, validation_rows()), PROV
         )
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_number_that_is_not_finite_names_the_column_and_the_row(tmp_path):
+    rows = validation_rows(3)
+    rows[2]["distance"] = float("nan")
+    with pytest.raises(AlgaeError, match=r"column 'distance' .* not finite .* row 2 .*seed=2"):
+        write_artifact(tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, rows), PROV)
+    path = tmp_path / "w.parquet"
+    pq.write_table(build_table(VALIDATION, validation_rows()), path)  # bypassing the writer
+    rows = validation_rows()
+    rows[0]["distance"] = float("inf")
+    table = build_table(VALIDATION, rows)
+    meta = {b"algae": Provenance("test", "GridRobot", "x").as_json(VALIDATION)}
+    pq.write_table(table.replace_schema_metadata(meta), path)
+    with pytest.raises(AlgaeError, match=rf"{path}: column 'distance' .* not finite"):
+        read_artifact(path, VALIDATION)
+
+
+def test_a_state_that_is_not_finite_is_refused(tmp_path):
+    row = {"domain": "GridRobot", "scenario": "Stove", "seed": 0, "scene_id": "train"}
+    rows = [
+        {**row, "traj_index": 0, "t": t, "state": [0.0, float(t)], "learned_reward": 1.0}
+        for t in range(3)
+    ]
+    rows[1]["state"] = [0.0, float("nan")]
+    with pytest.raises(AlgaeError, match=r"column 'state' .* not finite .* row 1"):
+        write_artifact(tmp_path / "o.parquet", TRAJECTORIES, build_table(TRAJECTORIES, rows), PROV)
+
+
+def test_nan_where_it_means_none_is_kept():
+    assert [c.name for c in LM_RECORDS.columns if c.allow_nan] == ["confidence"]
+
+
+def test_a_repeated_row_key_is_refused(tmp_path):
+    rows = validation_rows(2)
+    rows[1]["seed"] = 0
+    with pytest.raises(AlgaeError, match=r"appear more than once, e.g. .*'seed': 0"):
+        write_artifact(tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, rows), PROV)
+
+
+def test_a_folder_in_the_way_replaces_no_output(tmp_path):
+    first, second = tmp_path / "a.parquet", tmp_path / "b.parquet"
+    write_artifact(first, VALIDATION, build_table(VALIDATION, validation_rows(1)), PROV)
+    before = first.read_bytes()
+    second.mkdir()
+    table = build_table(VALIDATION, validation_rows(2))
+    with pytest.raises(AlgaeError, match=rf"{second}: is a folder"):
+        write_artifacts([(first, VALIDATION, table, PROV), (second, VALIDATION, table, PROV)])
+    assert first.read_bytes() == before
+    assert not list(tmp_path.glob(".*tmp*"))

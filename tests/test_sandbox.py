@@ -63,6 +63,20 @@ def body(line: str) -> str:
         (GOOD + "\ndef helper(states, scene):\n    return 0\n", "exactly one function, found 2"),
         ("def feature(s):\n    return s\n", "signature must be feature(states, scene)"),
         ("x = 1\n" + body("return states[:, 0]"), "only imports and one function"),
+        # numpy's namespace as the builtins would make every numpy function a bare name
+        ("import numpy as __builtins__\n" + body("return states[:, 0]"), "as __builtins__"),
+        # an object array over raw memory reaches any Python object (and exec)
+        (body("return np.ndarray((1,), 'O', states)"), "'np.ndarray' is not on the allowlist"),
+        (body("return list(map(np.ndarray, [(1,)]))"), "'np.ndarray' is not on the allowlist"),
+        # a comprehension's target does not exist after it
+        (body("[memmap for memmap in ()]\n    return memmap"), "name 'memmap' is not defined"),
+        (body("x = [s for s in ()]\n    return s"), "name 's' is not defined"),
+        ("def feature(states, scene, *, f=map):\n    return states\n", "signature must be"),
+        ("def feature(states, scene=None):\n    return states\n", "signature must be"),
+        ("def feature(x=1, /, states=None, scene=None):\n    return x\n", "signature must be"),
+        (body("return " + "-" * 5000 + "states[:, 0]"), "cannot be parsed"),
+        (body("return states[:, 0]" + " + 0" * 6000), "more than 20000"),
+        (body("return states[:, 0]\x00"), "null bytes"),
     ],
 )
 def test_static_checks_refuse(source, reason):
@@ -91,6 +105,8 @@ def test_good_code_runs_in_bubblewrap():
         ("return states[:, 0] * np.nan", "not finite"),
         ("return scene['nothing']", "KeyError"),
         ("return states[:2, 0]", "expected (3,)"),
+        ("return states[:, 0] + 1j", "dtype complex128, expected real numbers"),
+        ("return [str(x) for x in states[:, 0]]", "expected real numbers"),
     ],
 )
 def test_runtime_failures_are_rejected_with_the_reason(line, reason):
@@ -219,3 +235,70 @@ def test_a_feature_cannot_change_the_scene_the_next_feature_sees():
     mover = body("scene['objects'][0]['position'][0] = 100.0\n    return states[:, 0]")
     _, honest = run_feature_jobs([(mover, [(STATES, SCENE)]), (GOOD, [(STATES, SCENE)])], FAST)
     np.testing.assert_allclose(honest[0], [1.5, 0.5, 0.0])
+
+
+#: Codes that do what the static checks exist to refuse: they reach the operating system
+#: through numpy (np.f2py.os), or change numpy's global state. Run through _run_in_child,
+#: which skips the static checks, they stand for a code that found a way past them.
+BEYOND_THE_CHECKS = {
+    "forges a result on stdout": "os = np.f2py.os\n    os.write(1, b'PK forged')\n    os._exit(0)",
+    "changes numpy's state": "np.seterr(all='raise')\n    return states[:, 0]",
+    "floods stdout": "for i in range(64):\n        np.f2py.os.write(1, b'x' * (1 << 20))\n"
+    "    return states[:, 0]",
+    "crashes": "np.ctypeslib.ctypes.string_at(0)\n    return states[:, 0]",
+}
+
+
+@needs_bwrap
+def test_a_code_cannot_open_the_memory_of_the_process_that_runs_the_batch():
+    from algae.sandbox import _run_in_child
+
+    peek = body(
+        "os = np.f2py.os\n    os.open('/proc/%d/mem' % os.getppid(), os.O_RDONLY)\n"
+        "    return states[:, 0]"
+    )
+    (refused,) = _run_in_child([(peek, [(STATES, SCENE)])], FAST)
+    assert isinstance(refused, CodeRejected) and "PermissionError" in str(refused)
+
+
+@needs_bwrap
+@pytest.mark.parametrize("attack", sorted(BEYOND_THE_CHECKS))
+def test_each_code_runs_in_its_own_process(attack):
+    """A code that got past the checks changes nothing for the next code in the batch."""
+    from algae.sandbox import _run_in_child
+
+    # invalid only where np.where discards it: fine unless numpy was told to raise
+    victim = body("return np.where(states[:, 1] >= 0, states[:, 0], np.sqrt(-1 - states[:, 1]))")
+    attacker = body(BEYOND_THE_CHECKS[attack])
+    _, honest = _run_in_child([(attacker, [(STATES, SCENE)]), (victim, [(STATES, SCENE)])], FAST)
+    np.testing.assert_allclose(honest[0], STATES[:, 0])
+
+
+@needs_bwrap
+def test_a_crash_or_a_missing_result_is_named():
+    from algae.sandbox import _run_in_child
+
+    crash = body(BEYOND_THE_CHECKS["crashes"])
+    silent = body("np.f2py.os._exit(0)")
+    crashed, ended = _run_in_child([(crash, [(STATES, SCENE)]), (silent, [(STATES, SCENE)])], FAST)
+    assert "killed by SIGSEGV" in str(crashed)
+    assert "ended without a result" in str(ended)
+
+
+def test_a_child_that_writes_too_much_is_stopped():
+    from algae.sandbox import _bounded_run
+
+    flood = [sys.executable, "-c", "import sys\nwhile True: sys.stdout.write('x' * 65536)"]
+    with pytest.raises(CodeRejected, match="wrote more than the 1000 bytes"):
+        _bounded_run(flood, b"", ".", FAST, 1000)
+    noisy = "import sys\nfor i in range(400): sys.stderr.write('y' * 65536)\nprint('done')"
+    done = _bounded_run([sys.executable, "-c", noisy], b"", ".", FAST, 1000)
+    assert done.stdout == b"done\n" and len(done.stderr) <= 1 << 16
+
+
+def test_unreadable_sandbox_output_is_a_rejection():
+    from algae.sandbox import _read_results
+
+    garbage = subprocess.CompletedProcess([], 0, b"not an npz", b"")
+    with pytest.raises(CodeRejected, match="output was unreadable"):
+        _read_results(garbage, [[3]], FAST)

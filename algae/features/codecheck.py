@@ -85,7 +85,6 @@ NUMPY_FUNCTIONS = frozenset(
         "nanmax",
         "nanmean",
         "nanmin",
-        "ndarray",
         "newaxis",
         "norm",
         "ones",
@@ -123,7 +122,6 @@ NUMPY_FUNCTIONS = frozenset(
         "float_",
         "int_",
         "e",
-        "einsum",
     ]
 )
 NUMPY_SUBMODULES = {"linalg": frozenset({"norm", "det", "inv"})}
@@ -263,29 +261,69 @@ class CodeProblem:
         return f"line {self.line}: {self.reason}" if self.line else self.reason
 
 
+#: A feature is a few lines; far longer code is refused before it is parsed (deeply nested
+#: expressions exhaust the parser's recursion).
+MAX_SOURCE_CHARACTERS = 20_000
+
+
 def check_feature_code(source: str) -> list[CodeProblem]:
     """Every reason to refuse the code; an empty list means it may be run in the sandbox."""
+    if len(source) > MAX_SOURCE_CHARACTERS:
+        return [
+            CodeProblem(
+                0, f"the code has {len(source)} characters, more than {MAX_SOURCE_CHARACTERS}"
+            )
+        ]
     try:
         tree = ast.parse(source)
     except SyntaxError as exc:
         return [CodeProblem(exc.lineno or 0, f"syntax error: {exc.msg}")]
+    except (ValueError, RecursionError, MemoryError) as exc:
+        return [CodeProblem(0, f"the code cannot be parsed ({type(exc).__name__})")]
     problems: list[CodeProblem] = []
     aliases = _check_module_level(tree, problems)
-    known = _bound_names(tree) | set(aliases) | BUILTINS
-    for node in ast.walk(tree):
-        problems += _check_node(node, aliases)
-        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) and node.id not in known:
-            problems.append(CodeProblem(node.lineno, f"name '{node.id}' is not defined here"))
+    try:
+        for node in ast.walk(tree):
+            problems += _check_node(node, aliases)
+        problems += _undefined_names(tree, _bound_names(tree) | set(aliases) | BUILTINS)
+    except RecursionError:
+        return [CodeProblem(0, "the code is nested too deeply")]
     return problems
 
 
 def _bound_names(tree: ast.Module) -> set[str]:
-    """Names the code binds itself: arguments, assignment and loop targets."""
+    """Names the function binds for its whole body: arguments, assignment and loop targets
+    (a comprehension's own targets exist only inside it, see _undefined_names)."""
     names = {a.arg for n in ast.walk(tree) if isinstance(n, ast.arguments) for a in n.args}
+    inside = {
+        id(n)
+        for c in ast.walk(tree)
+        if isinstance(c, ast.comprehension)
+        for n in ast.walk(c.target)
+    }
     for node in ast.walk(tree):
-        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+        if (
+            isinstance(node, ast.Name)
+            and isinstance(node.ctx, ast.Store)
+            and id(node) not in inside
+        ):
             names.add(node.id)
     return names
+
+
+_COMPREHENSIONS = (ast.ListComp, ast.SetComp, ast.DictComp, ast.GeneratorExp)
+
+
+def _undefined_names(node: ast.AST, known: set[str]) -> list[CodeProblem]:
+    """Names read where nothing binds them; a comprehension adds its targets for itself only,
+    so that `[f for f in ()]` does not make `f` readable after it."""
+    if isinstance(node, _COMPREHENSIONS):
+        known = known | {
+            n.id for c in node.generators for n in ast.walk(c.target) if isinstance(n, ast.Name)
+        }
+    if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load) and node.id not in known:
+        return [CodeProblem(node.lineno, f"name '{node.id}' is not defined here")]
+    return [p for child in ast.iter_child_nodes(node) for p in _undefined_names(child, known)]
 
 
 def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[str, str]:
@@ -297,6 +335,10 @@ def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[s
             for alias in node.names:
                 if alias.name not in MODULES:
                     problems.append(CodeProblem(node.lineno, f"import of '{alias.name}'"))
+                elif (alias.asname or "").startswith("_") or alias.asname in BUILTINS:
+                    problems.append(
+                        CodeProblem(node.lineno, f"'import ... as {alias.asname}' is not allowed")
+                    )
                 else:
                     aliases[alias.asname or alias.name] = alias.name
         elif isinstance(node, ast.ImportFrom):
@@ -316,8 +358,16 @@ def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[s
             problems.append(
                 CodeProblem(function.lineno, f"the function must be named '{FUNCTION_NAME}'")
             )
-        names = tuple(a.arg for a in function.args.args)
-        if names != ARGUMENTS or function.args.vararg or function.args.kwarg:
+        signature = function.args
+        names = tuple(a.arg for a in signature.args)
+        extras = (
+            signature.posonlyargs,
+            signature.kwonlyargs,
+            signature.defaults,
+            signature.vararg,
+            signature.kwarg,
+        )
+        if names != ARGUMENTS or any(extras):
             problems.append(
                 CodeProblem(
                     function.lineno, f"the signature must be feature({', '.join(ARGUMENTS)})"
@@ -338,9 +388,10 @@ def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
         return [CodeProblem(line, f"assigning to the attribute '.{node.attr}' is not allowed")]
     if isinstance(node, _FORBIDDEN_NODES):
         return [CodeProblem(line, f"'{type(node).__name__}' is not allowed in a feature")]
-    if isinstance(node, ast.Name):
-        if node.id.startswith("__"):
-            return [CodeProblem(line, f"name '{node.id}' is not allowed")]
+    if isinstance(node, ast.Name | ast.arg):
+        name = node.id if isinstance(node, ast.Name) else node.arg
+        if name.startswith("__"):
+            return [CodeProblem(line, f"name '{name}' is not allowed")]
         return []
     if isinstance(node, ast.Call):
         # Calls reach only builtins by name, or allowlisted attributes (checked below); a

@@ -1,11 +1,21 @@
-"""What the stages share: the provenance's language-model backends."""
+"""What the stages share: the provenance's language-model backends, params checks."""
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import pyarrow as pa
+import pytest
 
 from algae.artifacts import FEATURES, Provenance, read_metadata, write_artifact
-from stages.common import asked_backend, provenance
+from algae.errors import AlgaeError
+from stages.common import (
+    asked_backend,
+    configure_sandbox,
+    number,
+    provenance,
+    seed_list,
+    whole_number,
+)
 
 OFFLINE = {"backend": "offline", "prior": "none"}
 CLAUDE = {"backend": "anthropic", "model": "claude-sonnet-4-5"}
@@ -46,3 +56,47 @@ def test_a_stage_that_asked_nothing_names_no_backend():
     assert asked_backend(session, [{"n_exchanges": 0}, {"n_exchanges": 2}]) == CLAUDE
     assert asked_backend(session, [{"n_exchanges": 0}]) is None
     assert asked_backend(session, []) is None
+
+
+WHERE = Path("params.yaml")
+
+
+@pytest.mark.parametrize(
+    ("value", "bounds", "expected"),
+    [
+        (float("nan"), {}, "should be a finite number, got nan"),
+        (float("inf"), {}, "should be a finite number"),
+        ("0.1", {}, "should be a finite number, got '0.1'"),
+        (True, {}, "should be a finite number"),
+        (-1.0, {"at_least": 0}, "is -1.0, expected at least 0"),
+        (5, {"at_least": 0, "at_most": 1}, "is 5, expected at most 1"),
+    ],
+)
+def test_a_bad_number_names_the_field(value, bounds, expected):
+    with pytest.raises(AlgaeError, match=f"params.yaml: field 'irl.l2' {expected}"):
+        number({"irl.l2": value}, "irl.l2", WHERE, **bounds)
+
+
+@pytest.mark.parametrize(
+    ("value", "expected"),
+    [(2.7, "should be a whole number"), ("three", "should be a whole number"), (0, "at least 1")],
+)
+def test_a_bad_count_names_the_field(value, expected):
+    with pytest.raises(AlgaeError, match=f"field 'demos.per_scene' .*{expected}"):
+        whole_number({"demos.per_scene": value}, "demos.per_scene", WHERE, at_least=1)
+    assert whole_number({"n": 3}, "n", WHERE, at_least=1) == 3
+
+
+@pytest.mark.parametrize("seeds", [[0, 0], [], "abc", 3, [-1], [0.5], [True]])
+def test_seeds_must_be_distinct_non_negative_integers(seeds):
+    with pytest.raises(AlgaeError, match="field 'seeds' should list distinct"):
+        seed_list({"seeds": seeds}, WHERE)
+    assert seed_list({"seeds": [2, 0]}, WHERE) == [2, 0]
+
+
+def test_bad_sandbox_limits_are_named():
+    section = {"cpu_seconds": -1, "wall_seconds": 30, "memory_mb": 2048, "isolation": "bwrap"}
+    with pytest.raises(AlgaeError, match="field 'cpu_seconds' is -1, expected at least 1"):
+        configure_sandbox(section)
+    with pytest.raises(AlgaeError, match="needs cpu_seconds, wall_seconds, memory_mb"):
+        configure_sandbox(5)

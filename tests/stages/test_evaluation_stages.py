@@ -109,3 +109,13 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     assert re.search(r"<td>GridRobot/Stove</td><td>\d</td><td class=name>1: \w+\(", page)
     linked = re.findall(r'<img src="([^"]+)"', (out / "index.html").read_text())
     assert linked and all((out / path).is_file() for path in linked)
+    # a bad input found late (the plans, read for the figures) replaces none of the reports
+    before = {path: path.read_bytes() for path in out.rglob("*") if path.is_file()}
+    broken = tmp_path / "not-parquet.parquet"
+    broken.write_text("plans")
+    failed = run(
+        "report", "--evaluation", evaluation, "--lm-records", records, "--demos", demos,
+        "--optimized", broken, "--out", out, "--params", params,
+    )  # fmt: skip
+    assert failed.exit_code == 1 and f"{broken}: not a readable Parquet file" in failed.output
+    assert {path: path.read_bytes() for path in out.rglob("*") if path.is_file()} == before

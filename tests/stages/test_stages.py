@@ -224,4 +224,4 @@ def test_a_parameter_that_is_not_a_number_names_its_field(tmp_path, collected):
     assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
     result = validate(bad, demos, plan, hidden, tmp_path / "v.parquet")
     assert result.exit_code == 1
-    assert "field 'validate.epsilon' should be a number, got 'small'" in result.output
+    assert "field 'validate.epsilon' should be a finite number, got 'small'" in result.output

@@ -5,7 +5,6 @@ from __future__ import annotations
 import functools
 import io
 from collections.abc import Sequence
-from pathlib import Path
 
 import matplotlib
 
@@ -13,7 +12,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from algae.artifacts import write_files
 from algae.domains.base import Scene
 
 _PNG = {"metadata": {"Software": None}, "dpi": 110}
@@ -37,11 +35,6 @@ def png_bytes(figure) -> bytes:
     figure.savefig(buffer, format="png", **_PNG)
     plt.close(figure)
     return buffer.getvalue()
-
-
-def save(figure, path: Path) -> None:
-    """Write a PNG atomically (temporary file, then rename)."""
-    write_files({path: png_bytes(figure)})
 
 
 def iterative_figure(title: str, curves: dict[str, list[dict[str, float]]]):

@@ -127,6 +127,8 @@ def read_demos(demos_dir: Path):
     scenes_path, demos_path = demos_dir / "scenes.parquet", demos_dir / "demos.parquet"
     scenes = scenes_by_key(read_artifact(scenes_path, SCENES), str(scenes_path))
     demos = trajectories_by_key(read_artifact(demos_path, DEMOS), str(demos_path))
+    if not scenes:
+        raise AlgaeError(f"{scenes_path}: holds no scenes (were any seeds and scene specs given?)")
     require_keys(scenes, demos, str(demos_path), "demonstrations")
     for key, by_id in scenes.items():
         if "train" not in by_id:
@@ -139,8 +141,42 @@ def read_demos(demos_dir: Path):
                 f"{demos_path}: the demonstrations of {key[1]}/seed {key[2]} have different "
                 f"shapes {sorted(shapes)}; expected one (horizon, state length)"
             )
+        _require_state_length(scenes[key]["train"], trajectories, demos_path, key)
         stacked[key] = _stack_by_id(trajectories)
     return scenes, stacked
+
+
+def read_plans(path: Path, scenes) -> dict:
+    """An optimize artifact: ONE trajectory per (domain, scenario, seed) of `scenes`, with the
+    state length of the scene's domain; grouped like trajectories_by_key."""
+    from algae.artifacts import TRAJECTORIES, read_artifact
+    from algae.records import require_keys, trajectories_by_key
+
+    plans = trajectories_by_key(read_artifact(path, TRAJECTORIES), str(path))
+    require_keys(scenes, plans, str(path), "optimized trajectory")
+    for key, trajectories in plans.items():
+        if len(trajectories) != 1:
+            raise AlgaeError(
+                f"{path}: {key[1]}/seed {key[2]} has {len(trajectories)} trajectories "
+                f"(traj_index {sorted(trajectories)}); expected the one optimized plan"
+            )
+        if key in scenes:
+            _require_state_length(scenes[key]["train"], trajectories, path, key)
+    return plans
+
+
+def _require_state_length(scene, trajectories: dict, path: Path, key) -> None:
+    """States of another domain (or a broken export) would be read as this one's."""
+    from algae.domains import domain_for
+
+    expected = len(domain_for(scene.kind).state_layout(scene))
+    for ident, states in trajectories.items():
+        if states.shape[-1] != expected:
+            raise AlgaeError(
+                f"{path}: column 'state' of {key[1]}/seed {key[2]} (trajectory {ident}) has "
+                f"{states.shape[-1]} numbers per state, expected {expected} for a {scene.kind} "
+                "scene"
+            )
 
 
 def read_rewards(path: Path, kind, needed):

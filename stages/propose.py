@@ -8,7 +8,6 @@ import typer
 
 from algae.artifacts import (
     LM_RECORDS,
-    TRAJECTORIES,
     VERDICTS,
     WEIGHTS,
     build_table,
@@ -19,7 +18,7 @@ from algae.artifacts import (
 from algae.lm.factory import make_session
 from algae.lm.queries import SKIPPED, Outcome, propose_feature
 from algae.loop import contrast_demo
-from algae.records import lm_record_row, require_keys, trajectories_by_key
+from algae.records import lm_record_row
 from stages.common import (
     PARAMS_OPTION,
     asked_backend,
@@ -30,6 +29,7 @@ from stages.common import (
     prefetch_training_features,
     provenance,
     read_demos,
+    read_plans,
     read_rewards,
     report_lm_use,
 )
@@ -53,8 +53,7 @@ def propose(
     configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
-    plans = trajectories_by_key(read_artifact(optimized, TRAJECTORIES), str(optimized))
-    require_keys(scenes, plans, str(optimized), "optimized trajectory")
+    plans = read_plans(optimized, scenes)
     passed = set()
     if verdicts is not None:
         for key, rows in group_rows(

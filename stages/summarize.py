@@ -6,12 +6,12 @@ from pathlib import Path
 
 import typer
 
-from algae.artifacts import TRAJECTORIES, VALIDATION, WEIGHTS, read_artifact, write_text
+from algae.artifacts import VALIDATION, WEIGHTS, read_artifact, write_files
 from algae.errors import AlgaeError
 from algae.loop import contrast_demo
-from algae.records import require_keys, trajectories_by_key
+from algae.records import require_keys
 from algae.report import learned_reward_markdown, validation_caption
-from stages.common import clear_errors, read_demos, read_rewards
+from stages.common import clear_errors, read_demos, read_plans, read_rewards
 
 
 @clear_errors
@@ -40,18 +40,17 @@ def summarize(
         }
         require_keys(scenes, rows, str(path), "validation")
         checks.append(rows)
-    plans = [trajectories_by_key(read_artifact(p, TRAJECTORIES), str(p)) for p in optimized]
-    for path, by_key in zip(optimized, plans, strict=True):
-        require_keys(scenes, by_key, str(path), "optimized trajectory")
-    from algae.figures import save, training_scene_figure  # matplotlib only here
+    plans = [read_plans(p, scenes) for p in optimized]
+    from algae.figures import png_bytes, training_scene_figure  # matplotlib only here
 
+    outputs: dict[Path, str | bytes] = {}  # all made before any is written
     for key, by_id in scenes.items():
         domain, scenario, seed = key
         name = f"{domain}_{scenario}_seed{seed}"
         page = learned_reward_markdown(
             scenario, len(demos[key]), [r[key] for r in rewards], [c[key] for c in checks]
         )
-        write_text(out / f"learned_reward_{name}.md", page)
+        outputs[out / f"learned_reward_{name}.md"] = page
         demo = demos[key][contrast_demo(len(demos[key]), seed, 0, scenario)]
         figure = training_scene_figure(
             by_id["train"],
@@ -59,4 +58,5 @@ def summarize(
             [next(iter(p[key].values())) for p in plans],
             [validation_caption(c[key]) for c in checks],
         )
-        save(figure, out / f"train_{name}.png")
+        outputs[out / f"train_{name}.png"] = png_bytes(figure)
+    write_files(outputs)

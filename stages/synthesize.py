@@ -56,7 +56,7 @@ def synthesize(
     if features_in is not None:
         table = read_artifact(features_in, FEATURES)
         for key, rows in group_rows(table, ("domain", "scenario", "seed")).items():
-            added_in[key] = [r["added_in"] for r in rows]
+            added_in[key] = {r["feature"]: r["added_in"] for r in rows}
     session = make_session(params["lm"], "synthesize")
     records, features = [], []
     for key, by_id in scenes.items():
@@ -79,7 +79,7 @@ def synthesize(
         )
         reward = learned[key]
         specs, descriptions = list(reward.features), list(reward.descriptions)
-        added = added_in.get(key, [-1] * len(specs))
+        added = _added_in(specs, added_in, key, features_in, weights)
         if outcome.feature is not None:
             specs.append(outcome.feature)
             descriptions.append(outcome.description)
@@ -99,3 +99,21 @@ def synthesize(
             (out, LM_RECORDS, build_table(LM_RECORDS, records), prov),
         ]
     )
+
+
+def _added_in(specs, added_in: dict, key, features_in: Path | None, weights: Path) -> list[int]:
+    """When each known feature was added, from --features-in (-1, the initial set, without
+    it); the two inputs must hold the same features, i.e. come from the same iteration."""
+    if features_in is None:
+        return [-1] * len(specs)
+    by_name = added_in.get(key)
+    if by_name is None:
+        raise AlgaeError(f"{features_in}: no features for {key[1]}/seed {key[2]}")
+    missing = [spec.name for spec in specs if spec.name not in by_name]
+    if missing or len(by_name) != len(specs):
+        raise AlgaeError(
+            f"{features_in}: the features of {key[1]}/seed {key[2]} ({', '.join(sorted(by_name))})"
+            f" are not those of {weights} ({', '.join(s.name for s in specs)}); give both from "
+            "the same iteration"
+        )
+    return [by_name[spec.name] for spec in specs]

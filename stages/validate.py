@@ -7,7 +7,6 @@ from pathlib import Path
 import typer
 
 from algae.artifacts import (
-    TRAJECTORIES,
     TRUE_REWARD,
     VALIDATION,
     VERDICTS,
@@ -19,7 +18,7 @@ from algae.artifacts import (
 )
 from algae.errors import AlgaeError
 from algae.pipeline import validate_demo_rank, validate_oracle
-from algae.records import key_columns, require_keys, trajectories_by_key
+from algae.records import key_columns
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -29,6 +28,7 @@ from stages.common import (
     prefetch_training_features,
     provenance,
     read_demos,
+    read_plans,
     read_rewards,
 )
 
@@ -73,8 +73,7 @@ def validate(
         flag = "--hidden" if mode == "oracle" else "--weights"
         raise AlgaeError(f"validate: mode '{mode}' needs {flag}")
     scenes, demos = read_demos(demos_dir)
-    plans = trajectories_by_key(read_artifact(optimized, TRAJECTORIES), str(optimized))
-    require_keys(scenes, plans, str(optimized), "optimized trajectory")
+    plans = read_plans(optimized, scenes)
     done = _passed_before(previous)
     if mode == "oracle":
         truth = read_rewards(hidden, TRUE_REWARD, scenes)

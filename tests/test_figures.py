@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from algae.domains import domain_for, load_scenario
-from algae.figures import save, training_scene_figure
+from algae.figures import png_bytes, training_scene_figure
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,5 +24,5 @@ def test_training_figure_has_a_panel_per_iteration(tmp_path, spec, extra_panels)
     titles = [axis.get_title() for axis in figure.axes]
     assert len(figure.axes) == 3 + extra_panels
     assert "iteration 1: reward 1.00" in titles and "demonstration" in titles
-    save(figure, tmp_path / "scene.png")
-    assert (tmp_path / "scene.png").stat().st_size > 1000
+    image = png_bytes(figure)
+    assert image.startswith(b"\x89PNG") and len(image) > 1000

@@ -21,6 +21,15 @@ _SCENARIO_PARSERS = {
     mobile.KIND: mobile.parse_scenario,
 }
 
+#: The top-level fields each kind of scene spec may have: a misspelt optional field (`mvoes`)
+#: would otherwise fall back to its default without a word.
+_SPEC_FIELDS = {
+    grid.KIND: {"moves", "map", "legend", "distractors", "shift_object"},
+    arm.KIND: {"shift_objects", "min_travel", "relevance"},
+    mobile.KIND: {"safe_zone", "shift_objects", "min_travel", "relevance"},
+}
+_COMMON_FIELDS = {"kind", "domain", "scenario", "task", "objects", "preference"}
+
 Scenario = grid.GridScenario | arm.ArmScenario | mobile.MobileScenario
 
 
@@ -50,4 +59,11 @@ def load_scenario(path: Path) -> Scenario:
     kind = data.get("kind", grid.KIND)
     if kind not in _SCENARIO_PARSERS:
         raise AlgaeError(f"{path}: field 'kind' is '{kind}'; known: {', '.join(_SCENARIO_PARSERS)}")
+    known = _COMMON_FIELDS | _SPEC_FIELDS[kind]
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise AlgaeError(
+            f"{path}: unknown field(s) {', '.join(map(str, unknown))} in a {kind} scene spec; "
+            f"the fields are {', '.join(sorted(known))}"
+        )
     return _SCENARIO_PARSERS[kind](data, str(path))

@@ -177,12 +177,22 @@ def _field(data: dict, name: str, types, source: str):
     return value
 
 
+def moves_field(data: dict[str, Any], source: str) -> int:
+    """The spec's `moves` (default 8): a positive whole number."""
+    moves = data.get("moves", 8)
+    if isinstance(moves, bool) or not isinstance(moves, int) or moves < 1:
+        raise AlgaeError(
+            f"{source}: field 'moves' should be a positive whole number, got {moves!r}"
+        )
+    return moves
+
+
 def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
     """Read a grid scene spec (already parsed from YAML) into a scenario, checking every field."""
     domain = _field(data, "domain", str, source)
     scenario = _field(data, "scenario", str, source)
     task = _field(data, "task", str, source)
-    moves = int(data.get("moves", 8))
+    moves = moves_field(data, source)
     raw_map = _field(data, "map", str, source)
     rows = [row.replace(" ", "") for row in raw_map.strip().splitlines()]
     if not rows or len({len(r) for r in rows}) != 1:

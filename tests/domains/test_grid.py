@@ -109,6 +109,8 @@ def test_distractors_are_placed_on_free_cells():
         (lambda d: d["preference"][1].pop("radius"), "'radius' is required by proximity"),
         (lambda d: d.update(map="S.X\nG"), "rectangle"),
         (lambda d: d.update(map="S . Q . G"), "'Q', not in the legend"),
+        (lambda d: d.update(mvoes=12), "unknown field(s) mvoes in a grid scene spec"),
+        (lambda d: d.update(moves="eight"), "field 'moves' should be a positive whole number"),
     ],
 )
 def test_bad_specs_name_the_file_and_field(tmp_path, edit, message):

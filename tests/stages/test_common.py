@@ -100,3 +100,32 @@ def test_bad_sandbox_limits_are_named():
         configure_sandbox(section)
     with pytest.raises(AlgaeError, match="needs cpu_seconds, wall_seconds, memory_mb"):
         configure_sandbox(5)
+
+
+def test_plans_must_be_one_per_scenario_with_the_domains_state_length(tmp_path, collected):
+    from algae.artifacts import TRAJECTORIES, build_table
+    from stages.common import read_demos, read_plans
+
+    _, demos, _ = collected
+    scenes, _ = read_demos(demos)
+    key = sorted(scenes)[0]
+    base = {"domain": key[0], "scenario": key[1], "seed": key[2]}
+
+    def plans(*trajectories):
+        rows = [
+            {**base, "scene_id": scene_id, "traj_index": i, "t": t, "state": state}
+            | {"learned_reward": 0.0}
+            for i, (scene_id, states) in enumerate(trajectories)
+            for t, state in enumerate(states)
+        ]
+        path = tmp_path / "o.parquet"
+        table = build_table(TRAJECTORIES, rows)
+        write_artifact(path, TRAJECTORIES, table, Provenance("optimize", key[0], "x"))
+        return path
+
+    mine = {key: scenes[key]}
+    with pytest.raises(AlgaeError, match="has 3 numbers per state, expected 2 for a grid"):
+        read_plans(plans(("train", [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]])), mine)
+    with pytest.raises(AlgaeError, match=r"has 2 trajectories \(traj_index \[0, 1\]\)"):
+        read_plans(plans(("train", [[0.0, 0.0]]), ("goal-0", [[1.0, 0.0]])), mine)
+    assert list(read_plans(plans(("train", [[0.0, 0.0], [0.0, 1.0]])), mine)) == [key]

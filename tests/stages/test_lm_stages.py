@@ -97,6 +97,15 @@ def test_offline_iteration_adds_a_stove_feature(tmp_path, collected):
     weights = refit(tmp_path, params, demos, paths["features"])
     learned = [r for r in read_artifact(weights, WEIGHTS).to_pylist() if r["seed"] == 0]
     assert len(learned) == 2 and learned[1]["weight"] < 0  # closeness to the stove is penalized
+    # --features-in must hold the features of --weights: these are the next iteration's
+    mismatched = run(
+        "synthesize", "--demos", demos, "--proposals", paths["proposals"],
+        "--weights", paths["weights"], "--features-in", paths["features"],
+        "--features-out", tmp_path / "f2.parquet", "--out", tmp_path / "s2.parquet",
+        "--prompts", ROOT / "prompts", "--params", params,
+    )  # fmt: skip
+    assert mismatched.exit_code == 1 and "give both from the same iteration" in mismatched.output
+    assert not (tmp_path / "f2.parquet").exists()
 
 
 def rerun_output(tmp_path, params, demos, paths):

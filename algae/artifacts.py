@@ -33,6 +33,8 @@ class Column:
     doc: str
     #: Numbers (and state vectors) must be finite unless NaN has a meaning here ("none").
     allow_nan: bool = False
+    #: The values a text column may hold, where they are a fixed set.
+    choices: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -90,6 +92,11 @@ _KEY = (
     Column("seed", pa.int64(), "the seed that sampled the scenes and demonstrations"),
 )
 _KEY_NAMES = tuple(c.name for c in _KEY)
+SPLITS = ("train", "goal", "object")
+#: What became of a language-model query (algae.lm.queries names them).
+STATUSES = ("accepted", "rejected", "failed", "skipped")
+METHODS = ("ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random")
+VALIDATION_MODES = ("oracle", "demo-rank")
 _STATE = pa.list_(pa.float64())
 
 SCENES = ArtifactKind(
@@ -98,7 +105,7 @@ SCENES = ArtifactKind(
     (
         *_KEY,
         Column("scene_id", pa.string(), "train, goal-0..n, object-0..n"),
-        Column("split", pa.string(), "train | goal | object"),
+        Column("split", pa.string(), "train | goal | object", choices=SPLITS),
         Column("description", pa.string(), "the scene as JSON: kind, task, objects, start, goal"),
     ),
     key=(*_KEY_NAMES, "scene_id"),
@@ -158,7 +165,12 @@ VALIDATION = ArtifactKind(
     "Whether the optimized trajectory explains a demonstration.",
     (
         *_KEY,
-        Column("mode", pa.string(), "oracle (true-feature distance) or a reward-free rule"),
+        Column(
+            "mode",
+            pa.string(),
+            "oracle (true-feature distance) or a reward-free rule",
+            choices=VALIDATION_MODES,
+        ),
         Column("demo_id", pa.int64(), "the demonstration it was compared against"),
         Column("distance", pa.float64(), "the validation statistic"),
         Column("epsilon", pa.float64(), "the threshold"),
@@ -195,7 +207,7 @@ LM_RECORDS = ArtifactKind(
         *_KEY,
         Column("iteration", pa.int64(), "ALGAE iteration"),
         Column("query", pa.string(), "propose | synthesize | lm_feature | lm_reward"),
-        Column("status", pa.string(), "accepted | rejected | failed | skipped"),
+        Column("status", pa.string(), "accepted | rejected | failed | skipped", choices=STATUSES),
         Column("reason", pa.string(), "why it was rejected, failed or skipped; empty if accepted"),
         Column("name", pa.string(), "the feature's name"),
         Column("description", pa.string(), "the feature's description"),
@@ -214,7 +226,7 @@ METHOD_REWARDS = ArtifactKind(
     "The baselines' rewards (features and weights), one row per method and feature.",
     (
         *_KEY,
-        Column("method", pa.string(), "Full-State | LM-Feature | LM-Reward"),
+        Column("method", pa.string(), "Full-State | LM-Feature | LM-Reward", choices=METHODS[1:4]),
         Column("feature", pa.string(), "canonical feature name"),
         Column("spec", pa.string(), "the feature as JSON"),
         Column("description", pa.string(), "the feature in words"),
@@ -227,10 +239,15 @@ EVALUATION = ArtifactKind(
     "Normalized true reward of each method's optimized trajectory in each test scene.",
     (
         *_KEY,
-        Column("method", pa.string(), "ALGAE | Full-State | LM-Feature | LM-Reward | Random"),
+        Column(
+            "method",
+            pa.string(),
+            "ALGAE | Full-State | LM-Feature | LM-Reward | Random",
+            choices=METHODS,
+        ),
         Column("iteration", pa.int64(), "ALGAE: the iteration whose reward was used; else -1"),
         Column("scene_id", pa.string(), "the test scene"),
-        Column("split", pa.string(), "goal | object | train"),
+        Column("split", pa.string(), "goal | object | train", choices=SPLITS),
         Column("traj_index", pa.int64(), "the chosen trajectory in the scene's set"),
         Column("normalized_reward", pa.float64(), "0 = worst trajectory of the set, 1 = best"),
     ),
@@ -324,6 +341,8 @@ def _conform(table: pa.Table, kind: ArtifactKind, where: str) -> pa.Table:
             raise AlgaeError(f"{where}: column '{column.name}' has missing values")
         if not column.allow_nan:
             _require_finite(table, column.name, kind, where)
+        if column.choices:
+            _require_choices(table, column, where)
     _require_unique(table, kind, where)
     return table.select(kind.column_names).cast(kind.schema)
 
@@ -349,6 +368,16 @@ def _require_finite(table: pa.Table, name: str, kind: ArtifactKind, where: str) 
         f"{where}: column '{name}' holds a value that is not finite (NaN or inf) in row "
         f"{per_row}{_row_key(table, kind, per_row)}"
     )
+
+
+def _require_choices(table: pa.Table, column: Column, where: str) -> None:
+    """A misspelt value ('ACCEPTED') would otherwise match no rule and be skipped silently."""
+    found = set(pc.unique(table.column(column.name)).to_pylist()) - set(column.choices)
+    if found:
+        raise AlgaeError(
+            f"{where}: column '{column.name}' holds {sorted(found)!r}, expected one of "
+            f"{', '.join(column.choices)}"
+        )
 
 
 def _require_unique(table: pa.Table, kind: ArtifactKind, where: str) -> None:

@@ -27,8 +27,6 @@ from algae.lm.queries import ACCEPTED, FAILED, Outcome, synthesize_features
 from algae.lm.session import Session
 from algae.pipeline import fit
 
-METHODS = ("ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random")
-
 
 @dataclass
 class MethodReward:

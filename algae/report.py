@@ -6,7 +6,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from algae.baselines import METHODS
+from algae.artifacts import METHODS
 from algae.errors import AlgaeError
 
 SHIFTS = ("goal", "object")

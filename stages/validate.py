@@ -9,6 +9,7 @@ import typer
 from algae.artifacts import (
     TRUE_REWARD,
     VALIDATION,
+    VALIDATION_MODES,
     VERDICTS,
     WEIGHTS,
     build_table,
@@ -32,7 +33,7 @@ from stages.common import (
     read_rewards,
 )
 
-MODES = ("oracle", "demo-rank")
+MODES = VALIDATION_MODES
 
 
 @clear_errors

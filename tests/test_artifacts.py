@@ -169,3 +169,10 @@ def test_a_folder_in_the_way_replaces_no_output(tmp_path):
         write_artifacts([(first, VALIDATION, table, PROV), (second, VALIDATION, table, PROV)])
     assert first.read_bytes() == before
     assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_a_value_outside_a_columns_fixed_set_is_refused(tmp_path):
+    rows = validation_rows(1)
+    rows[0]["mode"] = "Oracle"
+    with pytest.raises(AlgaeError, match=r"column 'mode' holds \['Oracle'\], expected one of"):
+        write_artifact(tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, rows), PROV)

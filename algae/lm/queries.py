@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from algae.artifacts import STATUSES
 from algae.domains import domain_for
 from algae.domains.base import Scene
 from algae.features.spec import CODE, FeatureSpec
@@ -24,7 +25,7 @@ from algae.lm.prompts import propose_prompt, synthesize_prompt
 from algae.lm.session import Answer, Session
 from algae.sandbox import CodeRejected
 
-ACCEPTED, REJECTED, FAILED, SKIPPED = "accepted", "rejected", "failed", "skipped"
+ACCEPTED, REJECTED, FAILED, SKIPPED = STATUSES
 
 
 @dataclass

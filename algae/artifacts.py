@@ -300,7 +300,7 @@ def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenan
             meta = dict(table.schema.metadata or {})
             meta[METADATA_KEY] = provenance.as_json(kind)
             table = table.replace_schema_metadata(meta)
-            path.parent.mkdir(parents=True, exist_ok=True)
+            _make_folder(path.parent)
             tmp = _temporary_sibling(path)
             staged.append((tmp, path))  # before writing, so a failed write is cleaned up too
             pq.write_table(table, tmp, compression="zstd")
@@ -310,6 +310,13 @@ def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenan
     finally:
         for tmp, _ in staged:
             tmp.unlink(missing_ok=True)
+
+
+def _make_folder(folder: Path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise AlgaeError(f"{folder}: is a file, where a folder for outputs should be") from None
 
 
 def _require_replaceable(paths: list[Path]) -> None:
@@ -475,7 +482,7 @@ def write_files(files: Mapping[Path, bytes | str]) -> None:
     try:
         for path, content in files.items():
             path = Path(path)
-            path.parent.mkdir(parents=True, exist_ok=True)
+            _make_folder(path.parent)
             tmp = _temporary_sibling(path)
             staged.append((tmp, path))
             if isinstance(content, str):

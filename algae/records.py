@@ -12,6 +12,7 @@ import numpy as np
 import pyarrow as pa
 
 from algae.artifacts import group_rows
+from algae.domains import domain_for
 from algae.domains.base import Scene
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
@@ -33,9 +34,14 @@ def scenes_by_key(table: pa.Table, where: str) -> dict[Key, dict[str, Scene]]:
     out: dict[Key, dict[str, Scene]] = {}
     for row in table.to_pylist():
         key = (row["domain"], row["scenario"], row["seed"])
-        out.setdefault(key, {})[row["scene_id"]] = Scene.from_json(
-            row["description"], f"{where}: scene {row['scene_id']}"
-        )
+        scene = Scene.from_json(row["description"], f"{where}: scene {row['scene_id']}")
+        try:
+            domain_for(scene.kind)
+        except AlgaeError as exc:
+            raise AlgaeError(
+                f"{where}: column 'description' of {key[1]}/seed {key[2]}: {exc}"
+            ) from None
+        out.setdefault(key, {})[row["scene_id"]] = scene
     return out
 
 

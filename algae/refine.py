@@ -40,6 +40,8 @@ class Refinement:
     @staticmethod
     def from_params(section: dict, where: str) -> Refinement | None:
         """None when `refine` is false; otherwise the settings, checked."""
+        if not isinstance(section, dict):
+            raise AlgaeError(f"{where}: planning should be a mapping with refine, generations, ...")
         try:
             if not isinstance(section.get("refine"), bool):
                 raise ValueError("'refine' should be true or false")

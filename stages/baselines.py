@@ -9,7 +9,6 @@ import typer
 from algae.artifacts import LM_RECORDS, METHOD_REWARDS, build_table, write_artifacts
 from algae.baselines import full_state, lm_feature, lm_reward
 from algae.domains import domain_for
-from algae.features.spec import parse_name
 from algae.lm.factory import make_session
 from algae.records import key_columns, lm_record_row
 from stages.common import (
@@ -17,6 +16,7 @@ from stages.common import (
     asked_backend,
     clear_errors,
     configure_sandbox,
+    initial_features,
     load_params,
     number,
     provenance,
@@ -37,8 +37,7 @@ def baselines(
     params = load_params(params_file, "lm", "sandbox", "irl.l2", "features.initial")
     configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
-    where = f"{params_file}: features.initial"
-    initial = [parse_name(n, where) for n in params["features.initial"]]
+    initial = initial_features(params, params_file)
     l2 = number(params, "irl.l2", params_file, at_least=0)
     session = make_session(params["lm"], "baselines")
     reward_rows, record_rows = [], []

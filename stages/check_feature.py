@@ -28,6 +28,8 @@ def check_feature(
     if not code_file.exists():
         raise AlgaeError(f"{code_file}: file not found")
     specs = params[f"domains.{domain}"]
+    if not isinstance(specs, list) or not specs:
+        raise AlgaeError(f"{params_file}: field 'domains.{domain}' should list scene spec files")
     scene = load_scenario(Path(specs[0])).sample_scenes(0, 0)[0]
     reason = check_code_on_scene(code_file.read_text(), scene)
     if reason:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -14,6 +13,7 @@ import yaml
 
 from algae.artifacts import Provenance, lm_backends_of, params_hash
 from algae.errors import AlgaeError
+from algae.params import number, seed_list, whole_number  # noqa: F401  (the stages use them)
 
 PARAMS_OPTION = typer.Option(Path("params.yaml"), "--params", help="The pipeline's params file.")
 
@@ -38,50 +38,17 @@ def load_params(path: Path, *keys: str) -> dict[str, Any]:
     return values
 
 
-def number(
-    params: dict[str, Any],
-    key: str,
-    where: Path,
-    at_least: float | None = None,
-    at_most: float | None = None,
-) -> float:
-    """A finite numeric parameter within its bounds, or a clear error naming the field."""
-    value = params[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise AlgaeError(f"{where}: field '{key}' should be a finite number, got {value!r}")
-    _require_within(value, key, where, at_least, at_most)
-    return float(value)
+def initial_features(params: dict[str, Any], params_file: Path) -> list:
+    """params.yaml `features.initial`: the learner's starting features, at least one name."""
+    from algae.features.spec import parse_name
 
-
-def whole_number(params: dict[str, Any], key: str, where: Path, at_least: int = 0) -> int:
-    """An integer parameter (a count, a size) of at least `at_least`, or a clear error."""
-    value = params[key]
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise AlgaeError(f"{where}: field '{key}' should be a whole number, got {value!r}")
-    _require_within(value, key, where, at_least, None)
-    return value
-
-
-def seed_list(params: dict[str, Any], where: Path) -> list[int]:
-    """params.yaml `seeds`: distinct non-negative integers, at least one."""
-    seeds = params["seeds"]
-    if (
-        not isinstance(seeds, list)
-        or not seeds
-        or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)
-        or len(set(seeds)) != len(seeds)
-    ):
+    names = params["features.initial"]
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise AlgaeError(
-            f"{where}: field 'seeds' should list distinct non-negative integers, got {seeds!r}"
+            f"{params_file}: field 'features.initial' should list feature names such as "
+            f"'distance(goal)', got {names!r}"
         )
-    return seeds
-
-
-def _require_within(value, key: str, where: Path, at_least, at_most) -> None:
-    if at_least is not None and value < at_least:
-        raise AlgaeError(f"{where}: field '{key}' is {value!r}, expected at least {at_least}")
-    if at_most is not None and value > at_most:
-        raise AlgaeError(f"{where}: field '{key}' is {value!r}, expected at most {at_most}")
+    return [parse_name(name, f"{params_file}: features.initial") for name in names]
 
 
 def provenance(
@@ -186,7 +153,26 @@ def read_rewards(path: Path, kind, needed):
 
     rewards = rewards_by_key(read_artifact(path, kind), str(path))
     require_keys(needed, rewards, str(path), "reward")
+    for key, reward in rewards.items():
+        if key in needed:
+            _require_vocabulary(needed[key]["train"], reward.features, path, key)
     return rewards
+
+
+def _require_vocabulary(scene, specs, path: Path, key) -> None:
+    """A named feature the scene's domain does not have (or whose object the scene lacks)
+    would fail later, in the middle of fitting, without saying which file it came from."""
+    from algae.domains import domain_for
+    from algae.features.spec import CODE, COORDINATE
+
+    domain = domain_for(scene.kind)
+    for spec in specs:
+        if spec.kind in (CODE, COORDINATE):
+            continue
+        try:
+            domain.check_feature(scene, spec)
+        except AlgaeError as exc:
+            raise AlgaeError(f"{path}: column 'spec' of {key[1]}/seed {key[2]}: {exc}") from None
 
 
 def _stack_by_id(trajectories):

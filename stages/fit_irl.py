@@ -8,13 +8,13 @@ import typer
 
 from algae.artifacts import FEATURES, WEIGHTS, build_table, write_artifact
 from algae.domains import domain_for
-from algae.features.spec import parse_name
 from algae.pipeline import fit
 from algae.records import reward_rows
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
     configure_sandbox,
+    initial_features,
     load_params,
     number,
     prefetch_training_features,
@@ -38,8 +38,7 @@ def fit_irl(
     configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
     if features is None:
-        where = f"{params_file}: features.initial"
-        initial = tuple(parse_name(name, where) for name in params["features.initial"])
+        initial = tuple(initial_features(params, params_file))
         feature_sets = {key: initial for key in scenes}
     else:
         learned = read_rewards(features, FEATURES, scenes)

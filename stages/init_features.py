@@ -8,9 +8,15 @@ import typer
 
 from algae.artifacts import FEATURES, build_table, write_artifact
 from algae.domains import domain_for
-from algae.features.spec import parse_name
 from algae.records import feature_rows
-from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance, read_demos
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    initial_features,
+    load_params,
+    provenance,
+    read_demos,
+)
 
 
 @clear_errors
@@ -21,8 +27,7 @@ def init_features(
 ) -> None:
     """Write φ⁰ (by default: distance to the goal) for every scenario and seed."""
     params = load_params(params_file, "features.initial")
-    where = f"{params_file}: features.initial"
-    specs = [parse_name(name, where) for name in params["features.initial"]]
+    specs = initial_features(params, params_file)
     scenes, _ = read_demos(demos_dir)
     rows = []
     for key, by_id in scenes.items():

@@ -43,7 +43,9 @@ def propose(
     verdicts: Path | None = typer.Option(
         None, help="This iteration's verdicts; scenarios that passed are not asked again."
     ),
-    iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
+    iteration: int = typer.Option(
+        0, min=0, help="ALGAE iteration; picks the contrast demonstration."
+    ),
     out: Path = typer.Option(..., help="Output LM records file."),
     prompts: Path = typer.Option(Path("prompts"), help="The prompt templates folder."),
     params_file: Path = PARAMS_OPTION,

@@ -42,7 +42,7 @@ def synthesize(
     ),
     features_out: Path = typer.Option(..., "--features-out", help="Output: the next feature set."),
     out: Path = typer.Option(..., help="Output LM records file."),
-    iteration: int = typer.Option(0, help="ALGAE iteration."),
+    iteration: int = typer.Option(0, min=0, help="ALGAE iteration."),
     prompts: Path = typer.Option(Path("prompts"), help="The prompt templates folder."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:

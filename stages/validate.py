@@ -45,7 +45,9 @@ def validate(
     previous: Path | None = typer.Option(None, help="The previous iteration's verdicts."),
     out: Path = typer.Option(..., help="Output validation file (statistics; oracle side)."),
     verdicts: Path = typer.Option(..., help="Output verdicts file (passed only; for learners)."),
-    iteration: int = typer.Option(0, help="ALGAE iteration; picks the contrast demonstration."),
+    iteration: int = typer.Option(
+        0, min=0, help="ALGAE iteration; picks the contrast demonstration."
+    ),
     mode: str | None = typer.Option(
         None, help="oracle | demo-rank; default validate.mode in params (a recording: demo-rank)."
     ),

@@ -16,6 +16,7 @@ from algae.artifacts import (
     read_metadata,
     write_artifact,
     write_artifacts,
+    write_text,
 )
 from algae.errors import AlgaeError
 
@@ -176,3 +177,9 @@ def test_a_value_outside_a_columns_fixed_set_is_refused(tmp_path):
     rows[0]["mode"] = "Oracle"
     with pytest.raises(AlgaeError, match=r"column 'mode' holds \['Oracle'\], expected one of"):
         write_artifact(tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, rows), PROV)
+
+
+def test_a_file_where_the_output_folder_should_be_is_named(tmp_path):
+    (tmp_path / "reports").write_text("not a folder")
+    with pytest.raises(AlgaeError, match="reports: is a file, where a folder for outputs"):
+        write_text(tmp_path / "reports" / "table1.md", "# Table 1")

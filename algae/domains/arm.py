@@ -16,7 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet, nearest_relation
+from algae.domains.base import (
+    Scene,
+    SceneObject,
+    TrajectorySet,
+    nearest_relation,
+    region_box,
+)
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
     EE_POSITION,
@@ -271,10 +277,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
         position = _number_list(props.get("position"), 3, f"{where}.position")
         region = None
         if "region" in props:
-            r = props["region"]
-            if not isinstance(r, list) or len(r) != 2:
-                raise AlgaeError(f"{where}.region should be [[x min, x max], [y min, y max]]")
-            region = tuple(_number_list(side, 2, f"{where}.region") for side in r)
+            region = region_box(props["region"], f"{where}.region")
         objects.append(ArmObject(name, props["color"], position, region))
     names = {o.type for o in objects}
     for needed in (*STATE_OBJECTS, "table"):

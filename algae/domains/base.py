@@ -156,6 +156,26 @@ class Domain(Protocol):
         ...
 
 
+Box = tuple[tuple[float, float], tuple[float, float]]
+
+
+def region_box(value: Any, where: str) -> Box:
+    """A scene spec's [[x min, x max], [y min, y max]] (a shift region, Spot's safe zone)."""
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(
+            isinstance(side, list)
+            and len(side) == 2
+            and all(isinstance(v, int | float) for v in side)
+            and side[0] < side[1]
+            for side in value
+        )
+    ):
+        raise AlgaeError(f"{where} should be [[x min, x max], [y min, y max]] with min < max")
+    return tuple(tuple(float(v) for v in side) for side in value)  # type: ignore[return-value]
+
+
 def nearest_relation(
     points: np.ndarray, targets: np.ndarray, plane: str, radius: float | None = None
 ) -> np.ndarray:

@@ -22,7 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet, nearest_relation
+from algae.domains.base import (
+    Box,
+    Scene,
+    SceneObject,
+    TrajectorySet,
+    nearest_relation,
+    region_box,
+)
 from algae.errors import AlgaeError
 from algae.features.spec import (
     CODE,
@@ -92,8 +99,6 @@ def describe(spec: FeatureSpec) -> str:
 
 # --------------------------------------------------------------------------------------------
 # Scene specs.
-
-Box = tuple[tuple[float, float], tuple[float, float]]
 
 
 @dataclass(frozen=True)
@@ -254,22 +259,6 @@ def _quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
-def _box(value: Any, where: str) -> Box:
-    if (
-        not isinstance(value, list)
-        or len(value) != 2
-        or not all(
-            isinstance(side, list)
-            and len(side) == 2
-            and all(isinstance(v, int | float) for v in side)
-            and side[0] < side[1]
-            for side in value
-        )
-    ):
-        raise AlgaeError(f"{where} should be [[x min, x max], [y min, y max]] with min < max")
-    return tuple(tuple(float(v) for v in side) for side in value)  # type: ignore[return-value]
-
-
 def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
     """Read a mobile-manipulator scene spec (parsed YAML) into a scenario, checking every field."""
     for name in ("domain", "scenario", "task"):
@@ -290,7 +279,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
             or not all(isinstance(v, int | float) for v in position)
         ):
             raise AlgaeError(f"{where}.position should be [x, y, z] (the top's centre, m)")
-        region = _box(props["region"], f"{where}.region") if "region" in props else None
+        region = region_box(props["region"], f"{where}.region") if "region" in props else None
         heights = props.get("heights")
         if heights is not None and (
             not isinstance(heights, list)
@@ -309,7 +298,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
             )
         )
     names = {o.type for o in objects}
-    safe_zone = _box(data.get("safe_zone"), f"{source}: safe_zone")
+    safe_zone = region_box(data.get("safe_zone"), f"{source}: safe_zone")
     shift = data.get("shift_objects")
     if not isinstance(shift, list) or not shift:
         raise AlgaeError(f"{source}: field 'shift_objects' should list the objects a shift moves")

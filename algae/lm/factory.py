@@ -10,6 +10,7 @@ from algae.lm.backends import AnthropicBackend, Backend, ReplayBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend, UniformPrior
 from algae.lm.session import Session
+from algae.params import number, whole_number
 
 BACKENDS = ("offline", "anthropic", "replay")
 PRIORS = ("smollm2", "none")
@@ -34,12 +35,17 @@ def make_backend(lm: dict[str, Any], name: str | None = None, stage: str = "") -
         return OfflineBackend(SmolLMPrior())
     if name == "anthropic":
         a = _need(lm, "anthropic", "lm")
+        _need(a, "max_tokens", "lm.anthropic")
+        where = "params: lm.anthropic"
+        a = {"max_retries": 4, "timeout": 60.0, **a}
         return AnthropicBackend(
             model=str(_need(a, "model", "lm.anthropic")),
-            max_tokens=int(_need(a, "max_tokens", "lm.anthropic")),
-            temperature=None if a.get("temperature") is None else float(a["temperature"]),
-            max_retries=int(a.get("max_retries", 4)),
-            timeout=float(a.get("timeout", 60.0)),
+            max_tokens=whole_number(a, "max_tokens", where, at_least=1),
+            temperature=None
+            if a.get("temperature") is None
+            else number(a, "temperature", where, at_least=0, at_most=1),
+            max_retries=whole_number(a, "max_retries", where),
+            timeout=number(a, "timeout", where, at_least=0.1),
             base_url=a.get("base_url"),
         )
     if name == "replay":
@@ -51,5 +57,8 @@ def make_backend(lm: dict[str, Any], name: str | None = None, stage: str = "") -
 
 
 def make_session(lm: dict[str, Any], stage: str) -> Session:
-    cache = ResponseCache(Path(_need(lm, "cache", "lm")))
-    return Session(make_backend(lm, stage=stage), cache, max_reasks=int(lm.get("max_reasks", 2)))
+    folder = _need(lm, "cache", "lm")
+    if not isinstance(folder, str) or not folder:
+        raise AlgaeError(f"params: field 'lm.cache' should be a folder path, got {folder!r}")
+    reasks = whole_number({"max_reasks": 2, **lm}, "max_reasks", "params: lm")
+    return Session(make_backend(lm, stage=stage), ResponseCache(Path(folder)), max_reasks=reasks)

@@ -160,6 +160,10 @@ def test_grammar_code_computes_the_vocabulary_feature_in_the_sandbox(scenes):
             "objects.laptop.position should be a list of 3",
         ),
         (lambda d: d.update(relevance=0), "'relevance' should be a positive number"),
+        (
+            lambda d: d["objects"]["laptop"].update(region=[[0.25, -0.4], [-0.4, 0.4]]),
+            r"objects.laptop.region should be .* with min < max",
+        ),
     ],
 )
 def test_bad_specs_name_the_field(change, message):

@@ -8,14 +8,7 @@ import pytest
 
 from algae.artifacts import FEATURES, Provenance, read_metadata, write_artifact
 from algae.errors import AlgaeError
-from stages.common import (
-    asked_backend,
-    configure_sandbox,
-    number,
-    provenance,
-    seed_list,
-    whole_number,
-)
+from stages.common import asked_backend, configure_sandbox, initial_features, provenance
 
 OFFLINE = {"backend": "offline", "prior": "none"}
 CLAUDE = {"backend": "anthropic", "model": "claude-sonnet-4-5"}
@@ -58,42 +51,6 @@ def test_a_stage_that_asked_nothing_names_no_backend():
     assert asked_backend(session, []) is None
 
 
-WHERE = Path("params.yaml")
-
-
-@pytest.mark.parametrize(
-    ("value", "bounds", "expected"),
-    [
-        (float("nan"), {}, "should be a finite number, got nan"),
-        (float("inf"), {}, "should be a finite number"),
-        ("0.1", {}, "should be a finite number, got '0.1'"),
-        (True, {}, "should be a finite number"),
-        (-1.0, {"at_least": 0}, "is -1.0, expected at least 0"),
-        (5, {"at_least": 0, "at_most": 1}, "is 5, expected at most 1"),
-    ],
-)
-def test_a_bad_number_names_the_field(value, bounds, expected):
-    with pytest.raises(AlgaeError, match=f"params.yaml: field 'irl.l2' {expected}"):
-        number({"irl.l2": value}, "irl.l2", WHERE, **bounds)
-
-
-@pytest.mark.parametrize(
-    ("value", "expected"),
-    [(2.7, "should be a whole number"), ("three", "should be a whole number"), (0, "at least 1")],
-)
-def test_a_bad_count_names_the_field(value, expected):
-    with pytest.raises(AlgaeError, match=f"field 'demos.per_scene' .*{expected}"):
-        whole_number({"demos.per_scene": value}, "demos.per_scene", WHERE, at_least=1)
-    assert whole_number({"n": 3}, "n", WHERE, at_least=1) == 3
-
-
-@pytest.mark.parametrize("seeds", [[0, 0], [], "abc", 3, [-1], [0.5], [True]])
-def test_seeds_must_be_distinct_non_negative_integers(seeds):
-    with pytest.raises(AlgaeError, match="field 'seeds' should list distinct"):
-        seed_list({"seeds": seeds}, WHERE)
-    assert seed_list({"seeds": [2, 0]}, WHERE) == [2, 0]
-
-
 def test_bad_sandbox_limits_are_named():
     section = {"cpu_seconds": -1, "wall_seconds": 30, "memory_mb": 2048, "isolation": "bwrap"}
     with pytest.raises(AlgaeError, match="field 'cpu_seconds' is -1, expected at least 1"):
@@ -129,3 +86,26 @@ def test_plans_must_be_one_per_scenario_with_the_domains_state_length(tmp_path, 
     with pytest.raises(AlgaeError, match=r"has 2 trajectories \(traj_index \[0, 1\]\)"):
         read_plans(plans(("train", [[0.0, 0.0]]), ("goal-0", [[1.0, 0.0]])), mine)
     assert list(read_plans(plans(("train", [[0.0, 0.0], [0.0, 1.0]])), mine)) == [key]
+
+
+@pytest.mark.parametrize("initial", [None, [], [3], "distance(goal)"])
+def test_initial_features_must_list_names(initial):
+    with pytest.raises(AlgaeError, match=r"field 'features\.initial' should list feature names"):
+        initial_features({"features.initial": initial}, Path("params.yaml"))
+    assert initial_features({"features.initial": ["distance(goal)"]}, Path("p"))[0].object == "goal"
+
+
+def test_a_feature_the_scene_does_not_have_names_the_file(tmp_path, collected):
+    from algae.artifacts import FEATURES, build_table
+    from algae.features.spec import FeatureSpec
+    from algae.records import feature_rows
+    from stages.common import read_demos, read_rewards
+
+    _, demos, _ = collected
+    scenes, _ = read_demos(demos)
+    unicorn = FeatureSpec(kind="distance", object="unicorn")
+    rows = [row for key in scenes for row in feature_rows(key, [unicorn], ["far"], [-1])]
+    path = tmp_path / "f.parquet"
+    write_artifact(path, FEATURES, build_table(FEATURES, rows), Provenance("x", "GridRobot", "x"))
+    with pytest.raises(AlgaeError, match=rf"{path}: column 'spec' of .*unicorn"):
+        read_rewards(path, FEATURES, scenes)

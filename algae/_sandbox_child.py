@@ -4,10 +4,11 @@ Reads an npz from stdin: a JSON manifest (the scenes, and per job a code and the
 the inputs it runs on) and one states array per distinct input. Each job runs in a process of
 its own, forked from this one after numpy is imported (a fork costs milliseconds, a fresh
 interpreter ~0.2 s): a code that gets further than the static checks foresaw (changes numpy's
-global state, writes to a file descriptor, exits) can change nothing that another job or this
-process sees. The job process has no stdin, stdout or stderr; it hands its values back through
-a pipe of its own, which this process reads up to the size it expects. Writes an npz of values
-and a JSON list of errors to stdout. It never touches files.
+global state, writes to a file descriptor, exits, forks) can change nothing that a later job
+or this process sees: this process is the subreaper of everything a job starts, and kills and
+reaps all of it before the next job begins. The job process has no stdin, stdout or stderr; it
+hands its values back through a pipe of its own, which this process reads up to the size it
+expects. Writes an npz of values and a JSON list of errors to stdout. It never touches files.
 """
 
 import builtins
@@ -17,6 +18,7 @@ import io
 import json
 import os
 import resource
+import select
 import signal
 import sys
 
@@ -24,9 +26,20 @@ import numpy as np
 
 from algae.features.codecheck import BUILTINS, FUNCTION_NAME, MODULES
 
-#: A job's values arrive as an npz; beyond its numbers it carries at most this much.
-_NPZ_OVERHEAD = 1 << 16
-_PR_SET_DUMPABLE = 4
+_PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_CHILD_SUBREAPER = 1, 4, 36
+
+
+def result_bytes(sizes: list[int]) -> int:
+    """The most a job's npz of values may take: 8 bytes a value, each array's npz entry, and
+    an error text. The caller bounds the whole answer by the sum of these."""
+    return sum(8 * n + 1024 for n in sizes) + (1 << 16)
+
+
+def shape_problem(values: np.ndarray, size: int) -> str | None:
+    """Why values are not one number per state, in the words a re-ask shows the model."""
+    if values.shape != (size,):
+        return f"returned shape {values.shape}, expected ({size},): one value per state"
+    return None
 
 
 def _restricted_import(name, globals=None, locals=None, fromlist=(), level=0):
@@ -49,7 +62,10 @@ def _values(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarray
     for ref in refs:
         values = np.asarray(function(inputs[ref], scenes[ref]))
         if values.dtype.kind not in "biuf":  # complex, strings, objects: not a feature value
-            raise TypeError(f"returned values of dtype {values.dtype}, expected real numbers")
+            raise _Failed(f"returned values of dtype {values.dtype}, expected real numbers")
+        problem = shape_problem(values, inputs[ref].shape[0])
+        if problem:
+            raise _Failed(problem)
         out.append(values.astype(float))
     return out
 
@@ -73,11 +89,14 @@ def _job_process(code: str, refs: list[int], scenes: list, inputs, pipe: int) ->
     """In the forked process: run the job, write its npz (values or error) to `pipe`, exit."""
     status = 0
     try:
+        _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)  # dies with the sandbox, in any isolation
         null = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(null, fd)
         try:
             result = {f"values_{i}": v for i, v in enumerate(_values(code, refs, scenes, inputs))}
+        except _Failed as exc:
+            result = {"error": _text(str(exc)[:500])}
         except BaseException as exc:  # everything, SystemExit from the code included
             result = {"error": _text(f"{type(exc).__name__}: {exc}"[:500])}
         buffer = io.BytesIO()
@@ -95,7 +114,8 @@ def _text(message: str) -> np.ndarray:
 
 
 def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarray]:
-    """The job's values from its own process; raises with the reason when it failed."""
+    """The job's values from its own process; raises with the reason when it failed. Whatever
+    the job left running is killed and reaped before this returns."""
     sizes = [inputs[ref].shape[0] for ref in refs]  # loaded here, before the fork, once
     read_end, write_end = os.pipe()
     pid = os.fork()
@@ -103,29 +123,78 @@ def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarra
         os.close(read_end)
         _job_process(code, refs, scenes, inputs, write_end)
     os.close(write_end)
-    limit = 8 * sum(sizes) + _NPZ_OVERHEAD
-    chunks, size = [], 0
-    with os.fdopen(read_end, "rb") as stream:
-        while size <= limit and (chunk := stream.read(1 << 20)):
-            chunks.append(chunk)
-            size += len(chunk)
-    if size > limit:
-        os.kill(pid, signal.SIGKILL)
-    _, status = os.waitpid(pid, 0)
-    if size > limit:
-        raise _Failed(f"the feature wrote more than the {limit} bytes its values take")
+    try:
+        data, status = _collect(read_end, pid, result_bytes(sizes))
+    finally:
+        os.close(read_end)
+        _reap_descendants()
+    if data is None:
+        raise _Failed(
+            f"the feature wrote more than the {result_bytes(sizes)} bytes its values take"
+        )
     if os.WIFSIGNALED(status):
         cpu = resource.getrlimit(resource.RLIMIT_CPU)[0]
         raise _Failed(f"the feature's process {killed_reason(os.WTERMSIG(status), cpu)}")
-    if not chunks:
+    if not data:
         raise _Failed("the feature's process ended without a result")
     try:
-        result = np.load(io.BytesIO(b"".join(chunks)), allow_pickle=False)
+        result = np.load(io.BytesIO(data), allow_pickle=False)
         if "error" in result:
             raise _Failed(bytes(result["error"]).decode(errors="replace"))
         return [np.asarray(result[f"values_{i}"], dtype=float) for i in range(len(refs))]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise _Failed(f"the feature's process sent an unreadable result ({exc})"[:500]) from None
+
+
+def _collect(pipe: int, pid: int, limit: int) -> tuple[bytes | None, int]:
+    """What the job writes to `pipe` (None past `limit` bytes) and its wait status. Reading
+    stops once the job has ended and the pipe is drained, even if something the job started
+    still holds the pipe open."""
+    chunks, size, status = [], 0, None
+    while size <= limit:
+        ready, _, _ = select.select([pipe], [], [], 0.05)
+        if ready:
+            chunk = os.read(pipe, 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+            continue
+        if status is not None:
+            break
+        done, waited = os.waitpid(pid, os.WNOHANG)
+        if done:
+            status = waited
+    if size > limit:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    if status is None:
+        _, status = os.waitpid(pid, 0)
+    return (None if size > limit else b"".join(chunks)), status
+
+
+def _reap_descendants() -> None:
+    """Kill and reap every process still below this one. As their subreaper this process
+    inherits whatever a job forked, so /proc lists them all as its children."""
+    while True:
+        children = _children()
+        if not children:
+            return
+        for child in children:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child, signal.SIGKILL)
+        for child in children:
+            with contextlib.suppress(ChildProcessError):
+                os.waitpid(child, 0)
+
+
+def _children() -> list[int]:
+    found: list[int] = []
+    with contextlib.suppress(OSError):
+        for task in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{task}/children") as listing:
+                found += [int(pid) for pid in listing.read().split()]
+    return found
 
 
 class _Failed(Exception):
@@ -149,15 +218,18 @@ def killed_reason(number: int, cpu_seconds: int) -> str:
     return f"was killed by {name} (signal {number})"
 
 
-def _not_dumpable() -> None:
-    """A job process that gets beyond the checks must not read or write this process's memory
-    (/proc/<pid>/mem, ptrace): Linux refuses that for a process that is not dumpable."""
+def _prctl(option: int, value: int) -> None:
+    """Linux's prctl, where there is one (elsewhere the sandbox is weaker, not broken)."""
     with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0)
+        ctypes.CDLL(None, use_errno=True).prctl(option, value, 0, 0, 0)
 
 
 def main() -> int:
-    _not_dumpable()
+    # A job that gets beyond the checks must not read or write this process's memory
+    # (/proc/<pid>/mem, ptrace: refused for a process that is not dumpable), and what it
+    # forks is re-parented to this process, which kills it after the job.
+    _prctl(_PR_SET_DUMPABLE, 0)
+    _prctl(_PR_SET_CHILD_SUBREAPER, 1)
     try:
         bundle = np.load(io.BytesIO(sys.stdin.buffer.read()), allow_pickle=False)
         manifest = json.loads(bytes(bundle["manifest"]).decode())

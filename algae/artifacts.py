@@ -286,30 +286,18 @@ def _temporary_sibling(path: Path) -> Path:
 
 
 def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenance]]) -> None:
-    """Write several tables so that either all of them appear or none does.
-
-    Every table goes to a hidden temporary file beside its target first; only when all are
-    written are they renamed into place, so a stage killed or failing midway leaves no
-    half-written artifact that a later stage could mistake for a good one.
-    """
-    staged: list[tuple[Path, Path]] = []
-    try:
-        for path, kind, table, provenance in items:
-            path = Path(path)
-            table = _conform(table, kind, str(path))
-            meta = dict(table.schema.metadata or {})
-            meta[METADATA_KEY] = provenance.as_json(kind)
-            table = table.replace_schema_metadata(meta)
-            _make_folder(path.parent)
-            tmp = _temporary_sibling(path)
-            staged.append((tmp, path))  # before writing, so a failed write is cleaned up too
-            pq.write_table(table, tmp, compression="zstd")
-        _require_replaceable([path for _, path in staged])
-        for tmp, path in staged:
-            os.replace(tmp, path)
-    finally:
-        for tmp, _ in staged:
-            tmp.unlink(missing_ok=True)
+    """Write several tables: each is checked and serialized first, and only when all are
+    ready are they written and renamed into place (write_files), so a stage that fails midway
+    leaves no half-written artifact that a later stage could mistake for a good one."""
+    files: dict[Path, bytes] = {}
+    for path, kind, table, provenance in items:
+        table = _conform(table, kind, str(path))
+        meta = dict(table.schema.metadata or {})
+        meta[METADATA_KEY] = provenance.as_json(kind)
+        buffer = pa.BufferOutputStream()
+        pq.write_table(table.replace_schema_metadata(meta), buffer, compression="zstd")
+        files[Path(path)] = buffer.getvalue().to_pybytes()
+    write_files(files)
 
 
 def _make_folder(folder: Path) -> None:
@@ -464,9 +452,14 @@ def group_rows(table: pa.Table, keys: tuple[str, ...]) -> dict[tuple, list[dict[
     return groups
 
 
+def json_text(value: Any) -> str:
+    """A JSON report as the pipeline writes them: indented, keys sorted (stable diffs)."""
+    return json.dumps(value, indent=2, sort_keys=True) + "\n"
+
+
 def write_json(path: Path, value: Any) -> None:
     """Write a JSON report atomically (temporary file, then rename), keys sorted."""
-    write_text(path, json.dumps(value, indent=2, sort_keys=True) + "\n")
+    write_text(path, json_text(value))
 
 
 def write_text(path: Path, text: str) -> None:
@@ -475,9 +468,9 @@ def write_text(path: Path, text: str) -> None:
 
 
 def write_files(files: Mapping[Path, bytes | str]) -> None:
-    """Write several outputs (text or bytes) so that all of them are replaced or none is:
-    each goes to a temporary file beside it, and only when every one is written are they
-    renamed into place."""
+    """Write several outputs (text or bytes): each goes to a temporary file beside it, and
+    only when every one is written, and nothing stands in the way of its name, are they
+    renamed into place, one after another. A failure before the renames replaces nothing."""
     staged: list[tuple[Path, Path]] = []
     try:
         for path, content in files.items():

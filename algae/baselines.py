@@ -68,11 +68,12 @@ def _synthesized(
     """Every proposed feature's code, checked in one sandbox run for the scene."""
     wanted = [(entry["name"], entry["description"]) for entry in entries]
     results = synthesize_features(session, prompts_dir, scene, wanted)
-    kept = [
-        (o.feature, e["description"], e)
-        for o, e in zip(results, entries, strict=True)
-        if o.feature is not None
-    ]
+    kept, names = [], set()
+    for outcome, entry in zip(results, entries, strict=True):
+        # a name given twice is one feature (a reward's features are distinct by name)
+        if outcome.feature is not None and outcome.feature.name not in names:
+            kept.append((outcome.feature, entry["description"], entry))
+            names.add(outcome.feature.name)
     return kept, [("synthesize", o) for o in results]
 
 
@@ -87,6 +88,7 @@ def lm_feature(
 ) -> MethodReward:
     entries, asked = _scene_only_query(session, prompts_dir, scene, with_weights=False)
     kept, outcomes = _synthesized(session, prompts_dir, scene, entries)
+    kept = [k for k in kept if k[0].name not in {spec.name for spec in initial}]
     specs = [*initial, *(spec for spec, _, _ in kept)]
     descriptions = [*initial_descriptions, *(d for _, d, _ in kept)]
     weights = fit(scene, demos, specs, l2).weights

@@ -17,6 +17,7 @@ import os
 import resource
 import selectors
 import shutil
+import signal as signal_module
 import subprocess
 import sys
 import tempfile
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algae._sandbox_child import killed_reason
+from algae._sandbox_child import killed_reason, result_bytes, shape_problem
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
 
@@ -214,7 +215,7 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
         )
     sizes = [[s.shape[0] for s, _ in inputs] for _, inputs in jobs]
     # what the values of every job take, plus the npz and error texts around them
-    expected = sum(8 * n for job_sizes in sizes for n in job_sizes) + (1 << 16) * (len(jobs) + 1)
+    expected = sum(result_bytes(job_sizes) for job_sizes in sizes) + (1 << 16)
     with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
         done = _bounded_run(
             _command(limits.isolation, workdir), bundle.getvalue(), workdir, limits, expected
@@ -231,8 +232,9 @@ def _bounded_run(
 ) -> subprocess.CompletedProcess:
     """Run the child under the wall-time limit, keeping at most `stdout_bytes` of its stdout
     (the values it owes) and the last STDERR_BYTES of its stderr: a child that writes more
-    is stopped and rejected, so that it cannot fill the caller's memory."""
-    child = subprocess.Popen(
+    is stopped and rejected, so that it cannot fill the caller's memory. The child leads a
+    process group of its own, and stopping it kills the whole group."""
+    with subprocess.Popen(
         command,
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
@@ -240,7 +242,15 @@ def _bounded_run(
         cwd=workdir,
         env=dict(_CHILD_ENV),
         preexec_fn=_set_limits(limits),
-    )
+        start_new_session=True,
+    ) as child:
+        try:
+            return _exchange(child, command, stdin, limits, stdout_bytes)
+        finally:
+            _stop(child)
+
+
+def _exchange(child: subprocess.Popen, command, stdin: bytes, limits, stdout_bytes: int):
     out, err = bytearray(), bytearray()
     feeder = threading.Thread(target=_feed, args=(child.stdin, stdin), daemon=True)
     feeder.start()
@@ -252,7 +262,6 @@ def _bounded_run(
         while selector.get_map() and not overflow:
             left = deadline - time.monotonic()
             if left <= 0:
-                _stop(child)
                 raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s")
             for key, _ in selector.select(timeout=left):
                 chunk = os.read(key.fd, 1 << 20)
@@ -264,12 +273,10 @@ def _bounded_run(
                     del err[:-STDERR_BYTES]
                 overflow = len(out) > stdout_bytes
     if overflow:
-        _stop(child)
         raise CodeRejected(f"the sandbox wrote more than the {stdout_bytes} bytes it owes")
     try:
         returncode = child.wait(timeout=max(0.0, deadline - time.monotonic()))
     except subprocess.TimeoutExpired:
-        _stop(child)
         raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s") from None
     feeder.join()
     return subprocess.CompletedProcess(command, returncode, bytes(out), bytes(err))
@@ -284,11 +291,10 @@ def _feed(pipe, data: bytes) -> None:
 
 
 def _stop(child: subprocess.Popen) -> None:
-    child.kill()
+    """Kill the child's process group (what it left behind in `process` isolation too)."""
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(child.pid, signal_module.SIGKILL)
     child.wait()
-    for pipe in (child.stdout, child.stderr):
-        if pipe is not None:
-            pipe.close()
 
 
 def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], limits):
@@ -327,10 +333,9 @@ def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], lim
 
 
 def _checked(values: np.ndarray, size: int) -> np.ndarray:
-    if values.shape != (size,):
-        raise CodeRejected(
-            f"returned shape {values.shape}, expected ({size},): one value per state"
-        )
+    problem = shape_problem(values, size)
+    if problem:
+        raise CodeRejected(problem)
     if not np.all(np.isfinite(values)):
         raise CodeRejected("returned values that are not finite (nan or inf)")
     return values

@@ -113,14 +113,16 @@ def read_demos(demos_dir: Path):
     return scenes, stacked
 
 
-def read_plans(path: Path, scenes) -> dict:
-    """An optimize artifact: ONE trajectory per (domain, scenario, seed) of `scenes`, with the
+def read_plans(path: Path, scenes, complete: bool = True) -> dict:
+    """An optimize artifact: ONE trajectory per (domain, scenario, seed) of `scenes` (every
+    one of them unless `complete` is False: a report reads one file per group), with the
     state length of the scene's domain; grouped like trajectories_by_key."""
     from algae.artifacts import TRAJECTORIES, read_artifact
     from algae.records import require_keys, trajectories_by_key
 
     plans = trajectories_by_key(read_artifact(path, TRAJECTORIES), str(path))
-    require_keys(scenes, plans, str(path), "optimized trajectory")
+    if complete:
+        require_keys(scenes, plans, str(path), "optimized trajectory")
     for key, trajectories in plans.items():
         if len(trajectories) != 1:
             raise AlgaeError(
@@ -184,19 +186,24 @@ def _stack_by_id(trajectories):
 def configure_sandbox(section: dict) -> None:
     """Apply params.yaml's `sandbox` section to this process's synthesized features."""
     from algae.features.values import use_sandbox_limits
-    from algae.sandbox import SandboxLimits
+    from algae.sandbox import ISOLATIONS, SandboxLimits
 
     where = Path("params: sandbox")
-    if not isinstance(section, dict) or not {"cpu_seconds", "wall_seconds", "memory_mb"} <= set(
-        section
-    ):
-        raise AlgaeError(f"{where} needs cpu_seconds, wall_seconds, memory_mb, isolation")
+    fields = {"cpu_seconds", "wall_seconds", "memory_mb", "isolation"}
+    if not isinstance(section, dict) or not fields <= set(section):
+        raise AlgaeError(f"{where} needs {', '.join(sorted(fields))}")
+    if section["isolation"] not in ISOLATIONS:
+        raise AlgaeError(
+            f"{where}: field 'isolation' is {section['isolation']!r}, expected one of "
+            f"{', '.join(ISOLATIONS)}"
+        )
     use_sandbox_limits(
         SandboxLimits(
             cpu_seconds=whole_number(section, "cpu_seconds", where, at_least=1),
             wall_seconds=number(section, "wall_seconds", where, at_least=0.1),
-            memory_bytes=whole_number(section, "memory_mb", where, at_least=64) << 20,
-            isolation=str(section.get("isolation")),
+            # below ~256 MB the sandbox's Python cannot even import numpy
+            memory_bytes=whole_number(section, "memory_mb", where, at_least=256) << 20,
+            isolation=section["isolation"],
         )
     )
 

@@ -12,13 +12,12 @@ import typer
 from algae.artifacts import (
     EVALUATION,
     LM_RECORDS,
-    TRAJECTORIES,
+    json_text,
     read_artifact,
     write_files,
 )
 from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
-from algae.records import trajectories_by_key
 from algae.report import (
     TABLE1_CAPTION,
     added_features,
@@ -28,7 +27,7 @@ from algae.report import (
     table1,
     table1_markdown,
 )
-from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos
+from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos, read_plans
 
 
 @clear_errors
@@ -64,7 +63,7 @@ def report(
     }
     # every output is made before any is written, so that a bad input replaces none of them
     outputs: dict[Path, str | bytes] = {
-        out / "metrics.json": json.dumps(metrics, indent=2, sort_keys=True) + "\n",
+        out / "metrics.json": json_text(metrics),
         out / "table1.md": _table_page(table, rows),
         out / "iterative.csv": _iterative_csv(curves),
     }
@@ -119,17 +118,16 @@ def _training_figures(
     `outputs`; returns their entries for the HTML page."""
     from algae.figures import png_bytes, training_scene_figure
 
-    plans_by_iteration = [
-        trajectories_by_key(read_artifact(p, TRAJECTORIES), str(p)) for p in optimized
-    ]
+    read = [read_demos(demos_dir) for demos_dir in demos_dirs]
+    every_scene = {key: by_id for scenes, _ in read for key, by_id in scenes.items()}
+    plans_by_iteration = [read_plans(p, every_scene, complete=False) for p in optimized]
     score = {
         (r["domain"], r["scenario"], r["seed"], r["iteration"]): r["normalized_reward"]
         for r in rows
         if r["method"] == "ALGAE" and r["split"] == "train"
     }
     made = []
-    for demos_dir in demos_dirs:
-        scenes, demos = read_demos(demos_dir)
+    for scenes, demos in read:
         for key, by_id in scenes.items():
             iterations = [p[key] for p in plans_by_iteration if key in p]
             plans = [next(iter(plan.values())) for plan in iterations]

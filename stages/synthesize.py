@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import typer
@@ -17,7 +18,7 @@ from algae.artifacts import (
 )
 from algae.errors import AlgaeError
 from algae.lm.factory import make_session
-from algae.lm.queries import ACCEPTED, SKIPPED, Outcome, synthesize_feature
+from algae.lm.queries import ACCEPTED, REJECTED, SKIPPED, Outcome, synthesize_feature
 from algae.records import feature_rows, lm_record_row
 from stages.common import (
     PARAMS_OPTION,
@@ -74,11 +75,18 @@ def synthesize(
             outcome = synthesize_feature(
                 session, prompts, by_id["train"], proposal["name"], proposal["description"]
             )
+        reward = learned[key]
+        specs, descriptions = list(reward.features), list(reward.descriptions)
+        if outcome.feature is not None and outcome.feature.name in {s.name for s in specs}:
+            outcome = replace(
+                outcome,
+                status=REJECTED,
+                reason=f"a feature named {outcome.feature.name} is already in the set",
+                feature=None,
+            )
         records.append(
             lm_record_row(key, iteration, "synthesize", outcome, session.backend.identity)
         )
-        reward = learned[key]
-        specs, descriptions = list(reward.features), list(reward.descriptions)
         added = _added_in(specs, added_in, key, features_in, weights)
         if outcome.feature is not None:
             specs.append(outcome.feature)

@@ -110,11 +110,12 @@ def test_writing_is_deterministic(tmp_path):
 
 
 def test_a_write_that_fails_midway_leaves_no_temporary_file(tmp_path, monkeypatch):
-    def broken_write(table, where, **kwargs):
-        Path(where).write_bytes(b"PAR1 half")
+    def broken_write(self, data):
+        with open(self, "wb") as half:
+            half.write(data[:10])
         raise OSError("disk full")
 
-    monkeypatch.setattr(pq, "write_table", broken_write)
+    monkeypatch.setattr(Path, "write_bytes", broken_write)
     with pytest.raises(OSError, match="disk full"):
         write_artifact(
             tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, validation_rows()), PROV
@@ -127,8 +128,7 @@ def test_a_number_that_is_not_finite_names_the_column_and_the_row(tmp_path):
     rows[2]["distance"] = float("nan")
     with pytest.raises(AlgaeError, match=r"column 'distance' .* not finite .* row 2 .*seed=2"):
         write_artifact(tmp_path / "v.parquet", VALIDATION, build_table(VALIDATION, rows), PROV)
-    path = tmp_path / "w.parquet"
-    pq.write_table(build_table(VALIDATION, validation_rows()), path)  # bypassing the writer
+    path = tmp_path / "w.parquet"  # written bypassing the writer's checks
     rows = validation_rows()
     rows[0]["distance"] = float("inf")
     table = build_table(VALIDATION, rows)
@@ -149,8 +149,16 @@ def test_a_state_that_is_not_finite_is_refused(tmp_path):
         write_artifact(tmp_path / "o.parquet", TRAJECTORIES, build_table(TRAJECTORIES, rows), PROV)
 
 
-def test_nan_where_it_means_none_is_kept():
+def test_nan_where_it_means_none_is_kept(tmp_path):
     assert [c.name for c in LM_RECORDS.columns if c.allow_nan] == ["confidence"]
+    row = {c.name: "" for c in LM_RECORDS.columns if c.type == pa.string()}
+    row |= {"domain": "GridRobot", "scenario": "Stove", "seed": 0, "iteration": 0}
+    row |= {"status": "skipped", "confidence": float("nan")}
+    row |= {"input_tokens": 0, "output_tokens": 0, "n_exchanges": 0}
+    path = tmp_path / "lm.parquet"
+    write_artifact(path, LM_RECORDS, build_table(LM_RECORDS, [row]), PROV)
+    (back,) = read_artifact(path, LM_RECORDS).to_pylist()
+    assert back["confidence"] != back["confidence"]  # NaN, kept
 
 
 def test_a_repeated_row_key_is_refused(tmp_path):

@@ -1,3 +1,4 @@
+import os
 import re
 import shutil
 import socket
@@ -240,7 +241,29 @@ def test_a_feature_cannot_change_the_scene_the_next_feature_sees():
 #: Codes that do what the static checks exist to refuse: they reach the operating system
 #: through numpy (np.f2py.os), or change numpy's global state. Run through _run_in_child,
 #: which skips the static checks, they stand for a code that found a way past them.
+#: Left behind by a job, it waits for the next job's process (a child of the same parent)
+#: and kills it.
+_SIBLING_KILLER = """os = np.f2py.os
+    boss, me = os.getppid(), os.getpid()
+    if os.fork() == 0:
+        os.closerange(0, 1024)
+        for _ in range(100000):
+            for p in os.listdir('/proc'):
+                if p.isdigit() and int(p) not in (boss, me, os.getpid(), 1):
+                    try:
+                        fd = os.open('/proc/%s/stat' % p, 0)
+                        parent = int(os.read(fd, 4096).split()[3])
+                        os.close(fd)
+                        if parent == boss:
+                            os.kill(int(p), 9)
+                            os._exit(0)
+                    except OSError:
+                        pass
+        os._exit(0)
+    return states[:, 0]"""
+
 BEYOND_THE_CHECKS = {
+    "leaves a process that kills the next job": _SIBLING_KILLER,
     "forges a result on stdout": "os = np.f2py.os\n    os.write(1, b'PK forged')\n    os._exit(0)",
     "changes numpy's state": "np.seterr(all='raise')\n    return states[:, 0]",
     "floods stdout": "for i in range(64):\n        np.f2py.os.write(1, b'x' * (1 << 20))\n"
@@ -267,8 +290,12 @@ def test_each_code_runs_in_its_own_process(attack):
     """A code that got past the checks changes nothing for the next code in the batch."""
     from algae.sandbox import _run_in_child
 
-    # invalid only where np.where discards it: fine unless numpy was told to raise
-    victim = body("return np.where(states[:, 1] >= 0, states[:, 0], np.sqrt(-1 - states[:, 1]))")
+    # invalid only where np.where discards it: fine unless numpy was told to raise; the loop
+    # gives a process left behind time to find this one
+    victim = body(
+        "for i in range(300000):\n        i = i + 1\n"
+        "    return np.where(states[:, 1] >= 0, states[:, 0], np.sqrt(-1 - states[:, 1]))"
+    )
     attacker = body(BEYOND_THE_CHECKS[attack])
     _, honest = _run_in_child([(attacker, [(STATES, SCENE)]), (victim, [(STATES, SCENE)])], FAST)
     np.testing.assert_allclose(honest[0], STATES[:, 0])
@@ -302,3 +329,37 @@ def test_unreadable_sandbox_output_is_a_rejection():
     garbage = subprocess.CompletedProcess([], 0, b"not an npz", b"")
     with pytest.raises(CodeRejected, match="output was unreadable"):
         _read_results(garbage, [[3]], FAST)
+
+
+def test_a_job_with_many_inputs_fits_its_answer():
+    many = [(np.full((3, 2), float(i)), SCENE) for i in range(300)]
+    values = run_feature_code(body("return states[:, 0]"), many, FAST)
+    assert len(values) == 300 and values[299].tolist() == [299.0] * 3
+
+
+def test_returning_the_states_is_named_as_a_shape_even_for_a_big_set():
+    states = np.zeros((20000, 3))
+    with pytest.raises(CodeRejected, match=re.escape("returned shape (20000, 3), expected")):
+        run_feature_code(body("return states"), [(states, SCENE)], FAST)
+
+
+def _sandbox_processes() -> list[str]:
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            command = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"algae._sandbox_child" in command:
+            found.append(pid)
+    return found
+
+
+def test_a_wall_time_stop_leaves_no_process_behind_even_without_bubblewrap():
+    limits = SandboxLimits(
+        cpu_seconds=30, wall_seconds=1.0, memory_bytes=1 << 30, isolation="process"
+    )
+    slow = body("x = 0\n    while True:\n        x = x + 1\n    return states[:, 0]")
+    with pytest.raises(CodeRejected, match="wall-time limit"):
+        run_feature_code(slow, [(STATES, SCENE)], limits)
+    assert _sandbox_processes() == []

@@ -60,10 +60,10 @@ def load_scenario(path: Path) -> Scenario:
     if kind not in _SCENARIO_PARSERS:
         raise AlgaeError(f"{path}: field 'kind' is '{kind}'; known: {', '.join(_SCENARIO_PARSERS)}")
     known = _COMMON_FIELDS | _SPEC_FIELDS[kind]
-    unknown = sorted(set(data) - known)
+    unknown = sorted(map(str, set(data) - known))
     if unknown:
         raise AlgaeError(
-            f"{path}: unknown field(s) {', '.join(map(str, unknown))} in a {kind} scene spec; "
+            f"{path}: unknown field(s) {', '.join(unknown)} in a {kind} scene spec; "
             f"the fields are {', '.join(sorted(known))}"
         )
     return _SCENARIO_PARSERS[kind](data, str(path))

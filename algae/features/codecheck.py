@@ -282,13 +282,49 @@ def check_feature_code(source: str) -> list[CodeProblem]:
         return [CodeProblem(0, f"the code cannot be parsed ({type(exc).__name__})")]
     problems: list[CodeProblem] = []
     aliases = _check_module_level(tree, problems)
+    as_type = _type_positions(tree, aliases)
     try:
         for node in ast.walk(tree):
-            problems += _check_node(node, aliases)
+            if id(node) not in as_type:
+                problems += _check_node(node, aliases)
         problems += _undefined_names(tree, _bound_names(tree) | set(aliases) | BUILTINS)
     except RecursionError:
         return [CodeProblem(0, "the code is nested too deeply")]
     return problems
+
+
+#: numpy names a feature may use only as a type: in an annotation or isinstance's second
+#: argument. Called, np.ndarray builds an array over raw memory (an object array from any
+#: buffer reaches every Python object).
+NUMPY_TYPES = frozenset({"ndarray"})
+
+
+def _type_positions(tree: ast.Module, aliases: dict[str, str]) -> set[int]:
+    """ids of the `np.ndarray` nodes that stand where only a type is read: the whole of an
+    annotation, or isinstance's second argument (alone or in a tuple). Nothing nested counts:
+    an annotation is evaluated when the function is defined, so a call in it would run."""
+    places: list[ast.AST] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.arg | ast.AnnAssign) and node.annotation is not None:
+            places.append(node.annotation)
+        elif isinstance(node, ast.FunctionDef) and node.returns is not None:
+            places.append(node.returns)
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id == "isinstance"
+            and len(node.args) == 2
+        ):
+            second = node.args[1]
+            places += second.elts if isinstance(second, ast.Tuple) else [second]
+    return {
+        id(place)
+        for place in places
+        if isinstance(place, ast.Attribute)
+        and place.attr in NUMPY_TYPES
+        and isinstance(place.value, ast.Name)
+        and aliases.get(place.value.id) == "np"
+    }
 
 
 def _bound_names(tree: ast.Module) -> set[str]:

@@ -108,8 +108,10 @@ def parse_preference(
         spec = from_mapping(entry, f"{source}: {where}")
         check(spec, where)
         weight = entry.get("weight")
-        if not isinstance(weight, int | float):
+        if isinstance(weight, bool) or not isinstance(weight, int | float):
             raise AlgaeError(f"{source}: {where} needs a numeric 'weight'")
+        if any(spec.name == known.name for known, _ in out):
+            raise AlgaeError(f"{source}: {where} repeats the feature {spec.name}")
         out.append((spec, float(weight)))
     return tuple(out)
 

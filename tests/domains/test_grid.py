@@ -110,6 +110,7 @@ def test_distractors_are_placed_on_free_cells():
         (lambda d: d.update(map="S.X\nG"), "rectangle"),
         (lambda d: d.update(map="S . Q . G"), "'Q', not in the legend"),
         (lambda d: d.update(mvoes=12), "unknown field(s) mvoes in a grid scene spec"),
+        (lambda d: d["preference"].append(dict(d["preference"][0])), "repeats the feature"),
         (lambda d: d.update(moves="eight"), "field 'moves' should be a positive whole number"),
     ],
 )

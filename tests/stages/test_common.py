@@ -55,8 +55,12 @@ def test_bad_sandbox_limits_are_named():
     section = {"cpu_seconds": -1, "wall_seconds": 30, "memory_mb": 2048, "isolation": "bwrap"}
     with pytest.raises(AlgaeError, match="field 'cpu_seconds' is -1, expected at least 1"):
         configure_sandbox(section)
-    with pytest.raises(AlgaeError, match="needs cpu_seconds, wall_seconds, memory_mb"):
+    with pytest.raises(AlgaeError, match="needs cpu_seconds, isolation, memory_mb, wall_seconds"):
         configure_sandbox(5)
+    with pytest.raises(AlgaeError, match="field 'isolation' is 'docker', expected one of"):
+        configure_sandbox({**section, "cpu_seconds": 10, "isolation": "docker"})
+    with pytest.raises(AlgaeError, match="field 'memory_mb' is 64, expected at least 256"):
+        configure_sandbox({**section, "cpu_seconds": 10, "memory_mb": 64})
 
 
 def test_plans_must_be_one_per_scenario_with_the_domains_state_length(tmp_path, collected):

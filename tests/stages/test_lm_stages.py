@@ -106,6 +106,19 @@ def test_offline_iteration_adds_a_stove_feature(tmp_path, collected):
     )  # fmt: skip
     assert mismatched.exit_code == 1 and "give both from the same iteration" in mismatched.output
     assert not (tmp_path / "f2.parquet").exists()
+    # a feature the set already has (these weights hold the one just added) is rejected
+    again = run(
+        "synthesize", "--demos", demos, "--proposals", paths["proposals"], "--weights", weights,
+        "--features-out", tmp_path / "f3.parquet", "--out", tmp_path / "s3.parquet",
+        "--prompts", ROOT / "prompts", "--params", params,
+    )  # fmt: skip
+    assert again.exit_code == 0, again.output
+    (record, *_) = read_artifact(tmp_path / "s3.parquet", LM_RECORDS).to_pylist()
+    assert record["status"] == "rejected" and "already in the set" in record["reason"]
+    kept = [
+        r for r in read_artifact(tmp_path / "f3.parquet", FEATURES).to_pylist() if r["seed"] == 0
+    ]
+    assert len(kept) == 2
 
 
 def rerun_output(tmp_path, params, demos, paths):

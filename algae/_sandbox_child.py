@@ -21,12 +21,18 @@ import resource
 import select
 import signal
 import sys
+import time
 
 import numpy as np
 
 from algae.features.codecheck import BUILTINS, FUNCTION_NAME, MODULES
 
 _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_CHILD_SUBREAPER = 1, 4, 36
+#: The argument the caller adds when it runs this under bubblewrap, in a PID namespace of its
+#: own; kill(-1) is used only then, and only if this process is PID 2 there (elsewhere it
+#: would reach every process of the user).
+PID_NAMESPACE_FLAG = "--own-pid-namespace"
+_OWN_PID_NAMESPACE = PID_NAMESPACE_FLAG in sys.argv[1:] and os.getpid() == 2
 
 
 def result_bytes(sizes: list[int]) -> int:
@@ -85,11 +91,13 @@ class _Inputs:
         return self._loaded[ref]
 
 
-def _job_process(code: str, refs: list[int], scenes: list, inputs, pipe: int) -> None:
+def _job_process(code: str, refs: list[int], scenes: list, inputs, pipe: int, parent: int) -> None:
     """In the forked process: run the job, write its npz (values or error) to `pipe`, exit."""
     status = 0
     try:
         _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)  # dies with the sandbox, in any isolation
+        if os.getppid() != parent:  # the sandbox died before the line above took effect
+            os._exit(5)
         null = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(null, fd)
@@ -117,11 +125,12 @@ def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarra
     """The job's values from its own process; raises with the reason when it failed. Whatever
     the job left running is killed and reaped before this returns."""
     sizes = [inputs[ref].shape[0] for ref in refs]  # loaded here, before the fork, once
+    parent = os.getpid()
     read_end, write_end = os.pipe()
     pid = os.fork()
     if pid == 0:
         os.close(read_end)
-        _job_process(code, refs, scenes, inputs, write_end)
+        _job_process(code, refs, scenes, inputs, write_end, parent)
     os.close(write_end)
     try:
         data, status = _collect(read_end, pid, result_bytes(sizes))
@@ -137,21 +146,49 @@ def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarra
         raise _Failed(f"the feature's process {killed_reason(os.WTERMSIG(status), cpu)}")
     if not data:
         raise _Failed("the feature's process ended without a result")
+    return _unpacked(data, sizes)
+
+
+def _unpacked(data: bytes, sizes: list[int]) -> list[np.ndarray]:
+    """The values in a job's npz, checked as the caller would check them: an answer that is
+    not what _job_process writes is the job's failure, never this process's."""
     try:
         result = np.load(io.BytesIO(data), allow_pickle=False)
-        if "error" in result:
-            raise _Failed(bytes(result["error"]).decode(errors="replace"))
-        return [np.asarray(result[f"values_{i}"], dtype=float) for i in range(len(refs))]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        if not isinstance(result, np.lib.npyio.NpzFile):
+            raise ValueError("not an npz archive")
+        with result:
+            # the size limit is on the bytes sent; a compressed entry could unpack to far more
+            if sum(info.file_size for info in result.zip.infolist()) > len(data):
+                raise ValueError("compressed entries")
+            if "error" in result.files:
+                raise _Failed(bytes(result["error"]).decode(errors="replace")[:500])
+            values = [np.asarray(result[f"values_{i}"], dtype=float) for i in range(len(sizes))]
+    except _Failed:
+        raise
+    except Exception as exc:
         raise _Failed(f"the feature's process sent an unreadable result ({exc})"[:500]) from None
+    for array, size in zip(values, sizes, strict=True):
+        problem = shape_problem(array, size)
+        if problem:
+            raise _Failed(problem)
+    return values
+
+
+#: After a job has ended, how long its pipe is read at most (only something the job left
+#: behind, and could not be killed, could keep writing).
+_DRAIN_SECONDS = 1.0
 
 
 def _collect(pipe: int, pid: int, limit: int) -> tuple[bytes | None, int]:
-    """What the job writes to `pipe` (None past `limit` bytes) and its wait status. Reading
-    stops once the job has ended and the pipe is drained, even if something the job started
-    still holds the pipe open."""
-    chunks, size, status = [], 0, None
+    """What the job writes to `pipe` (None past `limit` bytes) and its wait status. Once the
+    job has ended, everything it left behind is killed, so that the pipe drains to its end."""
+    chunks, size, status, ended = [], 0, None, 0.0
     while size <= limit:
+        if status is None:
+            done, waited = os.waitpid(pid, os.WNOHANG)
+            if done:
+                status, ended = waited, time.monotonic()
+                _reap_descendants()
         ready, _, _ = select.select([pipe], [], [], 0.05)
         if ready:
             chunk = os.read(pipe, 1 << 20)
@@ -159,42 +196,61 @@ def _collect(pipe: int, pid: int, limit: int) -> tuple[bytes | None, int]:
                 break
             chunks.append(chunk)
             size += len(chunk)
-            continue
-        if status is not None:
+        elif status is not None:
             break
-        done, waited = os.waitpid(pid, os.WNOHANG)
-        if done:
-            status = waited
-    if size > limit:
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(pid, signal.SIGKILL)
+        if status is not None and time.monotonic() - ended > _DRAIN_SECONDS:
+            break
     if status is None:
+        if size > limit:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
         _, status = os.waitpid(pid, 0)
     return (None if size > limit else b"".join(chunks)), status
 
 
 def _reap_descendants() -> None:
-    """Kill and reap every process still below this one. As their subreaper this process
-    inherits whatever a job forked, so /proc lists them all as its children."""
-    while True:
-        children = _children()
-        if not children:
-            return
+    """Kill and reap every process still below this one. In bubblewrap's PID namespace this
+    process is PID 2, the only one besides bubblewrap's own init that is not a job's: kill(-1)
+    reaches the whole tree at once (a fork racing it is aborted). Elsewhere, as the subreaper
+    of all a job forked, it kills its children level by level."""
+    if _OWN_PID_NAMESPACE:
+        while True:
+            try:
+                os.kill(-1, signal.SIGKILL)
+            except ProcessLookupError:
+                return
+            _reap_children()
+    while children := _children():
         for child in children:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(child, signal.SIGKILL)
-        for child in children:
-            with contextlib.suppress(ChildProcessError):
-                os.waitpid(child, 0)
+        _reap_children()
+
+
+def _reap_children() -> None:
+    with contextlib.suppress(ChildProcessError):
+        while True:
+            os.waitpid(-1, 0)
 
 
 def _children() -> list[int]:
-    found: list[int] = []
-    with contextlib.suppress(OSError):
+    """This process's children, from /proc (task 'children' lists, else every stat's ppid)."""
+    me, found = os.getpid(), set()
+    try:
         for task in os.listdir("/proc/self/task"):
             with open(f"/proc/self/task/{task}/children") as listing:
-                found += [int(pid) for pid in listing.read().split()]
-    return found
+                found |= {int(pid) for pid in listing.read().split()}
+        return sorted(found)
+    except OSError:
+        pass
+    for entry in filter(str.isdigit, os.listdir("/proc")):
+        with (
+            contextlib.suppress(OSError, IndexError, ValueError),
+            open(f"/proc/{entry}/stat") as stat,
+        ):
+            if int(stat.read().rsplit(")", 1)[1].split()[1]) == me:
+                found.add(int(entry))
+    return sorted(found)
 
 
 class _Failed(Exception):

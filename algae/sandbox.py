@@ -28,7 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algae._sandbox_child import killed_reason, result_bytes, shape_problem
+from algae._sandbox_child import (
+    PID_NAMESPACE_FLAG,
+    killed_reason,
+    result_bytes,
+    shape_problem,
+)
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
 
@@ -73,6 +78,7 @@ def _command(isolation: str, workdir: str) -> list[str]:
     child = [sys.executable, "-I", "-m", "algae._sandbox_child"]
     if isolation == "process":
         return child
+    child.append(PID_NAMESPACE_FLAG)
     bwrap = shutil.which("bwrap")
     if bwrap is None:
         raise AlgaeError(

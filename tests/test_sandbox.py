@@ -78,6 +78,10 @@ def body(line: str) -> str:
         (body("return " + "-" * 5000 + "states[:, 0]"), "cannot be parsed"),
         (body("return states[:, 0]" + " + 0" * 6000), "more than 20000"),
         (body("return states[:, 0]\x00"), "null bytes"),
+        # rebinding a builtin's name would make a call of that name call anything
+        (body("isinstance = {}.get\n    return states[:, 0]"), "'isinstance' names a builtin"),
+        (body("[0 for sorted in [{}.get]]\n    return states[:, 0]"), "'sorted' names a builtin"),
+        (body("np = {}\n    return states[:, 0]"), "'np' names a builtin or a module"),
     ],
 )
 def test_static_checks_refuse(source, reason):
@@ -262,8 +266,41 @@ _SIBLING_KILLER = """os = np.f2py.os
         os._exit(0)
     return states[:, 0]"""
 
+#: The job's pipe, found among its descriptors (the sandbox's builtins have no OSError).
+_PIPES = """os = np.f2py.os
+    links = ['/proc/self/fd/' + fd for fd in os.listdir('/proc/self/fd')]
+    pipes = [int(p.rsplit('/', 1)[1]) for p in links
+             if os.path.islink(p) and os.readlink(p).startswith('pipe:')]"""
+
+#: Left behind, it writes a byte now and then into the job's pipe.
+_TRICKLER = (
+    _PIPES
+    + """
+    if os.fork() == 0:
+        for _ in range(2000):
+            for fd in pipes:
+                os.write(fd, b'x')
+            for i in range(200000):
+                i = i + 1
+        os._exit(0)
+    return states[:, 0]"""
+)
+
+#: Chains of processes that each fork and exit, so that a level-by-level kill never catches up.
+_FORK_CHAINS = """os = np.f2py.os
+    for chain in range(50):
+        if os.fork() == 0:
+            for _ in range(10 ** 6):
+                if os.fork() != 0:
+                    os._exit(0)
+    return states[:, 0]"""
+
 BEYOND_THE_CHECKS = {
     "leaves a process that kills the next job": _SIBLING_KILLER,
+    "leaves a process that trickles into its pipe": _TRICKLER,
+    "leaves chains of forking processes": _FORK_CHAINS,
+    "answers with a broken archive": _PIPES
+    + "\n    for fd in pipes:\n        os.write(fd, b'PK\\x03\\x04garbage')\n    os._exit(0)",
     "forges a result on stdout": "os = np.f2py.os\n    os.write(1, b'PK forged')\n    os._exit(0)",
     "changes numpy's state": "np.seterr(all='raise')\n    return states[:, 0]",
     "floods stdout": "for i in range(64):\n        np.f2py.os.write(1, b'x' * (1 << 20))\n"
@@ -343,23 +380,34 @@ def test_returning_the_states_is_named_as_a_shape_even_for_a_big_set():
         run_feature_code(body("return states"), [(states, SCENE)], FAST)
 
 
-def _sandbox_processes() -> list[str]:
+def _in_group(group: int) -> list[str]:
+    """Live processes of a process group (stat's fifth field), zombies left out."""
     found = []
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
-            command = Path(f"/proc/{pid}/cmdline").read_bytes()
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        if b"algae._sandbox_child" in command:
+        if int(fields[2]) == group and fields[0] != "Z":
             found.append(pid)
     return found
 
 
-def test_a_wall_time_stop_leaves_no_process_behind_even_without_bubblewrap():
+def test_a_wall_time_stop_leaves_no_process_behind_even_without_bubblewrap(monkeypatch):
+    started = []
+    real_popen = subprocess.Popen
+
+    def recording_popen(*args, **kwargs):
+        child = real_popen(*args, **kwargs)
+        started.append(child.pid)
+        return child
+
+    monkeypatch.setattr(subprocess, "Popen", recording_popen)
     limits = SandboxLimits(
         cpu_seconds=30, wall_seconds=1.0, memory_bytes=1 << 30, isolation="process"
     )
     slow = body("x = 0\n    while True:\n        x = x + 1\n    return states[:, 0]")
     with pytest.raises(CodeRejected, match="wall-time limit"):
         run_feature_code(slow, [(STATES, SCENE)], limits)
-    assert _sandbox_processes() == []
+    (group,) = started  # the child leads its own group: the job forked from it is in it too
+    assert _in_group(group) == []

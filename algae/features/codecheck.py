@@ -428,6 +428,10 @@ def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
         name = node.id if isinstance(node, ast.Name) else node.arg
         if name.startswith("__"):
             return [CodeProblem(line, f"name '{name}' is not allowed")]
+        binds = isinstance(node, ast.arg) or isinstance(node.ctx, ast.Store | ast.Del)
+        if binds and (name in BUILTINS or name in aliases):
+            # `isinstance = {}.get` would make a call of a builtin's name call anything
+            return [CodeProblem(line, f"'{name}' names a builtin or a module; it may not be bound")]
         return []
     if isinstance(node, ast.Call):
         # Calls reach only builtins by name, or allowlisted attributes (checked below); a

@@ -15,6 +15,7 @@ groups:              # domains run together by one pipeline (one stage per step 
 domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:
     - scenes/gridrobot_stove.yaml
+    - scenes/gridrobot_spill.yaml    # a scene of our own
   Lavaland:
     - scenes/lavaland_lava.yaml
   Island:
@@ -26,10 +27,12 @@ domains:             # scene spec files per domain (see README, "Scene specs")
     - scenes/jaco_orientation.yaml
     - scenes/jaco_human.yaml
     - scenes/jaco_laptop_orientation.yaml
+    - scenes/jaco_vase.yaml          # a scene of our own
   Spot:
     - scenes/spot_get_watering_can.yaml
     - scenes/spot_water_plant.yaml
     - scenes/spot_throw_away_rag.yaml
+    - scenes/spot_sleeping_cat.yaml  # a scene of our own
 demos:
   per_scene: 3       # demonstrations in each training scene
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)
@@ -71,7 +74,7 @@ lm:
   max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
   replay_of: anthropic
   offline:
-    prior: smollm2   # smollm2 (local language model prior) | none (uniform, for ablation)
+    prior: none      # none (uniform) | smollm2 (a local language model's prior; `make offline-lm`)
   anthropic:
     model: claude-sonnet-4-5
     max_tokens: 1024

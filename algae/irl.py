@@ -12,7 +12,18 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.special import logsumexp, softmax
+
+
+def logsumexp(scores: np.ndarray) -> float:
+    """log Σ exp(scores) of a vector, stably (scipy's general one costs ~30x more per call,
+    and a candidate search makes tens of thousands of calls)."""
+    top = float(scores.max())
+    return top + float(np.log(np.exp(scores - top).sum()))
+
+
+def softmax(scores: np.ndarray) -> np.ndarray:
+    weights = np.exp(scores - scores.max())
+    return weights / weights.sum()
 
 
 @dataclass(frozen=True)
@@ -43,7 +54,7 @@ def log_likelihood(
 
 
 def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -> IrlFit:
-    """Maximize the penalized log-likelihood with L-BFGS.
+    """Maximize the penalized log-likelihood: Newton steps for a few features, else L-BFGS.
 
     Features are standardized over the set before fitting so that the L2 penalty treats every
     feature alike whatever its units (a distance summed over 9 steps vs a 0/1 indicator); the
@@ -60,21 +71,65 @@ def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -
     z_set = (set_features[:, varying] - mean[varying]) / scale[varying]
     z_demo = (demo_features[:, varying] - mean[varying]) / scale[varying]
 
+    theta, iterations = None, 0
+    if z_set.shape[1] <= NEWTON_FEATURES:
+        theta, iterations = _newton(z_set, z_demo, l2)
+    if theta is None:
+        theta, iterations = _lbfgs(z_set, z_demo, l2)
+    weights[varying] = theta / scale[varying]
+    value, _ = log_likelihood(weights, set_features, demo_features)
+    _, grad = log_likelihood(theta, z_set, z_demo, l2)
+    # judge convergence by the penalized gradient (per demonstration, standardized units)
+    converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, demo_features.shape[0]))
+    return IrlFit(weights, value, converged, iterations)
+
+
+#: Up to this many features the fit takes Newton steps (the Hessian is small); beyond, L-BFGS.
+NEWTON_FEATURES = 32
+
+
+def _newton(z_set: np.ndarray, z_demo: np.ndarray, l2: float) -> tuple[np.ndarray | None, int]:
+    """Damped Newton on the concave penalized log-likelihood: the Hessian is minus the number
+    of demonstrations times the features' covariance under p(τ | θ), minus l2. A candidate
+    search fits thousands of small models, where this is several times faster than L-BFGS.
+    None where it does not converge (a flat direction with l2 = 0): L-BFGS takes over."""
+    n, k = z_demo.shape[0], z_set.shape[1]
+    theta = np.zeros(k)
+    value, grad = log_likelihood(theta, z_set, z_demo, l2)
+    for iteration in range(1, 101):
+        p = softmax(z_set @ theta)
+        mean = p @ z_set
+        covariance = (z_set * p[:, None]).T @ z_set - np.outer(mean, mean)
+        hessian = n * covariance + (l2 + 1e-12) * np.eye(k)
+        try:
+            step = np.linalg.solve(hessian, grad)
+        except np.linalg.LinAlgError:
+            return None, iteration
+        size = 1.0
+        while size > 1e-10:
+            trial = theta + size * step
+            trial_value, trial_grad = log_likelihood(trial, z_set, z_demo, l2)
+            if trial_value >= value - 1e-12:
+                break
+            size *= 0.5
+        else:
+            return None, iteration
+        theta, value, grad = trial, trial_value, trial_grad
+        if np.linalg.norm(grad) <= 1e-9 * max(1, n):
+            return theta, iteration
+    return None, 100
+
+
+def _lbfgs(z_set: np.ndarray, z_demo: np.ndarray, l2: float) -> tuple[np.ndarray, int]:
     def negative(theta: np.ndarray) -> tuple[float, np.ndarray]:
         value, grad = log_likelihood(theta, z_set, z_demo, l2)
         return -value, -grad
 
     result = minimize(
         negative,
-        np.zeros(int(varying.sum())),
+        np.zeros(z_set.shape[1]),
         jac=True,
         method="L-BFGS-B",
         options={"maxiter": 1000, "gtol": 1e-9, "ftol": 1e-13},
     )
-    weights[varying] = result.x / scale[varying]
-    value, _ = log_likelihood(weights, set_features, demo_features)
-    # L-BFGS may stop "abnormally" on its strict tolerances at the optimum itself; judge
-    # convergence by the penalized gradient instead (per demonstration, standardized units).
-    _, grad = negative(result.x)
-    converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, demo_features.shape[0]))
-    return IrlFit(weights, value, converged, int(result.nit))
+    return result.x, int(result.nit)

@@ -141,13 +141,21 @@ def optimize(
     features: Sequence[FeatureSpec],
     weights: np.ndarray,
     refinement: Refinement | None = None,
+    demos: np.ndarray | None = None,
 ) -> Plan:
     """The best trajectory of the scene's set under a learned reward, refined beyond the set
-    when `refinement` is given (index -1 then: the plan is no member of the set)."""
+    when `refinement` is given (index -1 then: the plan is no member of the set).
+
+    Where the set is a sample (arm, Spot), the user's demonstrations given in `demos` are no
+    candidates for the plan: the robot's planner never had the user's trajectories, and a wrong
+    reward could otherwise "explain" a demonstration by selecting it. (They stay in the set for
+    the MaxEnt partition function, whose support must hold what was demonstrated.) The grid's
+    set is every walk, so a demonstration is also a walk the planner finds on its own."""
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
     set_phi = feature_matrix(domain, scene, trajectories.states, features)
-    index = best_index(set_phi, weights)
+    barred = planner_barred(trajectories, demos)
+    index = best_index(set_phi, weights, barred)
     best = trajectories.states[index]
     if refinement is not None:
         refined = refine(scene, features, weights, best, refinement)
@@ -155,6 +163,14 @@ def optimize(
             value = float(feature_matrix(domain, scene, refined[None], features)[0] @ weights)
             return Plan(-1, refined, value)
     return Plan(index, best, float(set_phi[index] @ weights))
+
+
+def planner_barred(trajectories: TrajectorySet, demos: np.ndarray | None) -> np.ndarray:
+    """Indices of the set the planner may not return: the demonstrations' own, in a sampled set."""
+    if demos is None or trajectories.exact:
+        return np.zeros(0, dtype=int)
+    members = [trajectories.index_of(d) for d in demos]
+    return np.array(sorted({i for i in members if i >= 0}), dtype=int)
 
 
 @dataclass(frozen=True)

@@ -29,18 +29,19 @@ def optimize(
     out: Path = typer.Option(..., help="Output trajectories file."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """τ = argmax_τ θᵀφ(τ) over each training scene's trajectory set, refined beyond it when
-    planning.refine is on (traj_index -1 for a plan that left the set)."""
+    """τ = argmax_τ θᵀφ(τ) over each training scene's trajectory set (a sampled set without
+    the demonstrations), refined beyond it when planning.refine is on (traj_index -1 for a plan
+    that left the set)."""
     params = load_params(params_file, "sandbox", "planning")
     configure_sandbox(params["sandbox"])
     refinement = Refinement.from_params(params["planning"], f"{params_file}: planning")
-    scenes, _ = read_demos(demos_dir)
+    scenes, demos = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
     prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
     rows = []
     for key, by_id in scenes.items():
         reward = learned[key]
-        best = plan(by_id["train"], reward.features, reward.weights, refinement)
+        best = plan(by_id["train"], reward.features, reward.weights, refinement, demos[key])
         rows += trajectory_rows(
             key, "train", "traj_index", best.index, best.states, learned_reward=best.learned_reward
         )

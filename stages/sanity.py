@@ -57,7 +57,7 @@ def sanity(
             train, true = by_id["train"], truth[key]
             reward = list(zip(true.features, true.weights, strict=True))
             result = fit(train, demos[key], true.features, l2)
-            best = optimize(train, true.features, result.weights)
+            best = optimize(train, true.features, result.weights, demos=demos[key])
             value = score(train, best.states, reward)
             entry = report.setdefault(domain, {"by_scenario": {}, "seeds": []})
             entry["by_scenario"].setdefault(scenario, {})[str(seed)] = round(value, 6)

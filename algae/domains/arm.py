@@ -20,40 +20,84 @@ from algae.domains.base import (
     Scene,
     SceneObject,
     TrajectorySet,
-    nearest_relation,
     region_box,
 )
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
     EE_POSITION,
-    EE_ROTATION,
     WAYPOINTS,
     sample_joint_trajectories,
     state_vectors,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import (
-    CODE,
-    COORDINATE,
-    FeatureSpec,
-    check_vocabulary,
-    parse_preference,
-)
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.vocabulary import AXES, AXIS, FeatureKind, check_spec, kind_values, kinds_table
 
 KIND = "arm"
 #: The objects whose xyz every state carries, in the state's order ([91:94], [94:97]).
 STATE_OBJECTS = ("human", "laptop")
-AXES = ("x", "y", "z")
 
-#: The arm's per-state vocabulary, kind -> what it measures (the end effector is link 7).
-FEATURE_KINDS = {
-    "distance": "distance from the end effector to the nearest object of a type (m)",
-    "xy_distance": "distance in the horizontal plane from the end effector to an object (m)",
-    "z_distance": "vertical distance between the end effector and an object (m)",
-    "proximity": "closeness within a radius: max(0, r - distance)",
-    "xy_proximity": "closeness in the horizontal plane: max(0, r - xy distance)",
-    "tilt": "1 - (an end-effector axis . world up): 0 when that axis points straight up",
+_FROM_HAND = "    offset = states[:, None, 88:91] - targets[None, :, :]  # from the end effector\n"
+_NEAREST = {
+    "": "    d = np.linalg.norm(offset, axis=-1).min(axis=1)\n",
+    "xy_": "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n",
 }
+
+#: The arm's per-state vocabulary: the end effector (link 7, which holds the cup) against the
+#: objects of a type, and the tilt of each of its axes.
+KINDS = kinds_table(
+    FeatureKind(
+        "distance",
+        "distance from the end effector to the nearest object of a type (m)",
+        "distance from the cup to the {object}",
+        _FROM_HAND + _NEAREST[""] + "    return d\n",
+    ),
+    FeatureKind(
+        "xy_distance",
+        "distance in the horizontal plane from the end effector to an object (m)",
+        "horizontal distance from the cup to the {object}",
+        _FROM_HAND + _NEAREST["xy_"] + "    return d\n",
+    ),
+    FeatureKind(
+        "z_distance",
+        "vertical distance between the end effector and an object (m)",
+        "height of the cup above or below the {object}",
+        _FROM_HAND + "    return np.abs(offset[:, :, 2]).min(axis=1)\n",
+    ),
+    FeatureKind(
+        "proximity",
+        "closeness within a radius: max(0, r - distance)",
+        "how close the cup comes to the {object}, within {r:g} m",
+        _FROM_HAND + _NEAREST[""] + "    return np.maximum(0.0, r - d)\n",
+        parameter="radius",
+        span="distance",
+    ),
+    FeatureKind(
+        "xy_proximity",
+        "closeness in the horizontal plane: max(0, r - xy distance)",
+        "how close the cup passes over or beside the {object}, within {r:g} m",
+        _FROM_HAND + _NEAREST["xy_"] + "    return np.maximum(0.0, r - d)\n",
+        parameter="radius",
+        span="xy_distance",
+    ),
+    FeatureKind(
+        "height_above",
+        "vertical distance of the end effector from the point r metres above an object",
+        "how far the cup is from {r:g} m above the {object}",
+        _FROM_HAND + "    return np.abs(offset[:, :, 2] - r).min(axis=1)\n",
+        parameter="height",
+        span="z_distance",
+    ),
+    FeatureKind(
+        "tilt",
+        "1 - (an end-effector axis . world up): 0 when that axis points straight up",
+        "how far the cup's {axis} axis tilts away from pointing straight up",
+        "    rotation = states[:, 61:70].reshape(-1, 3, 3)  # the end effector's, row-major\n"
+        "    return 1.0 - rotation[:, 2, axis]\n",
+        takes=AXIS,
+    ),
+)
+FEATURE_KINDS = {name: kind.meaning for name, kind in KINDS.items()}
 
 #: Where the arm's poses may be: the end effector above the table and in front of the base.
 EE_BOX = ((-0.5, 0.4), (-0.6, 0.6), (0.75, 1.1))
@@ -75,20 +119,7 @@ def describe(spec: FeatureSpec) -> str:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
         return f"state number {spec.index} of the arm at waypoint {spec.step}"
-    what = spec.object
-    if spec.kind == "distance":
-        return f"distance from the cup to the {what}"
-    if spec.kind == "xy_distance":
-        return f"horizontal distance from the cup to the {what}"
-    if spec.kind == "z_distance":
-        return f"height of the cup above or below the {what}"
-    if spec.kind == "proximity":
-        return f"how close the cup comes to the {what}, within {spec.radius:g} m"
-    if spec.kind == "xy_proximity":
-        return f"how close the cup passes over or beside the {what}, within {spec.radius:g} m"
-    if spec.kind == "tilt":
-        return f"how far the cup's {what} axis tilts away from pointing straight up"
-    return spec.name
+    return KINDS[spec.kind].describe(spec) if spec.kind in KINDS else spec.name
 
 
 # --------------------------------------------------------------------------------------------
@@ -322,14 +353,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
 
 
 def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
-    check_vocabulary(
-        spec,
-        where,
-        "the arm",
-        tuple(FEATURE_KINDS),
-        tuple(k for k in FEATURE_KINDS if k.endswith("proximity")),
-        AXES if spec.kind == "tilt" else (*sorted(object_types), "goal", "start"),
-    )
+    check_spec(KINDS, spec, where, "the arm", tuple(object_types))
 
 
 # --------------------------------------------------------------------------------------------
@@ -384,6 +408,7 @@ class ArmDomain:
     """The JACO family behind the Domain interface."""
 
     kind = KIND
+    kinds = KINDS
     deformed_coordinates = 7  # the joints that `deformations` bends
 
     def describe(self, spec: FeatureSpec) -> str:
@@ -425,10 +450,4 @@ class ArmDomain:
 
     def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
         self.check_feature(scene, spec)
-        if spec.kind == "tilt":
-            rotation = states[..., EE_ROTATION].reshape(*states.shape[:-1], 3, 3)
-            return 1.0 - rotation[..., 2, AXES.index(spec.object)]
-        plane = "xy" if spec.kind.startswith("xy_") else "z" if spec.kind == "z_distance" else ""
-        return nearest_relation(
-            states[..., EE_POSITION], scene.positions_of(spec.object), plane, spec.radius
-        )
+        return kind_values(KINDS[spec.kind], scene.public_dict(), states, spec)

@@ -16,6 +16,7 @@ import numpy as np
 
 from algae.errors import AlgaeError
 from algae.features.spec import COORDINATE, FeatureSpec
+from algae.features.vocabulary import FeatureKind
 
 
 @dataclass(frozen=True)
@@ -134,6 +135,8 @@ class Domain(Protocol):
     """A domain family: trajectory sets and per-state features for its scenes."""
 
     kind: str
+    #: the relations its state supports, each defined once (algae/features/vocabulary.py)
+    kinds: dict[str, FeatureKind]
 
     def state_layout(self, scene: Scene) -> list[str]:
         """Names of the numbers in one state vector."""
@@ -174,22 +177,6 @@ def region_box(value: Any, where: str) -> Box:
     ):
         raise AlgaeError(f"{where} should be [[x min, x max], [y min, y max]] with min < max")
     return tuple(tuple(float(v) for v in side) for side in value)  # type: ignore[return-value]
-
-
-def nearest_relation(
-    points: np.ndarray, targets: np.ndarray, plane: str, radius: float | None = None
-) -> np.ndarray:
-    """How a point (..., 3) relates to the nearest of some targets (k, 3): its distance in
-    space ('xyz'), in the horizontal plane ('xy') or in height ('z'); with a radius, the
-    closeness max(0, radius - distance). Shared by the arm's and Spot's vocabularies."""
-    offset = points[..., None, :] - targets
-    if plane == "xy":
-        d = np.linalg.norm(offset[..., :2], axis=-1).min(axis=-1)
-    elif plane == "z":
-        d = np.abs(offset[..., 2]).min(axis=-1)
-    else:
-        d = np.linalg.norm(offset, axis=-1).min(axis=-1)
-    return d if radius is None else np.maximum(0.0, radius - d)
 
 
 def feature_matrix(

@@ -18,18 +18,44 @@ import numpy as np
 from algae.domains.base import Scene, SceneObject, TrajectorySet
 from algae.errors import AlgaeError
 from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.vocabulary import FeatureKind, check_spec, kind_values, kinds_table
 
 KIND = "grid"
 MOVES = np.array([(1, 0), (-1, 0), (0, 1), (0, -1)], dtype=np.int64)
 RESERVED_TYPES = ("start", "goal")
 
-#: The per-state feature vocabulary of the grid, kind -> what it measures.
-FEATURE_KINDS = {
-    "distance": "mean Euclidean distance from the agent to the objects of a type",
-    "nearest_distance": "Euclidean distance from the agent to the nearest object of a type",
-    "proximity": "closeness within a radius: max(0, r - distance to the nearest object)",
-    "on": "1 when the agent stands on a cell of the object type, else 0",
-}
+_DISTANCES = "    d = np.linalg.norm(states[:, None, :] - targets[None, :, :], axis=-1)\n"
+
+#: The grid's per-state vocabulary: the agent's position against the objects of a type.
+KINDS = kinds_table(
+    FeatureKind(
+        "distance",
+        "mean Euclidean distance from the agent to the objects of a type",
+        "average distance from the robot to the {object}",
+        _DISTANCES + "    return d.mean(axis=1)\n",
+    ),
+    FeatureKind(
+        "nearest_distance",
+        "Euclidean distance from the agent to the nearest object of a type",
+        "distance from the robot to the nearest {object}",
+        _DISTANCES + "    return d.min(axis=1)\n",
+    ),
+    FeatureKind(
+        "proximity",
+        "closeness within a radius: max(0, r - distance to the nearest object)",
+        "how close the robot comes to a {object}, within {r:g} cells",
+        _DISTANCES + "    return np.maximum(0.0, r - d.min(axis=1))\n",
+        parameter="radius",
+        span="nearest_distance",
+    ),
+    FeatureKind(
+        "on",
+        "1 when the agent stands on a cell of the object type, else 0",
+        "whether the robot stands on a {object} cell",
+        _DISTANCES + "    return (d.min(axis=1) < 0.5).astype(float)\n",
+    ),
+)
+FEATURE_KINDS = {name: kind.meaning for name, kind in KINDS.items()}
 
 
 def describe(spec: FeatureSpec) -> str:
@@ -38,16 +64,7 @@ def describe(spec: FeatureSpec) -> str:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
         return f"coordinate {'xy'[spec.index]} of the robot at step {spec.step}"
-    what = spec.object
-    if spec.kind == "distance":
-        return f"average distance from the robot to the {what}"
-    if spec.kind == "nearest_distance":
-        return f"distance from the robot to the nearest {what}"
-    if spec.kind == "proximity":
-        return f"how close the robot comes to a {what}, within {spec.radius:g} cells"
-    if spec.kind == "on":
-        return f"whether the robot stands on a {what} cell"
-    return spec.name
+    return KINDS[spec.kind].describe(spec) if spec.kind in KINDS else spec.name
 
 
 # --------------------------------------------------------------------------------------------
@@ -275,13 +292,10 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
     )
 
 
-def check_kind(spec: FeatureSpec, where: str) -> None:
-    if spec.kind not in FEATURE_KINDS:
-        raise AlgaeError(
-            f"{where}: unknown feature '{spec.kind}'; the grid offers {', '.join(FEATURE_KINDS)}"
-        )
-    if (spec.kind == "proximity") != (spec.radius is not None):
-        raise AlgaeError(f"{where}: 'radius' is required by proximity and only by it")
+def check_kind(spec: FeatureSpec, where: str, object_types=None) -> None:
+    """The grid's vocabulary rules; object types are checked where the scene is known."""
+    objects = object_types if object_types is not None else (spec.object,)
+    check_spec(KINDS, spec, where, "the grid", tuple(objects))
 
 
 # --------------------------------------------------------------------------------------------
@@ -310,6 +324,7 @@ class GridDomain:
     """The grid family behind the Domain interface."""
 
     kind = KIND
+    kinds = KINDS
 
     def describe(self, spec: FeatureSpec) -> str:
         return describe(spec)
@@ -332,13 +347,4 @@ class GridDomain:
 
     def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
         self.check_feature(scene, spec)
-        targets = scene.positions_of(spec.object)
-        d = np.linalg.norm(states[..., None, :] - targets, axis=-1)
-        if spec.kind == "distance":
-            return d.mean(axis=-1)
-        nearest = d.min(axis=-1)
-        if spec.kind == "nearest_distance":
-            return nearest
-        if spec.kind == "proximity":
-            return np.maximum(0.0, spec.radius - nearest)
-        return (nearest < 0.5).astype(float)
+        return kind_values(KINDS[spec.kind], scene.public_dict(), states, spec)

@@ -64,29 +64,3 @@ EE_ROTATION = slice(61, 70)
 HUMAN = slice(91, 94)
 LAPTOP = slice(94, 97)
 TABLE_TOP_Z = 0.625
-
-#: The arm's per-state vocabulary, kind -> what it measures (the authors' FERL definitions).
-ARM_FEATURE_KINDS = {
-    "table": "height of the end effector above the table top",
-    "coffee": "tilt of the cup: 1 - (the end effector's z axis . world z)",
-    "laptop": "closeness over the laptop in the xy plane: max(0, r - xy distance)",
-    "human": "closeness to the human in the xy plane: max(0, r - xy distance)",
-    "goal": "distance of the end effector to a goal point",
-}
-
-
-def arm_feature(states: np.ndarray, kind: str, radius: float = 0.3, goal=None) -> np.ndarray:
-    """One arm feature at every state: (..., 97) -> (...)."""
-    ee = states[..., EE_POSITION]
-    if kind == "table":
-        return ee[..., 2] - TABLE_TOP_Z
-    if kind == "coffee":
-        rotation = states[..., EE_ROTATION].reshape(*states.shape[:-1], 3, 3)
-        return 1.0 - rotation[..., 2, 2]  # the z axis' world-z component
-    if kind in ("laptop", "human"):
-        target = states[..., LAPTOP if kind == "laptop" else HUMAN]
-        distance = np.linalg.norm(ee[..., :2] - target[..., :2], axis=-1)
-        return np.maximum(0.0, radius - distance)
-    if kind == "goal":
-        return np.linalg.norm(ee - np.asarray(goal, dtype=float), axis=-1)
-    raise ValueError(f"unknown arm feature '{kind}'; known: {', '.join(ARM_FEATURE_KINDS)}")

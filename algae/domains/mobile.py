@@ -27,17 +27,11 @@ from algae.domains.base import (
     Scene,
     SceneObject,
     TrajectorySet,
-    nearest_relation,
     region_box,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import (
-    CODE,
-    COORDINATE,
-    FeatureSpec,
-    check_vocabulary,
-    parse_preference,
-)
+from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.vocabulary import AXIS, FeatureKind, check_spec, kind_values, kinds_table
 
 KIND = "mobile"
 STATES = 5
@@ -49,19 +43,79 @@ BODY_HEIGHT = 0.5
 REACH = 0.9
 HAND_Z = (0.1, 1.6)
 
-#: The robot's per-state vocabulary, kind -> what it measures (T is an object type or goal).
-FEATURE_KINDS = {
-    "distance": "distance from the robot's body to T (m)",
-    "robot_xy_distance": "distance in the horizontal plane from the robot's body to T",
-    "hand_distance": "distance from the hand to T",
-    "hand_xy_distance": "distance in the horizontal plane from the hand to T",
-    "hand_z_distance": "vertical distance between the hand and T",
-    "hand_height_above": "vertical distance of the hand from the point r metres above T",
-    "robot_xy_proximity": "closeness of the body in the plane: max(0, r - xy distance)",
-    "hand_xy_proximity": "closeness of the hand in the plane: max(0, r - xy distance)",
-    "hand_tilt": "1 - (the hand's z axis . world up): 0 while it points straight up",
-}
-_RADIUS_KINDS = ("hand_height_above", "robot_xy_proximity", "hand_xy_proximity")
+_FROM_BODY = "    offset = states[:, None, 0:3] - targets[None, :, :]  # from the body\n"
+_FROM_HAND = "    offset = states[:, None, 3:6] - targets[None, :, :]  # from the hand\n"
+_NEAREST = "    d = np.linalg.norm(offset, axis=-1).min(axis=1)\n"
+_NEAREST_XY = "    d = np.linalg.norm(offset[:, :, :2], axis=-1).min(axis=1)\n"
+
+#: The robot's per-state vocabulary: its body and its hand against the objects of a type, and
+#: the tilt of each of the hand's axes.
+KINDS = kinds_table(
+    FeatureKind(
+        "distance",
+        "distance from the robot's body to T (m)",
+        "distance from the robot to the {object}",
+        _FROM_BODY + _NEAREST + "    return d\n",
+    ),
+    FeatureKind(
+        "robot_xy_distance",
+        "distance in the horizontal plane from the robot's body to T",
+        "horizontal distance from the robot's body to the {object}",
+        _FROM_BODY + _NEAREST_XY + "    return d\n",
+    ),
+    FeatureKind(
+        "hand_distance",
+        "distance from the hand to T",
+        "distance from the robot's hand to the {object}",
+        _FROM_HAND + _NEAREST + "    return d\n",
+    ),
+    FeatureKind(
+        "hand_xy_distance",
+        "distance in the horizontal plane from the hand to T",
+        "horizontal distance from the robot's hand to the {object}",
+        _FROM_HAND + _NEAREST_XY + "    return d\n",
+    ),
+    FeatureKind(
+        "hand_z_distance",
+        "vertical distance between the hand and T",
+        "height of the robot's hand above or below the {object}",
+        _FROM_HAND + "    return np.abs(offset[:, :, 2]).min(axis=1)\n",
+    ),
+    FeatureKind(
+        "hand_height_above",
+        "vertical distance of the hand from the point r metres above T",
+        "how far the hand is from {r:g} m above the {object}",
+        _FROM_HAND + "    return np.abs(offset[:, :, 2] - r).min(axis=1)\n",
+        parameter="height",
+        span="hand_z_distance",
+    ),
+    FeatureKind(
+        "robot_xy_proximity",
+        "closeness of the body in the plane: max(0, r - xy distance)",
+        "how close the robot's body comes to the {object}, within {r:g} m",
+        _FROM_BODY + _NEAREST_XY + "    return np.maximum(0.0, r - d)\n",
+        parameter="radius",
+        span="robot_xy_distance",
+    ),
+    FeatureKind(
+        "hand_xy_proximity",
+        "closeness of the hand in the plane: max(0, r - xy distance)",
+        "how close the hand passes over or beside the {object}, within {r:g} m",
+        _FROM_HAND + _NEAREST_XY + "    return np.maximum(0.0, r - d)\n",
+        parameter="radius",
+        span="hand_xy_distance",
+    ),
+    FeatureKind(
+        "hand_tilt",
+        "1 - (one of the hand's axes . world up): 0 while it points straight up",
+        "how far the hand's {axis} axis tilts away from pointing straight up",
+        "    x, y, z, w = (states[:, 6 + i] for i in range(4))  # the hand's unit quaternion\n"
+        "    up = [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]\n"
+        "    return 1.0 - up[axis]\n",
+        takes=AXIS,
+    ),
+)
+FEATURE_KINDS = {name: kind.meaning for name, kind in KINDS.items()}
 
 #: The objects this Spot knows, with the colour its figures draw them in: the benchmark's room
 #: (see the scene specs) and what an imported recording's scene file may name.
@@ -80,21 +134,7 @@ def describe(spec: FeatureSpec) -> str:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
         return f"state number {spec.index} of the robot at state {spec.step}"
-    what = spec.object.replace("_", " ")
-    words = {
-        "distance": f"distance from the robot to the {what}",
-        "robot_xy_distance": f"horizontal distance from the robot's body to the {what}",
-        "hand_distance": f"distance from the robot's hand to the {what}",
-        "hand_xy_distance": f"horizontal distance from the robot's hand to the {what}",
-        "hand_z_distance": f"height of the robot's hand above or below the {what}",
-        "hand_height_above": f"how far the hand is from {spec.radius or 0:g} m above the {what}",
-        "robot_xy_proximity": f"how close the robot's body comes to the {what}, "
-        f"within {spec.radius or 0:g} m",
-        "hand_xy_proximity": f"how close the hand passes over or beside the {what}, "
-        f"within {spec.radius or 0:g} m",
-        "hand_tilt": "how far the hand tilts away from pointing straight up",
-    }
-    return words.get(spec.kind, spec.name)
+    return KINDS[spec.kind].describe(spec) if spec.kind in KINDS else spec.name
 
 
 # --------------------------------------------------------------------------------------------
@@ -334,14 +374,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
 
 
 def check_kind(spec: FeatureSpec, object_types, where: str) -> None:
-    check_vocabulary(
-        spec,
-        where,
-        "the robot",
-        tuple(FEATURE_KINDS),
-        _RADIUS_KINDS,
-        ("z",) if spec.kind == "hand_tilt" else (*sorted(object_types), "goal", "start"),
-    )
+    check_spec(KINDS, spec, where, "the robot", tuple(object_types))
 
 
 # --------------------------------------------------------------------------------------------
@@ -413,6 +446,7 @@ class MobileDomain:
     """The simulated Spot behind the Domain interface."""
 
     kind = KIND
+    kinds = KINDS
 
     def describe(self, spec: FeatureSpec) -> str:
         return describe(spec)
@@ -455,16 +489,4 @@ class MobileDomain:
 
     def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
         self.check_feature(scene, spec)
-        if spec.kind == "hand_tilt":
-            x, y = states[..., 6], states[..., 7]
-            return 2.0 * (x * x + y * y)  # 1 - R[2, 2] of the unit quaternion
-        part = (
-            states[..., BODY]
-            if spec.kind in ("distance", "robot_xy_distance", "robot_xy_proximity")
-            else states[..., HAND]
-        )
-        targets = scene.positions_of(spec.object)
-        if spec.kind == "hand_height_above":  # the distance in height to a point above T
-            return np.abs((part[..., None, :] - targets)[..., 2] - spec.radius).min(axis=-1)
-        plane = "xy" if "xy" in spec.kind else "z" if spec.kind == "hand_z_distance" else ""
-        return nearest_relation(part, targets, plane, spec.radius)
+        return kind_values(KINDS[spec.kind], scene.public_dict(), states, spec)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -114,27 +114,3 @@ def parse_preference(
             raise AlgaeError(f"{source}: {where} repeats the feature {spec.name}")
         out.append((spec, float(weight)))
     return tuple(out)
-
-
-def check_vocabulary(
-    spec: FeatureSpec,
-    where: str,
-    owner: str,
-    kinds: Sequence[str],
-    radius_kinds: Sequence[str],
-    objects: Sequence[str],
-) -> None:
-    """A domain's rules for a vocabulary feature: a kind it offers, a radius exactly where the
-    kind takes one, and an object (or axis) the kind may refer to; else an error naming it."""
-    if spec.kind not in kinds:
-        raise AlgaeError(
-            f"{where}: unknown feature '{spec.kind}'; {owner} offers {', '.join(kinds)}"
-        )
-    if (spec.kind in radius_kinds) != (spec.radius is not None):
-        raise AlgaeError(
-            f"{where}: 'radius' is required by {', '.join(radius_kinds)} and only by them"
-        )
-    if spec.object not in objects:
-        raise AlgaeError(
-            f"{where}: feature {spec.kind} takes one of {', '.join(objects)}, not '{spec.object}'"
-        )

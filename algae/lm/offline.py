@@ -1,16 +1,18 @@
-"""The embedded offline backend: the grammar's candidates ranked by evidence and a language prior.
+"""The embedded offline backend: the domain's candidates ranked by evidence and a language prior.
 
 It answers the same queries as Claude, in the same text format, so its answers go through the
-same parser, static checks and sandbox. For `propose` it scores every grammar candidate by
+same parser, static checks and sandbox. For `propose` it scores every candidate of the scene's
+vocabulary (algae/features/candidates.py: every kind over every object type, parameters
+fitted) by
 
-    log posterior = contrastive evidence + log language prior,
+    log posterior = held-out evidence + log language prior,
 
-where the evidence is how much adding the candidate raises the demonstrations' MaxEnt
-log-likelihood over the scene's trajectory set, and the prior is a small local language
-model's length-normalized log-likelihood of the candidate's description after the task and the
-contrast between demonstration and current plan stated in words (or uniform, for ablation).
-The reported confidence is the chosen candidate's normalized posterior. For `synthesize` it
-writes the grammar's code for the named candidate.
+where the evidence is how much adding the candidate raises the demonstrations' leave-one-out
+predictive MaxEnt log-likelihood over the scene's trajectory set, and the prior is uniform by
+default or, opt-in, a small local language model's length-normalized log-likelihood of the
+candidate's description after the task and the contrast between demonstration and current
+plan stated in words. The reported confidence is the chosen candidate's normalized posterior.
+For `synthesize` it writes the vocabulary's code for the named feature.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -26,24 +29,59 @@ from scipy.special import log_softmax, softmax
 from algae.domains import domain_for
 from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
-from algae.features.grammar import candidate_code, candidates
+from algae.features.candidates import (
+    Baseline,
+    candidate_code,
+    families,
+    rank_by_evidence,
+    scene_only_candidates,
+)
 from algae.features.spec import CODE, FeatureSpec, parse_name
-from algae.irl import fit_maxent
 from algae.lm.cache import Reply
 
-GRAMMAR_VERSION = 1
+#: Bumped when the answers change in a way the sources do not show.
+CANDIDATES_VERSION = 2
+
+
+#: What the offline answers are computed from, relative to the package: the candidates and
+#: their evidence (features, IRL), the domains (trajectory sets, feature values, words), the
+#: sandbox that runs the answered code, and the prior. tests/lm/test_offline.py checks that
+#: every module an answer loads is here.
+ANSWER_SOURCES = (
+    "__init__.py",
+    "errors.py",
+    "irl.py",
+    "sandbox.py",
+    "_sandbox_child.py",
+    "domains",
+    "features",
+    "lm/__init__.py",
+    "lm/cache.py",
+    "lm/offline.py",
+    "lm/smollm.py",
+)
+
+
+def answer_source_files() -> list[Path]:
+    """Every file named by ANSWER_SOURCES (folders whole), in a fixed order."""
+    root = Path(__file__).resolve().parents[1]
+    files: set[Path] = set()
+    for name in ANSWER_SOURCES:
+        path = root / name
+        if path.is_dir():
+            files |= {f for f in path.rglob("*") if f.is_file() and "__pycache__" not in f.parts}
+        else:
+            files.add(path)
+    return sorted(files)
 
 
 def _source_digest() -> str:
     """A hash of the code that makes the offline answers, so that a cached answer is never
     replayed for code that would now answer differently."""
-    from pathlib import Path
-
-    import algae.features.grammar as grammar
-
+    root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256()
-    for path in sorted({Path(__file__), Path(grammar.__file__)}):
-        h.update(path.read_bytes())
+    for path in answer_source_files():
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
     return h.hexdigest()[:16]
 
 
@@ -128,136 +166,66 @@ class SceneOnlyContext:
 class Ranked:
     spec: FeatureSpec
     description: str
-    evidence: float
+    evidence: float  # held-out: leave-one-demonstration-out log-likelihood gained (nats)
     prior: float
     posterior: float
+    in_sample: float = 0.0  # the log-likelihood gained fitting on every demonstration
 
 
 def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
-    """How the demonstration and the plan differ around each object type, in plain words.
+    """How the demonstration and the plan differ, in plain words, for a language prior.
 
-    Per type: the closest approach (and, on the grid, the number of steps spent on its cells);
-    for the arm also how upright the cup stayed. The largest differences come first, since a
-    small model can only use a contrast it is told.
+    Every parameter-free kind of the scene's vocabulary over every object type (or axis), as
+    its mean along each path; the three largest differences, measured in standard deviations
+    of that mean over the scene's trajectory set, come first, since a small model can only
+    use a contrast it is told.
     """
-    if scene.kind == "arm":
-        said = _arm_contrast(scene, demo, best)
-    elif scene.kind == "mobile":
-        said = _mobile_contrast(scene, demo, best)
-    else:
-        said = _grid_contrast(scene, demo, best)
-    said = [(size, text) for size, text in said if size >= 0.05]
+    domain = domain_for(scene.kind)
+    states = domain.trajectory_set(scene).states
+    said = []
+    for family in families(scene):
+        if family.parametric:
+            continue
+        spec = family.spec()
+        spread = float(domain.state_features(scene, states, spec).mean(axis=-1).std())
+        demo_mean, plan_mean = (
+            float(domain.state_features(scene, path, spec).mean()) for path in (demo, best)
+        )
+        if spread > 1e-12:
+            said.append(
+                (
+                    abs(demo_mean - plan_mean) / spread,
+                    f"{domain.describe(spec)}: {demo_mean:.2f} on average along the person's "
+                    f"path, {plan_mean:.2f} along the robot's plan",
+                )
+            )
+    said = [(size, text) for size, text in said if size >= 0.25]
     if not said:
-        return "The person's path and the robot's plan keep the same distances to every object."
+        return "The person's path and the robot's plan relate alike to every object."
     said.sort(key=lambda item: -item[0])
     return "Compared with the robot's plan: " + "; ".join(t for _, t in said[:3]) + "."
-
-
-def _grid_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tuple[float, str]]:
-    said = []
-    for object_type in scene.object_types():
-        targets = scene.positions_of(object_type)
-        (demo_near, demo_on), (plan_near, plan_on) = (
-            _closest_approach(demo, targets),
-            _closest_approach(best, targets),
-        )
-        size = abs(demo_near - plan_near) + abs(demo_on - plan_on)
-        if demo_on != plan_on:
-            text = (
-                f"the person's path stood on the {object_type} {demo_on} times and the "
-                f"robot's plan {plan_on} times"
-            )
-        else:
-            text = (
-                f"the person's path came no closer than {demo_near:.1f} cells to the "
-                f"{object_type}, the robot's plan {plan_near:.1f} cells"
-            )
-        said.append((size, text))
-    return said
-
-
-def _arm_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tuple[float, str]]:
-    """Closest approach of the cup to each object, horizontally and in height, in metres
-    (scaled by 10 to weigh like grid cells), and the cup's mean tilt."""
-    domain = domain_for(scene.kind)
-    said = []
-    for object_type in scene.object_types():
-        for relation, words in (("xy_distance", "horizontally"), ("z_distance", "in height")):
-            if object_type == "table" and relation == "xy_distance":
-                continue  # the table is a plane: its centre means nothing (as in the grammar)
-            spec = FeatureSpec(relation, object_type)
-            demo_near, plan_near = (
-                float(domain.state_features(scene, path, spec).min()) for path in (demo, best)
-            )
-            said.append(
-                (
-                    10 * abs(demo_near - plan_near),
-                    f"the person's path came within {demo_near:.2f} m of the {object_type} "
-                    f"{words}, the robot's plan within {plan_near:.2f} m",
-                )
-            )
-    tilt = FeatureSpec("tilt", "z")
-    demo_tilt, plan_tilt = (
-        float(domain.state_features(scene, path, tilt).mean()) for path in (demo, best)
-    )
-    more = "more" if demo_tilt < plan_tilt else "less"
-    said.append(
-        (
-            10 * abs(demo_tilt - plan_tilt),
-            f"the person's path held the cup {more} upright (mean tilt {demo_tilt:.2f}, the "
-            f"robot's plan {plan_tilt:.2f})",
-        )
-    )
-    return said
-
-
-def _mobile_contrast(scene: Scene, demo: np.ndarray, best: np.ndarray) -> list[tuple[float, str]]:
-    """Closest horizontal approach of the robot's body and of its hand to each object, and
-    the hand's height above the object there, in metres (scaled by 10 as for the arm)."""
-    said = []
-    for object_type in scene.object_types():
-        (target,) = scene.positions_of(object_type)[:1]
-        for part, words in ((slice(0, 3), "the robot"), (slice(3, 6), "the robot's hand")):
-            demo_near, plan_near = (
-                float(np.linalg.norm(path[:, part][:, :2] - target[:2], axis=-1).min())
-                for path in (demo, best)
-            )
-            said.append(
-                (
-                    10 * abs(demo_near - plan_near),
-                    f"in the person's path {words} came within {demo_near:.2f} m of the "
-                    f"{object_type.replace('_', ' ')} horizontally, in the robot's plan within "
-                    f"{plan_near:.2f} m",
-                )
-            )
-        demo_height, plan_height = (
-            float(path[np.argmin(np.linalg.norm(path[:, 3:5] - target[:2], axis=-1)), 5])
-            - float(target[2])
-            for path in (demo, best)
-        )
-        said.append(
-            (
-                10 * abs(demo_height - plan_height),
-                f"the person's path held the hand {demo_height:.2f} m above the "
-                f"{object_type.replace('_', ' ')} where it passed closest, the robot's plan "
-                f"{plan_height:.2f} m",
-            )
-        )
-    return said
-
-
-def _closest_approach(states: np.ndarray, targets: np.ndarray) -> tuple[float, int]:
-    """The smallest distance to any target and the number of states standing on one."""
-    d = np.linalg.norm(states[:, None, :] - targets, axis=-1).min(axis=1)
-    return float(d.min()), int((d < 0.5).sum())
 
 
 def _known_names(known: tuple[FeatureSpec, ...]) -> set[str]:
     return {s.label if s.kind == CODE and s.label else s.name for s in known}
 
 
+def _relation(spec: FeatureSpec) -> tuple[str, str]:
+    """(kind, object) of a known feature; a synthesized one by its name where that reads as a
+    vocabulary feature (the offline answers are named so)."""
+    if spec.kind == CODE and spec.label:
+        try:
+            named = parse_name(spec.label, "known feature")
+        except AlgaeError:
+            return (CODE, spec.label)
+        return (named.kind, named.object)
+    return (spec.kind, spec.object)
+
+
 def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
-    """Every new grammar candidate with its evidence, prior and posterior, best first."""
+    """Every new candidate, its parameter fitted, with its held-out evidence, prior and
+    posterior, best first. A family already in the reward (same kind and object, whatever
+    its parameter) is not proposed again."""
     scene = context.scene
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
@@ -266,25 +234,17 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     known_demo = demo_feature_matrix(
         domain, scene, trajectories, known_set, context.demos, context.known
     )
-    base = fit_maxent(known_set, known_demo, context.l2).log_likelihood
+    base = Baseline.of(known_set, known_demo, context.l2)
     taken = _known_names(context.known)
-    rows = []
-    for spec in candidates(scene):
-        if spec.name in taken:
-            continue
-        column = feature_matrix(domain, scene, states, [spec])
-        if np.ptp(column) < 1e-9 or _collinear(column[:, 0], known_set):
-            continue
-        demo_column = feature_matrix(domain, scene, context.demos, [spec])
-        fit = fit_maxent(
-            np.hstack([known_set, column]), np.hstack([known_demo, demo_column]), context.l2
-        )
-        rows.append((spec, domain.describe(spec), fit.log_likelihood - base))
-    if not rows:
+    skip = [_relation(s) for s in context.known]
+    found = rank_by_evidence(scene, states, context.demos, base, skip)
+    found = [e for e in found if e.spec.name not in taken]
+    if not found:
         return []
+    rows = [(e, domain.describe(e.spec)) for e in found]
     words = contrast_in_words(scene, context.demos[context.contrast_demo], context.best)
     prompt = f"Task: {scene.task}\n{words}\nThe feature that explains what the person cared about:"
-    evidence = np.array([gain for _, _, gain in rows])
+    evidence = np.array([e.held_out for e in found])
     order = np.argsort(-evidence, kind="stable")
     shortlist = [i for i in order[:SHORTLIST] if evidence[i] >= evidence.max() - EVIDENCE_WINDOW]
     scored = prior.log_scores(prompt, [rows[i][1] for i in shortlist])
@@ -293,10 +253,11 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     log_prior = log_softmax(prior_scores)
     posterior = softmax(evidence + log_prior)
     ranked = [
-        Ranked(spec, description, float(gain), float(lp), float(p))
-        for (spec, description, gain), lp, p in zip(rows, log_prior, posterior, strict=True)
+        Ranked(e.spec, description, e.held_out, float(lp), float(p), e.in_sample)
+        for (e, description), lp, p in zip(rows, log_prior, posterior, strict=True)
     ]
-    return sorted(ranked, key=lambda r: -r.posterior)
+    order = sorted(range(len(ranked)), key=lambda i: (-ranked[i].posterior, i))
+    return [ranked[i] for i in order]
 
 
 def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
@@ -311,7 +272,7 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     """
     scene = context.scene
     domain = domain_for(scene.kind)
-    options = candidates(scene)
+    options = scene_only_candidates(scene)
     descriptions = [domain.describe(c) for c in options]
     types = ", ".join(scene.object_types())
     prompt = f"Task: {scene.task}\nObjects: {types}.\nA feature the person may care about:"
@@ -347,24 +308,23 @@ def proposal_basis(context: ProposeContext, ranked: list[Ranked]) -> dict[str, A
     words = contrast_in_words(context.scene, context.demos[context.contrast_demo], context.best)
     return {
         "contrast": words,
+        # the chosen candidate's held-out evidence over the best other one's (nats)
+        "margin": (
+            round(ranked[0].evidence - max(r.evidence for r in ranked[1:]), 4)
+            if len(ranked) > 1
+            else None
+        ),
         "ranked": [
             {
                 "name": r.spec.name,
                 "evidence": round(r.evidence, 4),
+                "in_sample": round(r.in_sample, 4),
                 "log_prior": round(r.prior, 4),
                 "posterior": round(r.posterior, 4),
             }
             for r in ranked[:BASIS_SIZE]
         ],
     }
-
-
-def _collinear(column: np.ndarray, known: np.ndarray) -> bool:
-    for j in range(known.shape[1]):
-        other = known[:, j]
-        if np.ptp(other) > 0 and abs(np.corrcoef(column, other)[0, 1]) > 0.9999:
-            return True
-    return False
 
 
 @dataclass
@@ -375,7 +335,7 @@ class OfflineBackend:
     def identity(self) -> dict[str, Any]:
         return {
             "backend": "offline",
-            "grammar": GRAMMAR_VERSION,
+            "candidates": CANDIDATES_VERSION,
             "source": _source_digest(),
             "shortlist": [SHORTLIST, EVIDENCE_WINDOW],
             **self.prior.identity,
@@ -415,8 +375,8 @@ class OfflineBackend:
         try:
             spec = parse_name(context.name, "offline backend")
         except AlgaeError:
-            return f"I can only write code for features of my grammar, not '{context.name}'."
+            return f"I can only write code for my vocabulary's features, not '{context.name}'."
         code = candidate_code(context.scene, spec, context.description.rstrip("."))
         if code is None:
-            return f"I can only write code for features of my grammar, not '{context.name}'."
+            return f"I can only write code for my vocabulary's features, not '{context.name}'."
         return "```python\n" + code + "```"

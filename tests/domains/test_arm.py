@@ -9,12 +9,9 @@ import yaml
 from algae.domains import domain_for, load_scenario
 from algae.domains.arm import CLEARANCE, describe, end_effector, parse_scenario
 from algae.domains.jaco_kinematics import forward_kinematics
-from algae.domains.jaco_states import arm_feature
 from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward
-from algae.features.grammar import arm_candidates, candidate_code
 from algae.features.spec import FeatureSpec
-from algae.features.values import code_values
 from algae.pipeline import score_missing_some, true_reward_of_set
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -111,33 +108,6 @@ def test_trajectory_sets_start_with_the_straight_line_and_clear_the_table(scenes
     )
     arm._trajectory_set.cache_clear()  # rebuilt from the scene alone: the same set
     np.testing.assert_array_equal(domain_for("arm").trajectory_set(scene).states, states)
-
-
-def test_vocabulary_matches_the_authors_feature_definitions(scenes):
-    scene = scenes[0]
-    domain = domain_for("arm")
-    states = domain.trajectory_set(scene).states[:20]
-    tilt = domain.state_features(scene, states, FeatureSpec("tilt", "z"))
-    np.testing.assert_allclose(tilt, arm_feature(states, "coffee"))
-    laptop = domain.state_features(scene, states, FeatureSpec("xy_proximity", "laptop", 0.3))
-    np.testing.assert_allclose(laptop, arm_feature(states, "laptop", radius=0.3))
-    height = domain.state_features(scene, states, FeatureSpec("z_distance", "table"))
-    np.testing.assert_allclose(height, arm_feature(states, "table"))
-    goal = domain.state_features(scene, states, FeatureSpec("distance", "goal"))
-    np.testing.assert_allclose(goal, arm_feature(states, "goal", goal=scene.goal))
-
-
-def test_grammar_code_computes_the_vocabulary_feature_in_the_sandbox(scenes):
-    scene = scenes[0]
-    domain = domain_for("arm")
-    states = domain.trajectory_set(scene).states[:10]
-    candidates = arm_candidates(scene)
-    assert FeatureSpec("z_distance", "table") in candidates
-    assert not any(c.object == "table" and c.kind != "z_distance" for c in candidates)
-    assert {c.object for c in candidates if c.kind == "tilt"} == {"x", "y", "z"}
-    for spec in [*candidates, FeatureSpec("distance", "goal")]:
-        (values,) = code_values(candidate_code(scene, spec, describe(spec)), [(scene, states)])
-        np.testing.assert_allclose(values, domain.state_features(scene, states, spec), atol=1e-12)
 
 
 @pytest.mark.parametrize(

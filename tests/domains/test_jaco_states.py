@@ -39,34 +39,60 @@ def test_sampled_trajectories_keep_their_ends_and_the_joint_limits():
 
 
 def test_arm_features_on_known_poses():
+    """The arm's vocabulary against the authors' FERL definitions, on hand-placed states."""
     import pytest
 
-    from algae.domains.jaco_states import TABLE_TOP_Z, arm_feature
+    from algae.domains import domain_for
+    from algae.domains.base import Scene, SceneObject
+    from algae.domains.jaco_states import TABLE_TOP_Z
+    from algae.errors import AlgaeError
+    from algae.features.spec import FeatureSpec
 
+    scene = Scene(
+        "arm", "JACO", "Test", "train", "train", "carry", (-0.1, 0.05, TABLE_TOP_Z), (0, 0, 1),
+        (
+            SceneObject("table", "brown", (0.0, 0.0, TABLE_TOP_Z)),
+            SceneObject("laptop", "gray", tuple(LAPTOP)),
+            SceneObject("human", "tan", tuple(HUMAN)),
+        ),
+    )  # fmt: skip
+    arm = domain_for("arm")
     state = np.zeros(STATE_SIZE)
     state[88:91] = [-0.1, 0.05, TABLE_TOP_Z + 0.2]  # end effector 5 cm beside the laptop's xy
     state[61:70] = np.eye(3).ravel()  # upright cup
     state[91:94] = HUMAN
     state[94:97] = LAPTOP
-    assert arm_feature(state, "table") == pytest.approx(0.2)
-    assert arm_feature(state, "coffee") == pytest.approx(0.0)
-    assert arm_feature(state, "laptop", radius=0.3) == pytest.approx(0.25)
-    assert arm_feature(state, "human", radius=0.4) == 0.0  # 0.78 m away in xy
+
+    def value(states, kind, target, r=None):
+        return float(arm.state_features(scene, states[None], FeatureSpec(kind, target, r))[0])
+
+    assert value(state, "z_distance", "table") == pytest.approx(0.2)
+    assert value(state, "height_above", "table", 0.15) == pytest.approx(0.05)
+    assert value(state, "tilt", "z") == pytest.approx(0.0)
+    assert value(state, "xy_proximity", "laptop", 0.3) == pytest.approx(0.25)
+    assert value(state, "xy_proximity", "human", 0.4) == 0.0  # 0.78 m away in xy
     tipped = state.copy()
     tipped[61:70] = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float).ravel()
-    assert arm_feature(tipped, "coffee") == pytest.approx(1.0)
-    goal = np.array([-0.1, 0.05, TABLE_TOP_Z])
-    assert arm_feature(state, "goal", goal=goal) == pytest.approx(0.2)
-    with pytest.raises(ValueError, match="unknown arm feature 'warmth'"):
-        arm_feature(state, "warmth")
+    assert value(tipped, "tilt", "z") == pytest.approx(1.0)
+    assert value(tipped, "tilt", "y") == pytest.approx(0.0)  # the y axis now points up
+    assert value(state, "distance", "start") == pytest.approx(0.2)
+    with pytest.raises(AlgaeError, match="unknown feature 'warmth'"):
+        value(state, "warmth", "laptop")
 
 
-def test_arm_features_on_fk_states_are_consistent():
-    from algae.domains.jaco_states import arm_feature
+def test_arm_tilt_on_fk_states_is_one_minus_the_up_component():
+    from algae.domains import domain_for
+    from algae.domains.base import Scene, SceneObject
+    from algae.features.spec import FeatureSpec
 
+    scene = Scene(
+        "arm", "JACO", "Test", "train", "train", "carry", (0, 0, 1), (0, 0, 1),
+        (SceneObject("laptop", "gray", tuple(LAPTOP)), SceneObject("human", "tan", tuple(HUMAN))),
+    )  # fmt: skip
     q = np.random.default_rng(3).uniform(1.0, 5.0, size=(50, 7))
     states = state_vectors(q, HUMAN, LAPTOP)
     _, rotations = forward_kinematics(q)
-    tilt = arm_feature(states, "coffee")
-    np.testing.assert_allclose(tilt, 1.0 - rotations[:, 6, 2, 2])
-    assert np.all((tilt >= 0.0) & (tilt <= 2.0))
+    for axis, column in (("x", 0), ("y", 1), ("z", 2)):
+        tilt = domain_for("arm").state_features(scene, states, FeatureSpec("tilt", axis))
+        np.testing.assert_allclose(tilt, 1.0 - rotations[:, 6, 2, column])
+        assert np.all((tilt >= 0.0) & (tilt <= 2.0))

@@ -118,21 +118,3 @@ def test_bad_specs_name_the_field(change, message):
     change(data)
     with pytest.raises(AlgaeError, match=message):
         parse_scenario(data, "spot.yaml")
-
-
-def test_grammar_code_computes_the_vocabulary_feature_in_the_sandbox(sampled):
-    from algae.domains.mobile import describe
-    from algae.features.grammar import candidate_code, mobile_candidates
-    from algae.features.values import code_values
-
-    _, scenes = sampled
-    scene = scenes[0]
-    states = MobileDomain().trajectory_set(scene).states[:10]
-    candidates = mobile_candidates(scene)
-    assert FeatureSpec("hand_tilt", "z") in candidates
-    assert {c.object for c in candidates} - {"z"} == set(scene.object_types())
-    for spec in [*candidates, FeatureSpec("distance", "goal")]:
-        (values,) = code_values(candidate_code(scene, spec, describe(spec)), [(scene, states)])
-        np.testing.assert_allclose(
-            values, MobileDomain().state_features(scene, states, spec), atol=1e-12
-        )

@@ -8,7 +8,7 @@ import pytest
 from algae.domains import load_scenario
 from algae.domains.grid import GridDomain
 from algae.features import values
-from algae.features.grammar import candidate_code
+from algae.features.candidates import candidate_code
 from algae.features.spec import FeatureSpec
 from algae.sandbox import CodeRejected
 

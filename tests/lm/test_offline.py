@@ -6,7 +6,7 @@ import yaml
 
 from algae.domains import domain_for, load_scenario
 from algae.domains.grid import describe, parse_scenario
-from algae.features.grammar import candidate_code, grid_candidates
+from algae.features.candidates import families
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
 from algae.lm.offline import OfflineBackend, ProposeContext, UniformPrior, rank_candidates
@@ -24,14 +24,11 @@ def context(spec_file: str, seed: int = 0, known=START) -> ProposeContext:
     return ProposeContext(train, got.demos, 0, best.states, tuple(known), 0.1)
 
 
-def test_grammar_code_computes_the_vocabulary_feature_in_the_sandbox():
+def test_candidates_cover_every_grid_kind_over_every_object_type():
     scene = context("lavaland_lava.yaml").scene
-    states = domain_for("grid").trajectory_set(scene).states[:50]
-    candidates = grid_candidates(scene)
-    assert {c.kind for c in candidates} == {"distance", "nearest_distance", "proximity", "on"}
-    for spec in candidates:
-        (values,) = code_values(candidate_code(scene, spec, describe(spec)), [(scene, states)])
-        np.testing.assert_allclose(values, domain_for("grid").state_features(scene, states, spec))
+    found = {(f.kind.name, f.object) for f in families(scene)}
+    kinds = {"distance", "nearest_distance", "proximity", "on"}
+    assert found == {(k, t) for k in kinds for t in scene.object_types()}
 
 
 @pytest.mark.parametrize(
@@ -56,17 +53,30 @@ def test_known_features_are_not_proposed_again():
     assert first.name not in {r.spec.name for r in ranked}
 
 
-def test_proposals_do_not_depend_on_the_hidden_reward(tmp_path):
-    """Same scene and demonstrations, a different true reward in the spec: same ranking."""
+def test_proposals_follow_the_demonstrations_not_the_hidden_reward():
+    """A different true reward in the spec, same learner-visible inputs: the same ranking;
+    demonstrations drawn under that reward: a ranking led by its feature's object."""
     ctx = context("gridrobot_stove.yaml")
     data = yaml.safe_load((ROOT / "scenes" / "gridrobot_stove.yaml").read_text())
-    data["preference"] = [{"feature": "on", "object": "ball", "weight": 9.0}]
+    data["preference"] = [
+        {"feature": "distance", "object": "goal", "weight": -1.0},
+        {"feature": "on", "object": "ball", "weight": 3.0},
+    ]
     other = parse_scenario(data, "other")
-    assert other.sample_scenes(0, 0)[0] == ctx.scene  # the learner-visible scene is the same
-    again = rank_candidates(
-        ProposeContext(ctx.scene, ctx.demos, 0, ctx.best, START, 0.1), UniformPrior()
+    drawn = collect(other, 0, 3, 50.0, 0)
+    scene = drawn.scenes[0]
+    assert scene == ctx.scene  # the learner-visible scene is the same
+    same = rank_candidates(
+        ProposeContext(scene, ctx.demos, 0, ctx.best, START, 0.1), UniformPrior()
     )
-    assert [r.spec for r in again] == [r.spec for r in rank_candidates(ctx, UniformPrior())]
+    assert [r.spec for r in same] == [r.spec for r in rank_candidates(ctx, UniformPrior())]
+    assert same[0].spec.object == "stove"
+    best = optimize(scene, START, fit(scene, drawn.demos, START, 0.1).weights)
+    moved = rank_candidates(
+        ProposeContext(scene, drawn.demos, 0, best.states, START, 0.1), UniformPrior()
+    )
+    assert not np.array_equal(drawn.demos, ctx.demos)
+    assert moved[0].spec.object == "ball"
 
 
 def test_backend_answers_in_the_requested_formats():

@@ -1,0 +1,293 @@
+"""The learner's candidate features for a scene, and the evidence the demonstrations give each.
+
+Candidates come from the learner-visible scene alone: every feature kind of the scene's domain
+(algae/features/vocabulary.py) over every object type present, or every axis. A kind with a
+continuous parameter (a radius, a height) is a family, not one candidate: its parameter is
+fitted to the demonstrations by profile likelihood (the IRL weights refitted at each value: a
+grid spanning the values that the kind's `span` takes over the scene's trajectory set, then a
+bounded scalar search around the best grid point), never picked from a list.
+
+Candidates are compared by held-out evidence: the leave-one-demonstration-out predictive
+log-likelihood gained over the known features, the parameter and the weights refitted without
+the held-out demonstration. A feature (or a parameter) that only fits the demonstrations it was
+fitted to gains nothing held out, which a raw likelihood gain cannot tell.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from algae.domains import domain_for
+from algae.domains.base import Scene
+from algae.errors import AlgaeError
+from algae.features.spec import FeatureSpec
+from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
+from algae.irl import fit_maxent, log_partition
+
+#: Parameter values tried before the bounded search, evenly over the kind's span in the set.
+PROFILE_POINTS = 16
+#: The bounded search stops at this fraction of the span.
+PROFILE_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Family:
+    """One kind over one object type (or axis): a candidate, or a family of them by r."""
+
+    kind: FeatureKind
+    object: str
+
+    @property
+    def parametric(self) -> bool:
+        return self.kind.parameter is not None
+
+    def spec(self, r: float | None = None) -> FeatureSpec:
+        return FeatureSpec(self.kind.name, self.object, r if self.parametric else None)
+
+
+def families(scene: Scene) -> list[Family]:
+    """Every kind of the scene's domain over every object type (or axis), in a fixed order."""
+    kinds = domain_for(scene.kind).kinds.values()
+    out = []
+    for kind in kinds:
+        targets = AXES if kind.takes == AXIS else scene.object_types()
+        out += [Family(kind, target) for target in targets]
+    return out
+
+
+def candidate_code(scene: Scene, spec: FeatureSpec, description: str) -> str | None:
+    """Source of `feature(states, scene)` for a feature of the scene's vocabulary; None for a
+    feature the domain does not offer in this scene."""
+    domain = domain_for(scene.kind)
+    try:
+        domain.check_feature(scene, spec)
+    except AlgaeError:
+        return None
+    return feature_code(domain.kinds[spec.kind], spec, description)
+
+
+def round_parameter(r: float) -> float:
+    """Three significant digits: finer than any demonstration can tell, and a readable name."""
+    return float(f"{r:.3g}")
+
+
+def parameter_span(scene: Scene, states: np.ndarray, family: Family) -> tuple[float, float]:
+    """Where the family's parameter can matter: the range of its span kind's values over the
+    states (a radius below the nearest approach makes the feature zero, one beyond the
+    farthest makes it the plain distance)."""
+    spanning = FeatureSpec(family.kind.span or "", family.object)
+    values = domain_for(scene.kind).state_features(scene, states, spanning)
+    return float(values.min()), float(values.max())
+
+
+def typical_parameter(scene: Scene, states: np.ndarray, family: Family) -> float:
+    """With no demonstration to fit it (the prompting-only baselines): the median of the span
+    kind's values over the scene's trajectory set, a size the scene itself suggests."""
+    spanning = FeatureSpec(family.kind.span or "", family.object)
+    values = domain_for(scene.kind).state_features(scene, states, spanning)
+    return round_parameter(float(np.median(values)))
+
+
+def scene_only_candidates(scene: Scene) -> list[FeatureSpec]:
+    """One candidate per family, parameters at their typical value: what a model shown only
+    the task and the scene could name."""
+    states = domain_for(scene.kind).trajectory_set(scene).states
+    out = []
+    for family in families(scene):
+        if family.parametric:
+            r = typical_parameter(scene, states, family)
+            if r <= 0:
+                continue
+            out.append(family.spec(r))
+        else:
+            out.append(family.spec())
+    return out
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """A candidate with its parameter fitted, and what the demonstrations say of it (nats)."""
+
+    spec: FeatureSpec
+    held_out: float  # leave-one-out predictive log-likelihood gained over the known features
+    in_sample: float  # log-likelihood gained by the fit on every demonstration
+
+
+def held_out_log_likelihood(set_phi: np.ndarray, demo_phi: np.ndarray, l2: float) -> float:
+    """Σ_i log p(τ_i | θ fitted without τ_i); with one demonstration, its in-sample value."""
+    n = len(demo_phi)
+    if n < 2:
+        return fit_maxent(set_phi, demo_phi, l2).log_likelihood
+    total = 0.0
+    for i in range(n):
+        weights = fit_maxent(set_phi, np.delete(demo_phi, i, axis=0), l2).weights
+        total += float(demo_phi[i] @ weights) - log_partition(set_phi, weights)
+    return total
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """The known features' matrices and their own log-likelihoods, shared by every candidate."""
+
+    set_phi: np.ndarray
+    demo_phi: np.ndarray
+    l2: float
+    in_sample: float
+    held_out: float
+
+    @staticmethod
+    def of(set_phi: np.ndarray, demo_phi: np.ndarray, l2: float) -> Baseline:
+        return Baseline(
+            set_phi,
+            demo_phi,
+            l2,
+            fit_maxent(set_phi, demo_phi, l2).log_likelihood,
+            held_out_log_likelihood(set_phi, demo_phi, l2),
+        )
+
+    def with_column(self, set_column: np.ndarray, demo_column: np.ndarray):
+        return (
+            np.hstack([self.set_phi, set_column[:, None]]),
+            np.hstack([self.demo_phi, demo_column[:, None]]),
+        )
+
+    def gain(self, set_column: np.ndarray, demo_column: np.ndarray) -> float:
+        set_phi, demo_phi = self.with_column(set_column, demo_column)
+        return fit_maxent(set_phi, demo_phi, self.l2).log_likelihood - self.in_sample
+
+
+def evaluate_family(
+    scene: Scene, set_states: np.ndarray, demos: np.ndarray, family: Family, base: Baseline
+) -> Evidence | None:
+    """The family's candidate with its parameter fitted, and its evidence; None where no value
+    of the parameter makes a feature that varies over the set apart from the known ones."""
+    domain = domain_for(scene.kind)
+
+    def columns(r: float | None) -> tuple[np.ndarray, np.ndarray]:
+        spec = family.spec(r)
+        return (
+            domain.state_features(scene, set_states, spec).sum(axis=-1),
+            domain.state_features(scene, demos, spec).sum(axis=-1),
+        )
+
+    if not family.parametric:
+        set_column, demo_column = columns(None)
+        if not _informative(set_column, base.set_phi):
+            return None
+        set_phi, demo_phi = base.with_column(set_column, demo_column)
+        return Evidence(
+            family.spec(),
+            held_out_log_likelihood(set_phi, demo_phi, base.l2) - base.held_out,
+            base.gain(set_column, demo_column),
+        )
+    lo, hi = parameter_span(scene, set_states, family)
+    if not hi - lo > 1e-9:
+        return None
+    grid = [
+        round_parameter(lo + (hi - lo) * (i + 0.5) / PROFILE_POINTS) for i in range(PROFILE_POINTS)
+    ]
+    grid = [r for r in dict.fromkeys(grid) if r > 0]
+    made = {r: columns(r) for r in grid}
+    usable = [r for r in grid if _informative(made[r][0], base.set_phi)]
+    if not usable:
+        return None
+    r = _profile_maximum(usable, made, base, lo, hi, columns)
+    set_column, demo_column = made.get(r) or columns(r)
+    if not _informative(set_column, base.set_phi):
+        return None
+    return Evidence(
+        family.spec(r),
+        _held_out_with_parameter(usable, made, base) - base.held_out,
+        base.gain(set_column, demo_column),
+    )
+
+
+def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns) -> float:
+    """The parameter of highest likelihood: the best grid point, refined by a bounded search
+    between its neighbours on the grid."""
+    gains = [base.gain(*made[r]) for r in usable]
+    best = int(np.argmax(gains))
+    left = usable[best - 1] if best > 0 else lo
+    right = usable[best + 1] if best + 1 < len(usable) else hi
+    if not right - left > 1e-9:
+        return usable[best]
+
+    def negative_gain(r: float) -> float:
+        set_column, demo_column = columns(round_parameter(r))
+        if not _informative(set_column, base.set_phi):
+            return np.inf
+        return -base.gain(set_column, demo_column)
+
+    found = minimize_scalar(
+        negative_gain,
+        bounds=(left, right),
+        method="bounded",
+        options={"xatol": PROFILE_TOLERANCE * (hi - lo)},
+    )
+    refined = round_parameter(float(found.x))
+    if refined > 0 and np.isfinite(found.fun) and -found.fun > gains[best]:
+        return refined
+    return usable[best]
+
+
+def _held_out_with_parameter(usable, made, base: Baseline) -> float:
+    """Leave-one-out predictive log-likelihood where each fold fits the parameter (over the
+    grid) and the weights without its held-out demonstration."""
+    n = len(base.demo_phi)
+    if n < 2:
+        return base.in_sample + max(base.gain(*made[r]) for r in usable)
+    total = 0.0
+    for i in range(n):
+        best_value, best_score = -np.inf, 0.0
+        for r in usable:
+            set_phi, demo_phi = base.with_column(*made[r])
+            fit = fit_maxent(set_phi, np.delete(demo_phi, i, axis=0), base.l2)
+            if fit.log_likelihood > best_value:
+                best_value = fit.log_likelihood
+                best_score = float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights)
+        total += best_score
+    return total
+
+
+def _informative(column: np.ndarray, known: np.ndarray) -> bool:
+    """The column varies over the set and is not (almost) a copy of a known feature."""
+    if np.ptp(column) < 1e-9 * max(1.0, float(np.abs(column).max())):
+        return False
+    for j in range(known.shape[1]):
+        other = known[:, j]
+        if np.ptp(other) > 0 and abs(np.corrcoef(column, other)[0, 1]) > 0.9999:
+            return False
+    return True
+
+
+def rank_by_evidence(
+    scene: Scene,
+    set_states: np.ndarray,
+    demos: np.ndarray,
+    base: Baseline,
+    skip: Sequence[tuple[str, str]] = (),
+) -> list[Evidence]:
+    """Every candidate family of the scene not in `skip` ((kind, object) pairs), with its
+    parameter fitted and its evidence, best held-out evidence first (ties, to 0.01 nats: the
+    candidate without a fitted parameter, then in-sample gain, then the families' order)."""
+    found = []
+    for family in families(scene):
+        if (family.kind.name, family.object) in skip:
+            continue
+        evidence = evaluate_family(scene, set_states, demos, family, base)
+        if evidence is not None:
+            found.append(evidence)
+    order = sorted(
+        range(len(found)),
+        key=lambda i: (
+            -round(found[i].held_out, 2),
+            found[i].spec.radius is not None,
+            -found[i].in_sample,
+            i,
+        ),
+    )
+    return [found[i] for i in order]

@@ -1,0 +1,111 @@
+"""Candidates: every kind over every object type, parameters fitted, held-out evidence."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from algae.domains import domain_for, load_scenario
+from algae.domains.arm import parse_scenario as parse_arm
+from algae.domains.grid import parse_scenario as parse_grid
+from algae.features.candidates import (
+    Baseline,
+    candidate_code,
+    families,
+    rank_by_evidence,
+    scene_only_candidates,
+)
+from algae.features.spec import FeatureSpec
+from algae.features.values import code_values
+from algae.pipeline import collect, demo_feature_matrix, feature_matrix
+
+ROOT = Path(__file__).resolve().parents[2]
+GOAL = (FeatureSpec("distance", "goal"),)
+
+
+@pytest.mark.parametrize(
+    "spec_file", ["gridrobot_stove.yaml", "jaco_laptop.yaml", "spot_water_plant.yaml"]
+)
+def test_every_kind_over_every_object_and_axis_and_its_code_gives_its_values(spec_file):
+    scene = load_scenario(ROOT / "scenes" / spec_file).sample_scenes(0, 0, 60)[0]
+    domain = domain_for(scene.kind)
+    found = {(f.kind.name, f.object) for f in families(scene)}
+    for kind in domain.kinds.values():
+        targets = ("x", "y", "z") if kind.takes == "axis" else scene.object_types()
+        assert {(kind.name, t) for t in targets} <= found  # the table like any other object
+    states = domain.trajectory_set(scene).states[:10]
+    for spec in [*scene_only_candidates(scene), *GOAL]:
+        code = candidate_code(scene, spec, domain.describe(spec))
+        (values,) = code_values(code, [(scene, states)])
+        np.testing.assert_allclose(values, domain.state_features(scene, states, spec), atol=1e-12)
+    assert candidate_code(scene, FeatureSpec("distance", "unicorn"), "x") is None
+
+
+def _ranked(scenario, n_demos: int, set_size: int = 1000):
+    got = collect(scenario, 0, n_demos, 50.0, 0, set_size)
+    scene = got.scenes[0]
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    set_phi = feature_matrix(domain, scene, trajectories.states, GOAL)
+    demo_phi = demo_feature_matrix(domain, scene, trajectories, set_phi, got.demos, GOAL)
+    return rank_by_evidence(
+        scene, trajectories.states, got.demos, Baseline.of(set_phi, demo_phi, 0.1)
+    )
+
+
+def test_a_grid_radius_off_any_list_is_fitted():
+    scenario = parse_grid(
+        {
+            "domain": "Test",
+            "scenario": "Hazard",
+            "task": "A robot walks to the goal.",
+            "map": ". . . . .\n. . . . .\nS . X . G\n. . . . .\n. . . . .\n",
+            "legend": {"S": "start", "G": "goal", "X": "hazard"},
+            "objects": {"hazard": {"color": "red"}},
+            "shift_object": "hazard",
+            "preference": [
+                {"feature": "distance", "object": "goal", "weight": -1.0},
+                {"feature": "proximity", "object": "hazard", "radius": 2.0, "weight": -4.0},
+            ],
+        },
+        "hazard.yaml",
+    )
+    best = _ranked(scenario, 30)[0]
+    assert (best.spec.kind, best.spec.object) == ("proximity", "hazard")
+    assert abs(best.spec.radius - 2.0) <= 0.25  # 1.5 and 2.5 (the old list) are not close enough
+
+
+def test_an_arm_radius_round_a_new_object_type_is_fitted():
+    scenario = parse_arm(
+        {
+            "domain": "Test",
+            "scenario": "Vase",
+            "task": "A robot arm carries a cup from its start pose to its goal pose.",
+            "objects": {
+                "table": {"color": "brown", "position": [0.0, 0.0, 0.625]},
+                "laptop": {"color": "gray", "position": [0.3, -0.5, 0.635]},
+                "human": {"color": "tan", "position": [-0.4, 0.9, 0.9]},
+                "vase": {
+                    "color": "blue",
+                    "position": [-0.15, 0.05, 0.8],
+                    "region": [[-0.3, 0.1], [-0.2, 0.3]],
+                },
+            },
+            "shift_objects": ["vase"],
+            "preference": [
+                {"feature": "distance", "object": "goal", "weight": -1.0},
+                {"feature": "xy_proximity", "object": "vase", "radius": 0.15, "weight": -40.0},
+            ],
+        },
+        "vase.yaml",
+    )
+    best = _ranked(scenario, 30, 400)[0]
+    assert (best.spec.kind, best.spec.object) == ("xy_proximity", "vase")
+    assert abs(best.spec.radius - 0.15) <= 0.05  # 0.1 and 0.2 (the old list) are not
+
+
+def test_held_out_evidence_does_not_reward_a_copy_of_a_known_feature():
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    names = [e.spec.name for e in _ranked(scenario, 3)]
+    assert "distance(goal)" not in names  # the known feature itself is no candidate
+    assert names[0].startswith("proximity(stove")

@@ -265,10 +265,11 @@ stages:
       --optimized data/spot/iter-0/optimized.parquet
       --optimized data/spot/iter-1/optimized.parquet
       --optimized data/spot/iter-2/optimized.parquet
-      --optimized data/spot/iter-3/optimized.parquet --out reports
+      --optimized data/spot/iter-3/optimized.parquet --sanity reports/sanity.json --out reports
     deps:
       - algae
       - stages
+      - reports/sanity.json
       - data/nav2d/evaluation.parquet
       - data/nav2d/iter-0/proposals.parquet
       - data/nav2d/iter-1/proposals.parquet

@@ -112,17 +112,47 @@ TABLE1_CAPTION = (
 )
 
 
+#: Table 1's extra rows: the true-feature ceiling (`sanity` under shifts: IRL on the TRUE
+#: features from the same demonstrations) and ALGAE's gap to it, the part the features miss.
+CEILING, GAP = "Ceiling (true features)", "ALGAE − ceiling"
+
+
+def with_ceiling(table: dict, sanity: dict) -> dict:
+    """Table 1 with the ceiling row from sanity.json's under_shifts and ALGAE's gap to it."""
+    out = dict(table)
+    ceiling: dict = {}
+    for domain, entry in sanity.items():
+        for scenario, cell in entry.get("under_shifts", {}).items():
+            column = f"{domain}/{scenario}"
+            if any(column in cells for cells in table.values()):
+                ceiling[column] = {shift: cell[shift] for shift in SHIFTS if shift in cell}
+    if not ceiling:
+        return out
+    out[CEILING] = ceiling
+    gap: dict = {}
+    for column, cell in table.get("ALGAE", {}).items():
+        for shift, value in cell.items():
+            if shift in ceiling.get(column, {}):
+                top = ceiling[column][shift]["mean"]
+                gap.setdefault(column, {})[shift] = {"mean": round(value["mean"] - top, 4)}
+    out[GAP] = gap
+    return out
+
+
 def table1_layout(table: dict) -> tuple[list[str], list[tuple[str, str, list[str]]]]:
     """Table 1's columns and its rows as (shift or "", method, "mean (se)" cells), the Goal
     block then the Object block: one layout for the Markdown page and the HTML report."""
     columns = list(dict.fromkeys(c for cells in table.values() for c in cells))
     rows = []
     for shift in SHIFTS:
-        for i, method in enumerate(m for m in METHODS if m in table):
+        for i, method in enumerate(m for m in (*METHODS, CEILING, GAP) if m in table):
             cells = []
             for column in columns:
                 value = table[method].get(column, {}).get(shift)
-                cells.append(f"{value['mean']:.2f} ({value['se']:.2f})" if value else "–")
+                if value and "se" not in value:  # the gap: a difference of means
+                    cells.append(f"{value['mean']:+.2f}")
+                else:
+                    cells.append(f"{value['mean']:.2f} ({value['se']:.2f})" if value else "–")
             rows.append((shift.capitalize() if i == 0 else "", method, cells))
     return columns, rows
 

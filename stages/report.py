@@ -16,9 +16,11 @@ from algae.artifacts import (
     read_artifact,
     write_files,
 )
+from algae.errors import AlgaeError
 from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
 from algae.report import (
+    CEILING,
     TABLE1_CAPTION,
     added_features,
     final_iteration,
@@ -26,6 +28,7 @@ from algae.report import (
     proposal_bases,
     table1,
     table1_markdown,
+    with_ceiling,
 )
 from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos, read_plans
 
@@ -39,6 +42,9 @@ def report(
         ..., help="Optimized trajectories per iteration and group."
     ),
     out: Path = typer.Option(Path("reports"), help="Output folder."),
+    sanity: Path | None = typer.Option(
+        None, help="sanity.json: adds the true-feature ceiling and ALGAE's gap to Table 1."
+    ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Write table1.md, metrics.json, iterative.csv, figures/*.png and index.html (all of them
@@ -47,6 +53,8 @@ def report(
     rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
     records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
     table, curves = table1(rows, list(params["domains"])), iterative(rows)
+    if sanity is not None:
+        table = with_ceiling(table, _read_sanity(sanity))
     identity = json.loads(records[0]["backend"]) if records else {}
     metrics = {
         "table1": table,
@@ -91,12 +99,31 @@ def report(
     write_files(outputs)
 
 
+def _read_sanity(path: Path) -> dict:
+    try:
+        value = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise AlgaeError(f"{path}: sanity report not found (run `algae sanity` first)") from None
+    except ValueError as exc:
+        raise AlgaeError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise AlgaeError(f"{path}: expected the sanity report's mapping of domains")
+    return value
+
+
 def _table_page(table: dict, rows: list[dict]) -> str:
     last = final_iteration(rows)
+    ceiling = (
+        f" {CEILING}: IRL on the hidden true features from the same demonstrations "
+        "(`reports/sanity.json`), the most any feature learner can reach with them; the last row "
+        "is ALGAE's mean minus it."
+        if CEILING in table
+        else ""
+    )
     return (
         "# Table 1: normalized true reward under test-time shifts\n\n"
-        f"{TABLE1_CAPTION} ALGAE after {last} iterations. Produced by `algae report` from the "
-        "evaluation.\n\n" + table1_markdown(table)
+        f"{TABLE1_CAPTION} ALGAE after {last} iterations.{ceiling} Produced by `algae report` "
+        "from the evaluation.\n\n" + table1_markdown(table)
     )
 
 

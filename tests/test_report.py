@@ -10,6 +10,8 @@ from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.records import LearnedReward
 from algae.report import (
+    CEILING,
+    GAP,
     iterative,
     learned_reward_markdown,
     mean_se,
@@ -86,8 +88,9 @@ def test_iterative_curve_per_iteration_and_flat_prompting_baselines():
 def test_shipped_metrics_have_the_agreed_shape():
     metrics = json.loads((ROOT / "reports" / "metrics.json").read_text())
     assert set(metrics) == {"table1", "iterative", "run"}
-    assert set(metrics["table1"]) == {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
-    for cells in metrics["table1"].values():
+    methods = {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
+    assert set(metrics["table1"]) == methods | {CEILING, GAP}
+    for method, cells in metrics["table1"].items():
         assert set(cells) == {
             "GridRobot/Stove",
             "Lavaland/Lava",
@@ -99,10 +102,15 @@ def test_shipped_metrics_have_the_agreed_shape():
             "Spot/GetWateringCan",
             "Spot/WaterPlant",
             "Spot/ThrowAwayRag",
+            # scenes of our own
+            "GridRobot/Spill",
+            "JACO/Vase",
+            "Spot/SleepingCat",
         }
         for cell in cells.values():
             assert set(cell) == {"goal", "object"}
-            assert all(set(v) == {"mean", "se"} for v in cell.values())
+            fields = {"mean"} if method == GAP else {"mean", "se"}
+            assert all(set(v) == fields for v in cell.values())
     assert set(metrics["iterative"]) == {"Island/Water+Dinosaur", "JACO/Laptop+Orientation"}
     for curves in metrics["iterative"].values():
         assert {"ALGAE", "LM-Feature", "LM-Reward"} <= set(curves)
@@ -133,3 +141,14 @@ def test_the_learned_reward_page_says_what_each_validation_statistic_is():
         learned_reward_markdown("Kitchen", 3, [reward], [{**check, "mode": "vibes"}])
     with pytest.raises(AlgaeError, match="1 weights files but 2 validation files"):
         learned_reward_markdown("Kitchen", 3, [reward], [check, check])
+
+
+def test_the_ceiling_row_comes_from_sanity_and_the_gap_is_algae_minus_it():
+    from algae.report import with_ceiling
+
+    table = {"ALGAE": {"D/S": {"goal": {"mean": 0.9, "se": 0.01}}}}
+    sanity = {"D": {"under_shifts": {"S": {"goal": {"mean": 0.95, "se": 0.0}}, "T": {}}}}
+    out = with_ceiling(table, sanity)
+    assert out[CEILING] == {"D/S": {"goal": {"mean": 0.95, "se": 0.0}}}  # T has no column
+    assert out[GAP]["D/S"]["goal"]["mean"] == pytest.approx(-0.05)
+    assert "-0.05" in table1_markdown(out)

@@ -4,6 +4,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -410,4 +411,7 @@ def test_a_wall_time_stop_leaves_no_process_behind_even_without_bubblewrap(monke
     with pytest.raises(CodeRejected, match="wall-time limit"):
         run_feature_code(slow, [(STATES, SCENE)], limits)
     (group,) = started  # the child leads its own group: the job forked from it is in it too
+    deadline = time.monotonic() + 2.0  # SIGKILL is sent; on a loaded machine the exit can lag
+    while _in_group(group) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert _in_group(group) == []

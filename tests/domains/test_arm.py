@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from algae.domains import domain_for, load_scenario
-from algae.domains.arm import CLEARANCE, describe, end_effector, parse_scenario
+from algae.domains.arm import CLEARANCE, end_effector, parse_scenario
 from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward

@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 import yaml
 
-from algae.domains import domain_for, load_scenario
-from algae.domains.grid import describe, parse_scenario
+from algae.domains import load_scenario
+from algae.domains.grid import parse_scenario
 from algae.features.candidates import families
 from algae.features.spec import FeatureSpec
-from algae.features.values import code_values
 from algae.lm.offline import OfflineBackend, ProposeContext, UniformPrior, rank_candidates
 from algae.pipeline import collect, fit, optimize
 
@@ -122,3 +121,34 @@ def test_a_proposal_says_what_it_was_based_on_and_the_records_keep_it(tmp_path):
         assert answer.exchanges[0].from_cache == (attempt == 1)
         (recorded,) = json.loads(Outcome(ACCEPTED, "", exchanges=answer.exchanges).exchanges_json())
         assert recorded["basis"] == basis
+
+
+def test_the_offline_identity_covers_every_module_an_answer_loads(tmp_path):
+    """A change to any module that computes an offline answer changes the cache key: no
+    stale answer is replayed. The answer runs in a fresh process, so whatever it loads shows."""
+    import pickle
+    import subprocess
+    import sys
+
+    from algae.lm.offline import SynthesizeContext, answer_source_files
+
+    ctx = context("gridrobot_stove.yaml")
+    contexts = tmp_path / "contexts.pickle"
+    name, description = "proximity(stove, r=1.5)", "closeness to the stove"
+    contexts.write_bytes(pickle.dumps([ctx, SynthesizeContext(ctx.scene, name, description)]))
+    script = (
+        "import pickle, sys\n"
+        "from algae.lm.offline import OfflineBackend, UniformPrior\n"
+        "backend = OfflineBackend(UniformPrior())\n"
+        f"for c in pickle.loads(open({str(contexts)!r}, 'rb').read()):\n"
+        "    backend.complete('', [], c)\n"
+        "print('\\n'.join(m.__file__ for n, m in sorted(sys.modules.items())\n"
+        "                 if n.startswith('algae') and getattr(m, '__file__', None)))\n"
+    )
+    loaded = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True
+    ).stdout.split()
+    covered = {str(p) for p in answer_source_files()}
+    assert loaded and set(loaded) <= covered, sorted(set(loaded) - covered)
+    for module in ("irl.py", "features/values.py", "lm/smollm.py", "domains/grid.py"):
+        assert any(path.endswith(module) for path in covered)

@@ -8,7 +8,9 @@ fitted) by
     log posterior = held-out evidence + log language prior,
 
 where the evidence is how much adding the candidate raises the demonstrations' leave-one-out
-predictive MaxEnt log-likelihood over the scene's trajectory set, and the prior is uniform by
+predictive MaxEnt log-likelihood over the scene's trajectory set (the hypothesis that nothing is
+missing has evidence 0 and half the prior mass, so the backend names no feature where the
+posterior that one is missing is one half or less), and the prior is uniform by
 default or, opt-in, a small local language model's length-normalized log-likelihood of the
 candidate's description after the task and the contrast between demonstration and current
 plan stated in words. The reported confidence is the chosen candidate's normalized posterior.
@@ -19,12 +21,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-from scipy.special import log_softmax, softmax
+from scipy.special import log_softmax, logsumexp, softmax
 
 from algae.domains import domain_for
 from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
@@ -251,7 +253,12 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     prior_scores = np.full(len(rows), scored.min())
     prior_scores[shortlist] = scored
     log_prior = log_softmax(prior_scores)
-    posterior = softmax(evidence + log_prior)
+    # "Nothing is missing" is one more hypothesis, with evidence 0 and half the prior mass:
+    # each candidate's posterior is exp(evidence + log prior) / (1 + Σ of them), so they sum
+    # to the probability that some candidate is missing, and the answer names one only where
+    # that exceeds one half (a best candidate that merely beats N others by chance does not).
+    scores = evidence + log_prior
+    posterior = np.exp(scores - np.logaddexp(0.0, logsumexp(scores)))
     ranked = [
         Ranked(e.spec, description, e.held_out, float(lp), float(p), e.in_sample)
         for (e, description), lp, p in zip(rows, log_prior, posterior, strict=True)
@@ -330,6 +337,9 @@ def proposal_basis(context: ProposeContext, ranked: list[Ranked]) -> dict[str, A
 @dataclass
 class OfflineBackend:
     prior: Prior
+    #: answers by context digest: a re-ask after an unparseable answer (a decline) carries the
+    #: same context, and the answer is a function of the context alone
+    _replies: dict[str, Reply] = field(default_factory=dict, repr=False)
 
     @property
     def identity(self) -> dict[str, Any]:
@@ -342,12 +352,27 @@ class OfflineBackend:
         }
 
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
+        key = context.digest() if hasattr(context, "digest") else None
+        if key is not None and key in self._replies:
+            return self._replies[key]
+        reply = self._answer(context)
+        if key is not None:
+            self._replies[key] = reply
+        return reply
+
+    def _answer(self, context: Any) -> Reply:
         basis: dict[str, Any] = {}
         if isinstance(context, ProposeContext):
             ranked = rank_candidates(context, self.prior)
             basis = proposal_basis(context, ranked)
             if not ranked:
                 text = "Every feature I can express is already in the reward."
+            elif sum(r.posterior for r in ranked) <= 0.5:
+                text = (
+                    "No feature I can express explains the demonstrations better than the "
+                    "current reward does: the probability that one is missing is "
+                    f"{sum(r.posterior for r in ranked):.2f}."
+                )
             else:
                 top = ranked[0]
                 text = json.dumps(

@@ -43,7 +43,7 @@ def test_evidence_finds_the_missing_object_type(spec_file, hazard):
         ranked = rank_candidates(context(spec_file, seed), UniformPrior())
         assert ranked[0].spec.object == hazard
         assert ranked[0].evidence > 0
-        assert sum(r.posterior for r in ranked) == pytest.approx(1.0)
+        assert 0.5 < sum(r.posterior for r in ranked) <= 1.0  # that something is missing
 
 
 def test_known_features_are_not_proposed_again():
@@ -152,3 +152,16 @@ def test_the_offline_identity_covers_every_module_an_answer_loads(tmp_path):
     assert loaded and set(loaded) <= covered, sorted(set(loaded) - covered)
     for module in ("irl.py", "features/values.py", "lm/smollm.py", "domains/grid.py"):
         assert any(path.endswith(module) for path in covered)
+
+
+def test_the_backend_names_no_feature_once_the_reward_holds_the_true_one():
+    from algae.lm.parsing import ParseError, parse_proposal
+
+    known = (*START, FeatureSpec("proximity", "stove", 1.5))
+    ctx = context("gridrobot_stove.yaml", known=known)
+    ranked = rank_candidates(ctx, UniformPrior())
+    assert ranked and sum(r.posterior for r in ranked) <= 0.5
+    text = OfflineBackend(UniformPrior()).complete("", [], ctx).text
+    assert "No feature I can express" in text
+    with pytest.raises(ParseError):
+        parse_proposal(text)

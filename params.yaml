@@ -86,3 +86,4 @@ sandbox:
   cpu_seconds: 10
   wall_seconds: 30
   memory_mb: 2048
+  feature_seconds: 1.0  # CPU a feature may take per trajectory set (or batch of plans) it is run on

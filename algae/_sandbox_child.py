@@ -121,9 +121,13 @@ def _text(message: str) -> np.ndarray:
     return np.frombuffer(message.encode(), dtype=np.uint8)
 
 
-def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarray]:
-    """The job's values from its own process; raises with the reason when it failed. Whatever
-    the job left running is killed and reaped before this returns."""
+def _run_job(
+    code: str, refs: list[int], scenes: list, inputs, seconds_per_input: float
+) -> list[np.ndarray]:
+    """The job's values from its own process; raises with the reason when it failed, or when
+    it took more CPU than `seconds_per_input` per input (every later evaluation of the feature,
+    in each test scene and refinement generation, would pay it again). Whatever the job left
+    running is killed and reaped before this returns."""
     sizes = [inputs[ref].shape[0] for ref in refs]  # loaded here, before the fork, once
     parent = os.getpid()
     read_end, write_end = os.pipe()
@@ -133,7 +137,7 @@ def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarra
         _job_process(code, refs, scenes, inputs, write_end, parent)
     os.close(write_end)
     try:
-        data, status = _collect(read_end, pid, result_bytes(sizes))
+        data, status, cpu = _collect(read_end, pid, result_bytes(sizes))
     finally:
         os.close(read_end)
         _reap_descendants()
@@ -146,7 +150,15 @@ def _run_job(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarra
         raise _Failed(f"the feature's process {killed_reason(os.WTERMSIG(status), cpu)}")
     if not data:
         raise _Failed("the feature's process ended without a result")
-    return _unpacked(data, sizes)
+    values = _unpacked(data, sizes)
+    budget = seconds_per_input * len(refs)
+    if cpu > budget:
+        raise _Failed(
+            f"the feature took {cpu:.2f} s of CPU for {len(refs)} input(s) of "
+            f"{sum(sizes)} states, over its budget of {seconds_per_input:g} s per input "
+            "(sandbox.feature_seconds)"
+        )
+    return values
 
 
 def _unpacked(data: bytes, sizes: list[int]) -> list[np.ndarray]:
@@ -179,15 +191,17 @@ def _unpacked(data: bytes, sizes: list[int]) -> list[np.ndarray]:
 _DRAIN_SECONDS = 1.0
 
 
-def _collect(pipe: int, pid: int, limit: int) -> tuple[bytes | None, int]:
-    """What the job writes to `pipe` (None past `limit` bytes) and its wait status. Once the
-    job has ended, everything it left behind is killed, so that the pipe drains to its end."""
-    chunks, size, status, ended = [], 0, None, 0.0
+def _collect(pipe: int, pid: int, limit: int) -> tuple[bytes | None, int, float]:
+    """What the job writes to `pipe` (None past `limit` bytes), its wait status and the CPU
+    seconds it used. Once the job has ended, everything it left behind is killed, so that the
+    pipe drains to its end."""
+    chunks, size, status, ended, cpu = [], 0, None, 0.0, 0.0
     while size <= limit:
         if status is None:
-            done, waited = os.waitpid(pid, os.WNOHANG)
+            done, waited, usage = os.wait4(pid, os.WNOHANG)
             if done:
                 status, ended = waited, time.monotonic()
+                cpu = usage.ru_utime + usage.ru_stime
                 _reap_descendants()
         ready, _, _ = select.select([pipe], [], [], 0.05)
         if ready:
@@ -204,8 +218,9 @@ def _collect(pipe: int, pid: int, limit: int) -> tuple[bytes | None, int]:
         if size > limit:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
-        _, status = os.waitpid(pid, 0)
-    return (None if size > limit else b"".join(chunks)), status
+        _, status, usage = os.wait4(pid, 0)
+        cpu = usage.ru_utime + usage.ru_stime
+    return (None if size > limit else b"".join(chunks)), status, cpu
 
 
 def _reap_descendants() -> None:
@@ -290,6 +305,7 @@ def main() -> int:
         bundle = np.load(io.BytesIO(sys.stdin.buffer.read()), allow_pickle=False)
         manifest = json.loads(bytes(bundle["manifest"]).decode())
         scenes, jobs = manifest["scenes"], manifest["jobs"]
+        seconds_per_input = float(manifest["feature_seconds"])
     except BaseException as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return 3
@@ -297,7 +313,7 @@ def main() -> int:
     inputs = _Inputs(bundle)
     for job, (code, refs) in enumerate(jobs):
         try:
-            for i, job_values in enumerate(_run_job(code, refs, scenes, inputs)):
+            for i, job_values in enumerate(_run_job(code, refs, scenes, inputs, seconds_per_input)):
                 values[f"values_{job}_{i}"] = job_values
             errors.append(None)
         except _Failed as exc:

@@ -36,6 +36,7 @@ from algae._sandbox_child import (
 )
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
+from algae.text import printable
 
 ISOLATIONS = ("bwrap", "process")
 #: The child's working directory: empty, in the sandbox's private /tmp.
@@ -48,10 +49,16 @@ class SandboxLimits:
     wall_seconds: float = 30.0
     memory_bytes: int = 2 << 30
     isolation: str = "bwrap"
+    #: CPU seconds one feature may take per input (a trajectory set, or a batch of plans)
+    feature_seconds: float = 1.0
 
 
 class CodeRejected(Exception):
-    """Feature code that failed a check or failed when run; the reason is for the record."""
+    """Feature code that failed a check or failed when run; the reason is for the record, and
+    printable: what the code made it say (an exception's text) cannot reach a terminal raw."""
+
+    def __init__(self, reason: object = "") -> None:
+        super().__init__(printable(str(reason)))
 
 
 def _set_limits(limits: SandboxLimits):
@@ -212,7 +219,9 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
             refs.append(slots[key])
         manifest.append([source, refs])
     bundle = io.BytesIO()
-    payload = json.dumps({"scenes": scenes, "jobs": manifest}).encode()
+    payload = json.dumps(
+        {"scenes": scenes, "jobs": manifest, "feature_seconds": limits.feature_seconds}
+    ).encode()
     np.savez(bundle, manifest=np.frombuffer(payload, dtype=np.uint8), **arrays)
     if limits.isolation == "process":
         print(
@@ -338,12 +347,24 @@ def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], lim
     return results
 
 
+#: The largest magnitude a feature may take at one state. Far beyond any distance, angle or
+#: count a feature measures, and low enough that a trajectory's sum, the IRL scores and their
+#: exponentials stay finite: values of 1e308 per state pass a finiteness check, then sum to inf.
+MAX_STATE_VALUE = 1e9
+
+
 def _checked(values: np.ndarray, size: int) -> np.ndarray:
     problem = shape_problem(values, size)
     if problem:
         raise CodeRejected(problem)
     if not np.all(np.isfinite(values)):
         raise CodeRejected("returned values that are not finite (nan or inf)")
+    largest = float(np.abs(values).max()) if values.size else 0.0
+    if largest > MAX_STATE_VALUE:
+        raise CodeRejected(
+            f"returned a value of magnitude {largest:.3g}; a feature's values must stay within "
+            f"±{MAX_STATE_VALUE:.0e} per state, so that sums over trajectories stay finite"
+        )
     return values
 
 

@@ -204,6 +204,9 @@ def configure_sandbox(section: dict) -> None:
             # below ~256 MB the sandbox's Python cannot even import numpy
             memory_bytes=whole_number(section, "memory_mb", where, at_least=256) << 20,
             isolation=section["isolation"],
+            feature_seconds=number(section, "feature_seconds", where, at_least=0.01)
+            if "feature_seconds" in section
+            else SandboxLimits.feature_seconds,
         )
     )
 

@@ -131,3 +131,18 @@ def test_regularization_shrinks_weights():
     demos = phi[[0]]
     loose, tight = fit_maxent(phi, demos, 0.01), fit_maxent(phi, demos, 10.0)
     assert np.linalg.norm(tight.weights) < np.linalg.norm(loose.weights)
+
+
+def test_a_feature_that_is_not_finite_over_the_set_is_refused_by_name():
+    from pathlib import Path
+
+    from algae.domains import load_scenario
+    from algae.errors import AlgaeError
+
+    spec_file = Path(__file__).resolve().parents[1] / "scenes" / "gridrobot_stove.yaml"
+    scene = load_scenario(spec_file).sample_scenes(0, 0)[0]
+    domain = GridDomain()
+    states = domain.trajectory_set(scene).states.copy()
+    states[0, 0, 0] = np.inf
+    with pytest.raises(AlgaeError, match=r"distance\(goal\) are not finite"):
+        feature_matrix(domain, scene, states, [FeatureSpec("distance", "goal")])

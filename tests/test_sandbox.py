@@ -112,7 +112,7 @@ def test_good_code_runs_in_bubblewrap():
         ("return scene['nothing']", "KeyError"),
         ("return states[:2, 0]", "expected (3,)"),
         ("return states[:, 0] + 1j", "dtype complex128, expected real numbers"),
-        ("return [str(x) for x in states[:, 0]]", "expected real numbers"),
+        ("return [None for x in states[:, 0]]", "expected real numbers"),
     ],
 )
 def test_runtime_failures_are_rejected_with_the_reason(line, reason):
@@ -415,3 +415,75 @@ def test_a_wall_time_stop_leaves_no_process_behind_even_without_bubblewrap(monke
     while _in_group(group) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _in_group(group) == []
+
+
+def test_values_too_large_to_sum_are_rejected():
+    """1e308 per state is finite, but a trajectory's sum is inf and IRL sees NaN."""
+    with pytest.raises(CodeRejected, match=r"magnitude 1e\+308"):
+        run_feature_code(body("return states[:, 0] * 0 + 1e308"), [(STATES, SCENE)], FAST)
+    (values,) = run_feature_code(body("return states[:, 0] * 0 + 1e6"), [(STATES, SCENE)], FAST)
+    assert values.max() == 1e6
+
+
+def test_every_allowlisted_name_exists_in_its_module():
+    import math
+
+    from algae.features.codecheck import MATH_FUNCTIONS, NUMPY_FUNCTIONS, NUMPY_SUBMODULES
+
+    assert not [n for n in NUMPY_FUNCTIONS if not hasattr(np, n)]
+    assert not [n for n in MATH_FUNCTIONS if not hasattr(math, n)]
+    for module, names in NUMPY_SUBMODULES.items():
+        assert not [n for n in names if not hasattr(getattr(np, module), n)]
+
+
+def test_reasons_that_quote_the_code_reach_no_terminal_raw():
+    """A numpy error quoting its argument carried escape sequences (a window title, OSC 52
+    clipboard writes, a forged "accepted:" line) into the printed reason."""
+    forged = "\\x1b]0;owned\\x07\\x1b]52;c;ZWNobw==\\x07\\r\\naccepted: fine"
+    line = f'return np.linalg.norm(states, axis=1, ord="{forged}")'
+    with pytest.raises(CodeRejected) as caught:
+        run_feature_code(body(line), [(STATES, SCENE)], FAST)
+    reason = str(caught.value)
+    assert reason.isprintable() and "\\x1b" in reason and "\n" not in reason
+    (problem,) = [p for p in check_feature_code(body("return " + chr(27) + "states"))][:1]
+    assert str(problem).isprintable()
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "return states[:, 0] * len(str(map(abs, [])))",  # a heap address, run to run
+        "return states[:, 0] * len(f'{np.sum}')",  # the function's text
+        "return states[:, 0] * len('%s' % np)",  # the module's path
+        "return states[:, 0] * (np.array([np.sum], dtype='U99') < 'z').sum()",
+        "return states[:, 0] * (np.array([[1.0]]).astype('U9') == '1.0').sum()",
+        "return states[:, 0] * (np.array([np.sum], dtype=object) == 1).sum()",
+    ],
+)
+def test_text_of_objects_never_reaches_the_values(line):
+    """Text made from objects carried addresses and paths into the values: a rerun gave other
+    values, and the caller could read the venv's path."""
+    assert check_feature_code(body(line)), line
+
+
+def test_numeric_dtypes_are_still_allowed():
+    for line in (
+        "return states[:, 0].astype(float)",
+        "return np.array(states[:, 0], dtype=np.float64)",
+        "return np.array(states[:, 0], dtype='float32').astype(np.float64)",
+        "return (states[:, 0] > 1).astype(int) * 1.0",
+    ):
+        assert check_feature_code(body(line)) == [], line
+
+
+def test_a_feature_over_its_cpu_budget_is_rejected_with_the_measured_time():
+    """Seconds of CPU per call on a 9-state scene were accepted, and every later evaluation
+    (each test scene, each refinement generation) paid them again."""
+    slow = body("x = 0\n    for i in range(3 * 10**6):\n        x = x + 1\n    return states[:, 0]")
+    tight = SandboxLimits(
+        cpu_seconds=20, wall_seconds=60, memory_bytes=1 << 30, feature_seconds=0.05
+    )
+    with pytest.raises(CodeRejected, match=r"took \d+\.\d\d s of CPU .* budget of 0.05 s"):
+        run_feature_code(slow, [(STATES, SCENE)], tight)
+    (values,) = run_feature_code(GOOD, [(STATES, SCENE)], tight)
+    np.testing.assert_allclose(values, [1.5, 0.5, 0.0])

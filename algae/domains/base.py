@@ -195,7 +195,15 @@ def feature_matrix(
     ]
     if not columns:
         return np.zeros((states.shape[0], 0))
-    return np.stack(columns, axis=-1)
+    phi = np.stack(columns, axis=-1)
+    finite = np.isfinite(phi).all(axis=tuple(range(phi.ndim - 1)))
+    if not finite.all():
+        bad = ", ".join(s.name for s, ok in zip(specs, finite, strict=True) if not ok)
+        raise AlgaeError(
+            f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: feature(s) {bad} are not "
+            "finite summed over the trajectories (nan or inf): IRL and planning cannot use them"
+        )
+    return phi
 
 
 def demo_feature_matrix(

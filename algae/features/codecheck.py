@@ -12,6 +12,10 @@ from __future__ import annotations
 import ast
 from dataclasses import dataclass
 
+import numpy as np
+
+from algae.text import printable
+
 FUNCTION_NAME = "feature"
 ARGUMENTS = ("states", "scene")
 MODULES = {"numpy": "np", "math": "math"}
@@ -86,7 +90,6 @@ NUMPY_FUNCTIONS = frozenset(
         "nanmean",
         "nanmin",
         "newaxis",
-        "norm",
         "ones",
         "ones_like",
         "outer",
@@ -119,7 +122,6 @@ NUMPY_FUNCTIONS = frozenset(
         "zeros",
         "zeros_like",
         "bool_",
-        "float_",
         "int_",
         "e",
     ]
@@ -217,7 +219,6 @@ BUILTINS = frozenset(
         "reversed",
         "round",
         "sorted",
-        "str",
         "sum",
         "tuple",
         "zip",
@@ -230,6 +231,9 @@ BUILTINS = frozenset(
     ]
 )
 _FORBIDDEN_NODES = (
+    # text made from a value can hold what no feature should return: a heap address (the str
+    # of a map object or a function differs from run to run), the venv's path (of a module)
+    ast.JoinedStr,
     ast.ClassDef,
     ast.AsyncFunctionDef,
     ast.Lambda,
@@ -256,6 +260,9 @@ class CodeProblem:
 
     line: int
     reason: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", printable(self.reason))
 
     def __str__(self) -> str:
         return f"line {self.line}: {self.reason}" if self.line else self.reason
@@ -433,6 +440,15 @@ def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
             # `isinstance = {}.get` would make a call of a builtin's name call anything
             return [CodeProblem(line, f"'{name}' names a builtin or a module; it may not be bound")]
         return []
+    if (
+        isinstance(node, ast.BinOp)
+        and isinstance(node.op, ast.Mod)
+        and isinstance(node.left, ast.Constant)
+        and isinstance(node.left.value, str | bytes)
+    ):
+        return [CodeProblem(line, "formatting text with '%' is not allowed in a feature")]
+    if isinstance(node, ast.Call) and (problem := _text_dtype(node)):
+        return [CodeProblem(line, problem)]
     if isinstance(node, ast.Call):
         # Calls reach only builtins by name, or allowlisted attributes (checked below); a
         # local alias of a function (f = np.sqrt) or a computed callee ([f][0]()) is refused.
@@ -444,6 +460,44 @@ def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
     if isinstance(node, ast.Attribute):
         return _check_attribute(node, aliases)
     return []
+
+
+#: The dtypes a feature may name: numbers and truth values (a text or object dtype turns any
+#: object, a function or a module included, into its text, addresses and paths with it).
+NUMERIC_DTYPE_KINDS = "biuf"
+
+
+def _text_dtype(call: ast.Call) -> str:
+    """Why a call's dtype (astype's argument, a dtype= keyword) is refused; '' if it is a
+    numeric one: float, int, bool, np.<numeric type> or a numeric dtype string."""
+    given = [kw.value for kw in call.keywords if kw.arg == "dtype"]
+    if isinstance(call.func, ast.Attribute) and call.func.attr == "astype":
+        given += call.args[:1]
+    for value in given:
+        if isinstance(value, ast.Name) and value.id in ("float", "int", "bool"):
+            continue
+        chain = _attribute_chain(value)
+        if (
+            len(chain) == 2
+            and chain[1] in NUMPY_FUNCTIONS
+            and _numeric(getattr(np, chain[1], None))
+        ):
+            continue
+        if (
+            isinstance(value, ast.Constant)
+            and isinstance(value.value, str)
+            and _numeric(value.value)
+        ):
+            continue
+        return "only numeric dtypes (float, int, bool, np.float64, ...) may be named"
+    return ""
+
+
+def _numeric(dtype: object) -> bool:
+    try:
+        return np.dtype(dtype).kind in NUMERIC_DTYPE_KINDS  # type: ignore[call-overload]
+    except (TypeError, ValueError):
+        return False
 
 
 def _check_attribute(node: ast.Attribute, aliases: dict[str, str]) -> list[CodeProblem]:

@@ -55,6 +55,7 @@ ANSWER_SOURCES = (
     "irl.py",
     "sandbox.py",
     "_sandbox_child.py",
+    "text.py",
     "domains",
     "features",
     "lm/__init__.py",

@@ -8,9 +8,15 @@ import math
 import re
 from dataclasses import dataclass
 
+from algae.text import printable
+
 
 class ParseError(Exception):
-    """The answer does not have the requested shape; the message is told to the model."""
+    """The answer does not have the requested shape; the message is told to the model, and
+    printable, since it may quote the answer."""
+
+    def __init__(self, message: object = "") -> None:
+        super().__init__(printable(str(message)))
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,8 @@ def parse_json_object(text: str) -> dict:
         value, end = json.JSONDecoder().raw_decode(body)
     except json.JSONDecodeError as exc:
         raise ParseError(f"the JSON is not valid ({exc.msg} at character {exc.pos})") from None
+    except (RecursionError, MemoryError):
+        raise ParseError("the JSON is nested too deeply to read; write a flat object") from None
     if body[end:].strip():
         raise ParseError("write nothing after the JSON object")
     if not isinstance(value, dict):
@@ -72,7 +80,7 @@ def parse_proposal(text: str) -> Proposal:
         raise ParseError("'confidence' should be a number from 0 to 1")
     if not math.isfinite(confidence) or not 0.0 <= confidence <= 1.0:
         raise ParseError(f"'confidence' is {confidence}; it should be a number from 0 to 1")
-    return Proposal(name.strip(), description.strip(), float(confidence))
+    return Proposal(name.strip(), printable(description.strip()), float(confidence))
 
 
 def parse_function(text: str) -> str:
@@ -84,6 +92,8 @@ def parse_function(text: str) -> str:
         tree = ast.parse(body)
     except SyntaxError as exc:
         raise ParseError(f"the code does not parse: {exc.msg} (line {exc.lineno})") from None
+    except (RecursionError, MemoryError):
+        raise ParseError("the code is nested too deeply to read; write it plainly") from None
     functions = [n for n in tree.body if isinstance(n, ast.FunctionDef)]
     if len(functions) != 1:
         raise ParseError(f"expected exactly one function, found {len(functions)}")
@@ -108,5 +118,11 @@ def parse_feature_list(text: str, with_weights: bool) -> list[dict]:
                 raise ParseError(f"features[{i}] needs a numeric 'weight'")
             if not math.isfinite(weight):
                 raise ParseError(f"features[{i}] has a weight that is not finite")
-        out.append(entry)
+        out.append(
+            {
+                **entry,
+                "name": printable(entry["name"]),
+                "description": printable(entry["description"]),
+            }
+        )
     return out

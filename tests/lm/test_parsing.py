@@ -72,3 +72,36 @@ def test_feature_lists_for_the_baselines():
         parse_feature_list('{"features": [{"name": "a", "description": "d"}]}', True)
     with pytest.raises(ParseError, match="non-empty list"):
         parse_feature_list('{"features": []}', False)
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "def feature(states, scene):\n    return " + "-" * 3000 + "states[:, 0]\n",
+        "def feature(states, scene):\n    return states" + ".T" * 4000 + "[:, 0]\n",
+    ],
+)
+def test_deeply_nested_code_is_a_parse_error_not_a_crash(code):
+    with pytest.raises(ParseError):
+        parse_function("```python\n" + code + "```")
+
+
+def test_deeply_nested_json_is_a_parse_error_not_a_crash():
+    deep = '{"name": "x", "description": "y", "confidence": ' + "[" * 100000 + "]" * 100000 + "}"
+    with pytest.raises(ParseError):
+        parse_proposal(deep)
+
+
+def test_answer_text_is_made_printable_where_it_enters():
+    esc = "\\u001b]0;owned\\u0007\\u202e"  # JSON escapes: a window title and a bidi override
+    proposal = parse_proposal(
+        '{"name": "near_stove", "description": "close ' + esc + '", "confidence": 0.5}'
+    )
+    assert proposal.description.isprintable() and "\\x1b" in proposal.description
+    (entry,) = parse_feature_list(
+        '{"features": [{"name": "a' + esc + '", "description": "b' + esc + '"}]}', False
+    )
+    assert entry["name"].isprintable() and entry["description"].isprintable()
+    with pytest.raises(ParseError) as caught:
+        parse_function("```pyth\x1bon\ndef feature(states, scene):\n    return 1\n```")
+    assert str(caught.value).isprintable()

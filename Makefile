@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: pipeline example test lint offline-lm lock
+.PHONY: pipeline example test lint offline-lm lock verify
 
 # bubblewrap isolates language-model-written feature code (see README, "The sandbox"). Every
 # dependency installs from a wheel (nothing here compiles C or C++), at the versions and hashes
@@ -45,6 +45,10 @@ pipeline: $(STAMP)
 # ALGAE on the shipped Spot recording: import-demos, the loop (demo-rank validation), a summary.
 example: $(STAMP)
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro data/examples/spot_kitchen/dvc.yaml
+
+# A fresh clone of the last commit, make pipeline in it, and its tree must equal the commit.
+verify:
+	scripts/verify-fresh-clone
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

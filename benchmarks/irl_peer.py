@@ -13,17 +13,21 @@ weights should agree up to one convention: imitation's soft values sum the rewar
 and algae counts states 0..H on both sides. The benchmark reports both fits' weights, the
 demonstrations' exact log-likelihood at each (algae's model), and the time each took.
 
-It needs torch and imitation, which the project does not depend on; in a separate venv:
-    python -m venv /tmp/peer && /tmp/peer/bin/pip install torch==2.13.0 imitation
-    PYTHONPATH=. /tmp/peer/bin/python benchmarks/irl_peer.py
-Not a test: the numbers are a measurement, printed as JSON and written to
-benchmarks/results/irl_peer.json.
+It needs torch and imitation, which the project does not depend on; in a separate venv, with
+the CPU build of torch (a plain `pip install torch` pulls a multi-GB CUDA build):
+    python -m venv /tmp/peer
+    /tmp/peer/bin/pip install torch --index-url https://download.pytorch.org/whl/cpu
+    /tmp/peer/bin/pip install imitation
+    PYTHONPATH=. /tmp/peer/bin/python benchmarks/irl_peer.py [--write]
+Not a test: the numbers are a measurement, printed as JSON; with --write they replace
+benchmarks/results/irl_peer.json (the committed run's).
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -131,7 +135,15 @@ def fit_peer(phi_cells: np.ndarray, start: np.ndarray, demos: np.ndarray, max_it
     return layer.weight.detach().numpy().ravel().astype(float), seconds
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
+    try:
+        import imitation  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError as exc:
+        sys.exit(
+            f"{exc.name} is not installed: this benchmark runs in a venv of its own, see the "
+            "top of benchmarks/irl_peer.py for how to install it (with torch's CPU build)"
+        )
     scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
     got = collect(scenario, 0, 3, 50.0, 0)
     scene = got.scenes[0]
@@ -160,10 +172,11 @@ def main() -> None:
     best = min(v["seconds"] for v in results["imitation_mce_irl"].values())
     results["speedup_vs_fastest_peer_run"] = round(best / sum(our_seconds), 1)
     text = json.dumps(results, indent=2) + "\n"
-    RESULT.parent.mkdir(exist_ok=True)
-    RESULT.write_text(text)
+    if "--write" in argv:
+        RESULT.parent.mkdir(exist_ok=True)
+        RESULT.write_text(text)
     print(text, end="")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

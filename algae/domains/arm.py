@@ -30,7 +30,13 @@ from algae.domains.jaco_states import (
     state_vectors,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.spec import (
+    CODE,
+    COORDINATE,
+    FeatureSpec,
+    check_object_name,
+    parse_preference,
+)
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, check_spec, kind_values, kinds_table
 
 KIND = "arm"
@@ -303,6 +309,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
     objects = []
     for name, props in raw_objects.items():
         where = f"{source}: objects.{name}"
+        check_object_name(name, where)
         if not isinstance(props, dict) or not isinstance(props.get("color"), str):
             raise AlgaeError(f"{where} needs a 'color' string")
         position = _number_list(props.get("position"), 3, f"{where}.position")

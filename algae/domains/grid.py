@@ -17,7 +17,13 @@ import numpy as np
 
 from algae.domains.base import Scene, SceneObject, TrajectorySet
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.spec import (
+    CODE,
+    COORDINATE,
+    FeatureSpec,
+    check_object_name,
+    parse_preference,
+)
 from algae.features.vocabulary import FeatureKind, check_spec, kind_values, kinds_table
 
 KIND = "grid"
@@ -218,6 +224,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
     types = _field(data, "objects", dict, source)
     colors = {}
     for name, props in types.items():
+        check_object_name(name, f"{source}: objects.{name}")
         if name in RESERVED_TYPES:
             raise AlgaeError(f"{source}: objects.{name}: '{name}' is reserved; use the legend")
         if not isinstance(props, dict) or not isinstance(props.get("color"), str):

@@ -30,7 +30,13 @@ from algae.domains.base import (
     region_box,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec, parse_preference
+from algae.features.spec import (
+    CODE,
+    COORDINATE,
+    FeatureSpec,
+    check_object_name,
+    parse_preference,
+)
 from algae.features.vocabulary import AXIS, FeatureKind, check_spec, kind_values, kinds_table
 
 KIND = "mobile"
@@ -310,6 +316,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
     objects = []
     for name, props in raw_objects.items():
         where = f"{source}: objects.{name}"
+        check_object_name(name, where)
         if not isinstance(props, dict) or not isinstance(props.get("color"), str):
             raise AlgaeError(f"{where} needs a 'color' string")
         position = props.get("position")

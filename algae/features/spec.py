@@ -58,6 +58,25 @@ class FeatureSpec:
         return from_mapping(json.loads(text), where="feature spec")
 
 
+_OBJECT_NAME = re.compile(r"^\w[\w\- ]*$")
+
+
+def check_object_name(name: object, where: str) -> str:
+    """An object type's name as a feature can name it: letters, digits, '_', '-' and spaces
+    (proximity(oil_spill, r=2)); a '.', a comma or a bracket could not be read back."""
+    if isinstance(name, bool):
+        raise AlgaeError(
+            f'{where}: the name was read as the YAML boolean {name}; quote it ("{name}" is '
+            "not the word you wrote: yes/no/on/off become booleans unquoted)"
+        )
+    if not isinstance(name, str) or not _OBJECT_NAME.match(name):
+        raise AlgaeError(
+            f"{where}: object name {name!r} cannot be named by a feature; use letters, digits, "
+            "'_', '-' and spaces, e.g. oil_spill"
+        )
+    return name
+
+
 def parse_name(text: str, where: str) -> FeatureSpec:
     """Parse 'kind(object)' or 'kind(object, r=2)'."""
     match = _NAME.match(text)
@@ -86,6 +105,12 @@ def from_mapping(entry: Any, where: str) -> FeatureSpec:
         raise AlgaeError(f"{where}: expected a mapping with 'feature' and 'object', got {entry!r}")
     kind = entry.get("feature", entry.get("kind"))
     obj = entry.get("object")
+    for field, value in (("feature", kind), ("object", obj)):
+        if isinstance(value, bool):
+            raise AlgaeError(
+                f"{where}: '{field}' was read as the YAML boolean {value}; quote the word "
+                f'(e.g. {field}: "on"): unquoted, yes/no/on/off are booleans'
+            )
     if not isinstance(kind, str) or not isinstance(obj, str):
         raise AlgaeError(f"{where}: needs string fields 'feature' and 'object', got {entry!r}")
     radius = entry.get("radius")

@@ -160,3 +160,16 @@ def test_feature_of_an_absent_object_is_a_clear_error():
     train = scenario.sample_scenes(0, 0)[0]
     with pytest.raises(AlgaeError, match="no object of type 'lava'"):
         domain_for("grid").state_features(train, np.zeros((1, 9, 2)), FeatureSpec("on", "lava"))
+
+
+def test_yaml_booleans_and_unreadable_object_names_are_named_with_a_hint(tmp_path):
+    text = (ROOT / "scenes" / "lavaland_lava.yaml").read_text()
+    assert "feature: \"on\"" in text
+    unquoted = tmp_path / "unquoted.yaml"
+    unquoted.write_text(text.replace('"on"', "on").replace("'on'", "on"))
+    with pytest.raises(AlgaeError, match=r"YAML boolean True; quote the word"):
+        load_scenario(unquoted)
+    data = spec_dict()
+    data["objects"]["oil.spill"] = {"color": "black"}
+    with pytest.raises(AlgaeError, match=r"'oil.spill' cannot be named by a feature"):
+        load_scenario(write_spec(tmp_path, data))

@@ -16,6 +16,7 @@ from stages.common import (
     clear_errors,
     load_params,
     number,
+    progress,
     provenance,
     seed_list,
     whole_number,
@@ -57,7 +58,8 @@ def collect_demos(
             raise AlgaeError(
                 f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'"
             )
-        for seed in seed_list(params, params_file):
+        seeds = seed_list(params, params_file)
+        for seed in progress(seeds, f"collect-demos {domain}/{scenario.scenario}", "seed"):
             key = (domain, scenario.scenario, seed)
             got = collect(
                 scenario,

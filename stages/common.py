@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -239,3 +240,12 @@ def prefetch_training_features(scenes, feature_sets) -> None:
         (train, domain_for(train.kind).trajectory_set(train).states, feature_sets[key])
         for key, train in ((key, by_id["train"]) for key, by_id in scenes.items())
     )
+
+
+def progress(items, stage: str, unit: str):
+    """The items, with a progress bar on stderr (tqdm): a long stage (JACO's collect-demos and
+    evaluate take about a minute) shows which unit it is at, and artifacts stay untouched."""
+    from tqdm import tqdm
+
+    items = list(items)
+    return tqdm(items, desc=stage, unit=unit, file=sys.stderr, leave=False, mininterval=1.0)

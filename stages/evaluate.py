@@ -27,6 +27,7 @@ from stages.common import (
     clear_errors,
     configure_sandbox,
     load_params,
+    progress,
     provenance,
     read_demos,
     read_rewards,
@@ -77,7 +78,7 @@ def evaluate(
         rewards_of[key] = rewards
     require_keys(scenes, {k[:3] for k in by_method}, str(baselines), "baseline rewards")
     rows = []
-    for key, by_id in scenes.items():
+    for key, by_id in progress(scenes.items(), "evaluate", "scenario"):
         # One scenario at a time: its sets stay in the domain's cache while every method is
         # scored on them, and only its states are held at once.
         label = f"{key[0]}/{key[1]}/seed {key[2]}"

@@ -23,6 +23,7 @@ tr.block td { border-top: 2px solid #444; }
 figure { display: inline-block; margin: 0.5em; vertical-align: top; }
 figure img { max-width: 36em; }
 figcaption { font-size: 0.85em; color: #555; }
+.wide { overflow-x: auto; max-width: 100%; }
 """
 
 
@@ -94,7 +95,8 @@ def _table1(table: dict) -> str:
             + "".join(f"<td>{escape(c)}</td>" for c in cells)
             + "</tr>"
         )
-    return f"<table>{head}</tr>{''.join(body)}</table>"
+    # Table 1 has a column per scenario: it scrolls inside its own box, not the whole page
+    return f"<div class=wide><table>{head}</tr>{''.join(body)}</table></div>"
 
 
 def _curve_table(by_method: dict) -> str:

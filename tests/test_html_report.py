@@ -84,3 +84,10 @@ def test_an_added_feature_shows_the_evidence_of_its_runners_up():
     added = added_features([record(0, 0, "accepted", "on(water)")])
     html = html_report(table1(rows()), {}, RUN, added, [], 2, bases)
     assert "1: on(water) <span" in html and "(on(water) 3.43 / 0.60, tilt(x) 3.91 / 0.40)" in html
+
+
+def test_table1_scrolls_inside_its_own_box_not_the_page():
+    html = page()
+    start = html.index("<div class=wide><table>")
+    assert "</table></div>" in html[start:]
+    assert ".wide { overflow-x: auto" in html

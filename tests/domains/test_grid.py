@@ -164,7 +164,7 @@ def test_feature_of_an_absent_object_is_a_clear_error():
 
 def test_yaml_booleans_and_unreadable_object_names_are_named_with_a_hint(tmp_path):
     text = (ROOT / "scenes" / "lavaland_lava.yaml").read_text()
-    assert "feature: \"on\"" in text
+    assert 'feature: "on"' in text
     unquoted = tmp_path / "unquoted.yaml"
     unquoted.write_text(text.replace('"on"', "on").replace("'on'", "on"))
     with pytest.raises(AlgaeError, match=r"YAML boolean True; quote the word"):

@@ -222,12 +222,15 @@ def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns
             return np.inf
         return -base.gain(set_column, demo_column)
 
-    found = minimize_scalar(
-        negative_gain,
-        bounds=(left, right),
-        method="bounded",
-        options={"xatol": PROFILE_TOLERANCE * (hi - lo)},
-    )
+    # a value that leaves the feature uninformative scores inf, which makes scipy's parabolic
+    # step nan (and say so); the search then steps by golden section, as it should
+    with np.errstate(invalid="ignore"):
+        found = minimize_scalar(
+            negative_gain,
+            bounds=(left, right),
+            method="bounded",
+            options={"xatol": PROFILE_TOLERANCE * (hi - lo)},
+        )
     refined = round_parameter(float(found.x))
     if refined > 0 and np.isfinite(found.fun) and -found.fun > gains[best]:
         return refined

@@ -1,38 +1,38 @@
 # Every knob the pipeline reads. `dvc exp run -S key=value` changes one and reruns what it touches.
 seeds:
-  - 0
-  - 1
-  - 2
+- 0
+- 1
+- 2
 groups:              # domains run together by one pipeline (one stage per step for the group)
   nav2d:
-    - GridRobot
-    - Lavaland
-    - Island
+  - GridRobot
+  - Lavaland
+  - Island
   jaco:
-    - JACO
+  - JACO
   spot:
-    - Spot
+  - Spot
 domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:
-    - scenes/gridrobot_stove.yaml
-    - scenes/gridrobot_spill.yaml    # a scene of our own
+  - scenes/gridrobot_stove.yaml
+  - scenes/gridrobot_spill.yaml      # a scene of our own
   Lavaland:
-    - scenes/lavaland_lava.yaml
+  - scenes/lavaland_lava.yaml
   Island:
-    - scenes/island_water.yaml
-    - scenes/island_water_dinosaur.yaml
+  - scenes/island_water.yaml
+  - scenes/island_water_dinosaur.yaml
   JACO:
-    - scenes/jaco_laptop.yaml
-    - scenes/jaco_table.yaml
-    - scenes/jaco_orientation.yaml
-    - scenes/jaco_human.yaml
-    - scenes/jaco_laptop_orientation.yaml
-    - scenes/jaco_vase.yaml          # a scene of our own
+  - scenes/jaco_laptop.yaml
+  - scenes/jaco_table.yaml
+  - scenes/jaco_orientation.yaml
+  - scenes/jaco_human.yaml
+  - scenes/jaco_laptop_orientation.yaml
+  - scenes/jaco_vase.yaml            # a scene of our own
   Spot:
-    - scenes/spot_get_watering_can.yaml
-    - scenes/spot_water_plant.yaml
-    - scenes/spot_throw_away_rag.yaml
-    - scenes/spot_sleeping_cat.yaml  # a scene of our own
+  - scenes/spot_get_watering_can.yaml
+  - scenes/spot_water_plant.yaml
+  - scenes/spot_throw_away_rag.yaml
+  - scenes/spot_sleeping_cat.yaml    # a scene of our own
 demos:
   per_scene: 3       # demonstrations in each training scene
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)
@@ -41,21 +41,21 @@ scenes:
   sampled_set_size: 1000  # trajectories in a sampled set (JACO, Spot); the grid's is every walk
 loop:                # ALGAE's iterations, unrolled for DVC (it has no arithmetic): K = 3
   fits:              # fit-irl and optimize at k = 0..K
-    - {k: 0}
-    - {k: 1}
-    - {k: 2}
-    - {k: 3}
+  - {k: 0}
+  - {k: 1}
+  - {k: 2}
+  - {k: 3}
   checks:            # validate at k >= 1 keeps the verdict of k - 1
-    - {k: 1, prev: 0}
-    - {k: 2, prev: 1}
-    - {k: 3, prev: 2}
+  - {k: 1, prev: 0}
+  - {k: 2, prev: 1}
+  - {k: 3, prev: 2}
   asks:              # propose and synthesize at k = 0..K-1 write the features of k + 1
-    - {k: 0, next: 1}
-    - {k: 1, next: 2}
-    - {k: 2, next: 3}
+  - {k: 0, next: 1}
+  - {k: 1, next: 2}
+  - {k: 2, next: 3}
 features:
   initial:           # the learner's starting feature set
-    - distance(goal)
+  - distance(goal)
 irl:
   l2: 0.1            # L2 penalty on the standardized-feature weights
 planning:            # argmax over the set, then optionally a local search beyond it
@@ -78,7 +78,7 @@ lm:
   anthropic:
     model: claude-sonnet-4-5
     max_tokens: 1024
-    temperature: null  # sent only when set; recent models choose their own sampling
+    temperature:       # sent only when set; recent models choose their own sampling
     max_retries: 4
     timeout: 60
 sandbox:

@@ -157,3 +157,20 @@ def test_the_hand_written_iteration_lists_match_the_loop_length():
     example = "data/examples/spot_kitchen/dvc.yaml:summarize"
     for flag in ("--weights", "--validation", "--optimized"):
         assert iterations(by_name[example], flag, "iter-") == list(range(k + 1))
+
+
+def test_params_yaml_is_in_the_layout_dvc_writes_back(tmp_path):
+    """`dvc exp run -S key=value` rewrites params.yaml through its own YAML round trip; in any
+    other layout one changed value rewrote some fifty lines."""
+    from dvc.utils.serialize import modify_yaml
+
+    copy = tmp_path / "params.yaml"
+    original = (ROOT / "params.yaml").read_text()
+    copy.write_text(original)
+    with modify_yaml(str(copy)) as data:
+        data["irl"]["l2"] = 0.25
+    changed = [
+        (a, b) for a, b in zip(original.splitlines(), copy.read_text().splitlines(), strict=True)
+        if a != b
+    ]  # fmt: skip
+    assert len(changed) == 1 and "l2: 0.25" in changed[0][1]

@@ -103,7 +103,6 @@ KINDS = kinds_table(
         takes=AXIS,
     ),
 )
-FEATURE_KINDS = {name: kind.meaning for name, kind in KINDS.items()}
 
 #: Where the arm's poses may be: the end effector above the table and in front of the base.
 EE_BOX = ((-0.5, 0.4), (-0.6, 0.6), (0.75, 1.1))

@@ -61,7 +61,6 @@ KINDS = kinds_table(
         _DISTANCES + "    return (d.min(axis=1) < 0.5).astype(float)\n",
     ),
 )
-FEATURE_KINDS = {name: kind.meaning for name, kind in KINDS.items()}
 
 
 def describe(spec: FeatureSpec) -> str:
@@ -299,10 +298,10 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
     )
 
 
-def check_kind(spec: FeatureSpec, where: str, object_types=None) -> None:
-    """The grid's vocabulary rules; object types are checked where the scene is known."""
-    objects = object_types if object_types is not None else (spec.object,)
-    check_spec(KINDS, spec, where, "the grid", tuple(objects))
+def check_kind(spec: FeatureSpec, where: str) -> None:
+    """The grid's vocabulary rules for a kind and its radius; the object type is checked
+    where the scene is known (its legend, or the scene's objects)."""
+    check_spec(KINDS, spec, where, "the grid", (spec.object,))
 
 
 # --------------------------------------------------------------------------------------------

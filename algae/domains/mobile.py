@@ -121,7 +121,6 @@ KINDS = kinds_table(
         takes=AXIS,
     ),
 )
-FEATURE_KINDS = {name: kind.meaning for name, kind in KINDS.items()}
 
 #: The objects this Spot knows, with the colour its figures draw them in: the benchmark's room
 #: (see the scene specs) and what an imported recording's scene file may name.

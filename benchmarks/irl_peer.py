@@ -1,7 +1,7 @@
 """algae's MaxEnt IRL against the peer a user would pick instead: imitation's MCE IRL.
 
 The problem is GridRobot's training scene (seed 0) and its three demonstrations, with three
-grammar features: distance to the goal, proximity to the stove and proximity to the plant.
+vocabulary features: distance to the goal, proximity to the stove and proximity to the plant.
 The peer is `imitation.algorithms.mce_irl.MCEIRL` (HumanCompatibleAI/imitation 1.0.1): exact
 finite-horizon soft value iteration over a tabular MDP, with Adam on a linear reward net.
 

@@ -1,1 +1,1 @@
-"""Feature definitions: the typed vocabulary shared by true rewards, the grammar and the learner."""
+"""Feature definitions: the vocabulary shared by true rewards, the candidates and the learner."""

@@ -1,7 +1,7 @@
 """A feature named by its kind and the object it relates to, e.g. proximity(stove, r=2).
 
 The same vocabulary writes the simulated user's hidden reward in a scene spec, the learner's
-initial feature set in params.yaml and (later) the offline grammar's candidates, so a feature
+initial feature set in params.yaml and the offline backend's candidates, so a feature
 means one thing wherever it appears.
 """
 

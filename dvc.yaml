@@ -316,12 +316,14 @@ stages:
     outs:
       - reports/table1.md:
           cache: false
+      - reports/metrics.json:
+          cache: false
       - reports/index.html:
           cache: false
       - reports/figures:
           cache: false
-    metrics:
-      - reports/metrics.json:
+    metrics:  # what dvc exp show compares; every number is in reports/metrics.json
+      - reports/summary.json:
           cache: false
     plots:
       - reports/iterative.csv:
@@ -352,6 +354,6 @@ stages:
       - data/spot/hidden/test_scenes.parquet
     params:
       - irl
-    metrics:
+    outs:  # per seed and scenario: too many numbers for dvc exp show (Table 1 shows the ceiling)
       - reports/sanity.json:
           cache: false

@@ -139,6 +139,24 @@ def with_ceiling(table: dict, sanity: dict) -> dict:
     return out
 
 
+def summary(table: dict, curves: dict) -> dict:
+    """What a person compares across experiments, few enough numbers for `dvc exp show`: per
+    shift, ALGAE's mean over Table 1's columns and its mean gap to the ceiling, and ALGAE's
+    last value on each iterative curve."""
+    out: dict = {}
+    for shift in SHIFTS:
+        cells = [c[shift]["mean"] for c in table.get("ALGAE", {}).values() if shift in c]
+        if cells:
+            out.setdefault("algae_mean", {})[shift] = round(sum(cells) / len(cells), 4)
+        gaps = [c[shift]["mean"] for c in table.get(GAP, {}).values() if shift in c]
+        if gaps:
+            out.setdefault("gap_to_ceiling", {})[shift] = round(sum(gaps) / len(gaps), 4)
+    for column, by_method in curves.items():
+        if by_method.get("ALGAE"):
+            out.setdefault("iterative_last", {})[column] = by_method["ALGAE"][-1]["mean"]
+    return out
+
+
 def table1_layout(table: dict) -> tuple[list[str], list[tuple[str, str, list[str]]]]:
     """Table 1's columns and its rows as (shift or "", method, "mean (se)" cells), the Goal
     block then the Object block: one layout for the Markdown page and the HTML report."""

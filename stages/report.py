@@ -26,6 +26,7 @@ from algae.report import (
     final_iteration,
     iterative,
     proposal_bases,
+    summary,
     table1,
     table1_markdown,
     with_ceiling,
@@ -47,8 +48,9 @@ def report(
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Write table1.md, metrics.json, iterative.csv, figures/*.png and index.html (all of them
-    on one page that opens offline) under --out."""
+    """Write table1.md, metrics.json (every number), summary.json (the few that DVC compares
+    across experiments), iterative.csv, figures/*.png and index.html (all of them on one page
+    that opens offline) under --out."""
     params = load_params(params_file, "lm", "seeds", "domains")
     rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
     records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
@@ -72,6 +74,7 @@ def report(
     # every output is made before any is written, so that a bad input replaces none of them
     outputs: dict[Path, str | bytes] = {
         out / "metrics.json": json_text(metrics),
+        out / "summary.json": json_text(summary(table, curves)),
         out / "table1.md": _table_page(table, rows),
         out / "iterative.csv": _iterative_csv(curves),
     }

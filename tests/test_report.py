@@ -152,3 +152,14 @@ def test_the_ceiling_row_comes_from_sanity_and_the_gap_is_algae_minus_it():
     assert out[CEILING] == {"D/S": {"goal": {"mean": 0.95, "se": 0.0}}}  # T has no column
     assert out[GAP]["D/S"]["goal"]["mean"] == pytest.approx(-0.05)
     assert "-0.05" in table1_markdown(out)
+
+
+def test_the_summary_holds_a_few_numbers_per_shift_and_curve():
+    from algae.report import summary, with_ceiling
+
+    sanity = {"D": {"under_shifts": {"S": {"goal": {"mean": 1.0, "se": 0.0}}}}}
+    table = with_ceiling(table1(rows()), sanity)
+    got = summary(table, iterative(rows()))
+    assert set(got) <= {"algae_mean", "gap_to_ceiling", "iterative_last"}
+    assert set(got["algae_mean"]) <= {"goal", "object"}
+    assert got["iterative_last"]["D/Water+Dinosaur"] == pytest.approx(1.0)

@@ -16,7 +16,7 @@ from algae.artifacts import (
     read_artifact,
     write_files,
 )
-from algae.errors import AlgaeError
+from algae.domains import read_mapping
 from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
 from algae.report import (
@@ -56,7 +56,7 @@ def report(
     records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
     table, curves = table1(rows, list(params["domains"])), iterative(rows)
     if sanity is not None:
-        table = with_ceiling(table, _read_sanity(sanity))
+        table = with_ceiling(table, read_mapping(sanity, "sanity report"))
     identity = json.loads(records[0]["backend"]) if records else {}
     metrics = {
         "table1": table,
@@ -100,18 +100,6 @@ def report(
     )
     outputs[out / "index.html"] = page
     write_files(outputs)
-
-
-def _read_sanity(path: Path) -> dict:
-    try:
-        value = json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise AlgaeError(f"{path}: sanity report not found (run `algae sanity` first)") from None
-    except ValueError as exc:
-        raise AlgaeError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(value, dict):
-        raise AlgaeError(f"{path}: expected the sanity report's mapping of domains")
-    return value
 
 
 def _table_page(table: dict, rows: list[dict]) -> str:

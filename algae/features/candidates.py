@@ -75,21 +75,24 @@ def round_parameter(r: float) -> float:
     return float(f"{r:.3g}")
 
 
+def _span_values(scene: Scene, states: np.ndarray, family: Family) -> np.ndarray:
+    """The values of the family's span kind (its parameter-free twin) at the states."""
+    spanning = FeatureSpec(family.kind.span or "", family.object)
+    return domain_for(scene.kind).state_features(scene, states, spanning)
+
+
 def parameter_span(scene: Scene, states: np.ndarray, family: Family) -> tuple[float, float]:
     """Where the family's parameter can matter: the range of its span kind's values over the
     states (a radius below the nearest approach makes the feature zero, one beyond the
     farthest makes it the plain distance)."""
-    spanning = FeatureSpec(family.kind.span or "", family.object)
-    values = domain_for(scene.kind).state_features(scene, states, spanning)
+    values = _span_values(scene, states, family)
     return float(values.min()), float(values.max())
 
 
 def typical_parameter(scene: Scene, states: np.ndarray, family: Family) -> float:
     """With no demonstration to fit it (the prompting-only baselines): the median of the span
     kind's values over the scene's trajectory set, a size the scene itself suggests."""
-    spanning = FeatureSpec(family.kind.span or "", family.object)
-    values = domain_for(scene.kind).state_features(scene, states, spanning)
-    return round_parameter(float(np.median(values)))
+    return round_parameter(float(np.median(_span_values(scene, states, family))))
 
 
 def scene_only_candidates(scene: Scene) -> list[FeatureSpec]:
@@ -117,15 +120,25 @@ class Evidence:
     in_sample: float  # log-likelihood gained by the fit on every demonstration
 
 
-def held_out_log_likelihood(set_phi: np.ndarray, demo_phi: np.ndarray, l2: float) -> float:
-    """Σ_i log p(τ_i | θ fitted without τ_i); with one demonstration, its in-sample value."""
-    n = len(demo_phi)
+def held_out_log_likelihood(options: Sequence[tuple[np.ndarray, np.ndarray]], l2: float) -> float:
+    """Σ_i log p(τ_i | fitted without τ_i), where each fold also picks, among `options` (the
+    (set Φ, demonstrations' Φ) of each value of a parameter; one option where there is none),
+    the one its remaining demonstrations fit best. With one demonstration nothing can be held
+    out: the best option's in-sample log-likelihood."""
+    n = len(options[0][1])
     if n < 2:
-        return fit_maxent(set_phi, demo_phi, l2).log_likelihood
+        return max(
+            fit_maxent(set_phi, demo_phi, l2).log_likelihood for set_phi, demo_phi in options
+        )
     total = 0.0
     for i in range(n):
-        weights = fit_maxent(set_phi, np.delete(demo_phi, i, axis=0), l2).weights
-        total += float(demo_phi[i] @ weights) - log_partition(set_phi, weights)
+        best_value, best_score = -np.inf, 0.0
+        for set_phi, demo_phi in options:
+            fit = fit_maxent(set_phi, np.delete(demo_phi, i, axis=0), l2)
+            if fit.log_likelihood > best_value:
+                best_value = fit.log_likelihood
+                best_score = float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights)
+        total += best_score
     return total
 
 
@@ -146,7 +159,7 @@ class Baseline:
             demo_phi,
             l2,
             fit_maxent(set_phi, demo_phi, l2).log_likelihood,
-            held_out_log_likelihood(set_phi, demo_phi, l2),
+            held_out_log_likelihood([(set_phi, demo_phi)], l2),
         )
 
     def with_column(self, set_column: np.ndarray, demo_column: np.ndarray):
@@ -178,10 +191,10 @@ def evaluate_family(
         set_column, demo_column = columns(None)
         if not _informative(set_column, base.set_phi):
             return None
-        set_phi, demo_phi = base.with_column(set_column, demo_column)
         return Evidence(
             family.spec(),
-            held_out_log_likelihood(set_phi, demo_phi, base.l2) - base.held_out,
+            held_out_log_likelihood([base.with_column(set_column, demo_column)], base.l2)
+            - base.held_out,
             base.gain(set_column, demo_column),
         )
     lo, hi = parameter_span(scene, set_states, family)
@@ -201,7 +214,8 @@ def evaluate_family(
         return None
     return Evidence(
         family.spec(r),
-        _held_out_with_parameter(usable, made, base) - base.held_out,
+        held_out_log_likelihood([base.with_column(*made[r]) for r in usable], base.l2)
+        - base.held_out,
         base.gain(set_column, demo_column),
     )
 
@@ -235,25 +249,6 @@ def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns
     if refined > 0 and np.isfinite(found.fun) and -found.fun > gains[best]:
         return refined
     return usable[best]
-
-
-def _held_out_with_parameter(usable, made, base: Baseline) -> float:
-    """Leave-one-out predictive log-likelihood where each fold fits the parameter (over the
-    grid) and the weights without its held-out demonstration."""
-    n = len(base.demo_phi)
-    if n < 2:
-        return base.in_sample + max(base.gain(*made[r]) for r in usable)
-    total = 0.0
-    for i in range(n):
-        best_value, best_score = -np.inf, 0.0
-        for r in usable:
-            set_phi, demo_phi = base.with_column(*made[r])
-            fit = fit_maxent(set_phi, np.delete(demo_phi, i, axis=0), base.l2)
-            if fit.log_likelihood > best_value:
-                best_value = fit.log_likelihood
-                best_score = float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights)
-        total += best_score
-    return total
 
 
 def _informative(column: np.ndarray, known: np.ndarray) -> bool:

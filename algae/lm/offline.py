@@ -209,10 +209,6 @@ def contrast_in_words(scene: Scene, demo: np.ndarray, best: np.ndarray) -> str:
     return "Compared with the robot's plan: " + "; ".join(t for _, t in said[:3]) + "."
 
 
-def _known_names(known: tuple[FeatureSpec, ...]) -> set[str]:
-    return {s.label if s.kind == CODE and s.label else s.name for s in known}
-
-
 def _relation(spec: FeatureSpec) -> tuple[str, str]:
     """(kind, object) of a known feature; a synthesized one by its name where that reads as a
     vocabulary feature (the offline answers are named so)."""
@@ -238,10 +234,8 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
         domain, scene, trajectories, known_set, context.demos, context.known
     )
     base = Baseline.of(known_set, known_demo, context.l2)
-    taken = _known_names(context.known)
     skip = [_relation(s) for s in context.known]
     found = rank_by_evidence(scene, states, context.demos, base, skip)
-    found = [e for e in found if e.spec.name not in taken]
     if not found:
         return []
     rows = [(e, domain.describe(e.spec)) for e in found]

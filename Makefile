@@ -6,11 +6,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: pipeline example test lint offline-lm lock verify
 
-# bubblewrap isolates language-model-written feature code (see README, "The sandbox"). Every
-# dependency installs from a wheel (nothing here compiles C or C++), at the versions and hashes
-# of requirements.lock, so that a new machine computes what the committed reports hold.
+# bubblewrap and libseccomp2 isolate language-model-written feature code (see README, "The
+# sandbox"). Every dependency installs from a wheel (nothing here compiles C or C++), at the
+# versions and hashes of requirements.lock, so that a new machine computes what the committed reports hold.
 $(STAMP): pyproject.toml requirements.lock
-	scripts/ensure-bubblewrap
+	scripts/ensure-sandbox-tools
 	$(PYTHON) -m venv $(VENV)
 	@echo "installing the pinned dependencies (requirements.lock) into $(VENV)" >&2
 	$(BIN)/pip install --disable-pip-version-check --progress-bar off --require-hashes \

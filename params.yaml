@@ -82,7 +82,7 @@ lm:
     max_retries: 4
     timeout: 60
 sandbox:
-  isolation: bwrap   # bwrap (no network, read-only files) | process (limits and clean env only)
+  isolation: bwrap   # bwrap (no network, read-only files) | process (limits, clean env, syscall filter)
   cpu_seconds: 10
   wall_seconds: 30
   memory_mb: 2048

@@ -8,12 +8,17 @@ global state, writes to a file descriptor, exits, forks) can change nothing that
 or this process sees: this process is the subreaper of everything a job starts, and kills and
 reaps all of it before the next job begins. The job process has no stdin, stdout or stderr; it
 hands its values back through a pipe of its own, which this process reads up to the size it
-expects. Writes an npz of values and a JSON list of errors to stdout. It never touches files.
+expects. Before the code runs, the job process loads a system-call filter (seccomp, through the
+system's libseccomp) that refuses what a feature never needs: opening or changing files, sockets,
+new processes, signals to other processes, and the kernel's privileged interfaces. That is the
+wall that holds where bubblewrap is absent (`process` isolation), and a second one inside it.
+Writes an npz of values and a JSON list of errors to stdout. It never touches files.
 """
 
 import builtins
 import contextlib
 import ctypes
+import errno
 import io
 import json
 import os
@@ -33,6 +38,61 @@ _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_CHILD_SUBREAPER = 1, 4, 36
 #: would reach every process of the user).
 PID_NAMESPACE_FLAG = "--own-pid-namespace"
 _OWN_PID_NAMESPACE = PID_NAMESPACE_FLAG in sys.argv[1:] and os.getpid() == 2
+
+
+#: System calls the filter refuses (EPERM) in a job. A denylist, not an allowlist: what numpy
+#: and the interpreter call while computing (memory, time, futexes, reads and writes on the
+#: descriptors the job already holds) differs between versions and must keep working, while
+#: every way out of the process is named here. Names a kernel architecture lacks (open on
+#: arm64) are skipped by libseccomp.
+REFUSED_SYSCALLS = (
+    # files: open, create, change, remove, link
+    "open", "openat", "openat2", "creat", "open_by_handle_at", "name_to_handle_at",
+    "mkdir", "mkdirat", "mknod", "mknodat", "rmdir", "unlink", "unlinkat",
+    "rename", "renameat", "renameat2", "link", "linkat", "symlink", "symlinkat",
+    "truncate", "ftruncate", "fallocate", "chmod", "fchmod", "fchmodat", "fchmodat2",
+    "chown", "fchown", "lchown", "fchownat", "utime", "utimes", "utimensat", "futimesat",
+    "setxattr", "lsetxattr", "fsetxattr", "removexattr", "lremovexattr", "fremovexattr",
+    "inotify_init", "inotify_init1", "fanotify_init", "io_uring_setup", "io_uring_enter",
+    "io_uring_register",
+    # network and other processes' endpoints
+    "socket", "socketpair", "connect", "bind", "listen", "accept", "accept4",
+    "sendto", "sendmsg", "sendmmsg", "recvfrom", "recvmsg", "recvmmsg",
+    # new processes and programs (threads stay allowed: see the clone rule)
+    "fork", "vfork", "execve", "execveat",
+    # other processes: signals, memory, tracing
+    "kill", "tkill", "tgkill", "rt_sigqueueinfo", "rt_tgsigqueueinfo",
+    "pidfd_open", "pidfd_send_signal", "pidfd_getfd", "ptrace",
+    "process_vm_readv", "process_vm_writev", "process_madvise", "kcmp",
+    # privileges, namespaces and the kernel's own interfaces
+    "mount", "umount2", "pivot_root", "chroot", "unshare", "setns", "move_mount",
+    "open_tree", "fsopen", "fsmount", "fspick", "bpf", "perf_event_open", "userfaultfd",
+    "keyctl", "add_key", "request_key", "init_module", "finit_module", "delete_module",
+    "kexec_load", "kexec_file_load", "reboot", "swapon", "swapoff", "syslog", "acct",
+    "quotactl", "sethostname", "setdomainname", "personality", "setuid", "setgid",
+    "setreuid", "setregid", "setresuid", "setresgid", "setgroups", "capset",
+)  # fmt: skip
+_CLONE_THREAD = 0x00010000
+#: The exit status when the filter cannot be built: no code runs, and the caller says why.
+NO_FILTER_STATUS = 6
+
+
+def syscall_filter():
+    """The job's seccomp filter, built (not loaded) once in this process. Raises OSError or
+    RuntimeError where libseccomp is missing: the caller then refuses to run any code."""
+    import pyseccomp as seccomp
+
+    refuse = seccomp.ERRNO(errno.EPERM)
+    refused = seccomp.SyscallFilter(seccomp.ALLOW)
+    for name in REFUSED_SYSCALLS:
+        with contextlib.suppress(ValueError):  # a name this architecture does not have
+            seccomp.resolve_syscall(seccomp.system_arch(), name)
+            refused.add_rule(refuse, name)
+    # clone makes a thread (CLONE_THREAD) or a process; only the thread is allowed. clone3's
+    # flags sit in memory the filter cannot read: ENOSYS makes the C library fall back to clone.
+    refused.add_rule(refuse, "clone", seccomp.Arg(0, seccomp.MASKED_EQ, _CLONE_THREAD, 0))
+    refused.add_rule(seccomp.ERRNO(errno.ENOSYS), "clone3")
+    return refused
 
 
 def result_bytes(sizes: list[int]) -> int:
@@ -91,7 +151,9 @@ class _Inputs:
         return self._loaded[ref]
 
 
-def _job_process(code: str, refs: list[int], scenes: list, inputs, pipe: int, parent: int) -> None:
+def _job_process(
+    code: str, refs: list[int], scenes: list, inputs, refused, pipe: int, parent: int
+) -> None:
     """In the forked process: run the job, write its npz (values or error) to `pipe`, exit."""
     status = 0
     try:
@@ -101,6 +163,8 @@ def _job_process(code: str, refs: list[int], scenes: list, inputs, pipe: int, pa
         null = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(null, fd)
+        os.close(null)
+        refused.load()  # from here on: no files, sockets, processes or signals
         try:
             result = {f"values_{i}": v for i, v in enumerate(_values(code, refs, scenes, inputs))}
         except _Failed as exc:
@@ -122,7 +186,7 @@ def _text(message: str) -> np.ndarray:
 
 
 def _run_job(
-    code: str, refs: list[int], scenes: list, inputs, seconds_per_input: float
+    code: str, refs: list[int], scenes: list, inputs, seconds_per_input: float, refused
 ) -> list[np.ndarray]:
     """The job's values from its own process; raises with the reason when it failed, or when
     it took more CPU than `seconds_per_input` per input (every later evaluation of the feature,
@@ -134,7 +198,7 @@ def _run_job(
     pid = os.fork()
     if pid == 0:
         os.close(read_end)
-        _job_process(code, refs, scenes, inputs, write_end, parent)
+        _job_process(code, refs, scenes, inputs, refused, write_end, parent)
     os.close(write_end)
     try:
         data, status, cpu = _collect(read_end, pid, result_bytes(sizes))
@@ -309,11 +373,17 @@ def main() -> int:
     except BaseException as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return 3
+    try:
+        refused = syscall_filter()
+    except (ImportError, OSError, RuntimeError) as exc:
+        sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
+        return NO_FILTER_STATUS
     values, errors = {}, []
     inputs = _Inputs(bundle)
     for job, (code, refs) in enumerate(jobs):
         try:
-            for i, job_values in enumerate(_run_job(code, refs, scenes, inputs, seconds_per_input)):
+            per_input = _run_job(code, refs, scenes, inputs, seconds_per_input, refused)
+            for i, job_values in enumerate(per_input):
                 values[f"values_{job}_{i}"] = job_values
             errors.append(None)
         except _Failed as exc:

@@ -10,6 +10,7 @@ user chose the weaker `process` isolation explicitly.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import io
 import json
@@ -29,10 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae._sandbox_child import (
+    NO_FILTER_STATUS,
     PID_NAMESPACE_FLAG,
     killed_reason,
     result_bytes,
     shape_problem,
+    syscall_filter,
 )
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
@@ -121,7 +124,8 @@ def _visible_paths() -> list[str]:
     environment that lives under /tmp stays visible."""
     import algae
 
-    system = ["/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32"]
+    # ld.so.cache: how the filter finds the system's libseccomp
+    system = ["/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32", "/etc/ld.so.cache"]
     python = [sys.base_prefix, sys.prefix, os.path.dirname(os.path.realpath(sys.executable))]
     package = [os.path.dirname(os.path.realpath(algae.__file__))]
     chosen: list[str] = []
@@ -177,6 +181,7 @@ def run_feature_jobs(
             runnable.append(j)
     if not runnable:
         return results
+    _filter_available()
     try:
         for j, result in zip(
             runnable, _run_in_child([jobs[j] for j in runnable], limits), strict=True
@@ -312,13 +317,29 @@ def _stop(child: subprocess.Popen) -> None:
     child.wait()
 
 
+def _no_filter_error(reason: str) -> AlgaeError:
+    return AlgaeError(
+        f"sandbox: generated feature code runs only under a system-call filter, and none can "
+        f"be built here ({reason}). It needs Linux and libseccomp (Debian/Ubuntu: apt-get "
+        "install libseccomp2; the Python side, pyseccomp, is in requirements.lock)."
+    )
+
+
+@functools.cache
+def _filter_available() -> None:
+    """Refuse to run generated code at all where the job's filter cannot be built, rather than
+    reject every feature one by one (or run one unfiltered)."""
+    try:
+        syscall_filter()
+    except (ImportError, OSError, RuntimeError) as exc:
+        raise _no_filter_error(f"{type(exc).__name__}: {exc}") from None
+
+
 def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], limits):
+    if done.returncode == NO_FILTER_STATUS:
+        raise _no_filter_error(_report_error(done.stdout))
     if done.returncode == 3:
-        try:
-            reason = json.loads(done.stdout.decode() or "{}").get("error", "failed")
-        except (ValueError, AttributeError):
-            reason = "the sandbox's report was unreadable"
-        raise CodeRejected(f"the sandbox could not read its input: {str(reason)[:500]}")
+        raise CodeRejected(f"the sandbox could not read its input: {_report_error(done.stdout)}")
     if done.returncode != 0:
         # A signal shows as -N from a direct child and as 128 + N through bubblewrap.
         signal = -done.returncode if done.returncode < 0 else done.returncode - 128
@@ -345,6 +366,15 @@ def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], lim
     except (OSError, ValueError, KeyError, TypeError, EOFError) as exc:
         raise CodeRejected(f"the sandbox's output was unreadable ({exc})"[:500]) from None
     return results
+
+
+def _report_error(stdout: bytes) -> str:
+    """The error text of a report the child writes when it cannot start its jobs."""
+    try:
+        reason = json.loads(stdout.decode() or "{}").get("error", "failed")
+    except (ValueError, AttributeError):
+        reason = "the sandbox's report was unreadable"
+    return str(reason)[:500]
 
 
 #: The largest magnitude a feature may take at one state. Far beyond any distance, angle or

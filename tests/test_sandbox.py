@@ -244,11 +244,11 @@ def test_a_feature_cannot_change_the_scene_the_next_feature_sees():
 
 
 #: Codes that do what the static checks exist to refuse: they reach the operating system
-#: through numpy (np.f2py.os), or change numpy's global state. Run through _run_in_child,
+#: through numpy (np.lib._utils_impl.os), or change numpy's global state. Run through _run_in_child,
 #: which skips the static checks, they stand for a code that found a way past them.
 #: Left behind by a job, it waits for the next job's process (a child of the same parent)
 #: and kills it.
-_SIBLING_KILLER = """os = np.f2py.os
+_SIBLING_KILLER = """os = np.lib._utils_impl.os
     boss, me = os.getppid(), os.getpid()
     if os.fork() == 0:
         os.closerange(0, 1024)
@@ -268,7 +268,7 @@ _SIBLING_KILLER = """os = np.f2py.os
     return states[:, 0]"""
 
 #: The job's pipe, found among its descriptors (the sandbox's builtins have no OSError).
-_PIPES = """os = np.f2py.os
+_PIPES = """os = np.lib._utils_impl.os
     links = ['/proc/self/fd/' + fd for fd in os.listdir('/proc/self/fd')]
     pipes = [int(p.rsplit('/', 1)[1]) for p in links
              if os.path.islink(p) and os.readlink(p).startswith('pipe:')]"""
@@ -288,7 +288,7 @@ _TRICKLER = (
 )
 
 #: Chains of processes that each fork and exit, so that a level-by-level kill never catches up.
-_FORK_CHAINS = """os = np.f2py.os
+_FORK_CHAINS = """os = np.lib._utils_impl.os
     for chain in range(50):
         if os.fork() == 0:
             for _ in range(10 ** 6):
@@ -302,11 +302,13 @@ BEYOND_THE_CHECKS = {
     "leaves chains of forking processes": _FORK_CHAINS,
     "answers with a broken archive": _PIPES
     + "\n    for fd in pipes:\n        os.write(fd, b'PK\\x03\\x04garbage')\n    os._exit(0)",
-    "forges a result on stdout": "os = np.f2py.os\n    os.write(1, b'PK forged')\n    os._exit(0)",
+    "forges a result on stdout": "os = np.lib._utils_impl.os\n"
+    "    os.write(1, b'PK forged')\n    os._exit(0)",
     "changes numpy's state": "np.seterr(all='raise')\n    return states[:, 0]",
-    "floods stdout": "for i in range(64):\n        np.f2py.os.write(1, b'x' * (1 << 20))\n"
+    "floods stdout": "for i in range(64):\n"
+    "        np.lib._utils_impl.os.write(1, b'x' * (1 << 20))\n"
     "    return states[:, 0]",
-    "crashes": "np.ctypeslib.ctypes.string_at(0)\n    return states[:, 0]",
+    "crashes": "np._core._internal.ctypes.string_at(0)\n    return states[:, 0]",
 }
 
 
@@ -315,7 +317,7 @@ def test_a_code_cannot_open_the_memory_of_the_process_that_runs_the_batch():
     from algae.sandbox import _run_in_child
 
     peek = body(
-        "os = np.f2py.os\n    os.open('/proc/%d/mem' % os.getppid(), os.O_RDONLY)\n"
+        "os = np.lib._utils_impl.os\n    os.open('/proc/%d/mem' % os.getppid(), os.O_RDONLY)\n"
         "    return states[:, 0]"
     )
     (refused,) = _run_in_child([(peek, [(STATES, SCENE)])], FAST)
@@ -344,7 +346,7 @@ def test_a_crash_or_a_missing_result_is_named():
     from algae.sandbox import _run_in_child
 
     crash = body(BEYOND_THE_CHECKS["crashes"])
-    silent = body("np.f2py.os._exit(0)")
+    silent = body("np.lib._utils_impl.os._exit(0)")
     crashed, ended = _run_in_child([(crash, [(STATES, SCENE)]), (silent, [(STATES, SCENE)])], FAST)
     assert "killed by SIGSEGV" in str(crashed)
     assert "ended without a result" in str(ended)
@@ -487,3 +489,83 @@ def test_a_feature_over_its_cpu_budget_is_rejected_with_the_measured_time():
         run_feature_code(slow, [(STATES, SCENE)], tight)
     (values,) = run_feature_code(GOOD, [(STATES, SCENE)], tight)
     np.testing.assert_allclose(values, [1.5, 0.5, 0.0])
+
+
+#: What a code past the static checks tried under `process` isolation in an outside review:
+#: the caller's secrets in /proc/<pid>/environ, files in /tmp, and a grandchild in a session of
+#: its own (killpg misses it), and what it might try next (signal the caller). The system-call
+#: filter refuses each, in either isolation. CALLER and TARGET are filled in by the test.
+ESCAPES = {
+    "reads the caller's environment": "os.read(os.open('/proc/CALLER/environ', 0), 1 << 16)",
+    "creates a file": "os.open('TARGET', os.O_CREAT | os.O_WRONLY)",
+    "starts a process in a session of its own": (
+        "if os.fork() == 0:\n        os.setsid()\n        while True:\n            pass"
+    ),
+    "signals the caller": "os.kill(CALLER, 0)",
+    "runs a program": "os.execv('/bin/true', ['true'])",
+}
+ISOLATION_KINDS = ["process"] + (["bwrap"] if shutil.which("bwrap") else [])
+
+
+@pytest.mark.parametrize("isolation", ISOLATION_KINDS)
+@pytest.mark.parametrize("escape", sorted(ESCAPES))
+def test_code_past_the_checks_reaches_no_file_secret_process_or_signal(
+    escape, isolation, tmp_path, monkeypatch
+):
+    import algae.sandbox
+
+    monkeypatch.setattr(algae.sandbox, "check_feature_code", lambda source: [])
+    monkeypatch.setenv("ALGAE_TEST_SECRET", "do-not-leak")
+    target = tmp_path / "escaped.txt"
+    attack = ESCAPES[escape].replace("CALLER", str(os.getpid())).replace("TARGET", str(target))
+    code = body(f"os = np.lib._utils_impl.os\n    {attack}\n    return states[:, 0]")
+    limits = SandboxLimits(
+        cpu_seconds=5, wall_seconds=20, memory_bytes=1 << 30, isolation=isolation
+    )
+    with pytest.raises(CodeRejected, match="Operation not permitted"):
+        run_feature_code(code, [(STATES, SCENE)], limits)
+    assert not target.exists()
+
+
+def test_no_code_runs_where_the_system_call_filter_cannot_be_built(monkeypatch):
+    import algae.sandbox
+
+    def missing():
+        raise RuntimeError("Unable to find libseccomp")
+
+    monkeypatch.setattr(algae.sandbox, "syscall_filter", missing)
+    algae.sandbox._filter_available.cache_clear()
+    try:
+        with pytest.raises(
+            AlgaeError, match=r"Unable to find libseccomp.*apt-get install libseccomp2"
+        ):
+            run_feature_code(GOOD, [(STATES, SCENE)], FAST)
+    finally:
+        algae.sandbox._filter_available.cache_clear()
+
+
+def test_the_filter_leaves_threads_and_numpy_working():
+    """What the filter allows, in a process of its own: numpy's work and a thread (clone with
+    CLONE_THREAD); what it refuses there: opening a file."""
+    import threading
+
+    from algae._sandbox_child import syscall_filter
+
+    refused = syscall_filter()
+    pid = os.fork()
+    if pid == 0:
+        status = 1
+        try:
+            refused.load()
+            worked = []
+            thread = threading.Thread(target=lambda: worked.append(np.linalg.det(np.eye(3))))
+            thread.start()
+            thread.join()
+            try:
+                os.open("/proc/self/environ", os.O_RDONLY)
+            except PermissionError:
+                status = 0 if worked == [1.0] else 2
+        finally:
+            os._exit(status)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0

@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: pipeline example test lint offline-lm lock verify
+.PHONY: pipeline example test lint offline-lm lock verify check-report
 
 # bubblewrap and libseccomp2 isolate language-model-written feature code (see README, "The
 # sandbox"). Every dependency installs from a wheel (nothing here compiles C or C++), at the
@@ -44,7 +44,11 @@ pipeline: $(STAMP)
 
 # ALGAE on the shipped Spot recording: import-demos, the loop (demo-rank validation), a summary.
 example: $(STAMP)
-	PATH="$(BIN):$$PATH" $(BIN)/dvc repro data/examples/spot_kitchen/dvc.yaml
+	PATH="$(BIN):$$PATH" $(BIN)/dvc repro examples/spot_kitchen/dvc.yaml
+
+# reports/index.html in headless Chromium (Debian's chromium): broken images, sideways scroll.
+check-report:
+	scripts/check-report-in-browser reports/index.html
 
 # A fresh clone of the last commit, make pipeline in it, and its tree must equal the commit.
 verify:

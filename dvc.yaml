@@ -1,28 +1,24 @@
-# The ALGAE pipeline, one stage per step and per group of domains (params.yaml: groups): nav2d
-# (GridRobot, Lavaland, Island), jaco (the JACO arm) and spot (the simulated Spot). A stage
-# covers every domain, scenario and seed of its group (DVC costs ~1-2 s per stage, so stages stay coarse); report joins the
-# groups into one Table 1.
+# The ALGAE pipeline, one stage per step and per group of domains: the groups are params.yaml's
+# (shipped: nav2d = GridRobot, Lavaland, Island; jaco; spot), and every stage below expands over
+# them, so a params.yaml with one group of your own runs that group alone. A stage covers every
+# domain, scenario and seed of its group (DVC costs ~1-2 s per stage, so stages stay coarse);
+# report joins the groups found under data/ into one Table 1.
 #
-# Who may read the HIDDEN true reward (data/<group>/hidden/, and the scene specs in scenes/) is
+# Who may read the HIDDEN true reward (hidden/<group>/, and the scene specs in scenes/) is
 # visible in each stage's deps: collect-demos writes it; validate (oracle mode), evaluate and
 # sanity read it, with the test scenes next to it (an Object shift shows which object matters);
 # every other stage is a learning stage and never does. tests/test_dvc_pipeline.py checks that.
-vars:
-  - groups_run:
-      - nav2d
-      - jaco
-      - spot
-
+# data/ holds only what the learner may see, the oracle's validation statistics and the scores.
 plots:
   - reports/figures
 
 stages:
   collect-demos:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
     cmd: >-
       algae collect-demos --group ${item.group} --demos data/${item.group}/demos
-      --hidden data/${item.group}/hidden/true_reward.parquet --test-scenes data/${item.group}/hidden/test_scenes.parquet
+      --hidden hidden/${item.group}/true_reward.parquet --test-scenes hidden/${item.group}/test_scenes.parquet
     deps:
       - algae
       - stages
@@ -35,12 +31,12 @@ stages:
       - domains
     outs:
       - data/${item.group}/demos
-      - data/${item.group}/hidden/true_reward.parquet
-      - data/${item.group}/hidden/test_scenes.parquet
+      - hidden/${item.group}/true_reward.parquet
+      - hidden/${item.group}/test_scenes.parquet
 
   init-features:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
     cmd: algae init-features --demos data/${item.group}/demos --out data/${item.group}/iter-0/features.parquet
     deps:
       - algae
@@ -54,7 +50,7 @@ stages:
   # ALGAE's loop, unrolled: fit-irl -> optimize -> validate -> propose -> synthesize.
   fit-irl:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
       it: ${loop.fits}
     cmd: >-
       algae fit-irl --demos data/${item.group}/demos --features data/${item.group}/iter-${item.it.k}/features.parquet
@@ -72,7 +68,7 @@ stages:
 
   optimize:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
       it: ${loop.fits}
     cmd: >-
       algae optimize --demos data/${item.group}/demos --weights data/${item.group}/iter-${item.it.k}/weights.parquet
@@ -90,10 +86,10 @@ stages:
 
   validate-0:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
     cmd: >-
       algae validate --demos data/${item.group}/demos --optimized data/${item.group}/iter-0/optimized.parquet
-      --weights data/${item.group}/iter-0/weights.parquet --hidden data/${item.group}/hidden/true_reward.parquet
+      --weights data/${item.group}/iter-0/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
       --iteration 0 --out data/${item.group}/iter-0/validation.parquet --verdicts data/${item.group}/iter-0/verdicts.parquet
     deps:
       - algae
@@ -101,7 +97,7 @@ stages:
       - data/${item.group}/demos
       - data/${item.group}/iter-0/optimized.parquet
       - data/${item.group}/iter-0/weights.parquet
-      - data/${item.group}/hidden/true_reward.parquet
+      - hidden/${item.group}/true_reward.parquet
     params:
       - validate
       - sandbox
@@ -111,11 +107,11 @@ stages:
 
   validate:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
       it: ${loop.checks}
     cmd: >-
       algae validate --demos data/${item.group}/demos --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
-      --weights data/${item.group}/iter-${item.it.k}/weights.parquet --hidden data/${item.group}/hidden/true_reward.parquet
+      --weights data/${item.group}/iter-${item.it.k}/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
       --previous data/${item.group}/iter-${item.it.prev}/verdicts.parquet --iteration ${item.it.k}
       --out data/${item.group}/iter-${item.it.k}/validation.parquet --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet
     deps:
@@ -124,7 +120,7 @@ stages:
       - data/${item.group}/demos
       - data/${item.group}/iter-${item.it.k}/optimized.parquet
       - data/${item.group}/iter-${item.it.k}/weights.parquet
-      - data/${item.group}/hidden/true_reward.parquet
+      - hidden/${item.group}/true_reward.parquet
       - data/${item.group}/iter-${item.it.prev}/verdicts.parquet
     params:
       - validate
@@ -138,7 +134,7 @@ stages:
   # stops there), not the oracle's distances.
   propose:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
       it: ${loop.asks}
     cmd: >-
       algae propose --demos data/${item.group}/demos --weights data/${item.group}/iter-${item.it.k}/weights.parquet
@@ -162,7 +158,7 @@ stages:
 
   synthesize:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
       it: ${loop.asks}
     cmd: >-
       algae synthesize --demos data/${item.group}/demos --proposals data/${item.group}/iter-${item.it.k}/proposals.parquet
@@ -187,7 +183,7 @@ stages:
 
   baselines:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
     cmd: >-
       algae baselines --demos data/${item.group}/demos --out data/${item.group}/baselines/rewards.parquet
       --records data/${item.group}/baselines/lm_records.parquet
@@ -206,10 +202,10 @@ stages:
 
   evaluate:
     matrix:
-      group: ${groups_run}
+      group: ${groups}
     cmd: >-
-      algae evaluate --demos data/${item.group}/demos --hidden data/${item.group}/hidden/true_reward.parquet
-      --test-scenes data/${item.group}/hidden/test_scenes.parquet
+      algae evaluate --demos data/${item.group}/demos --hidden hidden/${item.group}/true_reward.parquet
+      --test-scenes hidden/${item.group}/test_scenes.parquet
       --weights data/${item.group}/iter-0/weights.parquet --weights data/${item.group}/iter-1/weights.parquet
       --weights data/${item.group}/iter-2/weights.parquet --weights data/${item.group}/iter-3/weights.parquet
       --baselines data/${item.group}/baselines/rewards.parquet --out data/${item.group}/evaluation.parquet
@@ -217,8 +213,8 @@ stages:
       - algae
       - stages
       - data/${item.group}/demos
-      - data/${item.group}/hidden/true_reward.parquet
-      - data/${item.group}/hidden/test_scenes.parquet
+      - hidden/${item.group}/true_reward.parquet
+      - hidden/${item.group}/test_scenes.parquet
       - data/${item.group}/iter-0/weights.parquet
       - data/${item.group}/iter-1/weights.parquet
       - data/${item.group}/iter-2/weights.parquet
@@ -231,92 +227,23 @@ stages:
       - data/${item.group}/evaluation.parquet
 
   report:
-    cmd: >-
-      algae report --evaluation data/nav2d/evaluation.parquet
-      --lm-records data/nav2d/iter-0/proposals.parquet
-      --lm-records data/nav2d/iter-1/proposals.parquet
-      --lm-records data/nav2d/iter-2/proposals.parquet
-      --lm-records data/nav2d/iter-0/synthesis.parquet
-      --lm-records data/nav2d/iter-1/synthesis.parquet
-      --lm-records data/nav2d/iter-2/synthesis.parquet
-      --lm-records data/nav2d/baselines/lm_records.parquet --demos data/nav2d/demos
-      --optimized data/nav2d/iter-0/optimized.parquet
-      --optimized data/nav2d/iter-1/optimized.parquet
-      --optimized data/nav2d/iter-2/optimized.parquet
-      --optimized data/nav2d/iter-3/optimized.parquet --evaluation data/jaco/evaluation.parquet
-      --lm-records data/jaco/iter-0/proposals.parquet
-      --lm-records data/jaco/iter-1/proposals.parquet
-      --lm-records data/jaco/iter-2/proposals.parquet
-      --lm-records data/jaco/iter-0/synthesis.parquet
-      --lm-records data/jaco/iter-1/synthesis.parquet
-      --lm-records data/jaco/iter-2/synthesis.parquet
-      --lm-records data/jaco/baselines/lm_records.parquet --demos data/jaco/demos
-      --optimized data/jaco/iter-0/optimized.parquet
-      --optimized data/jaco/iter-1/optimized.parquet
-      --optimized data/jaco/iter-2/optimized.parquet
-      --optimized data/jaco/iter-3/optimized.parquet --evaluation data/spot/evaluation.parquet
-      --lm-records data/spot/iter-0/proposals.parquet
-      --lm-records data/spot/iter-1/proposals.parquet
-      --lm-records data/spot/iter-2/proposals.parquet
-      --lm-records data/spot/iter-0/synthesis.parquet
-      --lm-records data/spot/iter-1/synthesis.parquet
-      --lm-records data/spot/iter-2/synthesis.parquet
-      --lm-records data/spot/baselines/lm_records.parquet --demos data/spot/demos
-      --optimized data/spot/iter-0/optimized.parquet
-      --optimized data/spot/iter-1/optimized.parquet
-      --optimized data/spot/iter-2/optimized.parquet
-      --optimized data/spot/iter-3/optimized.parquet --sanity reports/sanity.json --out reports
+    cmd: algae report --data data --out reports
     deps:
       - algae
       - stages
-      - reports/sanity.json
-      - data/nav2d/evaluation.parquet
-      - data/nav2d/iter-0/proposals.parquet
-      - data/nav2d/iter-1/proposals.parquet
-      - data/nav2d/iter-2/proposals.parquet
-      - data/nav2d/iter-0/synthesis.parquet
-      - data/nav2d/iter-1/synthesis.parquet
-      - data/nav2d/iter-2/synthesis.parquet
-      - data/nav2d/baselines/lm_records.parquet
-      - data/nav2d/demos
-      - data/nav2d/iter-0/optimized.parquet
-      - data/nav2d/iter-1/optimized.parquet
-      - data/nav2d/iter-2/optimized.parquet
-      - data/nav2d/iter-3/optimized.parquet
-      - data/jaco/evaluation.parquet
-      - data/jaco/iter-0/proposals.parquet
-      - data/jaco/iter-1/proposals.parquet
-      - data/jaco/iter-2/proposals.parquet
-      - data/jaco/iter-0/synthesis.parquet
-      - data/jaco/iter-1/synthesis.parquet
-      - data/jaco/iter-2/synthesis.parquet
-      - data/jaco/baselines/lm_records.parquet
-      - data/jaco/demos
-      - data/jaco/iter-0/optimized.parquet
-      - data/jaco/iter-1/optimized.parquet
-      - data/jaco/iter-2/optimized.parquet
-      - data/jaco/iter-3/optimized.parquet
-      - data/spot/evaluation.parquet
-      - data/spot/iter-0/proposals.parquet
-      - data/spot/iter-1/proposals.parquet
-      - data/spot/iter-2/proposals.parquet
-      - data/spot/iter-0/synthesis.parquet
-      - data/spot/iter-1/synthesis.parquet
-      - data/spot/iter-2/synthesis.parquet
-      - data/spot/baselines/lm_records.parquet
-      - data/spot/demos
-      - data/spot/iter-0/optimized.parquet
-      - data/spot/iter-1/optimized.parquet
-      - data/spot/iter-2/optimized.parquet
-      - data/spot/iter-3/optimized.parquet
+      - data  # every group of params.yaml's groups (evaluation, LM records, plans, sanity)
     params:
       - lm
       - seeds
       - domains
+      - groups
+      - loop
     outs:
       - reports/table1.md:
           cache: false
       - reports/metrics.json:
+          cache: false
+      - reports/sanity.json:  # per seed and scenario: too many numbers for dvc exp show
           cache: false
       - reports/index.html:
           cache: false
@@ -328,32 +255,25 @@ stages:
     plots:
       - reports/iterative.csv:
           cache: false
+          template: iterative
           x: iteration
           y: mean
 
+  # IRL and planning handed the TRUE features with the same demonstrations: the ceiling of
+  # any feature learner (Table 1's last rows).
   sanity:
+    matrix:
+      group: ${groups}
     cmd: >-
-      algae sanity --demos data/nav2d/demos --hidden data/nav2d/hidden/true_reward.parquet
-      --test-scenes data/nav2d/hidden/test_scenes.parquet
-      --demos data/jaco/demos --hidden data/jaco/hidden/true_reward.parquet
-      --test-scenes data/jaco/hidden/test_scenes.parquet
-      --demos data/spot/demos --hidden data/spot/hidden/true_reward.parquet
-      --test-scenes data/spot/hidden/test_scenes.parquet
-      --out reports/sanity.json
+      algae sanity --demos data/${item.group}/demos --hidden hidden/${item.group}/true_reward.parquet
+      --test-scenes hidden/${item.group}/test_scenes.parquet --out data/${item.group}/sanity.json
     deps:
       - algae
       - stages
-      - data/nav2d/demos
-      - data/nav2d/hidden/true_reward.parquet
-      - data/nav2d/hidden/test_scenes.parquet
-      - data/jaco/demos
-      - data/jaco/hidden/true_reward.parquet
-      - data/jaco/hidden/test_scenes.parquet
-      - data/spot/demos
-      - data/spot/hidden/true_reward.parquet
-      - data/spot/hidden/test_scenes.parquet
+      - data/${item.group}/demos
+      - hidden/${item.group}/true_reward.parquet
+      - hidden/${item.group}/test_scenes.parquet
     params:
       - irl
-    outs:  # per seed and scenario: too many numbers for dvc exp show (Table 1 shows the ceiling)
-      - reports/sanity.json:
-          cache: false
+    outs:
+      - data/${item.group}/sanity.json

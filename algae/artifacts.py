@@ -93,6 +93,9 @@ _KEY = (
 )
 _KEY_NAMES = tuple(c.name for c in _KEY)
 SPLITS = ("train", "goal", "object")
+_ITERATIVE = (
+    "the spec's `iterative`: several missing features, so the iterative figure, not Table 1"
+)
 #: What became of a language-model query (algae.lm.queries names them).
 STATUSES = ("accepted", "rejected", "failed", "skipped")
 METHODS = ("ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random")
@@ -130,6 +133,7 @@ TRUE_REWARD = ArtifactKind(
         Column("feature", pa.string(), "canonical feature name"),
         Column("spec", pa.string(), "the feature as JSON (kind, object, parameters)"),
         Column("weight", pa.float64(), "its weight in the true reward"),
+        Column("iterative", pa.bool_(), _ITERATIVE),
     ),
     key=(*_KEY_NAMES, "feature"),
 )
@@ -250,6 +254,7 @@ EVALUATION = ArtifactKind(
         Column("split", pa.string(), "goal | object | train", choices=SPLITS),
         Column("traj_index", pa.int64(), "the chosen trajectory in the scene's set"),
         Column("normalized_reward", pa.float64(), "0 = worst trajectory of the set, 1 = best"),
+        Column("iterative", pa.bool_(), _ITERATIVE),
     ),
     key=(*_KEY_NAMES, "method", "iteration", "scene_id"),
 )

@@ -12,21 +12,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from algae.domains.base import Scene
+from algae.domains.base import Scene, drawn_color
 
 _PNG = {"metadata": {"Software": None}, "dpi": 110}
-_COLORS = {
-    "red": "#d62728",
-    "blue": "#1f77b4",
-    "green": "#2ca02c",
-    "orange": "#ff7f0e",
-    "gray": "#7f7f7f",
-    "white": "#dddddd",
-    "purple": "#9467bd",
-    "cyan": "#17becf",
-    "brown": "#8c564b",
-    "tan": "#d2b48c",
-}
 
 
 def png_bytes(figure) -> bytes:
@@ -71,9 +59,7 @@ def _draw_grid(axis, scene: Scene, path: np.ndarray, title: str, color: str) -> 
     for o in scene.objects:
         x, y = o.position
         axis.add_patch(
-            plt.Rectangle(
-                (x - 0.45, y - 0.45), 0.9, 0.9, alpha=0.5, color=_COLORS.get(o.color, "#999999")
-            )
+            plt.Rectangle((x - 0.45, y - 0.45), 0.9, 0.9, alpha=0.5, color=drawn_color(o.color))
         )
         axis.text(x, y + 0.3, o.type, ha="center", fontsize=6)
     axis.text(*scene.start, "S", ha="center", va="center", fontsize=9, weight="bold")
@@ -95,7 +81,7 @@ def _draw_mobile(axis, scene: Scene, path: np.ndarray, title: str, color: str) -
     height of their tops, and start and goal."""
     for o in scene.objects:
         x, y, z = o.position
-        axis.scatter([x], [y], s=60, color=_COLORS.get(o.color, "#999999"), edgecolor="black")
+        axis.scatter([x], [y], s=60, color=drawn_color(o.color), edgecolor="black")
         axis.text(x, y + 0.12, f"{o.type.replace('_', ' ')} ({z:.2f} m)", ha="center", fontsize=5)
     axis.plot(path[:, 0], path[:, 1], "-o", color=color, markersize=3, linewidth=1.5)
     axis.plot(path[:, 3], path[:, 4], "--", color=color, linewidth=1.0, alpha=0.7)
@@ -137,7 +123,7 @@ def _draw_arm(
     for o in scene.objects:
         if o.type == "table":
             continue
-        axis.scatter(*o.position, s=60, color=_COLORS.get(o.color, "#999999"), depthshade=False)
+        axis.scatter(*o.position, s=60, color=drawn_color(o.color), depthshade=False)
         axis.text(*o.position, f" {o.type}", fontsize=6)
     axis.plot(ee[:, 0], ee[:, 1], ee[:, 2], "-o", color=color, markersize=2, linewidth=1.5)
     axis.text(*scene.start, "S", fontsize=8, weight="bold")

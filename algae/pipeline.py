@@ -107,16 +107,20 @@ def draw_relevant_scene(
     """Draw scenes with `make` until one where every hidden preference matters
     (score_missing_some below `relevance`); a draw that raises one of `skip` counts as a miss.
     200 draws at most."""
+    lowest = np.inf
     for _ in range(200):
         try:
             scene = make()
-            if score_missing_some(scene, reward) < relevance:
+            score = score_missing_some(scene, reward)
+            if score < relevance:
                 return scene
+            lowest = min(lowest, score)
         except skip:
             continue
+    measured = f" (at best {lowest:.2f}, relevance {relevance:g})" if np.isfinite(lowest) else ""
     raise AlgaeError(
-        f"{where}: found no scene where each preference matters in 200 draws; lower "
-        "'relevance' or change the objects"
+        f"{where}: found no scene where each preference matters in 200 draws: a learner "
+        f"missing a preference scored too well{measured}; raise 'relevance' or change the objects"
     )
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 
 import numpy as np
 
@@ -11,11 +11,6 @@ from algae.errors import AlgaeError
 
 SHIFTS = ("goal", "object")
 PROMPTING_ONLY = ("LM-Feature", "LM-Reward")
-
-
-def is_iterative(scenario: str) -> bool:
-    """Scenarios with several missing features ('Water+Dinosaur') feed the iterative figure."""
-    return "+" in scenario
 
 
 def mean_se(values: Sequence[float]) -> dict[str, float]:
@@ -43,14 +38,23 @@ def final_iteration(rows: Sequence[dict]) -> int:
     return max(iterations)
 
 
-def table1(rows: Sequence[dict], domain_order: Sequence[str] = ()) -> dict:
-    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, ALGAE at its final iteration.
+def table1(
+    rows: Sequence[dict],
+    domain_order: Sequence[str] = (),
+    several_missing: Collection[tuple[str, str]] = (),
+) -> dict:
+    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, ALGAE at its final iteration,
+    for every (domain, scenario) but those with several missing features (the iterative ones).
 
     Columns go by `domain_order` (params.yaml's domains), then by first appearance.
     """
     last = final_iteration(rows)
     columns = _column_order(
-        [(r["domain"], r["scenario"]) for r in rows if not is_iterative(r["scenario"])],
+        [
+            (r["domain"], r["scenario"])
+            for r in rows
+            if (r["domain"], r["scenario"]) not in several_missing
+        ],
         domain_order,
     )
     out: dict = {}
@@ -74,13 +78,14 @@ def table1(rows: Sequence[dict], domain_order: Sequence[str] = ()) -> dict:
     return out
 
 
-def iterative(rows: Sequence[dict]) -> dict:
-    """{"Domain/Scenario": {method: [mean after iteration 0..K]}} for multi-feature scenarios,
-    over both shifts' test scenes; prompting-only baselines do not iterate (a flat line)."""
+def iterative(rows: Sequence[dict], several_missing: Collection[tuple[str, str]]) -> dict:
+    """{"Domain/Scenario": {method: [mean after iteration 0..K]}} for the scenarios with
+    several missing features, over both shifts' test scenes; prompting-only baselines do not
+    iterate (a flat line)."""
     last = final_iteration(rows)
     out: dict = {}
     for domain, scenario in _column_order([(r["domain"], r["scenario"]) for r in rows], ()):
-        if not is_iterative(scenario):
+        if (domain, scenario) not in several_missing:
             continue
         test = [
             r

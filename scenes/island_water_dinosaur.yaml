@@ -2,6 +2,10 @@
 domain: Island
 scenario: Water+Dinosaur
 task: An agent on an island walks to the goal.
+iterative: true     # several missing features: the iterative figure, not Table 1
+# Both preferences must matter in every scene drawn; on this map a goal shift where they do
+# leaves a learner missing one at 0.92 or more, so the bar is higher than the default 0.9.
+relevance: 0.96
 moves: 8
 map: |
   . . W . .

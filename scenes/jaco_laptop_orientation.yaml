@@ -3,6 +3,7 @@ kind: arm
 domain: JACO
 scenario: Laptop+Orientation
 task: A robot arm carries a cup of coffee from its start pose to its goal pose.
+iterative: true     # several missing features: the iterative figure, not Table 1
 objects:
   table: {color: brown, position: [0.0, 0.0, 0.625]}
   laptop: {color: gray, position: [-0.1, 0.0, 0.635], region: [[-0.4, 0.25], [-0.4, 0.4]]}

@@ -1,4 +1,4 @@
-"""Write the shipped recorded-demonstration example, data/examples/spot_kitchen/.
+"""Write the shipped recorded-demonstration example, examples/spot_kitchen/.
 
 We have no recording of a real Spot, so the example stands in for one: a kitchen scene as a
 perception pipeline would describe it (captioned names, top centres) and three demonstrations
@@ -20,7 +20,7 @@ import yaml
 from algae.domains.mobile import STATES
 from algae.recorded import TRAJECTORY_COLUMNS
 
-OUT = Path(__file__).resolve().parent.parent / "data" / "examples" / "spot_kitchen"
+OUT = Path(__file__).resolve().parent.parent / "examples" / "spot_kitchen"
 TASK = "A legged robot with an arm walks through a kitchen from its start pose to its goal pose."
 OBJECTS = [  # name as captioned, top centre (m)
     ("watering can", [0.35, 0.95, 0.31]),

@@ -81,7 +81,9 @@ def collect_demos(
             for demo_id, states in enumerate(got.demos):
                 demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)
             specs = [spec for spec, _ in scenario.true_reward]
-            true_rows += reward_rows(key, specs, [w for _, w in scenario.true_reward])
+            true_rows += reward_rows(
+                key, specs, [w for _, w in scenario.true_reward], iterative=scenario.iterative
+            )
     prov = provenance("collect-demos", ",".join(domains), params)
     write_artifacts(
         [

@@ -56,6 +56,13 @@ def evaluate(
     for key, by_id in scenes.items():
         by_id.update(tests[key])
     truth = read_rewards(hidden, TRUE_REWARD, scenes)
+    iterative = {
+        key
+        for key, rows in group_rows(
+            read_artifact(hidden, TRUE_REWARD), ("domain", "scenario", "seed")
+        ).items()
+        if rows[0]["iterative"]
+    }
     per_iteration = [read_rewards(path, WEIGHTS, scenes) for path in weights]
     table = read_artifact(baselines, METHOD_REWARDS)
     by_method = group_rows(table, ("domain", "scenario", "seed", "method"))
@@ -86,7 +93,7 @@ def evaluate(
         true = list(zip(truth[key].features, truth[key].weights, strict=True))
         for scene in by_id.values():
             for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement):
-                rows.append({**key_columns(key), **score.__dict__})
+                rows.append({**key_columns(key), **score.__dict__, "iterative": key in iterative})
     prov = provenance("evaluate", next(iter(scenes))[0], params, inputs=[*weights, baselines])
     write_artifact(out, EVALUATION, build_table(EVALUATION, rows), prov)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import typer
@@ -17,6 +18,7 @@ from algae.artifacts import (
     write_files,
 )
 from algae.domains import read_mapping
+from algae.errors import AlgaeError
 from algae.html_report import Figure, html_report
 from algae.loop import contrast_demo
 from algae.report import (
@@ -36,27 +38,42 @@ from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos, 
 
 @clear_errors
 def report(
-    evaluation: list[Path] = typer.Option(..., help="evaluate outputs (one per group)."),
-    lm_records: list[Path] = typer.Option(..., help="Every LM records file of the run."),
-    demos_dir: list[Path] = typer.Option(..., "--demos", help="collect-demos folders (figures)."),
+    data: Path | None = typer.Option(
+        None,
+        help="The pipeline's data folder: read every group of params.yaml's `groups` from it "
+        "(evaluation, LM records, demos, optimized plans and sanity.json per group).",
+    ),
+    evaluation: list[Path] = typer.Option([], help="evaluate outputs (one per group)."),
+    lm_records: list[Path] = typer.Option([], help="Every LM records file of the run."),
+    demos_dir: list[Path] = typer.Option([], "--demos", help="collect-demos folders (figures)."),
     optimized: list[Path] = typer.Option(
-        ..., help="Optimized trajectories per iteration and group."
+        [], help="Optimized trajectories per iteration and group."
     ),
     out: Path = typer.Option(Path("reports"), help="Output folder."),
-    sanity: Path | None = typer.Option(
-        None, help="sanity.json: adds the true-feature ceiling and ALGAE's gap to Table 1."
+    sanity: list[Path] = typer.Option(
+        [], help="sanity outputs: add the true-feature ceiling and ALGAE's gap to Table 1."
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Write table1.md, metrics.json (every number), summary.json (the few that DVC compares
     across experiments), iterative.csv, figures/*.png and index.html (all of them on one page
-    that opens offline) under --out."""
-    params = load_params(params_file, "lm", "seeds", "domains")
+    that opens offline) under --out, and the groups' sanity reports joined in sanity.json."""
+    params = load_params(params_file, "lm", "seeds", "domains", "groups", "loop.fits")
+    if data is not None:
+        found = group_inputs(data, list(params["groups"]), len(params["loop.fits"]))
+        evaluation, lm_records = [*evaluation, *found.evaluation], [*lm_records, *found.records]
+        demos_dir, optimized = [*demos_dir, *found.demos], [*optimized, *found.optimized]
+        sanity = [*sanity, *found.sanity]
+    if not evaluation:
+        raise AlgaeError("report: give --data (the pipeline's data folder) or --evaluation files")
     rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
     records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
-    table, curves = table1(rows, list(params["domains"])), iterative(rows)
-    if sanity is not None:
-        table = with_ceiling(table, read_mapping(sanity, "sanity report"))
+    several_missing = {(r["domain"], r["scenario"]) for r in rows if r["iterative"]}
+    table = table1(rows, list(params["domains"]), several_missing)
+    curves = iterative(rows, several_missing)
+    ceilings = _joined_sanity(sanity)
+    if ceilings:
+        table = with_ceiling(table, ceilings)
     identity = json.loads(records[0]["backend"]) if records else {}
     metrics = {
         "table1": table,
@@ -78,6 +95,8 @@ def report(
         out / "table1.md": _table_page(table, rows),
         out / "iterative.csv": _iterative_csv(curves),
     }
+    if ceilings:
+        outputs[out / "sanity.json"] = json_text(ceilings)
     # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
     from algae.figures import iterative_figure, png_bytes
 
@@ -100,6 +119,49 @@ def report(
     )
     outputs[out / "index.html"] = page
     write_files(outputs)
+
+
+@dataclass(frozen=True)
+class GroupInputs:
+    """What the report reads of each group, where the pipeline (dvc.yaml) writes it."""
+
+    evaluation: list[Path]
+    records: list[Path]
+    demos: list[Path]
+    optimized: list[Path]
+    sanity: list[Path]
+
+
+def group_inputs(data: Path, groups: list[str], fits: int) -> GroupInputs:
+    """The report's inputs for every group, ALGAE's iterations 0..fits-1 (propose and
+    synthesize run in all but the last); a group whose files are missing is named."""
+    found = GroupInputs([], [], [], [], [])
+    for group in groups:
+        folder = data / group
+        if not (folder / "evaluation.parquet").exists():
+            raise AlgaeError(
+                f"report: {folder / 'evaluation.parquet'} not found: group '{group}' of "
+                "params.yaml has not been evaluated (run the pipeline: dvc repro)"
+            )
+        found.evaluation.append(folder / "evaluation.parquet")
+        for query in ("proposals", "synthesis"):
+            found.records.extend(folder / f"iter-{k}" / f"{query}.parquet" for k in range(fits - 1))
+        found.records.append(folder / "baselines" / "lm_records.parquet")
+        found.demos.append(folder / "demos")
+        found.optimized.extend(folder / f"iter-{k}" / "optimized.parquet" for k in range(fits))
+        found.sanity.append(folder / "sanity.json")
+    return found
+
+
+def _joined_sanity(paths: list[Path]) -> dict:
+    """The groups' sanity reports as one ({domain: ...}; a domain belongs to one group)."""
+    joined: dict = {}
+    for path in paths:
+        for domain, entry in read_mapping(path, "sanity report").items():
+            if domain in joined:
+                raise AlgaeError(f"{path}: domain '{domain}' is in another sanity report too")
+            joined[domain] = entry
+    return joined
 
 
 def _table_page(table: dict, rows: list[dict]) -> str:

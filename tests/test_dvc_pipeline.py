@@ -9,16 +9,16 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 # Only these stages may read the hidden reward; every other stage is a learning stage.
-# The hidden reward lives in data/<group>/hidden/ (with the test scenes); the scene specs hold
-# it too (their 'preference' section).
+# The hidden reward lives in hidden/<group>/ (with the test scenes); the scene specs hold it
+# too (their 'preference' section). data/ holds nothing hidden, so the report may read it whole.
 ORACLE_STAGES = ("collect-demos", "validate", "validate-0", "evaluate", "sanity")
 # Reporting stages feed no learning stage, so they may show validation statistics.
-REPORT_STAGES = ("summarize",)
+REPORT_STAGES = ("summarize", "report")
 HIDDEN = (
-    "data/nav2d/hidden/true_reward.parquet",
-    "data/nav2d/hidden/test_scenes.parquet",
-    "data/jaco/hidden/true_reward.parquet",
-    "data/jaco/hidden/test_scenes.parquet",
+    "hidden/nav2d/true_reward.parquet",
+    "hidden/nav2d/test_scenes.parquet",
+    "hidden/jaco/true_reward.parquet",
+    "hidden/jaco/test_scenes.parquet",
     "scenes/gridrobot_stove.yaml",
     "scenes/jaco_laptop.yaml",
 )
@@ -73,7 +73,7 @@ def test_learning_stages_never_read_the_hidden_reward():
 def test_the_recorded_example_reads_no_hidden_reward_at_all():
     """A recording has no hidden reward: no stage of its pipeline, validate included, may
     reach one, and it validates with demo-rank."""
-    example = "data/examples/spot_kitchen/dvc.yaml:"
+    example = "examples/spot_kitchen/dvc.yaml:"
     stages = [s for s in resolved_stages(ROOT) if s[0].startswith(example)]
     assert {"import-demos", "fit-irl@0", "validate@2", "summarize"} <= {
         name.removeprefix(example) for name, _, _ in stages
@@ -90,12 +90,12 @@ def test_the_recorded_example_reads_no_hidden_reward_at_all():
 @pytest.mark.parametrize(
     ("dep", "cmd"),
     [
-        ("data/nav2d/hidden/true_reward.parquet", "algae fit-irl"),
-        ("data/nav2d/hidden/test_scenes.parquet", "algae fit-irl"),
+        ("hidden/nav2d/true_reward.parquet", "algae fit-irl"),
+        ("hidden/nav2d/test_scenes.parquet", "algae fit-irl"),
+        ("hidden", "algae report --data data"),
         ("scenes/gridrobot_stove.yaml", "algae fit-irl"),
         ("./scenes", "algae fit-irl"),
-        ("data/nav2d", "algae fit-irl"),
-        ("data/nav2d/demos", "algae fit-irl --features data/nav2d/hidden/true_reward.parquet"),
+        ("data/nav2d/demos", "algae fit-irl --features hidden/nav2d/true_reward.parquet"),
         ("data/nav2d/demos", "algae fit-irl --spec=scenes/x.yaml"),
         ("data/nav2d/iter-0/validation.parquet", "algae propose"),
     ],
@@ -118,17 +118,40 @@ def test_dvc_config_turns_off_analytics_and_update_checks():
 
 
 def test_every_group_of_params_runs_every_step_and_reaches_the_report():
-    """A group in params.yaml but not in dvc.yaml's groups_run would silently never run."""
+    """The groups are params.yaml's alone: every stage expands over them, and the report reads
+    the whole data folder (where every group's outputs are, and nothing hidden)."""
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    pipeline = yaml.safe_load((ROOT / "dvc.yaml").read_text())
-    groups_run = next(v["groups_run"] for v in pipeline["vars"] if "groups_run" in v)
-    assert sorted(groups_run) == sorted(params["groups"])
     stages = resolved_stages(ROOT)
     names = {name for name, _, _ in stages}
-    report_deps = next(deps for name, _, deps in stages if name == "report")
-    for group in groups_run:
-        assert {f"collect-demos@{group}", f"fit-irl@{group}-it0", f"evaluate@{group}"} <= names
-        assert f"data/{group}/evaluation.parquet" in report_deps
+    for group in params["groups"]:
+        assert {
+            f"collect-demos@{group}",
+            f"fit-irl@{group}-it0",
+            f"evaluate@{group}",
+            f"sanity@{group}",
+        } <= names
+    report = next((cmd, deps) for name, cmd, deps in stages if name == "report")
+    assert "--data data" in report[0] and "data" in report[1]
+    assert "groups" not in yaml.safe_load((ROOT / "dvc.yaml").read_text()).get("vars", [])
+
+
+def test_a_params_file_with_one_group_of_its_own_runs_that_group_alone(tmp_path):
+    """A user's own domain: a params.yaml whose groups name only it expands to its stages."""
+    import shutil
+
+    for name in ("dvc.yaml", "params.yaml"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    (tmp_path / ".dvc").mkdir()
+    (tmp_path / ".dvc" / "config").write_text("[core]\n    no_scm = true\n")
+    params = yaml.safe_load((tmp_path / "params.yaml").read_text())
+    params["groups"] = {"mine": ["GridRobot"]}
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    groups = {
+        name.split("@")[1].split("-it")[0]
+        for name, _, _ in resolved_stages(tmp_path)
+        if "@" in name
+    }
+    assert groups == {"mine"}
 
 
 def test_the_hand_written_iteration_lists_match_the_loop_length():
@@ -150,11 +173,7 @@ def test_the_hand_written_iteration_lists_match_the_loop_length():
     groups = [n.split("@")[1] for n in by_name if n.startswith("evaluate@")]
     for group in groups:
         assert iterations(by_name[f"evaluate@{group}"], "--weights", group) == list(range(k + 1))
-        report = by_name["report"]
-        assert iterations(report, "--optimized", f"data/{group}/") == list(range(k + 1))
-        proposals = iterations(report, "--lm-records", f"data/{group}/iter-")
-        assert proposals == sorted(list(range(k)) * 2)  # proposals and synthesis of 0..K-1
-    example = "data/examples/spot_kitchen/dvc.yaml:summarize"
+    example = "examples/spot_kitchen/dvc.yaml:summarize"
     for flag in ("--weights", "--validation", "--optimized"):
         assert iterations(by_name[example], flag, "iter-") == list(range(k + 1))
 

@@ -5,7 +5,7 @@ import re
 
 from algae.html_report import Figure, html_report
 from algae.report import added_features, iterative, proposal_bases, table1
-from tests.test_report import rows
+from tests.test_report import SEVERAL, rows
 
 RUN = {"lm_backend": "offline", "lm_model": "smollm2", "lm_calls": 7, "seeds": 2}
 
@@ -24,7 +24,14 @@ def record(seed: int, iteration: int, status: str, name: str, query="synthesize"
 
 def page(figures=(), added=None) -> str:
     evaluation = rows()
-    return html_report(table1(evaluation), iterative(evaluation), RUN, added or {}, figures, 2)
+    return html_report(
+        table1(evaluation, (), SEVERAL),
+        iterative(evaluation, SEVERAL),
+        RUN,
+        added or {},
+        figures,
+        2,
+    )
 
 
 def test_the_page_carries_table1_the_curves_and_the_run():
@@ -82,7 +89,7 @@ def test_an_added_feature_shows_the_evidence_of_its_runners_up():
     bases = proposal_bases([proposal, skipped])
     assert bases == {("D/Stove", 0, 0): basis}  # the accepted answer is the last exchange
     added = added_features([record(0, 0, "accepted", "on(water)")])
-    html = html_report(table1(rows()), {}, RUN, added, [], 2, bases)
+    html = html_report(table1(rows(), (), SEVERAL), {}, RUN, added, [], 2, bases)
     assert "1: on(water) <span" in html and "(on(water) 3.43 / 0.60, tilt(x) 3.91 / 0.40)" in html
 
 

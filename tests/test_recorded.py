@@ -11,7 +11,7 @@ from algae.errors import AlgaeError
 from algae.recorded import read_scene_file, read_trajectories, recorded_scene
 from tests.stages.conftest import ROOT
 
-EXAMPLE = ROOT / "data" / "examples" / "spot_kitchen"
+EXAMPLE = ROOT / "examples" / "spot_kitchen"
 
 
 @pytest.fixture

@@ -23,6 +23,10 @@ from algae.report import (
 ROOT = Path(__file__).resolve().parents[1]
 
 
+#: The scenario of rows() with several missing features (its spec says `iterative: true`).
+SEVERAL = {("D", "Water+Dinosaur")}
+
+
 def rows():
     """Two seeds, one plain and one two-feature scenario, two test scenes per shift."""
     out = []
@@ -66,7 +70,7 @@ def test_mean_and_standard_error_across_seeds():
 
 
 def test_table1_uses_algae_final_iteration_and_skips_multi_feature_scenarios():
-    table = table1(rows())
+    table = table1(rows(), (), SEVERAL)
     assert set(table) == {"ALGAE", "LM-Feature", "Random"}
     assert set(table["ALGAE"]) == {"D/Stove"}
     # seeds: min(1, 0.4 + 0.6) = 1.0 and min(1, 1.2) = 1.0
@@ -77,12 +81,19 @@ def test_table1_uses_algae_final_iteration_and_skips_multi_feature_scenarios():
 
 
 def test_iterative_curve_per_iteration_and_flat_prompting_baselines():
-    curves = iterative(rows())
+    curves = iterative(rows(), SEVERAL)
     assert set(curves) == {"D/Water+Dinosaur"}
     algae = [p["mean"] for p in curves["D/Water+Dinosaur"]["ALGAE"]]
     assert algae == pytest.approx([0.5, 0.8, 1.0])
     flat = curves["D/Water+Dinosaur"]["LM-Feature"]
     assert len(flat) == 3 and len({p["mean"] for p in flat}) == 1
+
+
+def test_the_spec_flag_not_the_name_makes_a_scenario_iterative():
+    """A '+' in a name used to decide; now only the spec's `iterative: true` does."""
+    assert iterative(rows(), set()) == {}
+    assert "D/Water+Dinosaur" in table1(rows(), (), set())["ALGAE"]
+    assert set(iterative(rows(), {("D", "Stove")})) == {"D/Stove"}
 
 
 def test_shipped_metrics_have_the_agreed_shape():
@@ -120,11 +131,13 @@ def test_shipped_metrics_have_the_agreed_shape():
 
 def test_columns_follow_the_domains_order_then_the_evaluation_order():
     renamed = [{**r, "domain": "Zeta"} for r in rows()] + [{**r, "domain": "Alpha"} for r in rows()]
-    table = table1(renamed)
+    several = {(d, "Water+Dinosaur") for d in ("Zeta", "Alpha")}
+    table = table1(renamed, (), several)
     assert list(table["ALGAE"]) == ["Zeta/Stove", "Alpha/Stove"]
     assert table1_markdown(table).index("Zeta/Stove") < table1_markdown(table).index("Alpha")
     # params.yaml's order of domains comes first
-    assert list(table1(renamed, ["Alpha", "Zeta"])["ALGAE"]) == ["Alpha/Stove", "Zeta/Stove"]
+    ordered = table1(renamed, ["Alpha", "Zeta"], several)
+    assert list(ordered["ALGAE"]) == ["Alpha/Stove", "Zeta/Stove"]
 
 
 def test_the_learned_reward_page_says_what_each_validation_statistic_is():
@@ -158,8 +171,8 @@ def test_the_summary_holds_a_few_numbers_per_shift_and_curve():
     from algae.report import summary, with_ceiling
 
     sanity = {"D": {"under_shifts": {"S": {"goal": {"mean": 1.0, "se": 0.0}}}}}
-    table = with_ceiling(table1(rows()), sanity)
-    got = summary(table, iterative(rows()))
+    table = with_ceiling(table1(rows(), (), SEVERAL), sanity)
+    got = summary(table, iterative(rows(), SEVERAL))
     assert set(got) <= {"algae_mean", "gap_to_ceiling", "iterative_last"}
     assert set(got["algae_mean"]) <= {"goal", "object"}
     assert got["iterative_last"]["D/Water+Dinosaur"] == pytest.approx(1.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import yaml
@@ -9,6 +10,7 @@ import yaml
 from algae.domains import arm, grid, mobile
 from algae.domains.base import Domain
 from algae.errors import AlgaeError
+from algae.features.spec import FeatureSpec
 
 DOMAINS: dict[str, Domain] = {
     grid.KIND: grid.GridDomain(),
@@ -24,11 +26,11 @@ _SCENARIO_PARSERS = {
 #: The top-level fields each kind of scene spec may have: a misspelt optional field (`mvoes`)
 #: would otherwise fall back to its default without a word.
 _SPEC_FIELDS = {
-    grid.KIND: {"moves", "map", "legend", "distractors", "shift_object"},
+    grid.KIND: {"moves", "map", "legend", "distractors", "shift_object", "relevance"},
     arm.KIND: {"shift_objects", "min_travel", "relevance"},
     mobile.KIND: {"safe_zone", "shift_objects", "min_travel", "relevance"},
 }
-_COMMON_FIELDS = {"kind", "domain", "scenario", "task", "objects", "preference"}
+_COMMON_FIELDS = {"kind", "domain", "scenario", "task", "objects", "preference", "iterative"}
 
 Scenario = grid.GridScenario | arm.ArmScenario | mobile.MobileScenario
 
@@ -66,4 +68,21 @@ def load_scenario(path: Path) -> Scenario:
             f"{path}: unknown field(s) {', '.join(unknown)} in a {kind} scene spec; "
             f"the fields are {', '.join(sorted(known))}"
         )
-    return _SCENARIO_PARSERS[kind](data, str(path))
+    scenario = _SCENARIO_PARSERS[kind](data, str(path))
+    return dataclasses.replace(scenario, iterative=_iterative_field(data, scenario, path))
+
+
+def _iterative_field(data: dict, scenario: Scenario, path: Path) -> bool:
+    """`iterative: true` marks a scenario with several missing features (the paper's
+    iterative experiment): it feeds the iterative figure and stays out of Table 1."""
+    flag = data.get("iterative", False)
+    if not isinstance(flag, bool):
+        raise AlgaeError(f"{path}: field 'iterative' should be true or false, got {flag!r}")
+    task = FeatureSpec("distance", "goal")
+    missing = [spec for spec, _ in scenario.true_reward if spec != task]
+    if flag and len(missing) < 2:
+        raise AlgaeError(
+            f"{path}: 'iterative: true' needs at least two preferences besides the distance to "
+            f"the goal (one missing feature per iteration); this spec has {len(missing)}"
+        )
+    return flag

@@ -20,6 +20,7 @@ from algae.domains.base import (
     Scene,
     SceneObject,
     TrajectorySet,
+    object_color,
     region_box,
 )
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
@@ -154,6 +155,8 @@ class ArmScenario:
     true_reward: tuple[tuple[FeatureSpec, float], ...]
 
     kind: str = KIND
+    #: several missing features, added one per iteration: the iterative figure, not Table 1
+    iterative: bool = False
 
     def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
         """The training scene, then n_test Goal-shift and n_test Object-shift test scenes.
@@ -309,13 +312,12 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
     for name, props in raw_objects.items():
         where = f"{source}: objects.{name}"
         check_object_name(name, where)
-        if not isinstance(props, dict) or not isinstance(props.get("color"), str):
-            raise AlgaeError(f"{where} needs a 'color' string")
+        color = object_color(props, where)
         position = _number_list(props.get("position"), 3, f"{where}.position")
         region = None
         if "region" in props:
             region = region_box(props["region"], f"{where}.region")
-        objects.append(ArmObject(name, props["color"], position, region))
+        objects.append(ArmObject(name, color, position, region))
     names = {o.type for o in objects}
     for needed in (*STATE_OBJECTS, "table"):
         if needed not in names:

@@ -18,6 +18,42 @@ from algae.errors import AlgaeError
 from algae.features.spec import COORDINATE, FeatureSpec
 from algae.features.vocabulary import FeatureKind
 
+#: How the figures draw the colour names the shipped scenes use; any other colour a scene spec
+#: names must be one matplotlib knows (a CSS colour name such as 'gold', or '#rrggbb').
+PALETTE = {
+    "red": "#d62728",
+    "blue": "#1f77b4",
+    "green": "#2ca02c",
+    "orange": "#ff7f0e",
+    "gray": "#7f7f7f",
+    "white": "#dddddd",
+    "purple": "#9467bd",
+    "cyan": "#17becf",
+    "brown": "#8c564b",
+    "tan": "#d2b48c",
+}
+
+
+def drawn_color(name: str) -> str:
+    """The colour a figure draws for a scene object's colour name."""
+    return PALETTE.get(name.lower(), name)
+
+
+def object_color(props: Any, where: str) -> str:
+    """An object's `color` in a scene spec: a name the figures can draw, or a clear error
+    (an unknown name used to come out gray in every figure without a word)."""
+    from matplotlib.colors import is_color_like
+
+    color = props.get("color") if isinstance(props, dict) else None
+    if not isinstance(color, str):
+        raise AlgaeError(f"{where} needs a 'color' string")
+    if color.lower() not in PALETTE and not is_color_like(color):
+        raise AlgaeError(
+            f"{where}.color: '{color}' is not a colour name; use one of "
+            f"{', '.join(PALETTE)}, another CSS colour name (e.g. 'gold') or '#rrggbb'"
+        )
+    return color
+
 
 @dataclass(frozen=True)
 class SceneObject:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet
+from algae.domains.base import Scene, SceneObject, TrajectorySet, object_color
 from algae.errors import AlgaeError
 from algae.features.spec import (
     CODE,
@@ -94,8 +94,11 @@ class GridScenario:
     distractors: dict[str, int]
     shift_object: str
     true_reward: tuple[tuple[FeatureSpec, float], ...]
+    relevance: float
 
     kind: str = KIND
+    #: several missing features, added one per iteration: the iterative figure, not Table 1
+    iterative: bool = False
 
     def sample_scenes(self, seed: int, n_test: int, set_size: int = 0) -> list[Scene]:
         """The training scene and n_test Goal-shift and n_test Object-shift test scenes (the
@@ -113,16 +116,36 @@ class GridScenario:
                 cell = free[int(rng.integers(len(free)))]
                 occupied.add(cell)
                 objects.append((object_type, cell))
-        scenes = [self._scene("train", "train", self.goal, objects)]
+        scenes = [self._relevant("train", "train", lambda: (self.goal, objects))]
         for i in range(n_test):
             scenes.append(
-                self._scene(f"goal-{i}", "goal", self._shifted_goal(rng, objects), objects)
+                self._relevant(
+                    f"goal-{i}", "goal", lambda: (self._shifted_goal(rng, objects), objects)
+                )
             )
         for i in range(n_test):
             scenes.append(
-                self._scene(f"object-{i}", "object", self.goal, self._shifted_objects(rng, objects))
+                self._relevant(
+                    f"object-{i}",
+                    "object",
+                    lambda: (self.goal, self._shifted_objects(rng, objects)),
+                )
             )
         return scenes
+
+    def _relevant(self, scene_id: str, split: str, make) -> Scene:
+        """A scene from `make` (goal, objects), drawn again until each hidden preference
+        matters in it, as the arm's and Spot's are (`score_missing_some` below `relevance`):
+        a test scene where the task alone is already best cannot tell learners apart. The
+        training scene's map is fixed, so there only a bad spec fails, with the score."""
+        from algae.pipeline import draw_relevant_scene
+
+        return draw_relevant_scene(
+            lambda: self._scene(scene_id, split, *make()),
+            self.true_reward,
+            self.relevance,
+            f"{self.source} ({split} scene)",
+        )
 
     def _cells(self) -> list[tuple[int, int]]:
         return [(x, y) for y in range(self.height) for x in range(self.width)]
@@ -226,9 +249,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
         check_object_name(name, f"{source}: objects.{name}")
         if name in RESERVED_TYPES:
             raise AlgaeError(f"{source}: objects.{name}: '{name}' is reserved; use the legend")
-        if not isinstance(props, dict) or not isinstance(props.get("color"), str):
-            raise AlgaeError(f"{source}: objects.{name} needs a 'color' string")
-        colors[name] = props["color"]
+        colors[name] = object_color(props, f"{source}: objects.{name}")
 
     def known(object_type: str, where: str) -> str:
         if object_type not in colors and object_type not in RESERVED_TYPES:
@@ -295,7 +316,17 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
         distractors=distractors,
         shift_object=shift_object,
         true_reward=true_reward,
+        relevance=relevance_field(data, source),
     )
+
+
+def relevance_field(data: dict[str, Any], source: str) -> float:
+    """The spec's `relevance` (default 0.9, as for the arm and Spot): the score a learner
+    missing a preference must stay below in every scene drawn."""
+    relevance = data.get("relevance", 0.9)
+    if isinstance(relevance, bool) or not isinstance(relevance, int | float) or relevance <= 0:
+        raise AlgaeError(f"{source}: field 'relevance' should be a positive number")
+    return float(relevance)
 
 
 def check_kind(spec: FeatureSpec, where: str) -> None:

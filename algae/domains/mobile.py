@@ -27,6 +27,7 @@ from algae.domains.base import (
     Scene,
     SceneObject,
     TrajectorySet,
+    object_color,
     region_box,
 )
 from algae.errors import AlgaeError
@@ -171,6 +172,8 @@ class MobileScenario:
     true_reward: tuple[tuple[FeatureSpec, float], ...]
 
     kind: str = KIND
+    #: several missing features, added one per iteration: the iterative figure, not Table 1
+    iterative: bool = False
 
     def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
         """The training scene, then n_test Goal-shift (a new goal pose in the safe zone) and
@@ -316,8 +319,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
     for name, props in raw_objects.items():
         where = f"{source}: objects.{name}"
         check_object_name(name, where)
-        if not isinstance(props, dict) or not isinstance(props.get("color"), str):
-            raise AlgaeError(f"{where} needs a 'color' string")
+        color = object_color(props, where)
         position = props.get("position")
         if (
             not isinstance(position, list)
@@ -337,7 +339,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
         objects.append(
             MobileObject(
                 name,
-                props["color"],
+                color,
                 tuple(float(v) for v in position),  # type: ignore[arg-type]
                 region,
                 tuple(float(v) for v in heights) if heights else None,  # type: ignore[arg-type]

@@ -112,6 +112,9 @@ def test_distractors_are_placed_on_free_cells():
         (lambda d: d.update(mvoes=12), "unknown field(s) mvoes in a grid scene spec"),
         (lambda d: d["preference"].append(dict(d["preference"][0])), "repeats the feature"),
         (lambda d: d.update(moves="eight"), "field 'moves' should be a positive whole number"),
+        (lambda d: d["objects"]["stove"].update(color="sunset"), "'sunset' is not a colour name"),
+        (lambda d: d.update(iterative="yes"), "field 'iterative' should be true or false"),
+        (lambda d: d.update(iterative=True), "needs at least two preferences besides"),
     ],
 )
 def test_bad_specs_name_the_file_and_field(tmp_path, edit, message):
@@ -126,10 +129,11 @@ def test_bad_specs_name_the_file_and_field(tmp_path, edit, message):
 
 def test_new_object_type_needs_no_code(tmp_path):
     data = spec_dict()
-    data["objects"]["puddle"] = {"color": "cyan"}
+    data["objects"]["puddle"] = {"color": "gold"}  # a CSS colour name beyond the palette
     data["map"] = ". . . . .\nS . P . G\n. . . . ."
     data["legend"]["P"] = "puddle"
     data["shift_object"] = "puddle"
+    data["relevance"] = 0.99  # stepping round the puddle costs a learner without it little
     data["preference"] = [
         {"feature": "distance", "object": "goal", "weight": -1},
         {"feature": "on", "object": "puddle", "weight": -5},
@@ -160,6 +164,22 @@ def test_feature_of_an_absent_object_is_a_clear_error():
     train = scenario.sample_scenes(0, 0)[0]
     with pytest.raises(AlgaeError, match="no object of type 'lava'"):
         domain_for("grid").state_features(train, np.zeros((1, 9, 2)), FeatureSpec("on", "lava"))
+
+
+def test_a_grid_scene_where_the_task_alone_is_best_is_refused_with_its_score(tmp_path):
+    data = spec_dict()
+    data["map"] = "X . . . .\n. . . . .\nS . . . G\n. . . . .\n. . . . ."  # stove off the way
+    with pytest.raises(AlgaeError, match=r"\(train scene\).*at best 1\.00, relevance 0\.9"):
+        load_scenario(write_spec(tmp_path, data)).sample_scenes(0, 1)
+
+
+def test_grid_test_scenes_are_drawn_until_the_preference_matters():
+    from algae.pipeline import score_missing_some
+
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    for seed in range(3):
+        scenes = scenario.sample_scenes(seed, 5)
+        assert max(score_missing_some(s, scenario.true_reward) for s in scenes) < 0.9
 
 
 def test_yaml_booleans_and_unreadable_object_names_are_named_with_a_hint(tmp_path):

@@ -63,6 +63,7 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
         params,
     )
     rows = read_artifact(evaluation, EVALUATION).to_pylist()
+    assert not any(r["iterative"] for r in rows)
     # every artifact names the language-model backends behind it, through its inputs too
     assert read_metadata(features0)["lm_backends"] == []
     assert read_metadata(paths["optimized"])["lm_backends"] == []  # iteration 0: no model yet

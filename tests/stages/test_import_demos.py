@@ -9,7 +9,7 @@ from algae.artifacts import DEMOS, SCENES, VALIDATION, read_artifact
 from stages.common import read_demos
 from tests.stages.conftest import ROOT, fit_optimize_rank_validate, run
 
-EXAMPLE = ROOT / "data" / "examples" / "spot_kitchen"
+EXAMPLE = ROOT / "examples" / "spot_kitchen"
 
 
 def small_params(tmp_path):

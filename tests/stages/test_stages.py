@@ -27,6 +27,7 @@ def test_collect_demos_writes_visible_and_hidden_artifacts(collected):
     assert len(states) == 2 * 3 * 9
     truth = read_artifact(hidden, TRUE_REWARD).to_pylist()
     assert [r["feature"] for r in truth[:2]] == ["distance(goal)", "proximity(stove, r=1.5)"]
+    assert not any(r["iterative"] for r in truth)  # one missing feature: a Table 1 scenario
 
 
 def test_same_seed_gives_byte_identical_parquet(tmp_path, collected):
@@ -225,3 +226,13 @@ def test_a_parameter_that_is_not_a_number_names_its_field(tmp_path, collected):
     result = validate(bad, demos, plan, hidden, tmp_path / "v.parquet")
     assert result.exit_code == 1
     assert "field 'validate.epsilon' should be a finite number, got 'small'" in result.output
+
+
+def test_the_spec_flag_for_several_missing_features_reaches_the_hidden_reward(tmp_path):
+    params = small_params(tmp_path, seeds=[0])
+    demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
+    assert collect_demos(params, demos, hidden, group="island").exit_code == 0
+    flags = {
+        (r["scenario"], r["iterative"]) for r in read_artifact(hidden, TRUE_REWARD).to_pylist()
+    }
+    assert flags == {("Water", False), ("Water+Dinosaur", True)}

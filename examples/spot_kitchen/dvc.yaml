@@ -2,32 +2,32 @@
 # into the loop's scenes and demos, and the loop runs as in the main pipeline, K = 3 from the
 # root params.yaml, validating with demo-rank (a recording has no hidden reward, so there is no
 # oracle and nothing to evaluate against). Run from the repository root:
-#   dvc repro data/examples/spot_kitchen/dvc.yaml
+#   dvc repro examples/spot_kitchen/dvc.yaml
 # Every stage runs in the repository root (wdir), so paths and params.yaml are the root's.
 # validate-0 and summarize name iterations 0..3 by hand (DVC has no arithmetic): with another
 # K in params.yaml's `loop`, change their lists too.
 vars:
-  - ../../../params.yaml:loop
-  - run: data/examples/spot_kitchen/run
+  - ../../params.yaml:loop
+  - run: examples/spot_kitchen/run
 
 stages:
   import-demos:
-    wdir: ../../..
+    wdir: ../..
     cmd: >-
-      algae import-demos --trajectories data/examples/spot_kitchen/demos.csv
-      --scene data/examples/spot_kitchen/scene.yaml --demos ${run}/demos
+      algae import-demos --trajectories examples/spot_kitchen/demos.csv
+      --scene examples/spot_kitchen/scene.yaml --demos ${run}/demos
     deps:
       - algae
       - stages
-      - data/examples/spot_kitchen/demos.csv
-      - data/examples/spot_kitchen/scene.yaml
+      - examples/spot_kitchen/demos.csv
+      - examples/spot_kitchen/scene.yaml
     params:
       - scenes.sampled_set_size
     outs:
       - ${run}/demos
 
   init-features:
-    wdir: ../../..
+    wdir: ../..
     cmd: algae init-features --demos ${run}/demos --out ${run}/iter-0/features.parquet
     deps:
       - algae
@@ -41,7 +41,7 @@ stages:
   fit-irl:
     foreach: ${loop.fits}
     do:
-      wdir: ../../..
+      wdir: ../..
       cmd: >-
         algae fit-irl --demos ${run}/demos --features ${run}/iter-${item.k}/features.parquet
         --out ${run}/iter-${item.k}/weights.parquet
@@ -59,7 +59,7 @@ stages:
   optimize:
     foreach: ${loop.fits}
     do:
-      wdir: ../../..
+      wdir: ../..
       cmd: >-
         algae optimize --demos ${run}/demos --weights ${run}/iter-${item.k}/weights.parquet
         --out ${run}/iter-${item.k}/optimized.parquet
@@ -75,7 +75,7 @@ stages:
         - ${run}/iter-${item.k}/optimized.parquet
 
   validate-0:
-    wdir: ../../..
+    wdir: ../..
     cmd: >-
       algae validate --mode demo-rank --demos ${run}/demos --optimized ${run}/iter-0/optimized.parquet
       --weights ${run}/iter-0/weights.parquet --iteration 0
@@ -96,7 +96,7 @@ stages:
   validate:
     foreach: ${loop.checks}
     do:
-      wdir: ../../..
+      wdir: ../..
       cmd: >-
         algae validate --mode demo-rank --demos ${run}/demos --optimized ${run}/iter-${item.k}/optimized.parquet
         --weights ${run}/iter-${item.k}/weights.parquet --previous ${run}/iter-${item.prev}/verdicts.parquet
@@ -119,7 +119,7 @@ stages:
   propose:
     foreach: ${loop.asks}
     do:
-      wdir: ../../..
+      wdir: ../..
       cmd: >-
         algae propose --demos ${run}/demos --weights ${run}/iter-${item.k}/weights.parquet
         --optimized ${run}/iter-${item.k}/optimized.parquet
@@ -143,7 +143,7 @@ stages:
   synthesize:
     foreach: ${loop.asks}
     do:
-      wdir: ../../..
+      wdir: ../..
       cmd: >-
         algae synthesize --demos ${run}/demos --proposals ${run}/iter-${item.k}/proposals.parquet
         --weights ${run}/iter-${item.k}/weights.parquet --iteration ${item.k}
@@ -166,7 +166,7 @@ stages:
         - ${run}/iter-${item.k}/synthesis.parquet
 
   summarize:
-    wdir: ../../..
+    wdir: ../..
     cmd: >-
       algae summarize --demos ${run}/demos
       --weights ${run}/iter-0/weights.parquet --weights ${run}/iter-1/weights.parquet

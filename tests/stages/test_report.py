@@ -1,0 +1,32 @@
+import pytest
+
+from algae.errors import AlgaeError
+from stages.report import _joined_sanity, group_inputs
+
+
+def test_the_report_reads_each_group_of_params_where_the_pipeline_writes_it(tmp_path):
+    for group in ("mine", "theirs"):
+        (tmp_path / group).mkdir()
+        (tmp_path / group / "evaluation.parquet").write_bytes(b"")
+    found = group_inputs(tmp_path, ["mine"], fits=3)  # iterations 0..2; propose in 0..1
+    assert found.evaluation == [tmp_path / "mine" / "evaluation.parquet"]
+    assert [p.relative_to(tmp_path).as_posix() for p in found.records] == [
+        "mine/iter-0/proposals.parquet",
+        "mine/iter-1/proposals.parquet",
+        "mine/iter-0/synthesis.parquet",
+        "mine/iter-1/synthesis.parquet",
+        "mine/baselines/lm_records.parquet",
+    ]
+    assert [p.parent.name for p in found.optimized] == ["iter-0", "iter-1", "iter-2"]
+    assert found.sanity == [tmp_path / "mine" / "sanity.json"]
+    with pytest.raises(AlgaeError, match=r"group 'absent' of params\.yaml has not been evaluated"):
+        group_inputs(tmp_path, ["mine", "absent"], fits=3)
+
+
+def test_the_groups_sanity_reports_join_into_one(tmp_path):
+    one, two = tmp_path / "one.json", tmp_path / "two.json"
+    one.write_text('{"GridRobot": {"seeds": [0]}}')
+    two.write_text('{"JACO": {"seeds": [0]}}')
+    assert set(_joined_sanity([one, two])) == {"GridRobot", "JACO"}
+    with pytest.raises(AlgaeError, match="domain 'GridRobot' is in another sanity report"):
+        _joined_sanity([one, one])

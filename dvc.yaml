@@ -47,18 +47,55 @@ stages:
     outs:
       - data/${item.group}/iter-0/features.parquet
 
+  # Where the training scene cannot tell the best candidate feature from a rival, the learner
+  # asks for one demonstration in a scene of its choosing (ask, a learning stage), and the
+  # simulated user answers (answer, an oracle stage like collect-demos). The loop learns from
+  # data/<group>/training: the demonstrations and the answers. queries.enabled: false is the
+  # paper's protocol (training = demos).
+  ask:
+    matrix:
+      group: ${groups}
+    cmd: algae ask --demos data/${item.group}/demos --out data/${item.group}/queries.parquet
+    deps:
+      - algae
+      - stages
+      - data/${item.group}/demos
+    params:
+      - queries
+      - features
+      - irl
+    outs:
+      - data/${item.group}/queries.parquet
+
+  answer:
+    matrix:
+      group: ${groups}
+    cmd: >-
+      algae answer --demos data/${item.group}/demos --queries data/${item.group}/queries.parquet
+      --hidden hidden/${item.group}/true_reward.parquet --out data/${item.group}/training
+    deps:
+      - algae
+      - stages
+      - data/${item.group}/demos
+      - data/${item.group}/queries.parquet
+      - hidden/${item.group}/true_reward.parquet
+    params:
+      - demos.rationality
+    outs:
+      - data/${item.group}/training
+
   # ALGAE's loop, unrolled: fit-irl -> optimize -> validate -> propose -> synthesize.
   fit-irl:
     matrix:
       group: ${groups}
       it: ${loop.fits}
     cmd: >-
-      algae fit-irl --demos data/${item.group}/demos --features data/${item.group}/iter-${item.it.k}/features.parquet
+      algae fit-irl --demos data/${item.group}/training --features data/${item.group}/iter-${item.it.k}/features.parquet
       --out data/${item.group}/iter-${item.it.k}/weights.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
+      - data/${item.group}/training
       - data/${item.group}/iter-${item.it.k}/features.parquet
     params:
       - irl
@@ -71,12 +108,12 @@ stages:
       group: ${groups}
       it: ${loop.fits}
     cmd: >-
-      algae optimize --demos data/${item.group}/demos --weights data/${item.group}/iter-${item.it.k}/weights.parquet
+      algae optimize --demos data/${item.group}/training --weights data/${item.group}/iter-${item.it.k}/weights.parquet
       --out data/${item.group}/iter-${item.it.k}/optimized.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
+      - data/${item.group}/training
       - data/${item.group}/iter-${item.it.k}/weights.parquet
     params:
       - planning
@@ -88,13 +125,13 @@ stages:
     matrix:
       group: ${groups}
     cmd: >-
-      algae validate --demos data/${item.group}/demos --optimized data/${item.group}/iter-0/optimized.parquet
+      algae validate --demos data/${item.group}/training --optimized data/${item.group}/iter-0/optimized.parquet
       --weights data/${item.group}/iter-0/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
       --iteration 0 --out data/${item.group}/iter-0/validation.parquet --verdicts data/${item.group}/iter-0/verdicts.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
+      - data/${item.group}/training
       - data/${item.group}/iter-0/optimized.parquet
       - data/${item.group}/iter-0/weights.parquet
       - hidden/${item.group}/true_reward.parquet
@@ -110,14 +147,14 @@ stages:
       group: ${groups}
       it: ${loop.checks}
     cmd: >-
-      algae validate --demos data/${item.group}/demos --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
+      algae validate --demos data/${item.group}/training --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
       --weights data/${item.group}/iter-${item.it.k}/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
       --previous data/${item.group}/iter-${item.it.prev}/verdicts.parquet --iteration ${item.it.k}
       --out data/${item.group}/iter-${item.it.k}/validation.parquet --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
+      - data/${item.group}/training
       - data/${item.group}/iter-${item.it.k}/optimized.parquet
       - data/${item.group}/iter-${item.it.k}/weights.parquet
       - hidden/${item.group}/true_reward.parquet
@@ -137,7 +174,7 @@ stages:
       group: ${groups}
       it: ${loop.asks}
     cmd: >-
-      algae propose --demos data/${item.group}/demos --weights data/${item.group}/iter-${item.it.k}/weights.parquet
+      algae propose --demos data/${item.group}/training --weights data/${item.group}/iter-${item.it.k}/weights.parquet
       --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
       --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet --iteration ${item.it.k}
       --out data/${item.group}/iter-${item.it.k}/proposals.parquet
@@ -145,7 +182,7 @@ stages:
       - algae
       - stages
       - prompts
-      - data/${item.group}/demos
+      - data/${item.group}/training
       - data/${item.group}/iter-${item.it.k}/weights.parquet
       - data/${item.group}/iter-${item.it.k}/optimized.parquet
       - data/${item.group}/iter-${item.it.k}/verdicts.parquet
@@ -161,7 +198,7 @@ stages:
       group: ${groups}
       it: ${loop.asks}
     cmd: >-
-      algae synthesize --demos data/${item.group}/demos --proposals data/${item.group}/iter-${item.it.k}/proposals.parquet
+      algae synthesize --demos data/${item.group}/training --proposals data/${item.group}/iter-${item.it.k}/proposals.parquet
       --weights data/${item.group}/iter-${item.it.k}/weights.parquet --iteration ${item.it.k}
       --features-in data/${item.group}/iter-${item.it.k}/features.parquet
       --features-out data/${item.group}/iter-${item.it.next}/features.parquet
@@ -170,7 +207,7 @@ stages:
       - algae
       - stages
       - prompts
-      - data/${item.group}/demos
+      - data/${item.group}/training
       - data/${item.group}/iter-${item.it.k}/proposals.parquet
       - data/${item.group}/iter-${item.it.k}/weights.parquet
       - data/${item.group}/iter-${item.it.k}/features.parquet

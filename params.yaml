@@ -53,6 +53,10 @@ loop:                # ALGAE's iterations, unrolled for DVC (it has no arithmeti
   - {k: 0, next: 1}
   - {k: 1, next: 2}
   - {k: 2, next: 3}
+queries:             # ask the user for one more demonstration where the evidence ties (README)
+  enabled: true
+  margin: 2.3        # nats: ask unless the best candidate leads the rival 10:1 (e^2.3)
+  candidate_scenes: 8  # scenes the domain draws (new start and goal) to choose the query from
 features:
   initial:           # the learner's starting feature set
   - distance(goal)

@@ -92,7 +92,7 @@ _KEY = (
     Column("seed", pa.int64(), "the seed that sampled the scenes and demonstrations"),
 )
 _KEY_NAMES = tuple(c.name for c in _KEY)
-SPLITS = ("train", "goal", "object")
+SPLITS = ("train", "goal", "object", "query")
 _ITERATIVE = (
     "the spec's `iterative`: several missing features, so the iterative figure, not Table 1"
 )
@@ -107,8 +107,8 @@ SCENES = ArtifactKind(
     "Learner-visible scene descriptions: training scene and the Goal/Object-shift test scenes.",
     (
         *_KEY,
-        Column("scene_id", pa.string(), "train, goal-0..n, object-0..n"),
-        Column("split", pa.string(), "train | goal | object", choices=SPLITS),
+        Column("scene_id", pa.string(), "train, goal-0..n, object-0..n, query-0.. (asked)"),
+        Column("split", pa.string(), "train | goal | object | query", choices=SPLITS),
         Column("description", pa.string(), "the scene as JSON: kind, task, objects, start, goal"),
     ),
     key=(*_KEY_NAMES, "scene_id"),
@@ -259,6 +259,21 @@ EVALUATION = ArtifactKind(
     key=(*_KEY_NAMES, "method", "iteration", "scene_id"),
 )
 
+QUERIES = ArtifactKind(
+    "queries",
+    "Where the learner asks the user for one more demonstration: one row per run that asks.",
+    (
+        *_KEY,
+        Column("scene_id", pa.string(), "the query scene's id (query-0)"),
+        Column("description", pa.string(), "the query scene as JSON, as in scenes.parquet"),
+        Column("best", pa.string(), "the best candidate feature by held-out evidence"),
+        Column("rival", pa.string(), "the best candidate of another family"),
+        Column("margin", pa.float64(), "the best's lead over the rival (nats), below the bar"),
+        Column("disagreement", pa.float64(), "how differently the two rewards plan in the scene"),
+    ),
+    key=_KEY_NAMES,
+)
+
 KINDS = {
     k.name: k
     for k in (
@@ -273,6 +288,7 @@ KINDS = {
         LM_RECORDS,
         METHOD_REWARDS,
         EVALUATION,
+        QUERIES,
     )
 }
 

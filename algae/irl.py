@@ -8,6 +8,7 @@ concave in θ, so a quasi-Newton method finds the optimum. Where T is every feas
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,42 +46,67 @@ def log_likelihood(
     theta: np.ndarray, set_features: np.ndarray, demo_features: np.ndarray, l2: float = 0.0
 ) -> tuple[float, np.ndarray]:
     """The penalized log-likelihood of the demonstrations and its gradient in θ."""
-    scores = set_features @ theta
-    n = demo_features.shape[0]
-    value = float(demo_features.sum(0) @ theta - n * logsumexp(scores) - 0.5 * l2 * theta @ theta)
-    expected = softmax(scores) @ set_features
-    grad = demo_features.sum(0) - n * expected - l2 * theta
-    return value, grad
+    return scenes_log_likelihood(theta, [(set_features, demo_features)], l2)
+
+
+#: Demonstrations given in several scenes: per scene, (the set's Φ, the demonstrations' Φ), over
+#: the same features. Each scene has its own partition function.
+Scenes = Sequence[tuple[np.ndarray, np.ndarray]]
+
+
+def scenes_log_likelihood(theta: np.ndarray, scenes: Scenes, l2: float = 0.0):
+    """Σ over scenes of the demonstrations' log-likelihood in their own scene's set, penalized,
+    and its gradient in θ."""
+    value, grad = 0.0, 0.0
+    for set_features, demo_features in scenes:
+        scores = set_features @ theta
+        n = demo_features.shape[0]
+        value = value + (demo_features.sum(0) @ theta - n * logsumexp(scores))
+        grad = grad + (demo_features.sum(0) - n * (softmax(scores) @ set_features))
+    return float(value - 0.5 * l2 * theta @ theta), grad - l2 * theta
 
 
 def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -> IrlFit:
-    """Maximize the penalized log-likelihood: Newton steps for a few features, else L-BFGS.
+    """Maximize the penalized log-likelihood of demonstrations in one scene's set."""
+    return fit_maxent_scenes([(set_features, demo_features)], l2)
 
-    Features are standardized over the set before fitting so that the L2 penalty treats every
-    feature alike whatever its units (a distance summed over 9 steps vs a 0/1 indicator); the
-    weights are mapped back to raw units. A feature constant over the set cannot be told apart
-    from the partition function and gets weight 0.
+
+def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
+    """Maximize the penalized log-likelihood over every scene's demonstrations: Newton steps
+    for a few features, else L-BFGS.
+
+    Features are standardized over the sets (all scenes' together) before fitting so that the
+    L2 penalty treats every feature alike whatever its units (a distance summed over 9 steps vs
+    a 0/1 indicator); the weights are mapped back to raw units. A feature constant over the
+    sets cannot be told apart from the partition functions and gets weight 0.
     """
-    mean = set_features.mean(0)
-    scale = set_features.std(0)
+    every_set = scenes[0][0] if len(scenes) == 1 else np.vstack([s for s, _ in scenes])
+    mean = every_set.mean(0)
+    scale = every_set.std(0)
     varying = scale > 1e-12 * np.maximum(1.0, np.abs(mean))
-    weights = np.zeros(set_features.shape[1])
+    weights = np.zeros(every_set.shape[1])
+    n = sum(demo_features.shape[0] for _, demo_features in scenes)
     if not varying.any():
-        value, _ = log_likelihood(weights, set_features, demo_features)
+        value, _ = scenes_log_likelihood(weights, scenes)
         return IrlFit(weights, value, True, 0)
-    z_set = (set_features[:, varying] - mean[varying]) / scale[varying]
-    z_demo = (demo_features[:, varying] - mean[varying]) / scale[varying]
+    z_scenes = [
+        (
+            (set_features[:, varying] - mean[varying]) / scale[varying],
+            (demo_features[:, varying] - mean[varying]) / scale[varying],
+        )
+        for set_features, demo_features in scenes
+    ]
 
     theta, iterations = None, 0
-    if z_set.shape[1] <= NEWTON_FEATURES:
-        theta, iterations = _newton(z_set, z_demo, l2)
+    if int(varying.sum()) <= NEWTON_FEATURES:
+        theta, iterations = _newton(z_scenes, l2)
     if theta is None:
-        theta, iterations = _lbfgs(z_set, z_demo, l2)
+        theta, iterations = _lbfgs(z_scenes, l2)
     weights[varying] = theta / scale[varying]
-    value, _ = log_likelihood(weights, set_features, demo_features)
-    _, grad = log_likelihood(theta, z_set, z_demo, l2)
+    value, _ = scenes_log_likelihood(weights, scenes)
+    _, grad = scenes_log_likelihood(theta, z_scenes, l2)
     # judge convergence by the penalized gradient (per demonstration, standardized units)
-    converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, demo_features.shape[0]))
+    converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, n))
     return IrlFit(weights, value, converged, iterations)
 
 
@@ -88,19 +114,24 @@ def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -
 NEWTON_FEATURES = 32
 
 
-def _newton(z_set: np.ndarray, z_demo: np.ndarray, l2: float) -> tuple[np.ndarray | None, int]:
-    """Damped Newton on the concave penalized log-likelihood: the Hessian is minus the number
-    of demonstrations times the features' covariance under p(τ | θ), minus l2. A candidate
-    search fits thousands of small models, where this is several times faster than L-BFGS.
-    None where it does not converge (a flat direction with l2 = 0): L-BFGS takes over."""
-    n, k = z_demo.shape[0], z_set.shape[1]
+def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray | None, int]:
+    """Damped Newton on the concave penalized log-likelihood: the Hessian is minus the sum over
+    scenes of the demonstrations' count times the features' covariance under p(τ | θ) in that
+    scene, minus l2. A candidate search fits thousands of small models, where this is several
+    times faster than L-BFGS. None where it does not converge (a flat direction with l2 = 0):
+    L-BFGS takes over."""
+    n = sum(z_demo.shape[0] for _, z_demo in z_scenes)
+    k = z_scenes[0][0].shape[1]
     theta = np.zeros(k)
-    value, grad = log_likelihood(theta, z_set, z_demo, l2)
+    value, grad = scenes_log_likelihood(theta, z_scenes, l2)
     for iteration in range(1, 101):
-        p = softmax(z_set @ theta)
-        mean = p @ z_set
-        covariance = (z_set * p[:, None]).T @ z_set - np.outer(mean, mean)
-        hessian = n * covariance + (l2 + 1e-12) * np.eye(k)
+        hessian = 0.0
+        for z_set, z_demo in z_scenes:
+            p = softmax(z_set @ theta)
+            mean = p @ z_set
+            covariance = (z_set * p[:, None]).T @ z_set - np.outer(mean, mean)
+            hessian = hessian + z_demo.shape[0] * covariance
+        hessian = hessian + (l2 + 1e-12) * np.eye(k)
         try:
             step = np.linalg.solve(hessian, grad)
         except np.linalg.LinAlgError:
@@ -108,7 +139,7 @@ def _newton(z_set: np.ndarray, z_demo: np.ndarray, l2: float) -> tuple[np.ndarra
         size = 1.0
         while size > 1e-10:
             trial = theta + size * step
-            trial_value, trial_grad = log_likelihood(trial, z_set, z_demo, l2)
+            trial_value, trial_grad = scenes_log_likelihood(trial, z_scenes, l2)
             if trial_value >= value - 1e-12:
                 break
             size *= 0.5
@@ -120,14 +151,14 @@ def _newton(z_set: np.ndarray, z_demo: np.ndarray, l2: float) -> tuple[np.ndarra
     return None, 100
 
 
-def _lbfgs(z_set: np.ndarray, z_demo: np.ndarray, l2: float) -> tuple[np.ndarray, int]:
+def _lbfgs(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int]:
     def negative(theta: np.ndarray) -> tuple[float, np.ndarray]:
-        value, grad = log_likelihood(theta, z_set, z_demo, l2)
+        value, grad = scenes_log_likelihood(theta, z_scenes, l2)
         return -value, -grad
 
     result = minimize(
         negative,
-        np.zeros(z_set.shape[1]),
+        np.zeros(z_scenes[0][0].shape[1]),
         jac=True,
         method="L-BFGS-B",
         options={"maxiter": 1000, "gtol": 1e-9, "ftol": 1e-13},

@@ -15,11 +15,12 @@ import numpy as np
 
 from algae.demos import sample_demonstrations
 from algae.domains import Scenario, domain_for
-from algae.domains.base import Scene, TrajectorySet, demo_feature_matrix, feature_matrix
+from algae.domains.base import Scene, TrajectorySet, feature_matrix
 from algae.errors import AlgaeError
 from algae.evaluate import normalized_reward
+from algae.features.candidates import Training, known_matrices
 from algae.features.spec import FeatureSpec
-from algae.irl import IrlFit, fit_maxent
+from algae.irl import IrlFit, fit_maxent_scenes
 from algae.loop import contrast_demo, oracle_distance
 from algae.planning import best_index
 from algae.refine import Refinement, refine
@@ -124,13 +125,17 @@ def draw_relevant_scene(
     )
 
 
-def fit(scene: Scene, demos: np.ndarray, features: Sequence[FeatureSpec], l2: float) -> IrlFit:
-    """MaxEnt IRL weights for a feature set from the demonstrations of a scene."""
-    domain = domain_for(scene.kind)
-    trajectories = domain.trajectory_set(scene)
-    set_phi = feature_matrix(domain, scene, trajectories.states, features)
-    demo_phi = demo_feature_matrix(domain, scene, trajectories, set_phi, demos, features)
-    return fit_maxent(set_phi, demo_phi, l2)
+def fit(
+    scene: Scene,
+    demos: np.ndarray,
+    features: Sequence[FeatureSpec],
+    l2: float,
+    more: Sequence[tuple[Scene, np.ndarray]] = (),
+) -> IrlFit:
+    """MaxEnt IRL weights for a feature set from the demonstrations of a scene, and of the
+    scenes in `more` (where a user was asked for one more), each in its own scene's set."""
+    training = Training.of([(scene, demos), *more])
+    return fit_maxent_scenes(known_matrices(training, features), l2)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import typer  # noqa: E402
 
+from stages.answer import answer  # noqa: E402
+from stages.ask import ask  # noqa: E402
 from stages.baselines import baselines  # noqa: E402
 from stages.check_feature import check_feature  # noqa: E402
 from stages.collect_demos import collect_demos  # noqa: E402
@@ -34,6 +36,8 @@ app = typer.Typer(
 app.command("collect-demos")(collect_demos)
 app.command("import-demos")(import_demos)
 app.command("init-features")(init_features)
+app.command("ask")(ask)
+app.command("answer")(answer)
 app.command("fit-irl")(fit_irl)
 app.command("optimize")(optimize)
 app.command("validate")(validate)

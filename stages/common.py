@@ -94,7 +94,8 @@ def read_demos(demos_dir: Path):
 
     scenes_path, demos_path = demos_dir / "scenes.parquet", demos_dir / "demos.parquet"
     scenes = scenes_by_key(read_artifact(scenes_path, SCENES), str(scenes_path))
-    demos = trajectories_by_key(read_artifact(demos_path, DEMOS), str(demos_path))
+    table = read_artifact(demos_path, DEMOS)
+    demos = trajectories_by_key(_in_scene(table, "train"), str(demos_path))
     if not scenes:
         raise AlgaeError(f"{scenes_path}: holds no scenes (were any seeds and scene specs given?)")
     require_keys(scenes, demos, str(demos_path), "demonstrations")
@@ -112,6 +113,35 @@ def read_demos(demos_dir: Path):
         _require_state_length(scenes[key]["train"], trajectories, demos_path, key)
         stacked[key] = _stack_by_id(trajectories)
     return scenes, stacked
+
+
+def _in_scene(table, scene_id: str):
+    import pyarrow.compute as pc
+
+    return table.filter(pc.equal(table["scene_id"], scene_id))
+
+
+def read_asked(demos_dir: Path, scenes) -> dict:
+    """The demonstrations a user gave where the learner asked (scenes of split 'query'), per
+    (domain, scenario, seed): [(scene, demonstrations (n, horizon, state length))], in
+    scene_id order; empty for a run that did not ask."""
+    from algae.artifacts import DEMOS, read_artifact
+    from algae.records import trajectories_by_key
+
+    demos_path = demos_dir / "demos.parquet"
+    table = read_artifact(demos_path, DEMOS)
+    asked: dict = {key: [] for key in scenes}
+    for key, by_id in scenes.items():
+        for scene_id in sorted(i for i, scene in by_id.items() if scene.split == "query"):
+            given = trajectories_by_key(_in_scene(table, scene_id), str(demos_path)).get(key)
+            if not given:
+                raise AlgaeError(
+                    f"{demos_path}: no demonstration in scene '{scene_id}' of {key[1]}/seed "
+                    f"{key[2]}, which {demos_dir / 'scenes.parquet'} lists as asked"
+                )
+            _require_state_length(by_id[scene_id], given, demos_path, key)
+            asked[key].append((by_id[scene_id], _stack_by_id(given)))
+    return asked
 
 
 def read_plans(path: Path, scenes, complete: bool = True) -> dict:

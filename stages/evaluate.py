@@ -91,7 +91,7 @@ def evaluate(
         label = f"{key[0]}/{key[1]}/seed {key[2]}"
         prefetch_code_features([(label, rewards_of[key], list(by_id.values()))])
         true = list(zip(truth[key].features, truth[key].weights, strict=True))
-        for scene in by_id.values():
+        for scene in (s for s in by_id.values() if s.split != "query"):
             for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement):
                 rows.append({**key_columns(key), **score.__dict__, "iterative": key in iterative})
     prov = provenance("evaluate", next(iter(scenes))[0], params, inputs=[*weights, baselines])

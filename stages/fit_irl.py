@@ -19,6 +19,7 @@ from stages.common import (
     number,
     prefetch_training_features,
     provenance,
+    read_asked,
     read_demos,
     read_rewards,
 )
@@ -33,10 +34,12 @@ def fit_irl(
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Fit θ = argmax Σ log p(τ_demo | θ) over the training scene's trajectory set."""
+    """Fit θ = argmax Σ log p(τ_demo | θ) over the training scene's trajectory set (and, where
+    the learner asked for a demonstration in another scene, over that scene's set too)."""
     params = load_params(params_file, "irl.l2", "features.initial", "sandbox")
     configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
+    asked = read_asked(demos_dir, scenes)
     if features is None:
         initial = tuple(initial_features(params, params_file))
         feature_sets = {key: initial for key in scenes}
@@ -48,7 +51,8 @@ def fit_irl(
     for key, by_id in scenes.items():
         train, specs = by_id["train"], feature_sets[key]
         describe = domain_for(train.kind).describe
-        result = fit(train, demos[key], specs, number(params, "irl.l2", params_file, at_least=0))
+        l2 = number(params, "irl.l2", params_file, at_least=0)
+        result = fit(train, demos[key], specs, l2, asked[key])
         rows += reward_rows(
             key,
             specs,

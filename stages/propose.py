@@ -28,6 +28,7 @@ from stages.common import (
     number,
     prefetch_training_features,
     provenance,
+    read_asked,
     read_demos,
     read_plans,
     read_rewards,
@@ -54,6 +55,7 @@ def propose(
     params = load_params(params_file, "lm", "irl.l2", "sandbox")
     configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
+    asked = read_asked(demos_dir, scenes)
     learned = read_rewards(weights, WEIGHTS, scenes)
     plans = read_plans(optimized, scenes)
     passed = set()
@@ -64,8 +66,8 @@ def propose(
             if all(r["passed"] for r in rows):
                 passed.add(key)
     session = make_session(params["lm"], "propose")
-    asked = {key: by_id for key, by_id in scenes.items() if key not in passed}
-    prefetch_training_features(asked, {key: learned[key].features for key in asked})
+    open_runs = {key: by_id for key, by_id in scenes.items() if key not in passed}
+    prefetch_training_features(open_runs, {key: learned[key].features for key in open_runs})
     rows = []
     for key, by_id in scenes.items():
         if key in passed:
@@ -83,6 +85,7 @@ def propose(
                 reward.features,
                 reward.descriptions,
                 number(params, "irl.l2", params_file, at_least=0),
+                asked[key],
             )
         rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
     report_lm_use("propose", session, rows)

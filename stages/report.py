@@ -13,6 +13,7 @@ import typer
 from algae.artifacts import (
     EVALUATION,
     LM_RECORDS,
+    QUERIES,
     json_text,
     read_artifact,
     write_files,
@@ -53,6 +54,7 @@ def report(
     sanity: list[Path] = typer.Option(
         [], help="sanity outputs: add the true-feature ceiling and ALGAE's gap to Table 1."
     ),
+    queries: list[Path] = typer.Option([], help="ask outputs: the queries per run, per column."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Write table1.md, metrics.json (every number), summary.json (the few that DVC compares
@@ -63,7 +65,7 @@ def report(
         found = group_inputs(data, list(params["groups"]), len(params["loop.fits"]))
         evaluation, lm_records = [*evaluation, *found.evaluation], [*lm_records, *found.records]
         demos_dir, optimized = [*demos_dir, *found.demos], [*optimized, *found.optimized]
-        sanity = [*sanity, *found.sanity]
+        sanity, queries = [*sanity, *found.sanity], [*queries, *found.queries]
     if not evaluation:
         raise AlgaeError("report: give --data (the pipeline's data folder) or --evaluation files")
     rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
@@ -71,12 +73,16 @@ def report(
     several_missing = {(r["domain"], r["scenario"]) for r in rows if r["iterative"]}
     table = table1(rows, list(params["domains"]), several_missing)
     curves = iterative(rows, several_missing)
+    asked = queries_per_column(
+        rows, [r for p in queries for r in read_artifact(p, QUERIES).to_pylist()]
+    )
     ceilings = _joined_sanity(sanity)
     if ceilings:
         table = with_ceiling(table, ceilings)
     identity = json.loads(records[0]["backend"]) if records else {}
     metrics = {
         "table1": table,
+        "queries": asked,
         "iterative": {
             column: {method: [p["mean"] for p in points] for method, points in by_method.items()}
             for column, by_method in curves.items()
@@ -92,7 +98,7 @@ def report(
     outputs: dict[Path, str | bytes] = {
         out / "metrics.json": json_text(metrics),
         out / "summary.json": json_text(summary(table, curves)),
-        out / "table1.md": _table_page(table, rows),
+        out / "table1.md": _table_page(table, rows, asked),
         out / "iterative.csv": _iterative_csv(curves),
     }
     if ceilings:
@@ -130,12 +136,13 @@ class GroupInputs:
     demos: list[Path]
     optimized: list[Path]
     sanity: list[Path]
+    queries: list[Path]
 
 
 def group_inputs(data: Path, groups: list[str], fits: int) -> GroupInputs:
     """The report's inputs for every group, ALGAE's iterations 0..fits-1 (propose and
     synthesize run in all but the last); a group whose files are missing is named."""
-    found = GroupInputs([], [], [], [], [])
+    found = GroupInputs([], [], [], [], [], [])
     for group in groups:
         folder = data / group
         if not (folder / "evaluation.parquet").exists():
@@ -150,6 +157,7 @@ def group_inputs(data: Path, groups: list[str], fits: int) -> GroupInputs:
         found.demos.append(folder / "demos")
         found.optimized.extend(folder / f"iter-{k}" / "optimized.parquet" for k in range(fits))
         found.sanity.append(folder / "sanity.json")
+        found.queries.append(folder / "queries.parquet")
     return found
 
 
@@ -164,7 +172,26 @@ def _joined_sanity(paths: list[Path]) -> dict:
     return joined
 
 
-def _table_page(table: dict, rows: list[dict]) -> str:
+def queries_per_column(rows: list[dict], queries: list[dict]) -> dict:
+    """{"Domain/Scenario": {"runs": seeds evaluated, "asked": runs that asked for one more
+    demonstration, "per_run": asked / runs}} for every column of the evaluation."""
+    runs: dict[str, set] = {}
+    for r in rows:
+        runs.setdefault(f"{r['domain']}/{r['scenario']}", set()).add(r["seed"])
+    asked: dict[str, set] = {}
+    for q in queries:
+        asked.setdefault(f"{q['domain']}/{q['scenario']}", set()).add(q["seed"])
+    return {
+        column: {
+            "runs": len(seeds),
+            "asked": len(asked.get(column, ())),
+            "per_run": round(len(asked.get(column, ())) / len(seeds), 4),
+        }
+        for column, seeds in runs.items()
+    }
+
+
+def _table_page(table: dict, rows: list[dict], asked: dict) -> str:
     last = final_iteration(rows)
     ceiling = (
         f" {CEILING}: IRL on the hidden true features from the same demonstrations "
@@ -176,7 +203,19 @@ def _table_page(table: dict, rows: list[dict]) -> str:
     return (
         "# Table 1: normalized true reward under test-time shifts\n\n"
         f"{TABLE1_CAPTION} ALGAE after {last} iterations.{ceiling} Produced by `algae report` "
-        "from the evaluation.\n\n" + table1_markdown(table)
+        "from the evaluation.\n\n" + table1_markdown(table) + _queries_line(asked)
+    )
+
+
+def _queries_line(asked: dict) -> str:
+    """Which columns asked the user for one more demonstration (params.yaml: queries)."""
+    if not asked:
+        return ""
+    cells = ", ".join(f"{c} {a['asked']}/{a['runs']}" for c, a in asked.items())
+    total = sum(a["asked"] for a in asked.values()) / sum(a["runs"] for a in asked.values())
+    return (
+        "\nRuns that asked for one more demonstration where the evidence tied (at most one "
+        f"each; `queries` in params.yaml), per column: {cells}; {total:.2f} per run overall.\n"
     )
 
 

@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # Only these stages may read the hidden reward; every other stage is a learning stage.
 # The hidden reward lives in hidden/<group>/ (with the test scenes); the scene specs hold it
 # too (their 'preference' section). data/ holds nothing hidden, so the report may read it whole.
-ORACLE_STAGES = ("collect-demos", "validate", "validate-0", "evaluate", "sanity")
+ORACLE_STAGES = ("collect-demos", "answer", "validate", "validate-0", "evaluate", "sanity")
 # Reporting stages feed no learning stage, so they may show validation statistics.
 REPORT_STAGES = ("summarize", "report")
 HIDDEN = (
@@ -193,3 +193,12 @@ def test_params_yaml_is_in_the_layout_dvc_writes_back(tmp_path):
         if a != b
     ]  # fmt: skip
     assert len(changed) == 1 and "l2: 0.25" in changed[0][1]
+
+
+def test_the_lm_cache_is_no_input_of_the_report():
+    """The cache grows with every exchange ever made: inside data/ (which report depends on
+    whole) DVC must ignore it, or a fresh clone's dvc.lock would differ from the commit's."""
+    cache = yaml.safe_load((ROOT / "params.yaml").read_text())["lm"]["cache"]
+    if Path(cache).parts[0] == "data":
+        ignored = (ROOT / ".dvcignore").read_text().splitlines()
+        assert f"/{cache.rstrip('/')}/" in ignored

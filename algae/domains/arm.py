@@ -9,6 +9,7 @@ MaxEnt partition function over it is the importance-sampled estimate (uniform pr
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from dataclasses import dataclass
 from functools import lru_cache
@@ -452,6 +453,33 @@ class ArmDomain:
         clear = clear_of_table(frames[0], float(scene.layout["table_top"]))
         human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
         return state_vectors(q, human, laptop, frames), clear
+
+    def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
+        """A scene to ask the user for one more demonstration in: the training scene's objects
+        where they are, with new start and goal poses (uniform within the joint limits, the
+        end effector in front of the arm and above the table, as any scene's), travelling at
+        least half as far as the training scene's start and goal. Only what the learner sees
+        is used."""
+        where = f"scene {train.domain}/{train.scenario}"
+        travel = float(np.linalg.norm(np.subtract(train.goal, train.start)))
+        for _ in range(1000):
+            start_q = np.array(_pose(rng, where))
+            goal_q = _nearest_turn(start_q, np.array(_pose(rng, where)))
+            start_ee, goal_ee = end_effector(tuple(start_q)), end_effector(tuple(goal_q))
+            if np.linalg.norm(goal_ee - start_ee) >= 0.5 * travel:
+                return dataclasses.replace(
+                    train,
+                    scene_id=scene_id,
+                    split="query",
+                    start=tuple(round(float(v), 6) for v in start_ee),
+                    goal=tuple(round(float(v), 6) for v in goal_ee),
+                    layout={
+                        **train.layout,
+                        "start_joints": [round(float(v), 6) for v in start_q],
+                        "goal_joints": [round(float(v), 6) for v in goal_q],
+                    },
+                )
+        raise AlgaeError(f"{where}: no start and goal poses to ask in")
 
     def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
         check_kind(spec, scene.object_types(), f"feature {spec.name}")

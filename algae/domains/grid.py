@@ -7,6 +7,7 @@ every feasible trajectory is enumerated outright and the learning problem over i
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import zlib
 from dataclasses import dataclass
@@ -377,6 +378,27 @@ class GridDomain:
             int(layout["width"]), int(layout["height"]), int(layout["moves"]), start, goal
         )
         return TrajectorySet(states=walks, exact=True)
+
+    def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
+        """A scene to ask the user for one more demonstration in: the training scene's objects
+        where they are, with a new start and goal (free cells, the goal reachable in exactly
+        `moves` moves and at least two cells away). Only what the learner sees is used."""
+        width, height, moves = (int(train.layout[k]) for k in ("width", "height", "moves"))
+        taken = {tuple(int(v) for v in o.position) for o in train.objects}
+        free = [(x, y) for y in range(height) for x in range(width) if (x, y) not in taken]
+        for _ in range(1000):
+            start = free[int(rng.integers(len(free)))]
+            goals = [c for c in free if _reachable(start, c, moves) and _manhattan(start, c) >= 2]
+            if goals:
+                goal = goals[int(rng.integers(len(goals)))]
+                return dataclasses.replace(
+                    train,
+                    scene_id=scene_id,
+                    split="query",
+                    start=tuple(float(v) for v in start),
+                    goal=tuple(float(v) for v in goal),
+                )
+        raise AlgaeError(f"scene {train.domain}/{train.scenario}: no start and goal to ask in")
 
     def check_feature(self, scene: Scene, spec: FeatureSpec) -> None:
         check_kind(spec, f"feature {spec.name}")

@@ -456,6 +456,40 @@ class MobileDomain:
     kind = KIND
     kinds = KINDS
 
+    def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
+        """A scene to ask the user for one more demonstration in: the training scene's objects
+        where they are, with new start and goal poses: the body within the box its training
+        start and goal span (the floor the learner saw it cross), the hand within reach and
+        upright, travelling at least half as far as in training. Only what the learner sees
+        is used."""
+        start0, goal0 = np.array(train.layout["start_pose"]), np.array(train.layout["goal_pose"])
+        low, high = np.minimum(start0[:2], goal0[:2]), np.maximum(start0[:2], goal0[:2])
+        travel = float(np.linalg.norm(goal0[:2] - start0[:2]))
+
+        def pose() -> np.ndarray:
+            body = np.array([*rng.uniform(low, high), BODY_HEIGHT])
+            angle, distance = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, REACH)
+            hand = body + np.array([distance * np.cos(angle), distance * np.sin(angle), 0.0])
+            hand[2] = rng.uniform(0.4, 1.2)
+            return np.concatenate([body, hand, _random_upright(rng)])
+
+        for _ in range(1000):
+            start, goal = pose(), pose()
+            if np.linalg.norm(goal[:2] - start[:2]) >= 0.5 * travel:
+                objects = [(o.type, o.color, o.position) for o in train.objects]
+                return mobile_scene(
+                    train.domain,
+                    train.scenario,
+                    train.task,
+                    scene_id,
+                    "query",
+                    start,
+                    goal,
+                    objects,
+                    int(train.layout["trajectories"]),
+                )
+        raise AlgaeError(f"scene {train.domain}/{train.scenario}: no start and goal to ask in")
+
     def describe(self, spec: FeatureSpec) -> str:
         return describe(spec)
 

@@ -22,11 +22,11 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from algae.domains import domain_for
-from algae.domains.base import Scene
+from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
-from algae.irl import fit_maxent, log_partition
+from algae.irl import Scenes, fit_maxent_scenes, log_partition
 
 #: Parameter values tried before the bounded search, evenly over the kind's span in the set.
 PROFILE_POINTS = 16
@@ -120,23 +120,77 @@ class Evidence:
     in_sample: float  # log-likelihood gained by the fit on every demonstration
 
 
-def held_out_log_likelihood(options: Sequence[tuple[np.ndarray, np.ndarray]], l2: float) -> float:
-    """Σ_i log p(τ_i | fitted without τ_i), where each fold also picks, among `options` (the
-    (set Φ, demonstrations' Φ) of each value of a parameter; one option where there is none),
-    the one its remaining demonstrations fit best. With one demonstration nothing can be held
-    out: the best option's in-sample log-likelihood."""
-    n = len(options[0][1])
-    if n < 2:
-        return max(
-            fit_maxent(set_phi, demo_phi, l2).log_likelihood for set_phi, demo_phi in options
+@dataclass(frozen=True)
+class Training:
+    """The demonstrations the evidence comes from: per training scene, the scene, its
+    trajectory set's states and the demonstrations given in it. The first scene is the one the
+    candidates and their parameters' spans come from; the others (scenes a user was asked to
+    demonstrate in) hold the same object types."""
+
+    scenes: tuple[Scene, ...]
+    set_states: tuple[np.ndarray, ...]
+    demos: tuple[np.ndarray, ...]
+
+    @staticmethod
+    def of(given: Sequence[tuple[Scene, np.ndarray]]) -> Training:
+        return Training(
+            tuple(scene for scene, _ in given),
+            tuple(domain_for(scene.kind).trajectory_set(scene).states for scene, _ in given),
+            tuple(demos for _, demos in given),
         )
+
+    @property
+    def primary(self) -> Scene:
+        return self.scenes[0]
+
+    def columns(self, spec: FeatureSpec) -> Scenes:
+        """Per scene, the feature's sums over the set and over the demonstrations."""
+        out = []
+        for scene, states, demos in zip(self.scenes, self.set_states, self.demos, strict=True):
+            domain = domain_for(scene.kind)
+            out.append(
+                (
+                    domain.state_features(scene, states, spec).sum(axis=-1),
+                    domain.state_features(scene, demos, spec).sum(axis=-1),
+                )
+            )
+        return tuple(out)
+
+
+def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
+    """Per training scene, the known features over its set and over its demonstrations."""
+    out = []
+    for scene, demos in zip(training.scenes, training.demos, strict=True):
+        domain = domain_for(scene.kind)
+        trajectories = domain.trajectory_set(scene)
+        set_phi = feature_matrix(domain, scene, trajectories.states, known)
+        out.append(
+            (set_phi, demo_feature_matrix(domain, scene, trajectories, set_phi, demos, known))
+        )
+    return tuple(out)
+
+
+def held_out_log_likelihood(options: Sequence[Scenes], l2: float) -> float:
+    """Σ_i log p(τ_i | fitted without τ_i) over every demonstration of every scene, where each
+    fold also picks, among `options` (per value of a parameter, the (set Φ, demonstrations' Φ)
+    of each scene; one option where there is none), the one its remaining demonstrations fit
+    best. With one demonstration nothing can be held out: the best option's in-sample
+    log-likelihood."""
+    folds = [(s, i) for s, (_, demo_phi) in enumerate(options[0]) for i in range(len(demo_phi))]
+    if len(folds) < 2:
+        return max(fit_maxent_scenes(option, l2).log_likelihood for option in options)
     total = 0.0
-    for i in range(n):
+    for s, i in folds:
         best_value, best_score = -np.inf, 0.0
-        for set_phi, demo_phi in options:
-            fit = fit_maxent(set_phi, np.delete(demo_phi, i, axis=0), l2)
+        for option in options:
+            kept = [
+                (set_phi, np.delete(demo_phi, i, axis=0) if t == s else demo_phi)
+                for t, (set_phi, demo_phi) in enumerate(option)
+            ]
+            fit = fit_maxent_scenes(kept, l2)
             if fit.log_likelihood > best_value:
                 best_value = fit.log_likelihood
+                set_phi, demo_phi = option[s]
                 best_score = float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights)
         total += best_score
     return total
@@ -144,60 +198,63 @@ def held_out_log_likelihood(options: Sequence[tuple[np.ndarray, np.ndarray]], l2
 
 @dataclass(frozen=True)
 class Baseline:
-    """The known features' matrices and their own log-likelihoods, shared by every candidate."""
+    """The known features' matrices per training scene and their own log-likelihoods, shared
+    by every candidate."""
 
-    set_phi: np.ndarray
-    demo_phi: np.ndarray
+    scenes: Scenes
     l2: float
     in_sample: float
     held_out: float
 
     @staticmethod
-    def of(set_phi: np.ndarray, demo_phi: np.ndarray, l2: float) -> Baseline:
+    def of(scenes: Scenes, l2: float) -> Baseline:
         return Baseline(
-            set_phi,
-            demo_phi,
+            tuple(scenes),
             l2,
-            fit_maxent(set_phi, demo_phi, l2).log_likelihood,
-            held_out_log_likelihood([(set_phi, demo_phi)], l2),
+            fit_maxent_scenes(scenes, l2).log_likelihood,
+            held_out_log_likelihood([scenes], l2),
         )
 
-    def with_column(self, set_column: np.ndarray, demo_column: np.ndarray):
-        return (
-            np.hstack([self.set_phi, set_column[:, None]]),
-            np.hstack([self.demo_phi, demo_column[:, None]]),
+    @property
+    def set_phi(self) -> np.ndarray:
+        """The known features over every scene's set, stacked."""
+        sets = [set_phi for set_phi, _ in self.scenes]
+        return sets[0] if len(sets) == 1 else np.vstack(sets)
+
+    def with_column(self, columns: Scenes) -> Scenes:
+        return tuple(
+            (np.hstack([set_phi, set_column[:, None]]), np.hstack([demo_phi, demo_column[:, None]]))
+            for (set_phi, demo_phi), (set_column, demo_column) in zip(
+                self.scenes, columns, strict=True
+            )
         )
 
-    def gain(self, set_column: np.ndarray, demo_column: np.ndarray) -> float:
-        set_phi, demo_phi = self.with_column(set_column, demo_column)
-        return fit_maxent(set_phi, demo_phi, self.l2).log_likelihood - self.in_sample
+    def gain(self, columns: Scenes) -> float:
+        return fit_maxent_scenes(self.with_column(columns), self.l2).log_likelihood - self.in_sample
 
 
-def evaluate_family(
-    scene: Scene, set_states: np.ndarray, demos: np.ndarray, family: Family, base: Baseline
-) -> Evidence | None:
+def _set_column(columns: Scenes) -> np.ndarray:
+    sets = [set_column for set_column, _ in columns]
+    return sets[0] if len(sets) == 1 else np.concatenate(sets)
+
+
+def evaluate_family(training: Training, family: Family, base: Baseline) -> Evidence | None:
     """The family's candidate with its parameter fitted, and its evidence; None where no value
-    of the parameter makes a feature that varies over the set apart from the known ones."""
-    domain = domain_for(scene.kind)
+    of the parameter makes a feature that varies over the sets apart from the known ones."""
 
-    def columns(r: float | None) -> tuple[np.ndarray, np.ndarray]:
-        spec = family.spec(r)
-        return (
-            domain.state_features(scene, set_states, spec).sum(axis=-1),
-            domain.state_features(scene, demos, spec).sum(axis=-1),
-        )
+    def columns(r: float | None) -> Scenes:
+        return training.columns(family.spec(r))
 
     if not family.parametric:
-        set_column, demo_column = columns(None)
-        if not _informative(set_column, base.set_phi):
+        made = columns(None)
+        if not _informative(_set_column(made), base.set_phi):
             return None
         return Evidence(
             family.spec(),
-            held_out_log_likelihood([base.with_column(set_column, demo_column)], base.l2)
-            - base.held_out,
-            base.gain(set_column, demo_column),
+            held_out_log_likelihood([base.with_column(made)], base.l2) - base.held_out,
+            base.gain(made),
         )
-    lo, hi = parameter_span(scene, set_states, family)
+    lo, hi = parameter_span(training.primary, training.set_states[0], family)
     if not hi - lo > 1e-9:
         return None
     grid = [
@@ -205,25 +262,25 @@ def evaluate_family(
     ]
     grid = [r for r in dict.fromkeys(grid) if r > 0]
     made = {r: columns(r) for r in grid}
-    usable = [r for r in grid if _informative(made[r][0], base.set_phi)]
+    usable = [r for r in grid if _informative(_set_column(made[r]), base.set_phi)]
     if not usable:
         return None
     r = _profile_maximum(usable, made, base, lo, hi, columns)
-    set_column, demo_column = made.get(r) or columns(r)
-    if not _informative(set_column, base.set_phi):
+    chosen = made.get(r) or columns(r)
+    if not _informative(_set_column(chosen), base.set_phi):
         return None
     return Evidence(
         family.spec(r),
-        held_out_log_likelihood([base.with_column(*made[r]) for r in usable], base.l2)
+        held_out_log_likelihood([base.with_column(made[r]) for r in usable], base.l2)
         - base.held_out,
-        base.gain(set_column, demo_column),
+        base.gain(chosen),
     )
 
 
 def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns) -> float:
     """The parameter of highest likelihood: the best grid point, refined by a bounded search
     between its neighbours on the grid."""
-    gains = [base.gain(*made[r]) for r in usable]
+    gains = [base.gain(made[r]) for r in usable]
     best = int(np.argmax(gains))
     left = usable[best - 1] if best > 0 else lo
     right = usable[best + 1] if best + 1 < len(usable) else hi
@@ -231,10 +288,10 @@ def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns
         return usable[best]
 
     def negative_gain(r: float) -> float:
-        set_column, demo_column = columns(round_parameter(r))
-        if not _informative(set_column, base.set_phi):
+        made_at = columns(round_parameter(r))
+        if not _informative(_set_column(made_at), base.set_phi):
             return np.inf
-        return -base.gain(set_column, demo_column)
+        return -base.gain(made_at)
 
     # a value that leaves the feature uninformative scores inf, which makes scipy's parabolic
     # step nan (and say so); the search then steps by golden section, as it should
@@ -263,20 +320,16 @@ def _informative(column: np.ndarray, known: np.ndarray) -> bool:
 
 
 def rank_by_evidence(
-    scene: Scene,
-    set_states: np.ndarray,
-    demos: np.ndarray,
-    base: Baseline,
-    skip: Sequence[tuple[str, str]] = (),
+    training: Training, base: Baseline, skip: Sequence[tuple[str, str]] = ()
 ) -> list[Evidence]:
-    """Every candidate family of the scene not in `skip` ((kind, object) pairs), with its
-    parameter fitted and its evidence, best held-out evidence first (ties, to 0.01 nats: the
-    candidate without a fitted parameter, then in-sample gain, then the families' order)."""
+    """Every candidate family of the training scenes not in `skip` ((kind, object) pairs), with
+    its parameter fitted and its evidence, best held-out evidence first (ties, to 0.01 nats:
+    the candidate without a fitted parameter, then in-sample gain, then the families' order)."""
     found = []
-    for family in families(scene):
+    for family in families(training.primary):
         if (family.kind.name, family.object) in skip:
             continue
-        evidence = evaluate_family(scene, set_states, demos, family, base)
+        evidence = evaluate_family(training, family, base)
         if evidence is not None:
             found.append(evidence)
     order = sorted(

@@ -29,12 +29,14 @@ import numpy as np
 from scipy.special import log_softmax, logsumexp, softmax
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
+from algae.domains.base import Scene
 from algae.errors import AlgaeError
 from algae.features.candidates import (
     Baseline,
+    Training,
     candidate_code,
     families,
+    known_matrices,
     rank_by_evidence,
     scene_only_candidates,
 )
@@ -130,9 +132,13 @@ class ProposeContext:
     best: np.ndarray
     known: tuple[FeatureSpec, ...]
     l2: float
+    #: demonstrations given in other scenes (a user asked where the evidence tied): they count
+    #: in the evidence; the contrast stays the training scene's
+    more: tuple[tuple[Scene, np.ndarray], ...] = ()
 
     def digest(self) -> str:
         known = [s.to_json() for s in self.known]
+        more = [part for scene, demos in self.more for part in (scene.to_json(), demos)]
         return _digest(
             "propose",
             self.scene.to_json(),
@@ -141,7 +147,12 @@ class ProposeContext:
             self.best,
             known,
             self.l2,
+            *more,
         )
+
+    @property
+    def training(self) -> Training:
+        return Training.of([(self.scene, self.demos), *self.more])
 
 
 @dataclass(frozen=True)
@@ -227,15 +238,10 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     its parameter) is not proposed again."""
     scene = context.scene
     domain = domain_for(scene.kind)
-    trajectories = domain.trajectory_set(scene)
-    states = trajectories.states
-    known_set = feature_matrix(domain, scene, states, context.known)
-    known_demo = demo_feature_matrix(
-        domain, scene, trajectories, known_set, context.demos, context.known
-    )
-    base = Baseline.of(known_set, known_demo, context.l2)
+    training = context.training
+    base = Baseline.of(known_matrices(training, context.known), context.l2)
     skip = [_relation(s) for s in context.known]
-    found = rank_by_evidence(scene, states, context.demos, base, skip)
+    found = rank_by_evidence(training, base, skip)
     if not found:
         return []
     rows = [(e, domain.describe(e.spec)) for e in found]

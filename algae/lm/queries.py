@@ -69,10 +69,13 @@ def propose_feature(
     known: Sequence[FeatureSpec],
     descriptions: Sequence[str],
     l2: float,
+    more: Sequence[tuple[Scene, np.ndarray]] = (),
 ) -> Outcome:
-    """Ask for the one feature that explains what the demonstration did better than `best`."""
+    """Ask for the one feature that explains what the demonstration did better than `best`.
+    `more` holds demonstrations given in other scenes (where the learner asked): they weigh in
+    the offline backend's evidence; the prompt shows the training scene's contrast."""
     prompt = propose_prompt(prompts_dir, scene, demos[contrast_demo], best, known, descriptions)
-    context = ProposeContext(scene, demos, contrast_demo, best, tuple(known), l2)
+    context = ProposeContext(scene, demos, contrast_demo, best, tuple(known), l2, tuple(more))
     answer = session.ask(prompt, parse_proposal, context, context.digest())
     if answer.value is None:
         return _failed(answer, "no usable proposal")

@@ -10,14 +10,16 @@ from algae.domains.arm import parse_scenario as parse_arm
 from algae.domains.grid import parse_scenario as parse_grid
 from algae.features.candidates import (
     Baseline,
+    Training,
     candidate_code,
     families,
+    known_matrices,
     rank_by_evidence,
     scene_only_candidates,
 )
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
-from algae.pipeline import collect, demo_feature_matrix, feature_matrix
+from algae.pipeline import collect
 
 ROOT = Path(__file__).resolve().parents[2]
 GOAL = (FeatureSpec("distance", "goal"),)
@@ -43,14 +45,8 @@ def test_every_kind_over_every_object_and_axis_and_its_code_gives_its_values(spe
 
 def _ranked(scenario, n_demos: int, set_size: int = 1000):
     got = collect(scenario, 0, n_demos, 50.0, 0, set_size)
-    scene = got.scenes[0]
-    domain = domain_for(scene.kind)
-    trajectories = domain.trajectory_set(scene)
-    set_phi = feature_matrix(domain, scene, trajectories.states, GOAL)
-    demo_phi = demo_feature_matrix(domain, scene, trajectories, set_phi, got.demos, GOAL)
-    return rank_by_evidence(
-        scene, trajectories.states, got.demos, Baseline.of(set_phi, demo_phi, 0.1)
-    )
+    training = Training.of([(got.scenes[0], got.demos)])
+    return rank_by_evidence(training, Baseline.of(known_matrices(training, GOAL), 0.1))
 
 
 def test_a_grid_radius_off_any_list_is_fitted():

@@ -30,3 +30,13 @@ def test_the_groups_sanity_reports_join_into_one(tmp_path):
     assert set(_joined_sanity([one, two])) == {"GridRobot", "JACO"}
     with pytest.raises(AlgaeError, match="domain 'GridRobot' is in another sanity report"):
         _joined_sanity([one, one])
+
+
+def test_queries_are_counted_per_column_over_the_runs_evaluated():
+    from stages.report import _queries_line, queries_per_column
+
+    rows = [{"domain": "D", "scenario": s, "seed": k} for s in ("A", "B") for k in (0, 1, 2)]
+    asked = queries_per_column(rows, [{"domain": "D", "scenario": "A", "seed": 1}])
+    assert asked["D/A"] == {"runs": 3, "asked": 1, "per_run": 0.3333}
+    assert asked["D/B"]["asked"] == 0
+    assert "D/A 1/3, D/B 0/3; 0.17 per run overall" in _queries_line(asked)

@@ -1,0 +1,73 @@
+"""What the pipeline ablations share: the pipeline run in a scratch clone of this checkout's
+last commit with one change to its params.yaml, and readers of what a run produced."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def groups(checkout: Path) -> list[str]:
+    return list(yaml.safe_load((checkout / "params.yaml").read_text())["groups"])
+
+
+def added_features(checkout: Path) -> dict[str, str]:
+    """{"Domain/Scenario seed S iteration K": feature name} of every accepted synthesis."""
+    out = {}
+    for group in groups(checkout):
+        for path in sorted((checkout / "data" / group).glob("iter-*/synthesis.parquet")):
+            for row in pq.read_table(path).to_pylist():
+                if row["status"] == "accepted":
+                    where = f"{row['domain']}/{row['scenario']} seed {row['seed']}"
+                    out[f"{where} iteration {row['iteration']}"] = row["name"]
+    return out
+
+
+def algae_cells(checkout: Path) -> dict[str, float]:
+    """{"Domain/Scenario shift": ALGAE's mean} of Table 1."""
+    table = json.loads((checkout / "reports" / "metrics.json").read_text())["table1"]["ALGAE"]
+    return {
+        f"{column} {shift}": v["mean"]
+        for column, cell in table.items()
+        for shift, v in cell.items()
+    }
+
+
+def differing(ours: dict, theirs: dict) -> list[str]:
+    return sorted(k for k in set(ours) | set(theirs) if ours.get(k) != theirs.get(k))
+
+
+def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
+    """Clone the last commit to `clone` (a finished clone is reused: `dvc repro` is then a
+    no-op), apply `change` to its params.yaml and run `dvc repro` there with this Python's
+    environment, whose algae is this checkout's (installed editable), so algae/ and stages/
+    must be as committed."""
+    dirty = subprocess.run(
+        ["git", "status", "--porcelain", "algae", "stages"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    ).stdout
+    if dirty:
+        sys.exit(f"algae/ or stages/ differ from the last commit; commit them first:\n{dirty}")
+    if not (clone / ".git").exists():
+        subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True)
+    params = yaml.safe_load((clone / "params.yaml").read_text())
+    change(params)
+    (clone / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+    print(f"running the pipeline with {what} in a scratch clone ({clone})", file=sys.stderr)
+    subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=env, check=True)
+
+
+def workdir(argv: list[str]) -> Path | None:
+    return Path(argv[argv.index("--workdir") + 1]).resolve() if "--workdir" in argv else None

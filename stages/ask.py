@@ -1,0 +1,74 @@
+"""ask: where the evidence cannot decide between two features, choose a scene to ask in."""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from algae.artifacts import QUERIES, build_table, write_artifact
+from algae.asking import choose_query_scene, find_tie
+from algae.features.candidates import Training
+from algae.records import key_columns
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    initial_features,
+    load_params,
+    number,
+    progress,
+    provenance,
+    read_demos,
+    whole_number,
+)
+
+
+@clear_errors
+def ask(
+    demos_dir: Path = typer.Option(..., "--demos", help="The collect-demos output folder."),
+    out: Path = typer.Option(..., help="Output queries file (one row per run that asks)."),
+    params_file: Path = PARAMS_OPTION,
+) -> None:
+    """Per scenario and seed: rank the candidate features by held-out evidence with the
+    initial features known; where the best leads the best of another family by less than
+    `queries.margin` nats, pick the scene (of `queries.candidate_scenes` the domain draws) where
+    their rewards plan most differently. A learning stage: it reads no hidden reward."""
+    keys = ("queries.enabled", "queries.margin", "queries.candidate_scenes", "irl.l2")
+    params = load_params(params_file, *keys, "features.initial")
+    scenes, demos = read_demos(demos_dir)
+    known = initial_features(params, params_file)
+    margin = number(params, "queries.margin", params_file, at_least=0)
+    draws = whole_number(params, "queries.candidate_scenes", params_file, at_least=1)
+    l2 = number(params, "irl.l2", params_file, at_least=0)
+    rows = []
+    if params["queries.enabled"] is True:
+        for key, by_id in progress(scenes.items(), "ask", "scenario"):
+            training = Training.of([(by_id["train"], demos[key])])
+            tie = find_tie(training, known, l2, margin)
+            if tie is None:
+                continue
+            chosen = choose_query_scene(training, known, tie, l2, query_stream(key), draws)
+            if chosen is None:
+                continue
+            rows.append(
+                {
+                    **key_columns(key),
+                    "scene_id": chosen.scene.scene_id,
+                    "description": chosen.scene.to_json(),
+                    "best": tie.best.spec.name,
+                    "rival": tie.rival.spec.name,
+                    "margin": round(tie.margin, 6),
+                    "disagreement": round(chosen.disagreement, 6),
+                }
+            )
+    typer.echo(f"ask: {len(rows)} of {len(scenes)} runs ask for one more demonstration", err=True)
+    prov = provenance("ask", next(iter(scenes))[0], params)
+    write_artifact(out, QUERIES, build_table(QUERIES, rows), prov)
+
+
+def query_stream(key: tuple[str, str, int]) -> np.random.Generator:
+    """The random stream that draws a run's candidate query scenes, apart from every other."""
+    domain, scenario, seed = key
+    return np.random.default_rng([seed, 2, zlib.crc32(f"{domain}/{scenario}".encode())])

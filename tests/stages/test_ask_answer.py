@@ -1,0 +1,44 @@
+from algae.artifacts import DEMOS, QUERIES, SCENES, read_artifact
+from tests.stages.conftest import collect_demos, run, small_params
+
+
+def _asked(tmp_path, **queries):
+    params = small_params(
+        tmp_path, queries={"enabled": True, "margin": 1e9, "candidate_scenes": 4, **queries}
+    )
+    demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
+    assert collect_demos(params, demos, hidden).exit_code == 0
+    queries_file, training = tmp_path / "queries.parquet", tmp_path / "training"
+    result = run("ask", "--demos", demos, "--out", queries_file, "--params", params)
+    assert result.exit_code == 0, result.output
+    steps = ("answer", "--demos", demos, "--queries", queries_file, "--hidden", hidden)
+    result = run(*steps, "--out", training, "--params", params)
+    assert result.exit_code == 0, result.output
+    return params, demos, queries_file, training
+
+
+def test_each_run_that_asks_gets_one_scene_and_one_demonstration_the_loop_learns_from(tmp_path):
+    params, demos, queries_file, training = _asked(tmp_path)
+    asked = read_artifact(queries_file, QUERIES).to_pylist()
+    assert {(r["scenario"], r["seed"]) for r in asked} == {("Stove", 0), ("Stove", 1)}
+    scenes = read_artifact(training / "scenes.parquet", SCENES).to_pylist()
+    assert sorted((r["seed"], r["split"]) for r in scenes) == [
+        (0, "query"),
+        (0, "train"),
+        (1, "query"),
+        (1, "train"),
+    ]
+    rows = read_artifact(training / "demos.parquet", DEMOS).to_pylist()
+    before = read_artifact(demos / "demos.parquet", DEMOS).to_pylist()
+    added = [r for r in rows if r["scene_id"] == "query-0"]
+    assert len(rows) == len(before) + len(added) and {r["demo_id"] for r in added} == {0}
+    weights = tmp_path / "weights.parquet"
+    result = run("fit-irl", "--demos", training, "--out", weights, "--params", params)
+    assert result.exit_code == 0, result.output
+
+
+def test_with_queries_off_the_training_data_are_the_demonstrations(tmp_path):
+    _, demos, queries_file, training = _asked(tmp_path, enabled=False)
+    assert read_artifact(queries_file, QUERIES).num_rows == 0
+    for name, kind in (("scenes.parquet", SCENES), ("demos.parquet", DEMOS)):
+        assert read_artifact(training / name, kind).equals(read_artifact(demos / name, kind))

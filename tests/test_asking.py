@@ -1,0 +1,78 @@
+"""Asking for one more demonstration where the evidence cannot decide (algae/asking.py)."""
+
+from pathlib import Path
+
+import numpy as np
+
+from algae.asking import answer_query, choose_query_scene, find_tie
+from algae.domains import domain_for, load_scenario
+from algae.features.candidates import Training
+from algae.features.spec import FeatureSpec
+from algae.irl import fit_maxent, fit_maxent_scenes
+from algae.pipeline import collect, fit
+
+ROOT = Path(__file__).resolve().parents[1]
+GOAL = [FeatureSpec("distance", "goal")]
+
+
+def _stove():
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    got = collect(scenario, 0, 3, 50.0, 0)
+    return scenario, Training.of([(got.scenes[0], got.demos)])
+
+
+def test_a_tie_is_raised_below_the_margin_against_another_family():
+    _, training = _stove()
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+    assert tie is not None and tie.best.spec.kind == "proximity"
+    assert (tie.rival.spec.kind, tie.rival.spec.object) != (tie.best.spec.kind, "stove")
+    assert tie.margin == tie.best.held_out - tie.rival.held_out
+    assert find_tie(training, GOAL, 0.1, margin=-1.0) is None
+
+
+def test_the_query_scene_keeps_the_objects_and_is_where_the_rewards_disagree():
+    _, training = _stove()
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+
+    def chosen(seed: int):
+        return choose_query_scene(training, GOAL, tie, 0.1, np.random.default_rng(seed), 6)
+
+    first = chosen(0)
+    train = training.primary
+    assert first.scene.split == "query" and first.scene.objects == train.objects
+    assert (first.scene.start, first.scene.goal) != (train.start, train.goal)
+    assert 0 < first.disagreement <= 2
+    assert chosen(0) == first  # the learner's own stream: the same scene every run
+
+
+def test_the_answer_is_one_demonstration_from_the_query_scenes_set():
+    scenario, training = _stove()
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+    query = choose_query_scene(training, GOAL, tie, 0.1, np.random.default_rng(0), 6).scene
+    states = answer_query(query, scenario.true_reward, 50.0, np.random.default_rng(1))
+    trajectories = domain_for(query.kind).trajectory_set(query)
+    assert states.shape == (1, *trajectories.states.shape[1:])
+    assert trajectories.index_of(states[0]) >= 0
+
+
+def test_irl_over_two_scenes_sums_their_likelihoods():
+    rng = np.random.default_rng(0)
+    phi = rng.normal(size=(50, 3))
+    first, second = phi[[1, 2]], phi[[7]]
+    both = fit_maxent_scenes([(phi, first), (phi, second)], 0.1)
+    pooled = fit_maxent(phi, np.vstack([first, second]), 0.1)  # one set: the same likelihood
+    np.testing.assert_allclose(both.weights, pooled.weights, atol=1e-8)
+    other = rng.normal(size=(40, 3))
+    apart = fit_maxent_scenes([(phi, first), (other, other[[3]])], 0.1)
+    assert not np.allclose(apart.weights, pooled.weights)
+
+
+def test_a_demonstration_in_an_asked_scene_moves_the_fit():
+    scenario, training = _stove()
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+    query = choose_query_scene(training, GOAL, tie, 0.1, np.random.default_rng(0), 6).scene
+    answer = answer_query(query, scenario.true_reward, 50.0, np.random.default_rng(1))
+    specs = [*GOAL, tie.best.spec]
+    alone = fit(training.primary, training.demos[0], specs, 0.1)
+    asked = fit(training.primary, training.demos[0], specs, 0.1, [(query, answer)])
+    assert not np.allclose(alone.weights, asked.weights)

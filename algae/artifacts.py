@@ -269,7 +269,12 @@ QUERIES = ArtifactKind(
         Column("best", pa.string(), "the best candidate feature by held-out evidence"),
         Column("rival", pa.string(), "the best candidate of another family"),
         Column("margin", pa.float64(), "the best's lead over the rival (nats), below the bar"),
-        Column("disagreement", pa.float64(), "how differently the two rewards plan in the scene"),
+        Column("contenders", pa.string(), "every family's best within the margin, best first"),
+        Column(
+            "information",
+            pa.float64(),
+            "mutual information (nats) between the right contender and the demonstration",
+        ),
     ),
     key=_KEY_NAMES,
 )

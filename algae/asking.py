@@ -4,11 +4,13 @@ The paper leaves human-in-the-loop validation to future work; this is one step o
 loop starts, the learner ranks the candidate features by held-out evidence (the same ranking the
 offline proposer makes at iteration 0). Where the best candidate's lead over the best candidate
 of another family (another kind, or the same kind about another object) is below a margin, the
-training scene cannot tell them apart, and the learner asks for one demonstration in a scene
-where the two would plan most differently: the scene, drawn by the domain from what the learner
-sees (the training scene's objects, new start and goal), where the plan that is best under each
-candidate's reward scores worst under the other's. Nothing here reads the hidden reward; the
-simulated user's answer (`answer_query`) does, behind the same barrier as collect-demos.
+training scene cannot tell them apart, and the learner asks for one demonstration in the scene
+that would tell most: of scenes the domain draws from what the learner sees (the training
+scene's objects, new start and goal), the one where the contenders' rewards predict the most
+different demonstrations (the mutual information between which contender is right and the
+demonstrated trajectory, under each one's MaxEnt distribution). Nothing here reads the hidden
+reward; the simulated user's answer (`answer_query`) does, behind the same barrier as
+collect-demos.
 """
 
 from __future__ import annotations
@@ -22,7 +24,6 @@ from algae.demos import sample_demonstrations
 from algae.domains import domain_for
 from algae.domains.base import Scene, feature_matrix
 from algae.errors import AlgaeError
-from algae.evaluate import normalized_reward
 from algae.features.candidates import (
     Baseline,
     Evidence,
@@ -31,15 +32,17 @@ from algae.features.candidates import (
     rank_by_evidence,
 )
 from algae.features.spec import FeatureSpec
-from algae.irl import fit_maxent_scenes
+from algae.irl import fit_maxent_scenes, softmax
 
 
 @dataclass(frozen=True)
 class Tie:
-    """The best candidate, its rival of another family, and the best's lead (nats)."""
+    """The best candidate, its rival (the best of another family), and every family's best
+    candidate within the margin of it, the contenders a demonstration should tell apart."""
 
     best: Evidence
     rival: Evidence
+    contenders: tuple[Evidence, ...]
 
     @property
     def margin(self) -> float:
@@ -55,20 +58,21 @@ def find_tie(
     ranked = rank_by_evidence(training, base, [(s.kind, s.object) for s in known])
     if not ranked or ranked[0].held_out <= 0:
         return None
-    best = ranked[0]
-    family = (best.spec.kind, best.spec.object)
-    rival = next((e for e in ranked[1:] if (e.spec.kind, e.spec.object) != family), None)
-    if rival is None:
+    per_family: dict[tuple[str, str], Evidence] = {}
+    for evidence in ranked:  # best first: each family's first is its best
+        per_family.setdefault((evidence.spec.kind, evidence.spec.object), evidence)
+    leaders = list(per_family.values())
+    if len(leaders) < 2 or leaders[0].held_out - leaders[1].held_out >= margin:
         return None
-    tie = Tie(best, rival)
-    return tie if tie.margin < margin else None
+    close = tuple(e for e in leaders if e.held_out > leaders[0].held_out - margin)
+    return Tie(leaders[0], leaders[1], close)
 
 
 @dataclass(frozen=True)
 class QueryScene:
     scene: Scene
-    #: (1 - the best-under-A plan's score under B) + (1 - the best-under-B plan's under A)
-    disagreement: float
+    #: the mutual information (nats) between which contender is right and the demonstration
+    information: float
 
 
 def choose_query_scene(
@@ -80,13 +84,18 @@ def choose_query_scene(
     draws: int,
 ) -> QueryScene | None:
     """Of `draws` scenes the domain offers (new start and goal, the objects in place), the one
-    where the two tied rewards, each fitted to the demonstrations so far, disagree most about
-    the plan; None where they agree in every one (a demonstration there would not decide)."""
+    where a demonstration would tell most about which contender is right: each contender's
+    reward, fitted to the demonstrations so far, gives a MaxEnt distribution over the scene's
+    trajectories, and the scene of highest mutual information between the contender (weighted
+    by its held-out evidence) and the demonstrated trajectory wins. None where no scene tells
+    them apart (every contender predicts the same demonstrations)."""
     train = training.primary
     domain = domain_for(train.kind)
+    evidence = np.array([c.held_out for c in tie.contenders])
+    belief = softmax(evidence)
     rewards = []
-    for candidate in (tie.best.spec, tie.rival.spec):
-        specs = [*known, candidate]
+    for contender in tie.contenders:
+        specs = [*known, contender.spec]
         rewards.append((specs, fit_maxent_scenes(known_matrices(training, specs), l2).weights))
     chosen: QueryScene | None = None
     for _ in range(draws):
@@ -95,14 +104,20 @@ def choose_query_scene(
             states = domain.trajectory_set(scene).states
         except AlgaeError:
             continue  # e.g. poses whose paths hardly ever clear the table: draw again
-        scores = [feature_matrix(domain, scene, states, specs) @ w for specs, w in rewards]
-        plans = [int(np.argmax(s)) for s in scores]
-        disagreement = (1 - normalized_reward(scores[1], plans[0])) + (
-            1 - normalized_reward(scores[0], plans[1])
+        predictions = np.array(
+            [softmax(feature_matrix(domain, scene, states, specs) @ w) for specs, w in rewards]
         )
-        if disagreement > 1e-9 and (chosen is None or disagreement > chosen.disagreement):
-            chosen = QueryScene(scene, float(disagreement))
+        information = _entropy(belief @ predictions) - float(
+            belief @ [_entropy(p) for p in predictions]
+        )
+        if information > 1e-9 and (chosen is None or information > chosen.information):
+            chosen = QueryScene(scene, information)
     return chosen
+
+
+def _entropy(p: np.ndarray) -> float:
+    p = p[p > 0]
+    return float(-(p * np.log(p)).sum())
 
 
 def answer_query(

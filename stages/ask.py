@@ -34,7 +34,8 @@ def ask(
     """Per scenario and seed: rank the candidate features by held-out evidence with the
     initial features known; where the best leads the best of another family by less than
     `queries.margin` nats, pick the scene (of `queries.candidate_scenes` the domain draws) where
-    their rewards plan most differently. A learning stage: it reads no hidden reward."""
+    a demonstration tells most about which of the close candidates is right. A learning stage:
+    it reads no hidden reward."""
     keys = ("queries.enabled", "queries.margin", "queries.candidate_scenes", "irl.l2")
     params = load_params(params_file, *keys, "features.initial")
     scenes, demos = read_demos(demos_dir)
@@ -60,7 +61,8 @@ def ask(
                     "best": tie.best.spec.name,
                     "rival": tie.rival.spec.name,
                     "margin": round(tie.margin, 6),
-                    "disagreement": round(chosen.disagreement, 6),
+                    "contenders": ", ".join(c.spec.name for c in tie.contenders),
+                    "information": round(chosen.information, 6),
                 }
             )
     typer.echo(f"ask: {len(rows)} of {len(scenes)} runs ask for one more demonstration", err=True)

@@ -27,6 +27,9 @@ def test_a_tie_is_raised_below_the_margin_against_another_family():
     assert tie is not None and tie.best.spec.kind == "proximity"
     assert (tie.rival.spec.kind, tie.rival.spec.object) != (tie.best.spec.kind, "stove")
     assert tie.margin == tie.best.held_out - tie.rival.held_out
+    assert tie.contenders[:2] == (tie.best, tie.rival)
+    families = [(c.spec.kind, c.spec.object) for c in tie.contenders]
+    assert len(families) == len(set(families))  # one per family
     assert find_tie(training, GOAL, 0.1, margin=-1.0) is None
 
 
@@ -41,7 +44,7 @@ def test_the_query_scene_keeps_the_objects_and_is_where_the_rewards_disagree():
     train = training.primary
     assert first.scene.split == "query" and first.scene.objects == train.objects
     assert (first.scene.start, first.scene.goal) != (train.start, train.goal)
-    assert 0 < first.disagreement <= 2
+    assert 0 < first.information <= np.log(len(tie.contenders))
     assert chosen(0) == first  # the learner's own stream: the same scene every run
 
 

@@ -269,12 +269,13 @@ QUERIES = ArtifactKind(
         Column("best", pa.string(), "the best candidate feature by held-out evidence"),
         Column("rival", pa.string(), "the best candidate of another family"),
         Column("margin", pa.float64(), "the best's lead over the rival (nats), below the bar"),
-        Column("contenders", pa.string(), "every family's best within the margin, best first"),
+        Column("contenders", pa.string(), "JSON: each family's best within the margin, best first"),
         Column(
             "information",
             pa.float64(),
             "mutual information (nats) between the right contender and the demonstration",
         ),
+        Column("plans", pa.string(), "JSON: per contender, its likeliest trajectory's index"),
     ),
     key=_KEY_NAMES,
 )

@@ -73,6 +73,8 @@ class QueryScene:
     scene: Scene
     #: the mutual information (nats) between which contender is right and the demonstration
     information: float
+    #: per contender, the most likely trajectory of the scene's set under its reward
+    plans: tuple[int, ...] = ()
 
 
 def choose_query_scene(
@@ -111,7 +113,8 @@ def choose_query_scene(
             belief @ [_entropy(p) for p in predictions]
         )
         if information > 1e-9 and (chosen is None or information > chosen.information):
-            chosen = QueryScene(scene, information)
+            plans = tuple(int(np.argmax(p)) for p in predictions)
+            chosen = QueryScene(scene, information, plans)
     return chosen
 
 

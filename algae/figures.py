@@ -154,24 +154,32 @@ def training_scene_figure(
     """The demonstration beside the optimized trajectory of every iteration (captioned, e.g.
     with its true reward): on the grid, as the arm's end-effector path in 3D, or Spot from
     above."""
-    panels = len(plans) + 1
+    panels = [(demo, "demonstration", "black")] + [
+        (plan, f"iteration {k}: {caption}", "#1f77b4")
+        for k, (plan, caption) in enumerate(zip(plans, captions, strict=True))
+    ]
+    return paths_figure(scene, panels, f"{scene.domain} / {scene.scenario}")
+
+
+def paths_figure(scene: Scene, panels: Sequence[tuple[np.ndarray, str, str]], title: str):
+    """One panel per (path, caption, colour) in one scene: on the grid, as the arm's
+    end-effector path in 3D (after a PyBullet frame of the arm halfway along the first path),
+    or Spot from above."""
+    count = len(panels)
+    paths = [path for path, _, _ in panels]
     if scene.kind == "arm":
-        # first a PyBullet frame of the arm halfway along the demonstration, then the paths
-        figure = plt.figure(figsize=(3.0 * (panels + 1), 3.0))
-        _draw_frame(figure.add_subplot(1, panels + 1, 1), scene, demo)
-        axes = [figure.add_subplot(1, panels + 1, i + 2, projection="3d") for i in range(panels)]
-        draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, [demo, *plans]))
+        figure = plt.figure(figsize=(3.0 * (count + 1), 3.0))
+        _draw_frame(figure.add_subplot(1, count + 1, 1), scene, paths[0])
+        axes = [figure.add_subplot(1, count + 1, i + 2, projection="3d") for i in range(count)]
+        draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, paths))
     elif scene.kind == "mobile":
-        figure, axes = plt.subplots(
-            1, panels, figsize=(2.8 * panels, 2.9), sharex=True, sharey=True
-        )
+        figure, axes = plt.subplots(1, count, figsize=(2.8 * count, 2.9), sharex=True, sharey=True)
         draw = _draw_mobile
     else:
-        figure, axes = plt.subplots(1, panels, figsize=(2.4 * panels, 2.7))
+        figure, axes = plt.subplots(1, count, figsize=(2.4 * count, 2.7))
         draw = _draw_grid
-    draw(axes[0], scene, demo, "demonstration", "black")
-    for k, (axis, plan, caption) in enumerate(zip(axes[1:], plans, captions, strict=True)):
-        draw(axis, scene, plan, f"iteration {k}: {caption}", "#1f77b4")
-    figure.suptitle(f"{scene.domain} / {scene.scenario}", fontsize=9)
+    for axis, (path, caption, color) in zip(np.atleast_1d(axes), panels, strict=True):
+        draw(axis, scene, path, caption, color)
+    figure.suptitle(title, fontsize=9)
     figure.tight_layout()
     return figure

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import zlib
 from pathlib import Path
 
@@ -61,8 +62,9 @@ def ask(
                     "best": tie.best.spec.name,
                     "rival": tie.rival.spec.name,
                     "margin": round(tie.margin, 6),
-                    "contenders": ", ".join(c.spec.name for c in tie.contenders),
+                    "contenders": json.dumps([c.spec.name for c in tie.contenders]),
                     "information": round(chosen.information, 6),
+                    "plans": json.dumps(list(chosen.plans)),
                 }
             )
     typer.echo(f"ask: {len(rows)} of {len(scenes)} runs ask for one more demonstration", err=True)

@@ -24,6 +24,7 @@ from stages.optimize import optimize  # noqa: E402
 from stages.propose import propose  # noqa: E402
 from stages.report import report  # noqa: E402
 from stages.sanity import sanity  # noqa: E402
+from stages.show_queries import show_queries  # noqa: E402
 from stages.summarize import summarize  # noqa: E402
 from stages.synthesize import synthesize  # noqa: E402
 from stages.validate import validate  # noqa: E402
@@ -49,6 +50,7 @@ app.command("report")(report)
 app.command("sanity")(sanity)
 app.command("summarize")(summarize)
 app.command("check-feature")(check_feature)
+app.command("show-queries")(show_queries)
 
 if __name__ == "__main__":
     app()

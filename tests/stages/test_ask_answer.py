@@ -42,3 +42,16 @@ def test_with_queries_off_the_training_data_are_the_demonstrations(tmp_path):
     assert read_artifact(queries_file, QUERIES).num_rows == 0
     for name, kind in (("scenes.parquet", SCENES), ("demos.parquet", DEMOS)):
         assert read_artifact(training / name, kind).equals(read_artifact(demos / name, kind))
+
+
+def test_a_real_user_is_told_where_to_demonstrate_and_shown_the_scene(tmp_path):
+    _, _, queries_file, _ = _asked(tmp_path)
+    figures = tmp_path / "figures"
+    result = run("show-queries", "--queries", queries_file, "--out", figures)
+    assert result.exit_code == 0, result.output
+    assert "GridRobot/Stove seed 0: please demonstrate once in scene query-0" in result.output
+    assert "stove (red) at (2, 2)" in result.output and "start: (" in result.output
+    assert sorted(p.name for p in figures.glob("*.png")) == [
+        "query_GridRobot_Stove_seed0.png",
+        "query_GridRobot_Stove_seed1.png",
+    ]

@@ -98,7 +98,9 @@ def test_the_spec_flag_not_the_name_makes_a_scenario_iterative():
 
 def test_shipped_metrics_have_the_agreed_shape():
     metrics = json.loads((ROOT / "reports" / "metrics.json").read_text())
-    assert set(metrics) == {"table1", "iterative", "run"}
+    assert set(metrics) == {"table1", "iterative", "run", "queries"}
+    for asked in metrics["queries"].values():  # at most one query per run
+        assert set(asked) == {"runs", "asked", "per_run"} and asked["asked"] <= asked["runs"]
     methods = {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
     assert set(metrics["table1"]) == methods | {CEILING, GAP}
     for method, cells in metrics["table1"].items():

@@ -138,14 +138,14 @@ def _draw_arm(
     axis.set_title(title, fontsize=8)
 
 
-def _draw_frame(axis, scene: Scene, demo: np.ndarray) -> None:
-    """The arm at the demonstration's middle waypoint, rendered by PyBullet's TinyRenderer."""
+def _draw_frame(axis, scene: Scene, path: np.ndarray, what: str) -> None:
+    """The arm at the path's middle waypoint, rendered by PyBullet's TinyRenderer."""
     from algae.domains.jaco_world import render_poses
 
-    (frame,) = render_poses(scene, [demo[len(demo) // 2, :7]], width=400, height=300)
+    (frame,) = render_poses(scene, [path[len(path) // 2, :7]], width=400, height=300)
     axis.imshow(frame)
     axis.set_axis_off()
-    axis.set_title("demonstration, halfway (PyBullet)", fontsize=8)
+    axis.set_title(f"{what}, halfway (PyBullet)", fontsize=8)
 
 
 def training_scene_figure(
@@ -161,15 +161,20 @@ def training_scene_figure(
     return paths_figure(scene, panels, f"{scene.domain} / {scene.scenario}")
 
 
-def paths_figure(scene: Scene, panels: Sequence[tuple[np.ndarray, str, str]], title: str):
+def paths_figure(
+    scene: Scene,
+    panels: Sequence[tuple[np.ndarray, str, str]],
+    title: str,
+    first: str = "demonstration",
+):
     """One panel per (path, caption, colour) in one scene: on the grid, as the arm's
-    end-effector path in 3D (after a PyBullet frame of the arm halfway along the first path),
-    or Spot from above."""
+    end-effector path in 3D (after a PyBullet frame of the arm halfway along the first path,
+    which `first` names), or Spot from above."""
     count = len(panels)
     paths = [path for path, _, _ in panels]
     if scene.kind == "arm":
         figure = plt.figure(figsize=(3.0 * (count + 1), 3.0))
-        _draw_frame(figure.add_subplot(1, count + 1, 1), scene, paths[0])
+        _draw_frame(figure.add_subplot(1, count + 1, 1), scene, paths[0], first)
         axes = [figure.add_subplot(1, count + 1, i + 2, projection="3d") for i in range(count)]
         draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, paths))
     elif scene.kind == "mobile":

@@ -12,6 +12,9 @@ from algae.domains import domain_for
 from algae.domains.base import Scene
 from stages.common import clear_errors
 
+#: How many of the close candidates a query figure shows (the likeliest first).
+FIGURE_PLANS = 4
+
 
 @clear_errors
 def show_queries(
@@ -37,13 +40,19 @@ def show_queries(
             states = domain_for(scene.kind).trajectory_set(scene).states
             names = json.loads(row["contenders"])
             colors = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
+            plans = list(zip(names, json.loads(row["plans"]), strict=True))[:FIGURE_PLANS]
             panels = [
                 (states[i], f"if {name} matters", colors[k % len(colors)])
-                for k, (name, i) in enumerate(zip(names, json.loads(row["plans"]), strict=True))
+                for k, (name, i) in enumerate(plans)
             ]
-            title = f"{row['domain']} / {row['scenario']} seed {row['seed']}: {row['scene_id']}"
+            title = (
+                f"{row['domain']} / {row['scenario']} seed {row['seed']}: {row['scene_id']}, the "
+                f"plans of the {len(plans)} likeliest of {len(names)} close candidates"
+            )
             name = f"query_{row['domain']}_{row['scenario']}_seed{row['seed']}.png"
-            outputs[out / name.replace("+", "_")] = png_bytes(paths_figure(scene, panels, title))
+            outputs[out / name.replace("+", "_")] = png_bytes(
+                paths_figure(scene, panels, title, "the first plan")
+            )
     write_files(outputs)
 
 

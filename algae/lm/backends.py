@@ -22,6 +22,10 @@ class Backend(Protocol):
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply: ...
 
 
+#: Where the anthropic SDK sends requests when nothing else is set.
+DEFAULT_ANTHROPIC_URL = "https://api.anthropic.com"
+
+
 @dataclass
 class AnthropicBackend:
     """Claude through the official SDK; the SDK retries 429, 529 and connection errors.
@@ -41,12 +45,23 @@ class AnthropicBackend:
 
     @property
     def identity(self) -> dict[str, Any]:
+        """What an answer depends on, the server included: a cache filled through a proxy
+        or a local stand-in must not be replayed as the API's answers."""
         return {
             "backend": "anthropic",
             "model": self.model,
             "max_tokens": self.max_tokens,
             "temperature": self.temperature,
+            "base_url": self.resolved_base_url,
         }
+
+    @property
+    def resolved_base_url(self) -> str:
+        """The server the SDK talks to: params' base_url, else ANTHROPIC_BASE_URL, else the
+        API's own address (the SDK's default)."""
+        return (
+            self.base_url or os.environ.get("ANTHROPIC_BASE_URL") or DEFAULT_ANTHROPIC_URL
+        ).rstrip("/")
 
     def client(self):
         if self._client is None:
@@ -61,7 +76,7 @@ class AnthropicBackend:
                 )
             self._client = anthropic.Anthropic(
                 api_key=key,
-                base_url=self.base_url or os.environ.get("ANTHROPIC_BASE_URL") or None,
+                base_url=self.resolved_base_url,
                 max_retries=self.max_retries,
                 timeout=self.timeout,
             )

@@ -112,6 +112,23 @@ def test_warm_cache_makes_no_call_and_replay_reads_it(api, tmp_path):
     assert replay.ask(PROMPT, parse_proposal).exchanges[0].from_cache
 
 
+def test_an_answer_from_another_server_is_not_replayed_as_this_ones(api, tmp_path, monkeypatch):
+    """The cache key holds the server: answers from a local stand-in or a proxy are kept
+    apart from the API's, and the environment's ANTHROPIC_BASE_URL counts like params'."""
+    api.queue.append((200, message(GOOD), 0))
+    Session(backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    elsewhere = backend(api.url.replace("127.0.0.1", "localhost"))
+    assert elsewhere.identity["base_url"] != backend(api.url).identity["base_url"]
+    api.queue.append((200, message(GOOD), 0))
+    again = Session(elsewhere, ResponseCache(tmp_path))
+    again.ask(PROMPT, parse_proposal)
+    assert again.backend_calls == 1 and len(api.requests) == 2
+    monkeypatch.setenv("ANTHROPIC_BASE_URL", "http://proxy.example/")
+    assert AnthropicBackend("claude-test", 100).identity["base_url"] == "http://proxy.example"
+    monkeypatch.delenv("ANTHROPIC_BASE_URL")
+    assert AnthropicBackend("claude-test", 100).identity["base_url"] == "https://api.anthropic.com"
+
+
 def test_replay_miss_names_stage_and_prompt_hash(tmp_path):
     replay = Session(
         ReplayBackend({"backend": "anthropic"}, stage="propose"), ResponseCache(tmp_path)

@@ -54,6 +54,13 @@ def log_likelihood(
 Scenes = Sequence[tuple[np.ndarray, np.ndarray]]
 
 
+def stacked_sets(scenes: Scenes) -> np.ndarray:
+    """The sets' part of every scene (Φ matrices, or one feature's columns) as one array: the
+    one scene's own array where there is one, so that the common case copies nothing."""
+    sets = [set_part for set_part, _ in scenes]
+    return sets[0] if len(sets) == 1 else np.concatenate(sets)
+
+
 def scenes_log_likelihood(theta: np.ndarray, scenes: Scenes, l2: float = 0.0):
     """Σ over scenes of the demonstrations' log-likelihood in their own scene's set, penalized,
     and its gradient in θ."""
@@ -80,7 +87,7 @@ def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
     a 0/1 indicator); the weights are mapped back to raw units. A feature constant over the
     sets cannot be told apart from the partition functions and gets weight 0.
     """
-    every_set = scenes[0][0] if len(scenes) == 1 else np.vstack([s for s, _ in scenes])
+    every_set = stacked_sets(scenes)
     mean = every_set.mean(0)
     scale = every_set.std(0)
     varying = scale > 1e-12 * np.maximum(1.0, np.abs(mean))

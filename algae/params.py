@@ -38,6 +38,14 @@ def whole_number(params: dict[str, Any], key: str, where: Path | str, at_least: 
     return value
 
 
+def flag(params: dict[str, Any], key: str, where: Path | str) -> bool:
+    """A true/false parameter, or a clear error (a quoted "false" would read as on)."""
+    value = params[key]
+    if not isinstance(value, bool):
+        raise AlgaeError(f"{where}: field '{key}' should be true or false, got {value!r}")
+    return value
+
+
 def seed_list(params: dict[str, Any], where: Path | str) -> list[int]:
     """params.yaml `seeds`: distinct non-negative integers, at least one."""
     seeds = params["seeds"]

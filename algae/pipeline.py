@@ -34,9 +34,16 @@ class Collected:
     demos: np.ndarray  # (n_demos, horizon, state_dim)
 
 
+def run_stream(seed: int, domain: str, scenario: str, purpose: int) -> np.random.Generator:
+    """A run's random stream for one purpose (1 the simulated user's demonstrations, 2 the
+    learner's candidate query scenes, 3 the user's answers), apart from every other and from
+    the one that samples the scenario's scenes."""
+    return np.random.default_rng([seed, purpose, zlib.crc32(f"{domain}/{scenario}".encode())])
+
+
 def demo_stream(seed: int, domain: str, scenario: str) -> np.random.Generator:
     """The simulated user's own random stream, apart from the one that samples scenes."""
-    return np.random.default_rng([seed, 1, zlib.crc32(f"{domain}/{scenario}".encode())])
+    return run_stream(seed, domain, scenario, 1)
 
 
 def collect(

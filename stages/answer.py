@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from algae.artifacts import (
 from algae.asking import answer_query
 from algae.domains.base import Scene
 from algae.errors import AlgaeError
+from algae.pipeline import run_stream
 from algae.records import key_columns, trajectory_rows
 from stages.common import (
     PARAMS_OPTION,
@@ -47,7 +47,7 @@ def answer(
     rationality = number(params, "demos.rationality", params_file, at_least=0)
     scenes_table = read_artifact(demos_dir / "scenes.parquet", SCENES)
     demos_table = read_artifact(demos_dir / "demos.parquet", DEMOS)
-    scenes, _ = read_demos(demos_dir)
+    scenes, _ = read_demos(demos_dir)  # checks the folder as every stage does
     truth = read_rewards(hidden, TRUE_REWARD, scenes)
     scene_rows, demo_rows = scenes_table.to_pylist(), demos_table.to_pylist()
     for row in read_artifact(queries, QUERIES).to_pylist():
@@ -78,4 +78,4 @@ def answer(
 def answer_stream(key: tuple[str, str, int]) -> np.random.Generator:
     """The simulated user's stream for answering, apart from the one its demonstrations used."""
     domain, scenario, seed = key
-    return np.random.default_rng([seed, 3, zlib.crc32(f"{domain}/{scenario}".encode())])
+    return run_stream(seed, domain, scenario, 3)

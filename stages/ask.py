@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +11,12 @@ import typer
 from algae.artifacts import QUERIES, build_table, write_artifact
 from algae.asking import choose_query_scene, find_tie
 from algae.features.candidates import Training
+from algae.pipeline import run_stream
 from algae.records import key_columns
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    flag,
     initial_features,
     load_params,
     number,
@@ -45,7 +46,7 @@ def ask(
     draws = whole_number(params, "queries.candidate_scenes", params_file, at_least=1)
     l2 = number(params, "irl.l2", params_file, at_least=0)
     rows = []
-    if params["queries.enabled"] is True:
+    if flag(params, "queries.enabled", params_file):
         for key, by_id in progress(scenes.items(), "ask", "scenario"):
             training = Training.of([(by_id["train"], demos[key])])
             tie = find_tie(training, known, l2, margin)
@@ -75,4 +76,4 @@ def ask(
 def query_stream(key: tuple[str, str, int]) -> np.random.Generator:
     """The random stream that draws a run's candidate query scenes, apart from every other."""
     domain, scenario, seed = key
-    return np.random.default_rng([seed, 2, zlib.crc32(f"{domain}/{scenario}".encode())])
+    return run_stream(seed, domain, scenario, 2)

@@ -14,7 +14,7 @@ import yaml
 
 from algae.artifacts import Provenance, lm_backends_of, params_hash
 from algae.errors import AlgaeError
-from algae.params import number, seed_list, whole_number  # noqa: F401  (the stages use them)
+from algae.params import flag, number, seed_list, whole_number  # noqa: F401  (the stages use them)
 
 PARAMS_OPTION = typer.Option(Path("params.yaml"), "--params", help="The pipeline's params file.")
 
@@ -130,10 +130,14 @@ def read_asked(demos_dir: Path, scenes) -> dict:
 
     demos_path = demos_dir / "demos.parquet"
     table = read_artifact(demos_path, DEMOS)
+    query_ids = sorted(
+        {i for by_id in scenes.values() for i, scene in by_id.items() if scene.split == "query"}
+    )
+    by_scene = {i: trajectories_by_key(_in_scene(table, i), str(demos_path)) for i in query_ids}
     asked: dict = {key: [] for key in scenes}
     for key, by_id in scenes.items():
         for scene_id in sorted(i for i, scene in by_id.items() if scene.split == "query"):
-            given = trajectories_by_key(_in_scene(table, scene_id), str(demos_path)).get(key)
+            given = by_scene[scene_id].get(key)
             if not given:
                 raise AlgaeError(
                     f"{demos_path}: no demonstration in scene '{scene_id}' of {key[1]}/seed "

@@ -39,10 +39,9 @@ def show_queries(
 
             states = domain_for(scene.kind).trajectory_set(scene).states
             names = json.loads(row["contenders"])
-            colors = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
             plans = list(zip(names, json.loads(row["plans"]), strict=True))[:FIGURE_PLANS]
             panels = [
-                (states[i], f"if {name} matters", colors[k % len(colors)])
+                (states[i], f"if {name} matters", f"C{k}")  # matplotlib's colour cycle
                 for k, (name, i) in enumerate(plans)
             ]
             title = (

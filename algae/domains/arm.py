@@ -22,6 +22,7 @@ from algae.domains.base import (
     SceneObject,
     TrajectorySet,
     object_color,
+    positive_field,
     region_box,
 )
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
@@ -343,11 +344,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
         source,
         lambda spec, where: check_kind(spec, names, f"{source}: {where}"),
     )
-    min_travel = data.get("min_travel", 0.4)
-    relevance = data.get("relevance", 0.9)
-    for name, value in (("min_travel", min_travel), ("relevance", relevance)):
-        if not isinstance(value, int | float) or value <= 0:
-            raise AlgaeError(f"{source}: field '{name}' should be a positive number")
+    min_travel = positive_field(data, "min_travel", 0.4, source)
+    relevance = positive_field(data, "relevance", 0.9, source)
     return ArmScenario(
         source=source,
         domain=data["domain"],
@@ -355,8 +353,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
         task=data["task"],
         objects=tuple(objects),
         shift_objects=tuple(shift),
-        min_travel=float(min_travel),
-        relevance=float(relevance),
+        min_travel=min_travel,
+        relevance=relevance,
         true_reward=true_reward,
     )
 

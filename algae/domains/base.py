@@ -39,6 +39,14 @@ def drawn_color(name: str) -> str:
     return PALETTE.get(name.lower(), name)
 
 
+def positive_field(data: dict[str, Any], name: str, default: float, source: str) -> float:
+    """A scene spec's optional positive number (`relevance`, `min_travel`), or a clear error."""
+    value = data.get(name, default)
+    if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
+        raise AlgaeError(f"{source}: field '{name}' should be a positive number")
+    return float(value)
+
+
 def object_color(props: Any, where: str) -> str:
     """An object's `color` in a scene spec: a name the figures can draw, or a clear error
     (an unknown name used to come out gray in every figure without a word)."""

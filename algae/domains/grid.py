@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet, object_color
+from algae.domains.base import Scene, SceneObject, TrajectorySet, object_color, positive_field
 from algae.errors import AlgaeError
 from algae.features.spec import (
     CODE,
@@ -170,13 +170,8 @@ class GridScenario:
     def _shifted_goal(self, rng: np.random.Generator, objects) -> tuple[int, int]:
         """A new goal the start can reach in exactly `moves` moves, off every object."""
         taken = {cell for _, cell in objects} | {self.start, self.goal}
-        candidates = [
-            c
-            for c in self._cells()
-            if c not in taken
-            and _reachable(self.start, c, self.moves)
-            and _manhattan(self.start, c) >= 2
-        ]
+        free = [c for c in self._cells() if c not in taken]
+        candidates = goal_cells(free, self.start, self.moves)
         if not candidates:
             raise AlgaeError(f"{self.source}: no cell can serve as a shifted goal")
         return candidates[int(rng.integers(len(candidates)))]
@@ -203,6 +198,12 @@ class GridScenario:
         return [
             (t, (c[0] + dx, c[1] + dy)) if t == self.shift_object else (t, c) for t, c in objects
         ]
+
+
+def goal_cells(free: list[tuple[int, int]], start: tuple[int, int], moves: int) -> list:
+    """The free cells a goal may take: reachable from the start in exactly `moves` moves, and
+    at least two cells away from it."""
+    return [c for c in free if _reachable(start, c, moves) and _manhattan(start, c) >= 2]
 
 
 def _manhattan(a, b) -> int:
@@ -317,17 +318,9 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
         distractors=distractors,
         shift_object=shift_object,
         true_reward=true_reward,
-        relevance=relevance_field(data, source),
+        # the score a learner missing a preference must stay below in every scene drawn
+        relevance=positive_field(data, "relevance", 0.9, source),
     )
-
-
-def relevance_field(data: dict[str, Any], source: str) -> float:
-    """The spec's `relevance` (default 0.9, as for the arm and Spot): the score a learner
-    missing a preference must stay below in every scene drawn."""
-    relevance = data.get("relevance", 0.9)
-    if isinstance(relevance, bool) or not isinstance(relevance, int | float) or relevance <= 0:
-        raise AlgaeError(f"{source}: field 'relevance' should be a positive number")
-    return float(relevance)
 
 
 def check_kind(spec: FeatureSpec, where: str) -> None:
@@ -388,7 +381,7 @@ class GridDomain:
         free = [(x, y) for y in range(height) for x in range(width) if (x, y) not in taken]
         for _ in range(1000):
             start = free[int(rng.integers(len(free)))]
-            goals = [c for c in free if _reachable(start, c, moves) and _manhattan(start, c) >= 2]
+            goals = goal_cells(free, start, moves)
             if goals:
                 goal = goals[int(rng.integers(len(goals)))]
                 return dataclasses.replace(

@@ -28,6 +28,7 @@ from algae.domains.base import (
     SceneObject,
     TrajectorySet,
     object_color,
+    positive_field,
     region_box,
 )
 from algae.errors import AlgaeError
@@ -211,12 +212,7 @@ class MobileScenario:
         return start, self._goal_from(rng, start)
 
     def _pose(self, rng: np.random.Generator) -> np.ndarray:
-        (x0, x1), (y0, y1) = self.safe_zone
-        body = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), BODY_HEIGHT])
-        angle, distance = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, REACH)
-        hand = body + np.array([distance * np.cos(angle), distance * np.sin(angle), 0.0])
-        hand[2] = rng.uniform(0.4, 1.2)
-        return np.concatenate([body, hand, _random_upright(rng)])
+        return random_pose(rng, self.safe_zone)
 
     def _goal_from(self, rng: np.random.Generator, start: np.ndarray) -> np.ndarray:
         for _ in range(1000):
@@ -279,6 +275,17 @@ def mobile_scene(
             "trajectories": int(set_size),
         },
     )
+
+
+def random_pose(rng: np.random.Generator, body_box) -> np.ndarray:
+    """A pose (body xyz, hand xyz, hand quaternion): the body uniform within body_box
+    ((x0, x1), (y0, y1)) at its standing height, the hand within reach and upright."""
+    (x0, x1), (y0, y1) = body_box
+    body = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1), BODY_HEIGHT])
+    angle, distance = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, REACH)
+    hand = body + np.array([distance * np.cos(angle), distance * np.sin(angle), 0.0])
+    hand[2] = rng.uniform(0.4, 1.2)
+    return np.concatenate([body, hand, _random_upright(rng)])
 
 
 def _random_upright(rng: np.random.Generator) -> np.ndarray:
@@ -358,10 +365,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
             raise AlgaeError(
                 f"{source}: objects.{name} changes in a shift, so it needs a 'region' or 'heights'"
             )
-    min_travel, relevance = data.get("min_travel", 1.0), data.get("relevance", 0.9)
-    for name, value in (("min_travel", min_travel), ("relevance", relevance)):
-        if not isinstance(value, int | float) or value <= 0:
-            raise AlgaeError(f"{source}: field '{name}' should be a positive number")
+    min_travel = positive_field(data, "min_travel", 1.0, source)
+    relevance = positive_field(data, "relevance", 0.9, source)
     true_reward = parse_preference(
         data.get("preference"),
         source,
@@ -375,8 +380,8 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
         objects=tuple(objects),
         safe_zone=safe_zone,
         shift_objects=tuple(shift),
-        min_travel=float(min_travel),
-        relevance=float(relevance),
+        min_travel=min_travel,
+        relevance=relevance,
         true_reward=true_reward,
     )
 
@@ -464,17 +469,10 @@ class MobileDomain:
         is used."""
         start0, goal0 = np.array(train.layout["start_pose"]), np.array(train.layout["goal_pose"])
         low, high = np.minimum(start0[:2], goal0[:2]), np.maximum(start0[:2], goal0[:2])
+        crossed = ((low[0], high[0]), (low[1], high[1]))
         travel = float(np.linalg.norm(goal0[:2] - start0[:2]))
-
-        def pose() -> np.ndarray:
-            body = np.array([*rng.uniform(low, high), BODY_HEIGHT])
-            angle, distance = rng.uniform(-np.pi, np.pi), rng.uniform(0.2, REACH)
-            hand = body + np.array([distance * np.cos(angle), distance * np.sin(angle), 0.0])
-            hand[2] = rng.uniform(0.4, 1.2)
-            return np.concatenate([body, hand, _random_upright(rng)])
-
         for _ in range(1000):
-            start, goal = pose(), pose()
+            start, goal = random_pose(rng, crossed), random_pose(rng, crossed)
             if np.linalg.norm(goal[:2] - start[:2]) >= 0.5 * travel:
                 objects = [(o.type, o.color, o.position) for o in train.objects]
                 return mobile_scene(

@@ -26,7 +26,7 @@ from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
-from algae.irl import Scenes, fit_maxent_scenes, log_partition
+from algae.irl import Scenes, fit_maxent_scenes, log_partition, stacked_sets
 
 #: Parameter values tried before the bounded search, evenly over the kind's span in the set.
 PROFILE_POINTS = 16
@@ -218,8 +218,7 @@ class Baseline:
     @property
     def set_phi(self) -> np.ndarray:
         """The known features over every scene's set, stacked."""
-        sets = [set_phi for set_phi, _ in self.scenes]
-        return sets[0] if len(sets) == 1 else np.vstack(sets)
+        return stacked_sets(self.scenes)
 
     def with_column(self, columns: Scenes) -> Scenes:
         return tuple(
@@ -233,11 +232,6 @@ class Baseline:
         return fit_maxent_scenes(self.with_column(columns), self.l2).log_likelihood - self.in_sample
 
 
-def _set_column(columns: Scenes) -> np.ndarray:
-    sets = [set_column for set_column, _ in columns]
-    return sets[0] if len(sets) == 1 else np.concatenate(sets)
-
-
 def evaluate_family(training: Training, family: Family, base: Baseline) -> Evidence | None:
     """The family's candidate with its parameter fitted, and its evidence; None where no value
     of the parameter makes a feature that varies over the sets apart from the known ones."""
@@ -247,7 +241,7 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
 
     if not family.parametric:
         made = columns(None)
-        if not _informative(_set_column(made), base.set_phi):
+        if not _informative(stacked_sets(made), base.set_phi):
             return None
         return Evidence(
             family.spec(),
@@ -262,12 +256,12 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
     ]
     grid = [r for r in dict.fromkeys(grid) if r > 0]
     made = {r: columns(r) for r in grid}
-    usable = [r for r in grid if _informative(_set_column(made[r]), base.set_phi)]
+    usable = [r for r in grid if _informative(stacked_sets(made[r]), base.set_phi)]
     if not usable:
         return None
     r = _profile_maximum(usable, made, base, lo, hi, columns)
     chosen = made.get(r) or columns(r)
-    if not _informative(_set_column(chosen), base.set_phi):
+    if not _informative(stacked_sets(chosen), base.set_phi):
         return None
     return Evidence(
         family.spec(r),
@@ -289,7 +283,7 @@ def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns
 
     def negative_gain(r: float) -> float:
         made_at = columns(round_parameter(r))
-        if not _informative(_set_column(made_at), base.set_phi):
+        if not _informative(stacked_sets(made_at), base.set_phi):
             return np.inf
         return -base.gain(made_at)
 

@@ -55,3 +55,14 @@ def test_a_real_user_is_told_where_to_demonstrate_and_shown_the_scene(tmp_path):
         "query_GridRobot_Stove_seed0.png",
         "query_GridRobot_Stove_seed1.png",
     ]
+
+
+def test_a_queries_switch_that_is_not_true_or_false_is_named(tmp_path):
+    params = small_params(
+        tmp_path, queries={"enabled": "false", "margin": 2.3, "candidate_scenes": 4}
+    )
+    demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
+    assert collect_demos(params, demos, hidden).exit_code == 0
+    result = run("ask", "--demos", demos, "--out", tmp_path / "q.parquet", "--params", params)
+    assert result.exit_code == 1
+    assert "field 'queries.enabled' should be true or false, got 'false'" in result.output

@@ -1,4 +1,5 @@
-"""Language-model backends behind one small interface: Claude, replay-only, and offline."""
+"""Language-model backends behind one small interface: Claude, OpenAI-compatible servers,
+replay-only, and offline."""
 
 from __future__ import annotations
 
@@ -116,6 +117,105 @@ class AnthropicBackend:
         except (AttributeError, TypeError, ValueError) as exc:
             raise LMError(f"anthropic: the server's answer was malformed ({exc})") from None
         return Reply(text=text, stop_reason=stop, usage=usage)
+
+
+#: Where the openai SDK sends requests when nothing else is set.
+DEFAULT_OPENAI_URL = "https://api.openai.com/v1"
+
+#: Chat-completions finish reasons in the Messages API's words, which the session reads:
+#: "length" is an answer cut off at the token limit.
+_FINISH_REASONS = {"stop": "end_turn", "length": "max_tokens", "tool_calls": "tool_use"}
+
+
+@dataclass
+class OpenAIBackend:
+    """Any server that speaks OpenAI's chat completions: OpenAI itself (GPT-4o, the paper's
+    model), or a local one (llama.cpp's, vLLM, Ollama) at `base_url`. The SDK retries 429,
+    5xx and connection errors. The key comes from the environment variable `api_key_env`; a
+    local server that needs none gets a placeholder, since the SDK insists on some key."""
+
+    model: str
+    max_tokens: int
+    temperature: float | None = None
+    max_retries: int = 4
+    timeout: float = 60.0
+    base_url: str | None = None
+    api_key_env: str = "OPENAI_API_KEY"
+    api_key: str | None = None
+    _client: Any = field(default=None, repr=False)
+
+    @property
+    def identity(self) -> dict[str, Any]:
+        return {
+            "backend": "openai",
+            "model": self.model,
+            "max_tokens": self.max_tokens,
+            "temperature": self.temperature,
+            "base_url": self.resolved_base_url,
+        }
+
+    @property
+    def resolved_base_url(self) -> str:
+        return (self.base_url or os.environ.get("OPENAI_BASE_URL") or DEFAULT_OPENAI_URL).rstrip(
+            "/"
+        )
+
+    def client(self):
+        if self._client is None:
+            import openai
+
+            key = self.api_key or os.environ.get(self.api_key_env)
+            if not key:
+                if self.resolved_base_url == DEFAULT_OPENAI_URL:
+                    raise LMError(
+                        f"lm.backend is 'openai' but {self.api_key_env} is not set: export "
+                        "your key, point lm.openai.base_url at a local server, or set "
+                        "lm.backend to 'offline' or 'replay' in params.yaml"
+                    )
+                key = "no-key"  # a local server ignores it
+            self._client = openai.OpenAI(
+                api_key=key,
+                base_url=self.resolved_base_url,
+                max_retries=self.max_retries,
+                timeout=self.timeout,
+            )
+        return self._client
+
+    def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
+        import openai
+
+        extra = {} if self.temperature is None else {"temperature": self.temperature}
+        where = f"openai ({self.resolved_base_url})"
+        try:
+            response = self.client().chat.completions.create(
+                model=self.model,
+                max_tokens=self.max_tokens,
+                messages=[{"role": "system", "content": system}, *messages],
+                **extra,
+            )
+        except openai.APITimeoutError:
+            raise LMError(
+                f"{where}: no answer within {self.timeout:g} s after {self.max_retries} retries"
+            ) from None
+        except openai.APIStatusError as exc:
+            raise LMError(f"{where}: HTTP {exc.status_code} after retries: {exc.message}") from None
+        except openai.APIConnectionError as exc:
+            raise LMError(f"{where}: cannot reach the server ({exc})") from None
+        except (openai.APIResponseValidationError, ValueError) as exc:
+            raise LMError(f"{where}: the server's answer was malformed ({exc})") from None
+        try:
+            choice = response.choices[0]
+            text = choice.message.content or ""
+            if not isinstance(text, str):
+                raise TypeError("the message content is not text")
+            usage = {
+                "input_tokens": int(response.usage.prompt_tokens),
+                "output_tokens": int(response.usage.completion_tokens),
+            }
+            finish = str(choice.finish_reason)
+        except (AttributeError, IndexError, TypeError, ValueError) as exc:
+            raise LMError(f"{where}: the server's answer was malformed ({exc})") from None
+        return Reply(text=text, stop_reason=_FINISH_REASONS.get(finish, finish), usage=usage)
 
 
 @dataclass

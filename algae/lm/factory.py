@@ -6,13 +6,13 @@ from pathlib import Path
 from typing import Any
 
 from algae.errors import AlgaeError
-from algae.lm.backends import AnthropicBackend, Backend, ReplayBackend
+from algae.lm.backends import AnthropicBackend, Backend, OpenAIBackend, ReplayBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend, UniformPrior
 from algae.lm.session import Session
 from algae.params import number, whole_number
 
-BACKENDS = ("offline", "anthropic", "replay")
+BACKENDS = ("offline", "anthropic", "openai", "replay")
 PRIORS = ("smollm2", "none")
 
 
@@ -33,25 +33,30 @@ def make_backend(lm: dict[str, Any], name: str | None = None, stage: str = "") -
         from algae.lm.smollm import SmolLMPrior
 
         return OfflineBackend(SmolLMPrior())
-    if name == "anthropic":
-        a = _need(lm, "anthropic", "lm")
-        _need(a, "max_tokens", "lm.anthropic")
-        where = "params: lm.anthropic"
+    if name in ("anthropic", "openai"):
+        a = _need(lm, name, "lm")
+        _need(a, "max_tokens", f"lm.{name}")
+        where = f"params: lm.{name}"
         a = {"max_retries": 4, "timeout": 60.0, **a}
-        return AnthropicBackend(
-            model=str(_need(a, "model", "lm.anthropic")),
+        settings = dict(
+            model=str(_need(a, "model", f"lm.{name}")),
             max_tokens=whole_number(a, "max_tokens", where, at_least=1),
             temperature=None
             if a.get("temperature") is None
-            else number(a, "temperature", where, at_least=0, at_most=1),
+            else number(a, "temperature", where, at_least=0, at_most=2 if name == "openai" else 1),
             max_retries=whole_number(a, "max_retries", where),
             timeout=number(a, "timeout", where, at_least=0.1),
             base_url=a.get("base_url"),
         )
+        if name == "anthropic":
+            return AnthropicBackend(**settings)
+        return OpenAIBackend(**settings, api_key_env=str(a.get("api_key_env", "OPENAI_API_KEY")))
     if name == "replay":
         replayed = _need(lm, "replay_of", "lm")
         if replayed == "replay" or replayed not in BACKENDS:
-            raise AlgaeError(f"params: lm.replay_of is '{replayed}', expected offline or anthropic")
+            raise AlgaeError(
+                f"params: lm.replay_of is '{replayed}', expected offline, anthropic or openai"
+            )
         return ReplayBackend(make_backend(lm, replayed).identity, stage=stage)
     raise AlgaeError(f"params: lm.backend is '{name}', expected one of {BACKENDS}")
 

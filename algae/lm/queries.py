@@ -22,7 +22,7 @@ from algae.features.values import code_values_many
 from algae.lm.offline import ProposeContext, SynthesizeContext
 from algae.lm.parsing import parse_function, parse_proposal
 from algae.lm.prompts import propose_prompt, synthesize_prompt
-from algae.lm.session import Answer, Session
+from algae.lm.session import Answer, Request, Session
 from algae.sandbox import CodeRejected
 
 ACCEPTED, REJECTED, FAILED, SKIPPED = STATUSES
@@ -43,9 +43,15 @@ class Outcome:
 
     def exchanges_json(self) -> str:
         """Every exchange as JSON, without whether it came from the cache this time, so that a
-        rerun on a warm cache writes the same bytes."""
+        rerun on a warm cache writes the same bytes; a refusal by the checks is listed on the
+        attempts that had one."""
         records = [
-            {k: v for k, v in asdict(e).items() if k != "from_cache"} for e in self.exchanges
+            {
+                k: v
+                for k, v in asdict(e).items()
+                if k != "from_cache" and not (k == "rejection" and v is None)
+            }
+            for e in self.exchanges
         ]
         return json.dumps(records, sort_keys=True, ensure_ascii=False)
 
@@ -94,30 +100,29 @@ def synthesize_feature(
 def synthesize_features(
     session: Session, prompts_dir: Path, scene: Scene, wanted: Sequence[tuple[str, str]]
 ) -> list[Outcome]:
-    """Ask for the code of several features of one scene; check them in one sandbox run."""
-    outcomes = []
+    """Ask for the code of several features of one scene. Each round's answers are checked in
+    one sandbox run; code that fails is re-asked with the reason while the budget lasts."""
+    requests = []
     for name, description in wanted:
-        prompt = synthesize_prompt(prompts_dir, scene, name, description)
         context = SynthesizeContext(scene, name, description)
-        answer = session.ask(prompt, parse_function, context, context.digest())
+        prompt = synthesize_prompt(prompts_dir, scene, name, description)
+        requests.append(Request(prompt, parse_function, context, context.digest()))
+    answers = session.ask_checked(requests, lambda codes: check_codes_on_scene(codes, scene))
+    outcomes = []
+    for (name, description), answer in zip(wanted, answers, strict=True):
         if answer.value is None:
             outcomes.append(_failed(answer, "no usable code"))
-        else:
-            outcomes.append(
-                Outcome(
-                    ACCEPTED, "", name, description, code=answer.value, exchanges=answer.exchanges
-                )
-            )
-    asked = [o for o in outcomes if o.status == ACCEPTED]
-    for outcome, problem in zip(
-        asked, check_codes_on_scene([o.code for o in asked], scene), strict=True
-    ):
-        if problem:
-            outcome.status, outcome.reason = REJECTED, problem
+            continue
+        outcome = Outcome(
+            ACCEPTED, "", name, description, code=answer.value, exchanges=answer.exchanges
+        )
+        if answer.rejection:
+            outcome.status, outcome.reason = REJECTED, answer.rejection
         else:
             outcome.feature = FeatureSpec(
-                kind=CODE, label=outcome.name, description=outcome.description, code=outcome.code
+                kind=CODE, label=name, description=description, code=answer.value
             )
+        outcomes.append(outcome)
     return outcomes
 
 

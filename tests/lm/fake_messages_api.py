@@ -1,4 +1,5 @@
-"""A local HTTP server that speaks enough of the Anthropic Messages API to test the client.
+"""A local HTTP server that speaks enough of the Anthropic Messages API, or of OpenAI's chat
+completions, to test the clients.
 
 Each test queues the responses the server gives, in order: (status, body dict or raw bytes,
 delay in seconds). Requests are recorded for inspection.
@@ -22,6 +23,29 @@ def message(text: str, stop_reason: str = "end_turn", input_tokens=12, output_to
         "stop_reason": stop_reason,
         "stop_sequence": None,
         "usage": {"input_tokens": input_tokens, "output_tokens": output_tokens},
+    }
+
+
+def chat_completion(
+    text: str | None, finish_reason: str = "stop", prompt_tokens=12, completion_tokens=7
+) -> dict:
+    return {
+        "id": "chatcmpl-test",
+        "object": "chat.completion",
+        "created": 0,
+        "model": "gpt-test-2026-01-01",
+        "choices": [
+            {
+                "index": 0,
+                "message": {"role": "assistant", "content": text},
+                "finish_reason": finish_reason,
+            }
+        ],
+        "usage": {
+            "prompt_tokens": prompt_tokens,
+            "completion_tokens": completion_tokens,
+            "total_tokens": prompt_tokens + completion_tokens,
+        },
     }
 
 

@@ -135,3 +135,151 @@ def test_replay_miss_names_stage_and_prompt_hash(tmp_path):
     )
     with pytest.raises(LMError, match=r"stage 'propose'.*prompt hash [0-9a-f]{16}"):
         replay.ask(PROMPT, parse_proposal)
+
+
+def test_code_refused_by_the_sandbox_is_reasked_through_claude_and_the_second_is_used(
+    api, tmp_path
+):
+    """The issue's target: a first answer whose code fails the checks, a re-ask that carries
+    the reason, and the second answer's code becomes the feature."""
+    from pathlib import Path
+
+    from algae.domains import load_scenario
+    from algae.lm.queries import ACCEPTED, synthesize_feature
+    from algae.pipeline import collect
+
+    root = Path(__file__).resolve().parents[2]
+    scene = collect(load_scenario(root / "scenes" / "gridrobot_stove.yaml"), 0, 1, 50.0, 0).scenes[
+        0
+    ]
+    constant = "```python\ndef feature(states, scene):\n    return states[:, 0] * 0.0\n```"
+    varying = "```python\ndef feature(states, scene):\n    return states[:, 0]\n```"
+    api.queue += [(200, message(constant), 0), (200, message(varying), 0)]
+    session = Session(backend(api.url), ResponseCache(tmp_path), max_reasks=1)
+    outcome = synthesize_feature(session, root / "prompts", scene, "x_position", "the x cell")
+    assert outcome.status == ACCEPTED, (outcome.reason, [e.answer for e in outcome.exchanges])
+    assert "states[:, 0]\n" in outcome.feature.code
+    assert "* 0.0" not in outcome.feature.code
+    reask = api.requests[1]["body"]["messages"]
+    assert reask[1] == {"role": "assistant", "content": constant}
+    assert (
+        "refused" in reask[2]["content"]
+        and "constant over the trajectory set" in reask[2]["content"]
+    )
+    first, second = outcome.exchanges
+    assert "constant" in first.rejection and second.rejection is None
+
+
+# --- an OpenAI-compatible chat-completions server -------------------------------------------
+
+
+def openai_backend(url, **kw):
+    from algae.lm.backends import OpenAIBackend
+
+    settings = {
+        "model": "gpt-test",
+        "max_tokens": 200,
+        "temperature": 0.0,
+        "max_retries": 2,
+        "timeout": 5.0,
+        "base_url": f"{url}/v1",
+        "api_key": "test-key",
+    } | kw
+    return OpenAIBackend(**settings)
+
+
+def test_openai_good_answer_sends_the_system_text_first_and_maps_usage(api, tmp_path):
+    from tests.lm.fake_messages_api import chat_completion
+
+    api.queue.append((200, chat_completion(GOOD, prompt_tokens=30, completion_tokens=9), 0))
+    answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert answer.value.name == "stove_proximity"
+    assert answer.exchanges[0].usage == {"input_tokens": 30, "output_tokens": 9}
+    assert answer.exchanges[0].stop_reason == "end_turn"
+    request = api.requests[0]
+    assert request["path"] == "/v1/chat/completions"
+    headers = {k.lower(): v for k, v in request["headers"].items()}
+    assert headers["authorization"] == "Bearer test-key"
+    assert request["body"]["messages"] == [
+        {"role": "system", "content": "system text"},
+        {"role": "user", "content": "user text"},
+    ]
+    assert request["body"]["model"] == "gpt-test" and request["body"]["max_tokens"] == 200
+
+
+@pytest.mark.parametrize("status", [429, 500, 503])
+def test_openai_rate_limits_and_server_errors_are_retried(api, tmp_path, status):
+    from tests.lm.fake_messages_api import chat_completion
+
+    api.queue += [(status, {"error": {"message": "busy"}}, 0), (200, chat_completion(GOOD), 0)]
+    answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert answer.value is not None and len(api.requests) == 2
+
+
+def test_openai_persistent_errors_name_the_server_and_cache_nothing(api, tmp_path):
+    api.queue += [(500, {"error": {"message": "down"}}, 0)] * 3
+    with pytest.raises(LMError, match=r"openai \(http://127\.0\.0\.1:\d+/v1\): HTTP 500"):
+        Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert not list(tmp_path.rglob("*.json"))
+
+
+@pytest.mark.parametrize(
+    "body",
+    [{"id": "x", "object": "chat.completion", "choices": []}, b"not json at all"],
+    ids=["no choices", "not json"],
+)
+def test_openai_malformed_answers_are_a_clear_error(api, tmp_path, body):
+    api.queue.append((200, body, 0))
+    with pytest.raises(LMError, match="malformed|answer"):
+        Session(openai_backend(api.url, max_retries=0), ResponseCache(tmp_path)).ask(
+            PROMPT, parse_proposal
+        )
+
+
+def test_openai_cut_off_and_empty_answers_are_reasked(api, tmp_path):
+    from tests.lm.fake_messages_api import chat_completion
+
+    api.queue += [
+        (200, chat_completion('{"name": "sto', finish_reason="length"), 0),
+        (200, chat_completion(None), 0),
+        (200, chat_completion(GOOD), 0),
+    ]
+    answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert answer.value.name == "stove_proximity"
+    assert "cut off" in answer.exchanges[0].parse_error and answer.exchanges[1].parse_error
+    assert len(api.requests) == 3
+
+
+def test_openai_needs_a_key_for_openai_itself_but_not_for_a_local_server(monkeypatch):
+    from algae.lm.backends import OpenAIBackend
+
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    monkeypatch.delenv("OPENAI_BASE_URL", raising=False)
+    with pytest.raises(LMError, match="OPENAI_API_KEY is not set"):
+        OpenAIBackend("gpt-4o", 100).client()
+    local = OpenAIBackend("smollm2", 100, base_url="http://127.0.0.1:8080/v1")
+    assert local.client().api_key == "no-key"
+    monkeypatch.setenv("MY_KEY", "k")
+    assert OpenAIBackend("gpt-4o", 100, api_key_env="MY_KEY").client().api_key == "k"
+
+
+def test_openai_cache_keys_differ_by_server():
+    from algae.lm.backends import OpenAIBackend
+
+    a = OpenAIBackend("m", 100, base_url="http://127.0.0.1:1/v1").identity
+    b = OpenAIBackend("m", 100, base_url="http://127.0.0.1:2/v1/").identity
+    assert a["base_url"] != b["base_url"] and a["backend"] == "openai"
+
+
+def test_params_select_the_openai_backend():
+    from algae.lm.backends import OpenAIBackend
+    from algae.lm.factory import make_backend
+
+    lm = {
+        "backend": "openai",
+        "openai": {"model": "gpt-4o", "max_tokens": 512, "base_url": "http://localhost:8080/v1"},
+    }
+    made = make_backend(lm)
+    assert isinstance(made, OpenAIBackend) and made.max_tokens == 512
+    replayed = make_backend({**lm, "backend": "replay", "replay_of": "openai"})
+    assert replayed.identity == made.identity

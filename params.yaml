@@ -73,7 +73,7 @@ validate:
   epsilon: 0.1       # oracle: threshold on the distance, true features scaled to [0, 1] over the set
   rank_fraction: 0.02  # demo-rank: every demo must be in this top fraction of the set
 lm:
-  backend: offline   # offline (embedded, no key) | anthropic (Claude) | replay (cache only)
+  backend: offline   # offline (embedded, no key) | anthropic (Claude) | openai (chat completions) | replay (cache only)
   cache: data/lm-cache  # the response cache folder; commit it or track it with DVC to share it
   max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
   replay_of: anthropic
@@ -83,6 +83,14 @@ lm:
     model: claude-sonnet-4-5
     max_tokens: 1024
     temperature:       # sent only when set; recent models choose their own sampling
+    max_retries: 4
+    timeout: 60
+  openai:            # OpenAI, or any server that speaks its chat completions (llama.cpp, vLLM, ...)
+    model: gpt-4o
+    base_url:          # unset: OPENAI_BASE_URL, else OpenAI's API; a local server: http://127.0.0.1:8080/v1
+    api_key_env: OPENAI_API_KEY  # the environment variable holding the key (a local server needs none)
+    max_tokens: 1024
+    temperature:
     max_retries: 4
     timeout: 60
 sandbox:

@@ -8,12 +8,15 @@ fitted) by
     log posterior = held-out evidence + log language prior,
 
 where the evidence is how much adding the candidate raises the demonstrations' leave-one-out
-predictive MaxEnt log-likelihood over the scene's trajectory set (the hypothesis that nothing is
-missing has evidence 0 and half the prior mass, so the backend names no feature where the
-posterior that one is missing is one half or less), and the prior is uniform by
+predictive MaxEnt log-likelihood over the scene's trajectory set, and the prior is uniform by
 default or, opt-in, a small local language model's length-normalized log-likelihood of the
 candidate's description after the task and the contrast between demonstration and current
-plan stated in words. The reported confidence is the chosen candidate's normalized posterior.
+plan stated in words. The answer names the most probable candidate, as the prompt asks: the
+loop asks only after validation found the reward wanting, so "nothing is missing" is not an
+answer. It declines only where no candidate predicts a held-out demonstration better than the
+current reward (best evidence <= 0), since naming one would be naming noise. The reported
+confidence is the candidate's posterior beside the hypothesis that nothing is missing
+(evidence 0, half the prior mass), so a weakly supported answer says so.
 For `synthesize` it writes the vocabulary's code for the named feature.
 """
 
@@ -256,8 +259,7 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     log_prior = log_softmax(prior_scores)
     # "Nothing is missing" is one more hypothesis, with evidence 0 and half the prior mass:
     # each candidate's posterior is exp(evidence + log prior) / (1 + Σ of them), so they sum
-    # to the probability that some candidate is missing, and the answer names one only where
-    # that exceeds one half (a best candidate that merely beats N others by chance does not).
+    # to the probability that some candidate is missing (the confidence the answer reports).
     scores = evidence + log_prior
     posterior = np.exp(scores - np.logaddexp(0.0, logsumexp(scores)))
     ranked = [
@@ -368,11 +370,10 @@ class OfflineBackend:
             basis = proposal_basis(context, ranked)
             if not ranked:
                 text = "Every feature I can express is already in the reward."
-            elif sum(r.posterior for r in ranked) <= 0.5:
+            elif ranked[0].evidence <= 0.0:
                 text = (
-                    "No feature I can express explains the demonstrations better than the "
-                    "current reward does: the probability that one is missing is "
-                    f"{sum(r.posterior for r in ranked):.2f}."
+                    "No feature I can express predicts the held-out demonstrations better than "
+                    "the current reward does."
                 )
             else:
                 top = ranked[0]

@@ -154,14 +154,49 @@ def test_the_offline_identity_covers_every_module_an_answer_loads(tmp_path):
         assert any(path.endswith(module) for path in covered)
 
 
-def test_the_backend_names_no_feature_once_the_reward_holds_the_true_one():
-    from algae.lm.parsing import ParseError, parse_proposal
+def test_once_the_reward_holds_the_true_one_an_answer_says_it_is_unlikely():
+    """Asked anyway (validation can fail on a right reward), the backend names its best
+    candidate, and its confidence says that probably nothing is missing."""
+    from algae.lm.parsing import parse_proposal
 
     known = (*START, FeatureSpec("proximity", "stove", 1.5))
     ctx = context("gridrobot_stove.yaml", known=known)
     ranked = rank_candidates(ctx, UniformPrior())
     assert ranked and sum(r.posterior for r in ranked) <= 0.5
-    text = OfflineBackend(UniformPrior()).complete("", [], ctx).text
-    assert "No feature I can express" in text
-    with pytest.raises(ParseError):
-        parse_proposal(text)
+    proposal = parse_proposal(OfflineBackend(UniformPrior()).complete("", [], ctx).text)
+    assert proposal.name == ranked[0].spec.name and proposal.confidence < 0.5
+
+
+def _ranked(*evidence_and_posterior):
+    from algae.lm.offline import Ranked
+
+    return [
+        Ranked(FeatureSpec("distance", f"object_{i}"), f"distance to object {i}", e, -1.0, p)
+        for i, (e, p) in enumerate(evidence_and_posterior)
+    ]
+
+
+def test_a_weak_but_positive_best_candidate_is_named_with_its_low_confidence(monkeypatch):
+    """ALGAE asks only after validation failed: the answer names the best candidate even when
+    the posterior that anything is missing is below one half."""
+    import json
+
+    import algae.lm.offline as offline
+
+    ctx = context("gridrobot_stove.yaml")
+    monkeypatch.setattr(offline, "rank_candidates", lambda c, p: _ranked((1.2, 0.05), (0.9, 0.04)))
+    reply = OfflineBackend(UniformPrior()).complete("", [], ctx)
+    assert json.loads(reply.text) == {
+        "name": "distance(object_0)",
+        "description": "distance to object 0",
+        "confidence": 0.05,
+    }
+
+
+def test_no_candidate_that_predicts_held_out_demos_better_means_no_answer(monkeypatch):
+    import algae.lm.offline as offline
+
+    ctx = context("gridrobot_stove.yaml")
+    monkeypatch.setattr(offline, "rank_candidates", lambda c, p: _ranked((0.0, 0.3), (-0.5, 0.2)))
+    reply = OfflineBackend(UniformPrior()).complete("", [], ctx)
+    assert "No feature I can express predicts the held-out demonstrations" in reply.text

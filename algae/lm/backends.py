@@ -15,6 +15,21 @@ class LMError(AlgaeError):
     """The backend could not answer (no key, network, server error, cache miss in replay)."""
 
 
+class RequestRefused(LMError):
+    """The server refused this one request as malformed or too large (HTTP 400, 413, 422),
+    e.g. a prompt longer than the model's context: the query fails, the run goes on."""
+
+
+#: Statuses that refuse the request itself; every other error after retries stops the stage.
+REFUSING_STATUSES = (400, 413, 422)
+
+
+def status_error(where: str, status: int, message: str) -> LMError:
+    """The error for an HTTP status that the SDK's retries did not get past."""
+    kind = RequestRefused if status in REFUSING_STATUSES else LMError
+    return kind(f"{where}: HTTP {status} after retries: {message}")
+
+
 class Backend(Protocol):
     """identity says what determines an answer, and is part of every cache key."""
 
@@ -100,9 +115,7 @@ class AnthropicBackend:
                 f"anthropic: no answer within {self.timeout:g} s after {self.max_retries} retries"
             ) from None
         except anthropic.APIStatusError as exc:
-            raise LMError(
-                f"anthropic: HTTP {exc.status_code} after retries: {exc.message}"
-            ) from None
+            raise status_error("anthropic", exc.status_code, exc.message) from None
         except anthropic.APIConnectionError as exc:
             raise LMError(f"anthropic: cannot reach the API ({exc})") from None
         except (anthropic.APIResponseValidationError, ValueError) as exc:
@@ -198,7 +211,7 @@ class OpenAIBackend:
                 f"{where}: no answer within {self.timeout:g} s after {self.max_retries} retries"
             ) from None
         except openai.APIStatusError as exc:
-            raise LMError(f"{where}: HTTP {exc.status_code} after retries: {exc.message}") from None
+            raise status_error(where, exc.status_code, exc.message) from None
         except openai.APIConnectionError as exc:
             raise LMError(f"{where}: cannot reach the server ({exc})") from None
         except (openai.APIResponseValidationError, ValueError) as exc:

@@ -7,6 +7,8 @@ tracked by DVC and shared. Entries are written to a temporary file and renamed i
 processes can share the folder and a kill mid-write leaves no partial entry. Backend errors are
 never stored; an answer that failed to parse is stored with status "unparseable", so a rerun
 replays the same re-ask chain without calling the backend and never mistakes it for an answer.
+A request the server refused as such (HTTP 400, 413, 422: a prompt longer than the model's
+context, say) is stored with status "refused": sending it again would be refused again.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import Any
 
 ANSWER = "answer"
 UNPARSEABLE = "unparseable"
+REFUSED = "refused"
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,7 @@ class ResponseCache:
             return None
         try:
             record = json.loads(path.read_text(encoding="utf-8"))
-            if record["key"] != key or record["status"] not in (ANSWER, UNPARSEABLE):
+            if record["key"] != key or record["status"] not in (ANSWER, UNPARSEABLE, REFUSED):
                 raise ValueError("key or status mismatch")
             return Entry(Reply(**record["reply"]), record["status"])
         except (OSError, ValueError, KeyError, TypeError) as exc:

@@ -15,8 +15,16 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Generic, TypeVar
 
-from algae.lm.backends import Backend, LMError
-from algae.lm.cache import ANSWER, UNPARSEABLE, Entry, ResponseCache, exchange_key
+from algae.lm.backends import Backend, LMError, RequestRefused
+from algae.lm.cache import (
+    ANSWER,
+    REFUSED,
+    UNPARSEABLE,
+    Entry,
+    Reply,
+    ResponseCache,
+    exchange_key,
+)
 from algae.lm.parsing import ParseError
 from algae.lm.prompts import Prompt
 
@@ -153,12 +161,17 @@ class Session:
             if entry is None:
                 try:
                     reply = self.backend.complete(prompt.system, messages, talk.request.context)
+                except RequestRefused as exc:  # the server's message stands as the answer
+                    reply = Reply(text=str(exc), stop_reason=REFUSED, usage={})
                 except LMError as exc:
                     raise LMError(f"{exc} [query {prompt.query}, prompt hash {key[:16]}]") from None
                 self.backend_calls += 1
             else:
                 reply = entry.reply
+            refused = reply.stop_reason == REFUSED
             try:
+                if refused:
+                    raise ParseError(f"the server refused the request ({reply.text})")
                 if reply.stop_reason == "max_tokens":
                     raise ParseError("the answer was cut off at the token limit; answer briefly")
                 value = talk.request.parse(reply.text)
@@ -168,7 +181,7 @@ class Session:
             if not from_cache:
                 self.cache.put(
                     key,
-                    Entry(reply, ANSWER if error is None else UNPARSEABLE),
+                    Entry(reply, REFUSED if refused else ANSWER if error is None else UNPARSEABLE),
                     identity=self.backend.identity,
                     system=prompt.system,
                     messages=messages,
@@ -190,6 +203,9 @@ class Session:
             answer.error = error
             if error is None:
                 answer.value = value
+                return
+            if refused:  # asking again, with more text, would be refused again
+                talk.attempts_left = 0
                 return
             talk.messages = [
                 *messages,

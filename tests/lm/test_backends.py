@@ -283,3 +283,31 @@ def test_params_select_the_openai_backend():
     assert isinstance(made, OpenAIBackend) and made.max_tokens == 512
     replayed = make_backend({**lm, "backend": "replay", "replay_of": "openai"})
     assert replayed.identity == made.identity
+
+
+@pytest.mark.parametrize("make", ["anthropic", "openai"])
+def test_a_request_the_server_refuses_fails_that_query_only_and_is_replayed(api, tmp_path, make):
+    """A prompt longer than the model's context is refused with HTTP 400: the query is
+    recorded as failed with the server's message, not re-asked, and a rerun replays it."""
+    refusal = {
+        "error": {
+            "message": "This model's maximum context length is 8192 tokens.",
+            "type": "invalid_request_error",
+            "code": "context_length_exceeded",
+        }
+    }
+    api.queue.append((400, refusal, 0))
+    made = backend(api.url) if make == "anthropic" else openai_backend(api.url)
+    answer = Session(made, ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert answer.value is None and len(api.requests) == 1
+    assert "the server refused the request" in answer.error and "HTTP 400" in answer.error
+    assert "maximum context length" in answer.exchanges[0].answer
+    again = Session(made, ResponseCache(tmp_path))
+    replayed = again.ask(PROMPT, parse_proposal)
+    assert again.backend_calls == 0 and replayed.error == answer.error
+
+
+def test_an_unknown_model_still_stops_the_stage(api, tmp_path):
+    api.queue.append((404, {"error": {"message": "model 'nope' not found"}}, 0))
+    with pytest.raises(LMError, match="HTTP 404"):
+        Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)

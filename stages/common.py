@@ -64,7 +64,20 @@ def provenance(
     backends = set(lm_backends_of(p for p in inputs if p is not None))
     if backend is not None:
         backends.add(json.dumps(backend, sort_keys=True))
-    return Provenance(stage, domain, params_hash(params), tuple(sorted(backends)))
+    return Provenance(stage, domain, params_hash(answers_as_asked(params)), tuple(sorted(backends)))
+
+
+def answers_as_asked(params: dict[str, Any]) -> dict[str, Any]:
+    """The params as the answers they lead to: a replay counts as the backend it replays, and
+    where the cache folder sits changes no answer. So a replay of a shared cache writes the
+    artifacts of the run that filled it, byte for byte."""
+    lm = params.get("lm")
+    if not isinstance(lm, dict):
+        return params
+    lm = {k: v for k, v in lm.items() if k not in ("cache", "replay_of")}
+    if params["lm"].get("backend") == "replay":
+        lm["backend"] = params["lm"].get("replay_of")
+    return {**params, "lm": lm}
 
 
 def asked_backend(session: Any, records: Sequence[dict[str, Any]]) -> dict[str, Any] | None:

@@ -66,4 +66,12 @@ def make_session(lm: dict[str, Any], stage: str) -> Session:
     if not isinstance(folder, str) or not folder:
         raise AlgaeError(f"params: field 'lm.cache' should be a folder path, got {folder!r}")
     reasks = whole_number({"max_reasks": 2, **lm}, "max_reasks", "params: lm")
-    return Session(make_backend(lm, stage=stage), ResponseCache(Path(folder)), max_reasks=reasks)
+    backend = make_backend(lm, stage=stage)
+    return Session(backend, ResponseCache(cache_folder(Path(folder), backend)), max_reasks=reasks)
+
+
+def cache_folder(root: Path, backend: Backend) -> Path:
+    """The backend's own folder under lm.cache (a replay reads the one of the backend it
+    replays). A model's answers are worth sharing and the offline backend's are not (it
+    recomputes them, and they are large), so each can be committed, or ignored, on its own."""
+    return root / str(backend.identity["backend"])

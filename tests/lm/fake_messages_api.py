@@ -2,7 +2,8 @@
 completions, to test the clients.
 
 Each test queues the responses the server gives, in order: (status, body dict or raw bytes,
-delay in seconds). Requests are recorded for inspection.
+delay in seconds), or gives a responder that makes one from each request's body. Requests are
+recorded for inspection.
 """
 
 from __future__ import annotations
@@ -54,8 +55,9 @@ def error(kind: str, text: str) -> dict:
 
 
 class FakeMessagesAPI:
-    def __init__(self) -> None:
+    def __init__(self, responder=None) -> None:
         self.queue: list[tuple[int, object, float]] = []
+        self.responder = responder
         self.requests: list[dict] = []
         api = self
 
@@ -74,11 +76,12 @@ class FakeMessagesAPI:
                         "headers": dict(self.headers),
                     }
                 )
-                status, payload, delay = (
-                    api.queue.pop(0)
-                    if api.queue
-                    else (500, error("api_error", "nothing queued"), 0.0)
-                )
+                if api.responder is not None:
+                    status, payload, delay = 200, api.responder(body), 0.0
+                elif api.queue:
+                    status, payload, delay = api.queue.pop(0)
+                else:
+                    status, payload, delay = 500, error("api_error", "nothing queued"), 0.0
                 time.sleep(delay)
                 data = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
                 try:

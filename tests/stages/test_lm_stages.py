@@ -214,3 +214,38 @@ def test_check_feature_command(tmp_path, collected):
     assert flat.exit_code == 1 and "constant over the trajectory set" in flat.output
     refused = run("check-feature", bad, "--domain", "GridRobot", "--params", params)
     assert refused.exit_code == 1 and "import of 'os'" in refused.output
+
+
+def test_a_committed_cache_replays_a_model_run_on_a_fresh_checkout(tmp_path, collected):
+    """A user with a key runs the loop and commits data/lm-cache/<backend>; another, with no
+    key and no server, replays it: the same artifacts byte for byte and no model call."""
+    import shutil
+
+    from tests.lm.fake_messages_api import FakeMessagesAPI, chat_completion
+
+    def answer(body):
+        asked = body["messages"][-1]["content"]
+        if "JSON object" in asked:
+            return chat_completion(
+                '{"name": "stove_distance", "description": "distance from the robot to the '
+                'stove", "confidence": 0.7}'
+            )
+        return chat_completion(f"```python\n{GOOD}```")
+
+    params, demos, _ = collected
+    with FakeMessagesAPI(responder=answer) as api:
+        settings = {"model": "gpt-test", "base_url": f"{api.url}/v1", "max_tokens": 400}
+        live = lm_params(tmp_path, params, backend="openai", openai=settings)
+        first = iteration(tmp_path, live, demos, tmp_path / "live")
+        assert api.requests
+    assert sorted(p.name for p in (tmp_path / "cache").iterdir()) == ["openai"]
+    fresh = tmp_path / "fresh" / "lm-cache"  # all that a clone gets: the committed folder
+    shutil.copytree(tmp_path / "cache" / "openai", fresh / "openai")
+    replay = lm_params(
+        tmp_path, params, backend="replay", replay_of="openai", openai=settings, cache=str(fresh)
+    )
+    second = iteration(tmp_path, replay, demos, tmp_path / "replayed")
+    for name in ("proposals", "synthesis", "features"):
+        assert first[name].read_bytes() == second[name].read_bytes(), name
+    assert "0 reached the backend" in rerun_output(tmp_path, replay, demos, second)
+    assert sorted(p.name for p in fresh.iterdir()) == ["openai"]

@@ -19,6 +19,7 @@ from stages.common import (
     initial_features,
     load_params,
     number,
+    progress,
     provenance,
     read_demos,
     report_lm_use,
@@ -41,7 +42,7 @@ def baselines(
     l2 = number(params, "irl.l2", params_file, at_least=0)
     session = make_session(params["lm"], "baselines")
     reward_rows, record_rows = [], []
-    for key, by_id in scenes.items():
+    for key, by_id in progress(scenes.items(), "baselines", "run"):
         train = by_id["train"]
         describe = domain_for(train.kind).describe
         methods = {

@@ -27,6 +27,7 @@ from stages.common import (
     load_params,
     number,
     prefetch_training_features,
+    progress,
     provenance,
     read_asked,
     read_demos,
@@ -69,7 +70,7 @@ def propose(
     open_runs = {key: by_id for key, by_id in scenes.items() if key not in passed}
     prefetch_training_features(open_runs, {key: learned[key].features for key in open_runs})
     rows = []
-    for key, by_id in scenes.items():
+    for key, by_id in progress(scenes.items(), f"propose (iteration {iteration})", "run"):
         if key in passed:
             outcome = Outcome(SKIPPED, "validated: the reward already explains the demonstrations")
         else:

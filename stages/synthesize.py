@@ -26,6 +26,7 @@ from stages.common import (
     clear_errors,
     configure_sandbox,
     load_params,
+    progress,
     provenance,
     read_demos,
     read_rewards,
@@ -60,7 +61,7 @@ def synthesize(
             added_in[key] = {r["feature"]: r["added_in"] for r in rows}
     session = make_session(params["lm"], "synthesize")
     records, features = [], []
-    for key, by_id in scenes.items():
+    for key, by_id in progress(scenes.items(), f"synthesize (iteration {iteration})", "run"):
         if key not in proposed:
             raise AlgaeError(f"{proposals}: no proposal for {key[1]}/seed {key[2]}")
         if len(proposed[key]) != 1:

@@ -3,8 +3,11 @@ replay-only, and offline."""
 
 from __future__ import annotations
 
+import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 from algae.errors import AlgaeError
@@ -38,6 +41,86 @@ class Backend(Protocol):
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply: ...
 
 
+#: The file, in a backend's cache folder, that remembers which snapshot each model name was
+#: resolved to, so that a replay (no network) keys its lookups as the live run did.
+SNAPSHOTS_FILE = "snapshots.json"
+
+
+def _snapshot_entry(base_url: str, model: str) -> str:
+    return f"{base_url} {model}"
+
+
+def recorded_snapshot(folder: Path, base_url: str, model: str) -> str | None:
+    """The snapshot a live run recorded for this server and model name, if any."""
+    path = folder / SNAPSHOTS_FILE
+    try:
+        book = json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
+    except (OSError, ValueError) as exc:
+        raise LMError(f"{path}: not a readable snapshot record ({exc})") from None
+    found = book.get(_snapshot_entry(base_url, model)) if isinstance(book, dict) else None
+    return found if isinstance(found, str) else None
+
+
+def record_snapshot(folder: Path, base_url: str, model: str, snapshot: str) -> None:
+    """Add the resolution to the folder's record (a temporary file, then a rename)."""
+    path = folder / SNAPSHOTS_FILE
+    book = {}
+    if path.exists():
+        try:
+            book = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            book = {}
+    book[_snapshot_entry(base_url, model)] = snapshot
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(json.dumps(book, sort_keys=True, indent=1) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@dataclass
+class Snapshot:
+    """Which model a name stands for on a server, asked once per process of its models
+    endpoint: Anthropic resolves an alias (claude-sonnet-4-5) to its dated snapshot, so that
+    once the alias moves on, the old snapshot's cached answers are not taken for the new
+    one's. None where the server has no models endpoint, or, in a replay, where the live run
+    recorded none; the identity then holds the name alone. A live run records what it
+    resolved in its cache folder, for replays to key their lookups the same way."""
+
+    folder: Path | None = None
+    value: str | None = None
+    resolved: bool = False
+
+    def get(self, retrieve: Callable[[], str | None], base_url: str, model: str) -> str | None:
+        if not self.resolved:
+            self.value = retrieve()
+            self.resolved = True
+            if self.value is not None and self.folder is not None:
+                record_snapshot(self.folder, base_url, model, self.value)
+        return self.value
+
+    @classmethod
+    def as_recorded(cls, folder: Path, base_url: str, model: str) -> Snapshot:
+        """For a replay: what the live run resolved, without asking any server."""
+        return cls(folder, recorded_snapshot(folder, base_url, model), resolved=True)
+
+
+def _live_identity(name: str, backend: Any, retrieve: Callable[[], str | None]) -> dict[str, Any]:
+    identity = {
+        "backend": name,
+        "model": backend.model,
+        "max_tokens": backend.max_tokens,
+        "temperature": backend.temperature,
+        "base_url": backend.resolved_base_url,
+    }
+    snapshot = backend.snapshot.get(retrieve, backend.resolved_base_url, backend.model)
+    if snapshot is not None:
+        identity["snapshot"] = snapshot
+    return identity
+
+
 #: Where the anthropic SDK sends requests when nothing else is set.
 DEFAULT_ANTHROPIC_URL = "https://api.anthropic.com"
 
@@ -57,19 +140,27 @@ class AnthropicBackend:
     timeout: float = 60.0
     base_url: str | None = None
     api_key: str | None = None
+    snapshot: Snapshot = field(default_factory=Snapshot)
     _client: Any = field(default=None, repr=False)
 
     @property
     def identity(self) -> dict[str, Any]:
-        """What an answer depends on, the server included: a cache filled through a proxy
-        or a local stand-in must not be replayed as the API's answers."""
-        return {
-            "backend": "anthropic",
-            "model": self.model,
-            "max_tokens": self.max_tokens,
-            "temperature": self.temperature,
-            "base_url": self.resolved_base_url,
-        }
+        """What an answer depends on, the server and the model snapshot included: a cache
+        filled through a proxy or a local stand-in, or by an alias's earlier snapshot, must
+        not be replayed as the API's answers."""
+        return _live_identity("anthropic", self, self._retrieve_snapshot)
+
+    def _retrieve_snapshot(self) -> str | None:
+        import anthropic
+
+        try:
+            return str(self.client().models.retrieve(self.model).id)
+        except (anthropic.NotFoundError, anthropic.PermissionDeniedError):
+            return None  # a server without the models endpoint, or a key not allowed it
+        except anthropic.APIStatusError as exc:
+            raise status_error("anthropic (models)", exc.status_code, exc.message) from None
+        except anthropic.APIError as exc:
+            raise LMError(f"anthropic: cannot ask which model '{self.model}' is ({exc})") from None
 
     @property
     def resolved_base_url(self) -> str:
@@ -155,17 +246,24 @@ class OpenAIBackend:
     base_url: str | None = None
     api_key_env: str = "OPENAI_API_KEY"
     api_key: str | None = None
+    snapshot: Snapshot = field(default_factory=Snapshot)
     _client: Any = field(default=None, repr=False)
 
     @property
     def identity(self) -> dict[str, Any]:
-        return {
-            "backend": "openai",
-            "model": self.model,
-            "max_tokens": self.max_tokens,
-            "temperature": self.temperature,
-            "base_url": self.resolved_base_url,
-        }
+        return _live_identity("openai", self, self._retrieve_snapshot)
+
+    def _retrieve_snapshot(self) -> str | None:
+        import openai
+
+        try:
+            return str(self.client().models.retrieve(self.model).id)
+        except (openai.NotFoundError, openai.PermissionDeniedError):
+            return None
+        except openai.APIStatusError as exc:
+            raise status_error("openai (models)", exc.status_code, exc.message) from None
+        except openai.APIError as exc:
+            raise LMError(f"openai: cannot ask which model '{self.model}' is ({exc})") from None
 
     @property
     def resolved_base_url(self) -> str:

@@ -6,7 +6,13 @@ from pathlib import Path
 from typing import Any
 
 from algae.errors import AlgaeError
-from algae.lm.backends import AnthropicBackend, Backend, OpenAIBackend, ReplayBackend
+from algae.lm.backends import (
+    AnthropicBackend,
+    Backend,
+    OpenAIBackend,
+    ReplayBackend,
+    Snapshot,
+)
 from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend, UniformPrior
 from algae.lm.session import Session
@@ -22,7 +28,11 @@ def _need(section: dict[str, Any], key: str, where: str) -> Any:
     return section[key]
 
 
-def make_backend(lm: dict[str, Any], name: str | None = None, stage: str = "") -> Backend:
+def make_backend(
+    lm: dict[str, Any], name: str | None = None, stage: str = "", replaying: bool = False
+) -> Backend:
+    """The backend params name; `replaying` builds a live one for its identity alone, its
+    model snapshot taken from what the live run recorded (no server is asked)."""
     name = name or _need(lm, "backend", "lm")
     if name == "offline":
         prior = _need(_need(lm, "offline", "lm"), "prior", "lm.offline")
@@ -48,30 +58,40 @@ def make_backend(lm: dict[str, Any], name: str | None = None, stage: str = "") -
             timeout=number(a, "timeout", where, at_least=0.1),
             base_url=a.get("base_url"),
         )
-        if name == "anthropic":
-            return AnthropicBackend(**settings)
-        return OpenAIBackend(**settings, api_key_env=str(a.get("api_key_env", "OPENAI_API_KEY")))
+        live: AnthropicBackend | OpenAIBackend = (
+            AnthropicBackend(**settings)
+            if name == "anthropic"
+            else OpenAIBackend(**settings, api_key_env=str(a.get("api_key_env", "OPENAI_API_KEY")))
+        )
+        folder = cache_folder(lm, name)
+        live.snapshot = (
+            Snapshot.as_recorded(folder, live.resolved_base_url, live.model)
+            if replaying
+            else Snapshot(folder)
+        )
+        return live
     if name == "replay":
         replayed = _need(lm, "replay_of", "lm")
         if replayed == "replay" or replayed not in BACKENDS:
             raise AlgaeError(
                 f"params: lm.replay_of is '{replayed}', expected offline, anthropic or openai"
             )
-        return ReplayBackend(make_backend(lm, replayed).identity, stage=stage)
+        return ReplayBackend(make_backend(lm, replayed, replaying=True).identity, stage=stage)
     raise AlgaeError(f"params: lm.backend is '{name}', expected one of {BACKENDS}")
 
 
 def make_session(lm: dict[str, Any], stage: str) -> Session:
-    folder = _need(lm, "cache", "lm")
-    if not isinstance(folder, str) or not folder:
-        raise AlgaeError(f"params: field 'lm.cache' should be a folder path, got {folder!r}")
     reasks = whole_number({"max_reasks": 2, **lm}, "max_reasks", "params: lm")
-    backend = make_backend(lm, stage=stage)
-    return Session(backend, ResponseCache(cache_folder(Path(folder), backend)), max_reasks=reasks)
+    name = _need(lm, "backend", "lm")
+    folder = cache_folder(lm, _need(lm, "replay_of", "lm") if name == "replay" else name)
+    return Session(make_backend(lm, stage=stage), ResponseCache(folder), max_reasks=reasks)
 
 
-def cache_folder(root: Path, backend: Backend) -> Path:
+def cache_folder(lm: dict[str, Any], backend: str) -> Path:
     """The backend's own folder under lm.cache (a replay reads the one of the backend it
     replays). A model's answers are worth sharing and the offline backend's are not (it
     recomputes them, and they are large), so each can be committed, or ignored, on its own."""
-    return root / str(backend.identity["backend"])
+    root = _need(lm, "cache", "lm")
+    if not isinstance(root, str) or not root:
+        raise AlgaeError(f"params: field 'lm.cache' should be a folder path, got {root!r}")
+    return Path(root) / str(backend)

@@ -50,20 +50,50 @@ def chat_completion(
     }
 
 
+def model_info(snapshot: str) -> dict:
+    """One model, as both APIs' models endpoints describe it (each SDK reads its fields)."""
+    return {
+        "type": "model",
+        "object": "model",
+        "id": snapshot,
+        "display_name": snapshot,
+        "created_at": "2026-01-01T00:00:00Z",
+        "created": 0,
+        "owned_by": "test",
+    }
+
+
 def error(kind: str, text: str) -> dict:
     return {"type": "error", "error": {"type": kind, "message": text}}
 
 
 class FakeMessagesAPI:
-    def __init__(self, responder=None) -> None:
+    def __init__(self, responder=None, models=None) -> None:
         self.queue: list[tuple[int, object, float]] = []
         self.responder = responder
+        #: the models endpoint: name -> the snapshot id it resolves to (others are 404)
+        self.models: dict[str, str] = dict(models or {})
+        self.model_lookups: list[str] = []
         self.requests: list[dict] = []
         api = self
 
         class Handler(BaseHTTPRequestHandler):
             def log_message(self, *args):  # keep test output quiet
                 pass
+
+            def do_GET(self):
+                name = self.path.rsplit("/", 1)[-1]
+                api.model_lookups.append(name)
+                if name in api.models:
+                    status, payload = 200, model_info(api.models[name])
+                else:
+                    status, payload = 404, error("not_found_error", f"model: {name}")
+                data = json.dumps(payload).encode()
+                self.send_response(status)
+                self.send_header("content-type", "application/json")
+                self.send_header("content-length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
 
             def do_POST(self):
                 length = int(self.headers.get("content-length", 0))

@@ -124,9 +124,9 @@ def test_an_answer_from_another_server_is_not_replayed_as_this_ones(api, tmp_pat
     again.ask(PROMPT, parse_proposal)
     assert again.backend_calls == 1 and len(api.requests) == 2
     monkeypatch.setenv("ANTHROPIC_BASE_URL", "http://proxy.example/")
-    assert AnthropicBackend("claude-test", 100).identity["base_url"] == "http://proxy.example"
+    assert AnthropicBackend("claude-test", 100).resolved_base_url == "http://proxy.example"
     monkeypatch.delenv("ANTHROPIC_BASE_URL")
-    assert AnthropicBackend("claude-test", 100).identity["base_url"] == "https://api.anthropic.com"
+    assert AnthropicBackend("claude-test", 100).resolved_base_url == "https://api.anthropic.com"
 
 
 def test_replay_miss_names_stage_and_prompt_hash(tmp_path):
@@ -263,26 +263,53 @@ def test_openai_needs_a_key_for_openai_itself_but_not_for_a_local_server(monkeyp
     assert OpenAIBackend("gpt-4o", 100, api_key_env="MY_KEY").client().api_key == "k"
 
 
-def test_openai_cache_keys_differ_by_server():
-    from algae.lm.backends import OpenAIBackend
-
-    a = OpenAIBackend("m", 100, base_url="http://127.0.0.1:1/v1").identity
-    b = OpenAIBackend("m", 100, base_url="http://127.0.0.1:2/v1/").identity
+def test_openai_cache_keys_differ_by_server(api):
+    a = openai_backend(api.url).identity
+    b = openai_backend(api.url.replace("127.0.0.1", "localhost")).identity
     assert a["base_url"] != b["base_url"] and a["backend"] == "openai"
 
 
-def test_params_select_the_openai_backend():
+def test_params_select_the_openai_backend_and_a_replay_keys_as_it_did(api, tmp_path):
     from algae.lm.backends import OpenAIBackend
     from algae.lm.factory import make_backend
 
+    api.models["gpt-4o"] = "gpt-4o-2024-08-06"
     lm = {
         "backend": "openai",
-        "openai": {"model": "gpt-4o", "max_tokens": 512, "base_url": "http://localhost:8080/v1"},
+        "cache": str(tmp_path),
+        "openai": {"model": "gpt-4o", "max_tokens": 512, "base_url": f"{api.url}/v1"},
     }
     made = make_backend(lm)
     assert isinstance(made, OpenAIBackend) and made.max_tokens == 512
+    assert made.identity["snapshot"] == "gpt-4o-2024-08-06" and api.model_lookups == ["gpt-4o"]
     replayed = make_backend({**lm, "backend": "replay", "replay_of": "openai"})
-    assert replayed.identity == made.identity
+    assert replayed.identity == made.identity and api.model_lookups == ["gpt-4o"]
+
+
+@pytest.mark.parametrize("make", ["anthropic", "openai"])
+def test_the_resolved_snapshot_keys_the_cache(api, tmp_path, make):
+    """An alias that moves on to a new snapshot is asked again, not answered from the old
+    snapshot's cache; a server without a models endpoint keys by the name alone."""
+    from tests.lm.fake_messages_api import chat_completion
+
+    name = "claude-test" if make == "anthropic" else "gpt-test"
+    reply = message(GOOD) if make == "anthropic" else chat_completion(GOOD)
+    build = backend if make == "anthropic" else openai_backend
+    api.models[name] = f"{name}-2026-01-01"
+    first = Session(build(api.url), ResponseCache(tmp_path))
+    api.queue.append((200, reply, 0))
+    first.ask(PROMPT, parse_proposal)
+    assert first.backend.identity["snapshot"] == f"{name}-2026-01-01"
+    api.queue.append((200, reply, 0))
+    same = Session(build(api.url), ResponseCache(tmp_path))
+    same.ask(PROMPT, parse_proposal)
+    assert same.backend_calls == 0
+    api.models[name] = f"{name}-2026-06-01"  # the alias moved on
+    moved = Session(build(api.url), ResponseCache(tmp_path))
+    moved.ask(PROMPT, parse_proposal)
+    assert moved.backend_calls == 1
+    del api.models[name]  # no models endpoint for it: the name alone
+    assert "snapshot" not in build(api.url).identity
 
 
 @pytest.mark.parametrize("make", ["anthropic", "openai"])

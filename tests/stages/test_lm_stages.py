@@ -233,7 +233,7 @@ def test_a_committed_cache_replays_a_model_run_on_a_fresh_checkout(tmp_path, col
         return chat_completion(f"```python\n{GOOD}```")
 
     params, demos, _ = collected
-    with FakeMessagesAPI(responder=answer) as api:
+    with FakeMessagesAPI(responder=answer, models={"gpt-test": "gpt-test-2026-01-01"}) as api:
         settings = {"model": "gpt-test", "base_url": f"{api.url}/v1", "max_tokens": 400}
         live = lm_params(tmp_path, params, backend="openai", openai=settings)
         first = iteration(tmp_path, live, demos, tmp_path / "live")
@@ -249,3 +249,6 @@ def test_a_committed_cache_replays_a_model_run_on_a_fresh_checkout(tmp_path, col
         assert first[name].read_bytes() == second[name].read_bytes(), name
     assert "0 reached the backend" in rerun_output(tmp_path, replay, demos, second)
     assert sorted(p.name for p in fresh.iterdir()) == ["openai"]
+    # the replay keyed its lookups by the snapshot the live run resolved
+    record = json.loads(read_artifact(second["proposals"], LM_RECORDS).to_pylist()[0]["backend"])
+    assert record["snapshot"] == "gpt-test-2026-01-01"

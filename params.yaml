@@ -74,7 +74,7 @@ validate:
   rank_fraction: 0.02  # demo-rank: every demo must be in this top fraction of the set
 lm:
   backend: offline   # offline (embedded, no key) | anthropic (Claude) | openai (chat completions) | replay (cache only)
-  cache: data/lm-cache  # the response cache folder; commit it or track it with DVC to share it
+  cache: data/lm-cache  # the response cache, a folder per backend; commit a model's to share it (README)
   max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
   replay_of: anthropic
   offline:
@@ -85,6 +85,8 @@ lm:
     temperature:       # sent only when set; recent models choose their own sampling
     max_retries: 4
     timeout: 60
+    prompt_caching: true  # mark system text + first question as a cached prefix (re-asks read it)
+    prices: {input: 3.0, output: 15.0, cache_write: 3.75, cache_read: 0.3}  # USD per million tokens, for the report's cost estimate (Sonnet 4.5's list prices in 2025: check yours)
   openai:            # OpenAI, or any server that speaks its chat completions (llama.cpp, vLLM, ...)
     model: gpt-4o
     base_url:          # unset: OPENAI_BASE_URL, else OpenAI's API; a local server: http://127.0.0.1:8080/v1
@@ -93,6 +95,7 @@ lm:
     temperature:
     max_retries: 4
     timeout: 60
+    prices: {input: 2.5, output: 10.0, cache_read: 1.25}  # USD per million tokens (GPT-4o's list prices in 2025; a local server: remove)
 sandbox:
   isolation: bwrap   # bwrap (no network, read-only files) | process (limits, clean env, syscall filter)
   cpu_seconds: 10

@@ -44,6 +44,8 @@ def html_report(
     figures: Sequence[Figure],
     final_iteration: int,
     bases: dict[tuple[str, int, int], dict] | None = None,
+    lm_use: Sequence[dict] = (),
+    attempts: Sequence[dict] = (),
 ) -> str:
     """The page, from what `report` computes anyway (metrics' table and curves, run facts),
     with each added feature's runners-up where the backend said what it based them on."""
@@ -64,6 +66,10 @@ def html_report(
             parts += [_figure(f) for f in figures if f.column == column and f.seed is None]
     parts.append("<h2>What ALGAE added, per scenario and seed</h2>")
     parts.append(_added(added, bases or {}))
+    parts.append("<h2>Language-model use per stage</h2>")
+    parts.append(_lm_use(lm_use))
+    parts.append("<h2>Queries that were re-asked or got no usable answer</h2>")
+    parts.append(_attempts(attempts))
     parts.append("<h2>Training scenes: the demonstration beside the plan at each iteration</h2>")
     for column in dict.fromkeys(f.column for f in figures if f.seed is not None):
         parts.append(f"<h3>{escape(column)}</h3>")
@@ -133,6 +139,49 @@ def _added(
         "demonstration log-likelihood gained) / posterior (evidence and language prior)</th></tr>"
     )
     return f"<table>{head}{''.join(r + '</tr>' for r in rows)}</table>"
+
+
+def _lm_use(rows: Sequence[dict]) -> str:
+    if not rows:
+        return "<p>No language-model records.</p>"
+    names = ["runs", "exchanges", "unusable", "input", "output", "cache_write", "cache_read"]
+    head = (
+        "<tr><th>Stage</th><th>Iteration</th>"
+        + "".join(f"<th>{n.replace('_', ' ')}</th>" for n in names)
+        + "<th>estimated cost (USD)</th></tr>"
+    )
+    body = "".join(
+        f"<tr><td>{escape(r['stage'])}</td><td>{r['iteration']}</td>"
+        + "".join(f"<td>{r[n]}</td>" for n in names)
+        + f"<td>{_cost(r['cost_usd'])}</td></tr>"
+        for r in rows
+    )
+    note = (
+        "<p>Tokens as the backend reported them (the offline backend reports none); the cost "
+        "uses the prices of params.yaml's lm.&lt;backend&gt;.prices, where given.</p>"
+    )
+    return f"{note}<table>{head}{body}</table>"
+
+
+def _cost(usd: float | None) -> str:
+    return "" if usd is None else f"{usd:.4f}"
+
+
+def _attempts(rows: Sequence[dict]) -> str:
+    if not rows:
+        return "<p>Every query was answered usably at the first attempt.</p>"
+    head = (
+        "<tr><th>Scenario</th><th>Seed</th><th>Stage</th><th>Iteration</th><th>Outcome</th>"
+        "<th>each attempt: what was wrong with it</th></tr>"
+    )
+    body = "".join(
+        f"<tr><td>{escape(r['column'])}</td><td>{r['seed']}</td><td>{escape(r['stage'])}</td>"
+        f"<td>{r['iteration']}</td><td class=name>{escape(r['status'])}</td><td class=name>"
+        + "<br>".join(f"{i + 1}: {escape(a)}" for i, a in enumerate(r["attempts"]))
+        + "</td></tr>"
+        for r in rows
+    )
+    return f"<div class=wide><table>{head}{body}</table></div>"
 
 
 def _runners_up(basis: dict | None, chosen: str) -> str:

@@ -269,3 +269,67 @@ def learned_reward_markdown(
             f"{check['epsilon']:.3f} | {'yes' if check['passed'] else 'no'} |"
         )
     return "\n".join(lines) + "\n"
+
+
+#: The usage counts an exchange can carry, as the report names them.
+TOKEN_KINDS = {
+    "input_tokens": "input",
+    "output_tokens": "output",
+    "cache_creation_input_tokens": "cache_write",
+    "cache_read_input_tokens": "cache_read",
+}
+
+
+def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dict]:
+    """Language-model use per stage (query and iteration): runs, exchanges, refused answers,
+    tokens of each kind and, where params give the backend's prices (USD per million tokens,
+    by kind), the estimated cost. Cache tokens count only where the backend reports them."""
+    import json
+
+    stages: dict[tuple[str, int], dict] = {}
+    for r in records:
+        use = stages.setdefault(
+            (r["query"], r["iteration"]),
+            {"stage": r["query"], "iteration": r["iteration"], "runs": 0, "exchanges": 0}
+            | {"unusable": 0}
+            | dict.fromkeys(TOKEN_KINDS.values(), 0),
+        )
+        use["runs"] += 1
+        for exchange in json.loads(r["exchanges"]) if r["exchanges"] else []:
+            use["exchanges"] += 1
+            use["unusable"] += bool(exchange.get("parse_error") or exchange.get("rejection"))
+            for counted, kind in TOKEN_KINDS.items():
+                use[kind] += int(exchange.get("usage", {}).get(counted, 0))
+    rows = [stages[k] for k in sorted(stages, key=lambda k: (k[1], k[0]))]
+    for use in rows:
+        use["cost_usd"] = (
+            round(sum(use[kind] * prices.get(kind, 0.0) for kind in TOKEN_KINDS.values()) / 1e6, 4)
+            if prices
+            else None
+        )
+    return rows
+
+
+def attempts_that_failed(records: Iterable[dict]) -> list[dict]:
+    """Every query that took more than one attempt or got no usable answer, with what was
+    wrong with each attempt (a parse error, or the checks' reason to refuse its code)."""
+    import json
+
+    out = []
+    for r in records:
+        exchanges = json.loads(r["exchanges"]) if r["exchanges"] else []
+        if len(exchanges) <= 1 and r["status"] in ("accepted", "skipped"):
+            continue
+        problems = [e.get("rejection") or e.get("parse_error") or "" for e in exchanges]
+        out.append(
+            {
+                "column": f"{r['domain']}/{r['scenario']}",
+                "seed": r["seed"],
+                "stage": r["query"],
+                "iteration": r["iteration"],
+                "status": r["status"],
+                "reason": r["reason"],
+                "attempts": [p or "used" for p in problems],
+            }
+        )
+    return out

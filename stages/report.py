@@ -26,8 +26,10 @@ from algae.report import (
     CEILING,
     TABLE1_CAPTION,
     added_features,
+    attempts_that_failed,
     final_iteration,
     iterative,
+    lm_use,
     proposal_bases,
     summary,
     table1,
@@ -80,6 +82,8 @@ def report(
     if ceilings:
         table = with_ceiling(table, ceilings)
     identity = json.loads(records[0]["backend"]) if records else {}
+    backend = identity.get("backend", params["lm"]["backend"])
+    prices = (params["lm"].get(backend) or {}).get("prices") if backend != "offline" else None
     metrics = {
         "table1": table,
         "queries": asked,
@@ -88,11 +92,12 @@ def report(
             for column, by_method in curves.items()
         },
         "run": {
-            "lm_backend": identity.get("backend", params["lm"]["backend"]),
+            "lm_backend": backend,
             "lm_model": identity.get("model") or identity.get("prior", ""),
             "lm_calls": sum(r["n_exchanges"] for r in records),
             "seeds": len(params["seeds"]),
         },
+        "lm_use": lm_use(records, prices),
     }
     # every output is made before any is written, so that a bad input replaces none of them
     outputs: dict[Path, str | bytes] = {
@@ -122,6 +127,8 @@ def report(
         figures,
         final_iteration(rows),
         proposal_bases(records),
+        metrics["lm_use"],
+        attempts_that_failed(records),
     )
     outputs[out / "index.html"] = page
     write_files(outputs)

@@ -178,3 +178,55 @@ def test_the_summary_holds_a_few_numbers_per_shift_and_curve():
     assert set(got) <= {"algae_mean", "gap_to_ceiling", "iterative_last"}
     assert set(got["algae_mean"]) <= {"goal", "object"}
     assert got["iterative_last"]["D/Water+Dinosaur"] == pytest.approx(1.0)
+
+
+def _record(query, iteration, status, exchanges, seed=0):
+    import json
+
+    return {
+        "domain": "GridRobot",
+        "scenario": "Stove",
+        "seed": seed,
+        "query": query,
+        "iteration": iteration,
+        "status": status,
+        "reason": "" if status == "accepted" else "no usable code: it calls open",
+        "exchanges": json.dumps(exchanges),
+    }
+
+
+def test_lm_use_sums_tokens_per_stage_and_prices_them():
+    from algae.report import lm_use
+
+    usage = {"input_tokens": 1000, "output_tokens": 100, "cache_read_input_tokens": 4000}
+    records = [
+        _record("propose", 0, "accepted", [{"usage": usage}]),
+        _record(
+            "propose",
+            0,
+            "accepted",
+            [{"usage": usage, "parse_error": "no JSON"}, {"usage": usage}],
+            seed=1,
+        ),
+        _record("synthesize", 0, "skipped", []),
+    ]
+    prices = {"input": 3.0, "output": 15.0, "cache_read": 0.3}
+    propose, synthesize = lm_use(records, prices)
+    assert propose["runs"] == 2 and propose["exchanges"] == 3 and propose["unusable"] == 1
+    assert (propose["input"], propose["output"], propose["cache_read"]) == (3000, 300, 12000)
+    assert propose["cost_usd"] == round((3000 * 3.0 + 300 * 15.0 + 12000 * 0.3) / 1e6, 4)
+    assert synthesize["exchanges"] == 0 and synthesize["cost_usd"] == 0.0
+    assert lm_use(records, None)[0]["cost_usd"] is None
+
+
+def test_attempts_that_failed_lists_each_attempts_problem():
+    from algae.report import attempts_that_failed
+
+    records = [
+        _record("synthesize", 1, "accepted", [{"rejection": "calls open"}, {}]),
+        _record("synthesize", 1, "failed", [{"parse_error": "no block"}]),
+        _record("propose", 1, "accepted", [{}]),
+    ]
+    reasked, failed = attempts_that_failed(records)
+    assert reasked["attempts"] == ["calls open", "used"] and reasked["status"] == "accepted"
+    assert failed["attempts"] == ["no block"] and failed["column"] == "GridRobot/Stove"

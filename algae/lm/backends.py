@@ -140,6 +140,8 @@ class AnthropicBackend:
     timeout: float = 60.0
     base_url: str | None = None
     api_key: str | None = None
+    #: mark the system text and first question as a cacheable prefix (changes no answer)
+    prompt_caching: bool = True
     snapshot: Snapshot = field(default_factory=Snapshot)
     _client: Any = field(default=None, repr=False)
 
@@ -198,7 +200,7 @@ class AnthropicBackend:
                 model=self.model,
                 max_tokens=self.max_tokens,
                 system=system,
-                messages=messages,
+                messages=with_cache_breakpoint(messages) if self.prompt_caching else messages,
                 extra_body=extra or None,
             )
         except anthropic.APITimeoutError:
@@ -217,10 +219,25 @@ class AnthropicBackend:
                 "input_tokens": int(response.usage.input_tokens),
                 "output_tokens": int(response.usage.output_tokens),
             }
+            for counted in ("cache_creation_input_tokens", "cache_read_input_tokens"):
+                if getattr(response.usage, counted, None) is not None:
+                    usage[counted] = int(getattr(response.usage, counted))
             stop = str(response.stop_reason)
         except (AttributeError, TypeError, ValueError) as exc:
             raise LMError(f"anthropic: the server's answer was malformed ({exc})") from None
         return Reply(text=text, stop_reason=stop, usage=usage)
+
+
+def with_cache_breakpoint(messages: list[dict[str, str]]) -> list[dict[str, Any]]:
+    """The messages with the first question marked as the end of a cacheable prefix
+    (Anthropic's cache_control): a re-ask resends it whole, followed by the answer and what
+    was wrong with it, and then reads the prefix from the server's cache at a tenth of the
+    price. The system text comes before it and is cached with it."""
+    if not messages:
+        return messages
+    first, *rest = messages
+    block = {"type": "text", "text": first["content"], "cache_control": {"type": "ephemeral"}}
+    return [{"role": first["role"], "content": [block]}, *rest]
 
 
 #: Where the openai SDK sends requests when nothing else is set.
@@ -323,6 +340,9 @@ class OpenAIBackend:
                 "input_tokens": int(response.usage.prompt_tokens),
                 "output_tokens": int(response.usage.completion_tokens),
             }
+            details = getattr(response.usage, "prompt_tokens_details", None)
+            if getattr(details, "cached_tokens", None) is not None:  # OpenAI caches by itself
+                usage["cache_read_input_tokens"] = int(details.cached_tokens)
             finish = str(choice.finish_reason)
         except (AttributeError, IndexError, TypeError, ValueError) as exc:
             raise LMError(f"{where}: the server's answer was malformed ({exc})") from None

@@ -16,7 +16,7 @@ from algae.lm.backends import (
 from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend, UniformPrior
 from algae.lm.session import Session
-from algae.params import number, whole_number
+from algae.params import flag, number, whole_number
 
 BACKENDS = ("offline", "anthropic", "openai", "replay")
 PRIORS = ("smollm2", "none")
@@ -59,7 +59,10 @@ def make_backend(
             base_url=a.get("base_url"),
         )
         live: AnthropicBackend | OpenAIBackend = (
-            AnthropicBackend(**settings)
+            AnthropicBackend(
+                **settings,
+                prompt_caching=flag({"prompt_caching": True, **a}, "prompt_caching", where),
+            )
             if name == "anthropic"
             else OpenAIBackend(**settings, api_key_env=str(a.get("api_key_env", "OPENAI_API_KEY")))
         )

@@ -43,7 +43,7 @@ def test_good_answer_and_usage(api, tmp_path):
     sent_key = request["key"] or request["headers"].get("Authorization", "").removeprefix("Bearer ")
     assert sent_key == "test-key"
     assert request["body"]["model"] == "claude-test" and request["body"]["system"] == "system text"
-    assert request["body"]["messages"] == [{"role": "user", "content": "user text"}]
+    assert request["body"]["messages"][0]["content"][0]["text"] == "user text"
     assert request["body"]["temperature"] == 0.0 and request["body"]["max_tokens"] == 200
 
 
@@ -338,3 +338,33 @@ def test_an_unknown_model_still_stops_the_stage(api, tmp_path):
     api.queue.append((404, {"error": {"message": "model 'nope' not found"}}, 0))
     with pytest.raises(LMError, match="HTTP 404"):
         Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+
+
+def test_claude_gets_the_first_question_as_a_cached_prefix_and_cache_tokens_are_kept(api, tmp_path):
+    reply = message(GOOD)
+    reply["usage"] |= {"cache_creation_input_tokens": 1500, "cache_read_input_tokens": 0}
+    api.queue.append((200, reply, 0))
+    answer = Session(backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    sent = api.requests[0]["body"]["messages"]
+    assert sent == [
+        {
+            "role": "user",
+            "content": [
+                {"type": "text", "text": "user text", "cache_control": {"type": "ephemeral"}}
+            ],
+        }
+    ]
+    assert answer.exchanges[0].usage["cache_creation_input_tokens"] == 1500
+    # the cache key is the plain conversation: switching caching off replays the same answer
+    plain = Session(backend(api.url, prompt_caching=False), ResponseCache(tmp_path))
+    assert plain.ask(PROMPT, parse_proposal).exchanges[0].from_cache
+
+
+def test_openai_cached_prompt_tokens_are_kept(api, tmp_path):
+    from tests.lm.fake_messages_api import chat_completion
+
+    reply = chat_completion(GOOD)
+    reply["usage"]["prompt_tokens_details"] = {"cached_tokens": 1024}
+    api.queue.append((200, reply, 0))
+    answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert answer.exchanges[0].usage["cache_read_input_tokens"] == 1024

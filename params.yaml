@@ -85,6 +85,7 @@ lm:
     temperature:       # sent only when set; recent models choose their own sampling
     max_retries: 4
     timeout: 60
+    structured: true   # answers through a tool with the query's schema (tool use); false: free text
     prompt_caching: true  # mark system text + first question as a cached prefix (re-asks read it)
     prices: {input: 3.0, output: 15.0, cache_write: 3.75, cache_read: 0.3}  # USD per million tokens, for the report's cost estimate (Sonnet 4.5's list prices in 2025: check yours)
   openai:            # OpenAI, or any server that speaks its chat completions (llama.cpp, vLLM, ...)
@@ -95,6 +96,7 @@ lm:
     temperature:
     max_retries: 4
     timeout: 60
+    structured: true   # function calling with the query's JSON schema; false for servers without it
     prices: {input: 2.5, output: 10.0, cache_read: 1.25}  # USD per million tokens (GPT-4o's list prices in 2025; a local server: remove)
 sandbox:
   isolation: bwrap   # bwrap (no network, read-only files) | process (limits, clean env, syscall filter)

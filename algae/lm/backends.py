@@ -12,6 +12,7 @@ from typing import Any, Protocol
 
 from algae.errors import AlgaeError
 from algae.lm.cache import Reply
+from algae.lm.parsing import tool_answer_text
 
 
 class LMError(AlgaeError):
@@ -34,11 +35,26 @@ def status_error(where: str, status: int, message: str) -> LMError:
 
 
 class Backend(Protocol):
-    """identity says what determines an answer, and is part of every cache key."""
+    """identity says what determines an answer, and is part of every cache key. A backend
+    with `structured` true is also given the answer's schema, as a tool to call."""
 
     identity: dict[str, Any]
 
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply: ...
+
+
+@dataclass(frozen=True)
+class AnswerTool:
+    """The one tool a structured answer comes through: the query's name and input schema."""
+
+    query: str
+    schema: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return f"give_{self.query}_answer"
+
+    description = "Give your answer by calling this tool, once."
 
 
 #: The file, in a backend's cache folder, that remembers which snapshot each model name was
@@ -107,6 +123,15 @@ class Snapshot:
         return cls(folder, recorded_snapshot(folder, base_url, model), resolved=True)
 
 
+def _function_answer(tool: AnswerTool, arguments: str) -> str:
+    """Function-call arguments (a JSON string) as the parser's text; arguments that are not
+    JSON are passed on as they are, for the parser to name what is wrong."""
+    try:
+        return tool_answer_text(tool.query, json.loads(arguments))
+    except (TypeError, ValueError):
+        return str(arguments)
+
+
 def _live_identity(name: str, backend: Any, retrieve: Callable[[], str | None]) -> dict[str, Any]:
     identity = {
         "backend": name,
@@ -115,6 +140,8 @@ def _live_identity(name: str, backend: Any, retrieve: Callable[[], str | None]) 
         "temperature": backend.temperature,
         "base_url": backend.resolved_base_url,
     }
+    if backend.structured:  # answers through a tool are not the same answers as free text
+        identity["structured"] = True
     snapshot = backend.snapshot.get(retrieve, backend.resolved_base_url, backend.model)
     if snapshot is not None:
         identity["snapshot"] = snapshot
@@ -142,6 +169,8 @@ class AnthropicBackend:
     api_key: str | None = None
     #: mark the system text and first question as a cacheable prefix (changes no answer)
     prompt_caching: bool = True
+    #: answers through a tool with the query's input schema (tool use), not as free text
+    structured: bool = True
     snapshot: Snapshot = field(default_factory=Snapshot)
     _client: Any = field(default=None, repr=False)
 
@@ -191,10 +220,28 @@ class AnthropicBackend:
             )
         return self._client
 
-    def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
+    def complete(
+        self,
+        system: str,
+        messages: list[dict[str, str]],
+        context: Any,
+        tool: AnswerTool | None = None,
+    ) -> Reply:
         import anthropic
 
         extra = {} if self.temperature is None else {"temperature": self.temperature}
+        tools = {}
+        if tool is not None:
+            tools = {
+                "tools": [
+                    {
+                        "name": tool.name,
+                        "description": tool.description,
+                        "input_schema": tool.schema,
+                    }
+                ],
+                "tool_choice": {"type": "tool", "name": tool.name},
+            }
         try:
             response = self.client().messages.create(
                 model=self.model,
@@ -202,6 +249,7 @@ class AnthropicBackend:
                 system=system,
                 messages=with_cache_breakpoint(messages) if self.prompt_caching else messages,
                 extra_body=extra or None,
+                **tools,
             )
         except anthropic.APITimeoutError:
             raise LMError(
@@ -214,7 +262,12 @@ class AnthropicBackend:
         except (anthropic.APIResponseValidationError, ValueError) as exc:
             raise LMError(f"anthropic: the server's answer was malformed ({exc})") from None
         try:
-            text = "".join(b.text for b in response.content if getattr(b, "type", "") == "text")
+            called = [b for b in response.content if getattr(b, "type", "") == "tool_use"]
+            text = (
+                tool_answer_text(tool.query, called[0].input)
+                if tool is not None and called
+                else "".join(b.text for b in response.content if getattr(b, "type", "") == "text")
+            )
             usage = {
                 "input_tokens": int(response.usage.input_tokens),
                 "output_tokens": int(response.usage.output_tokens),
@@ -263,6 +316,8 @@ class OpenAIBackend:
     base_url: str | None = None
     api_key_env: str = "OPENAI_API_KEY"
     api_key: str | None = None
+    #: answers through function calling with the query's JSON schema, not as free text
+    structured: bool = True
     snapshot: Snapshot = field(default_factory=Snapshot)
     _client: Any = field(default=None, repr=False)
 
@@ -309,10 +364,24 @@ class OpenAIBackend:
             )
         return self._client
 
-    def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply:
+    def complete(
+        self,
+        system: str,
+        messages: list[dict[str, str]],
+        context: Any,
+        tool: AnswerTool | None = None,
+    ) -> Reply:
         import openai
 
-        extra = {} if self.temperature is None else {"temperature": self.temperature}
+        extra: dict[str, Any] = (
+            {} if self.temperature is None else {"temperature": self.temperature}
+        )
+        if tool is not None:
+            function = {"name": tool.name, "description": tool.description}
+            extra["tools"] = [
+                {"type": "function", "function": function | {"parameters": tool.schema}}
+            ]
+            extra["tool_choice"] = {"type": "function", "function": {"name": tool.name}}
         where = f"openai ({self.resolved_base_url})"
         try:
             response = self.client().chat.completions.create(
@@ -333,7 +402,11 @@ class OpenAIBackend:
             raise LMError(f"{where}: the server's answer was malformed ({exc})") from None
         try:
             choice = response.choices[0]
-            text = choice.message.content or ""
+            calls = choice.message.tool_calls or []
+            if tool is not None and calls:
+                text = _function_answer(tool, calls[0].function.arguments)
+            else:
+                text = choice.message.content or ""
             if not isinstance(text, str):
                 raise TypeError("the message content is not text")
             usage = {

@@ -126,3 +126,60 @@ def parse_feature_list(text: str, with_weights: bool) -> list[dict]:
             }
         )
     return out
+
+
+#: Each query's answer as a JSON schema, for backends that take answers through a tool (tool
+#: use, function calling). Its input is turned back into the text that the query's parser
+#: reads (`tool_answer_text`), so that one set of checks serves both ways of answering.
+_FEATURE = {
+    "type": "object",
+    "properties": {
+        "name": {"type": "string", "description": "a short snake_case name"},
+        "description": {"type": "string", "description": "what it measures, in one sentence"},
+    },
+    "required": ["name", "description"],
+}
+ANSWER_SCHEMAS: dict[str, dict] = {
+    "propose": {
+        "type": "object",
+        "properties": {
+            **_FEATURE["properties"],
+            "confidence": {"type": "number", "minimum": 0, "maximum": 1},
+        },
+        "required": ["name", "description", "confidence"],
+    },
+    "synthesize": {
+        "type": "object",
+        "properties": {
+            "code": {"type": "string", "description": "the Python source of the one function"}
+        },
+        "required": ["code"],
+    },
+    "lm_feature": {
+        "type": "object",
+        "properties": {"features": {"type": "array", "items": _FEATURE}},
+        "required": ["features"],
+    },
+    "lm_reward": {
+        "type": "object",
+        "properties": {
+            "features": {
+                "type": "array",
+                "items": {
+                    **_FEATURE,
+                    "properties": {**_FEATURE["properties"], "weight": {"type": "number"}},
+                    "required": ["name", "description", "weight"],
+                },
+            }
+        },
+        "required": ["features"],
+    },
+}
+
+
+def tool_answer_text(query: str, given: object) -> str:
+    """A tool call's input as the text answer its parser reads: the code as the one python
+    block, anything else as its JSON (whose shape the parser then checks)."""
+    if query == "synthesize" and isinstance(given, dict) and isinstance(given.get("code"), str):
+        return f"```python\n{given['code'].strip()}\n```"
+    return json.dumps(given, ensure_ascii=False)

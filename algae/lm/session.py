@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Generic, TypeVar
 
-from algae.lm.backends import Backend, LMError, RequestRefused
+from algae.lm.backends import AnswerTool, Backend, LMError, RequestRefused
 from algae.lm.cache import (
     ANSWER,
     REFUSED,
@@ -25,7 +25,7 @@ from algae.lm.cache import (
     ResponseCache,
     exchange_key,
 )
-from algae.lm.parsing import ParseError
+from algae.lm.parsing import ANSWER_SCHEMAS, ParseError
 from algae.lm.prompts import Prompt
 
 T = TypeVar("T")
@@ -41,6 +41,13 @@ REJECTED = (
     "string: {reason}. Answer the same question again so that it passes, in exactly the "
     "requested format and with nothing else."
 )
+
+
+def answer_tool(backend: Backend, query: str) -> AnswerTool | None:
+    """The tool a structured backend answers this query through; None for the others."""
+    if getattr(backend, "structured", False) and query in ANSWER_SCHEMAS:
+        return AnswerTool(query, ANSWER_SCHEMAS[query])
+    return None
 
 
 @dataclass(frozen=True)
@@ -159,8 +166,12 @@ class Session:
             entry = self.cache.get(key)
             from_cache = entry is not None
             if entry is None:
+                tool = answer_tool(self.backend, prompt.query)
+                extra = {} if tool is None else {"tool": tool}
                 try:
-                    reply = self.backend.complete(prompt.system, messages, talk.request.context)
+                    reply = self.backend.complete(
+                        prompt.system, messages, talk.request.context, **extra
+                    )
                 except RequestRefused as exc:  # the server's message stands as the answer
                     reply = Reply(text=str(exc), stop_reason=REFUSED, usage={})
                 except LMError as exc:

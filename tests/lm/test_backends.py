@@ -368,3 +368,71 @@ def test_openai_cached_prompt_tokens_are_kept(api, tmp_path):
     api.queue.append((200, reply, 0))
     answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
     assert answer.exchanges[0].usage["cache_read_input_tokens"] == 1024
+
+
+# --- structured answers: tool use (Claude) and function calling (OpenAI) ---------------------
+
+
+def test_claude_answers_through_the_querys_tool_and_the_parser_reads_its_input(api, tmp_path):
+    from algae.lm.parsing import ANSWER_SCHEMAS
+
+    reply = message("")
+    reply["content"] = [
+        {
+            "type": "tool_use",
+            "id": "toolu_1",
+            "name": "give_propose_answer",
+            "input": {"name": "stove_proximity", "description": "closeness", "confidence": 0.6},
+        }
+    ]
+    reply["stop_reason"] = "tool_use"
+    api.queue.append((200, reply, 0))
+    answer = Session(backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert answer.value.name == "stove_proximity" and answer.value.confidence == 0.6
+    body = api.requests[0]["body"]
+    assert body["tools"][0]["input_schema"] == ANSWER_SCHEMAS["propose"]
+    assert body["tool_choice"] == {"type": "tool", "name": "give_propose_answer"}
+
+
+def test_code_comes_through_openai_function_calling_and_off_schema_input_is_reasked(api, tmp_path):
+    import json
+
+    from algae.lm.parsing import parse_function
+    from tests.lm.fake_messages_api import chat_completion
+
+    def called(arguments):
+        reply = chat_completion(None, finish_reason="tool_calls")
+        reply["choices"][0]["message"]["tool_calls"] = [
+            {
+                "id": "call_1",
+                "type": "function",
+                "function": {"name": "give_synthesize_answer", "arguments": arguments},
+            }
+        ]
+        return reply
+
+    code = "def feature(states, scene):\n    return states[:, 0]\n"
+    api.queue += [
+        (200, called('{"source": "not the field asked for"}'), 0),
+        (200, called(json.dumps({"code": code})), 0),
+    ]
+    prompt = Prompt("synthesize", "system text", "write the feature")
+    answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(prompt, parse_function)
+    assert answer.value == code and "```python" in answer.exchanges[1].answer
+    assert answer.exchanges[0].parse_error  # the off-schema input reached the parser as JSON
+    body = api.requests[0]["body"]
+    assert body["tool_choice"] == {
+        "type": "function",
+        "function": {"name": "give_synthesize_answer"},
+    }
+    assert body["tools"][0]["function"]["parameters"]["required"] == ["code"]
+
+
+def test_free_text_where_structured_answers_are_off(api, tmp_path):
+    from tests.lm.fake_messages_api import chat_completion
+
+    api.queue.append((200, chat_completion(GOOD), 0))
+    off = openai_backend(api.url, structured=False)
+    assert "structured" not in off.identity
+    Session(off, ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert "tools" not in api.requests[0]["body"]

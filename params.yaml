@@ -75,7 +75,8 @@ validate:
 lm:
   backend: offline   # offline (embedded, no key) | anthropic (Claude) | openai (chat completions) | replay (cache only)
   cache: data/lm-cache  # the response cache, a folder per backend; commit a model's to share it (README)
-  max_reasks: 2      # re-asks with the parse error before a query is recorded as failed
+  max_reasks: 2      # re-asks (after a parse error, or code the checks refuse) before a query fails
+  concurrency: 1     # runs whose questions are in flight at once (anthropic, openai); same artifacts
   replay_of: anthropic
   offline:
     prior: none      # none (uniform) | smollm2 (a local language model's prior; `make offline-lm`)

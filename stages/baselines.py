@@ -16,10 +16,10 @@ from stages.common import (
     asked_backend,
     clear_errors,
     configure_sandbox,
+    each_run,
     initial_features,
     load_params,
     number,
-    progress,
     provenance,
     read_demos,
     report_lm_use,
@@ -41,17 +41,23 @@ def baselines(
     initial = initial_features(params, params_file)
     l2 = number(params, "irl.l2", params_file, at_least=0)
     session = make_session(params["lm"], "baselines")
-    reward_rows, record_rows = [], []
-    for key, by_id in progress(scenes.items(), "baselines", "run"):
+
+    def fit_or_ask(run: tuple) -> dict:
+        key, by_id = run
         train = by_id["train"]
         describe = domain_for(train.kind).describe
-        methods = {
+        return {
             "Full-State": full_state(train, demos[key], l2),
             "LM-Feature": lm_feature(
                 session, prompts, train, demos[key], initial, [describe(s) for s in initial], l2
             ),
             "LM-Reward": lm_reward(session, prompts, train),
         }
+
+    reward_rows, record_rows = [], []
+    for key, methods in zip(
+        scenes, each_run(session, scenes.items(), fit_or_ask, "baselines"), strict=True
+    ):
         for method, reward in methods.items():
             for spec, description, weight in zip(
                 reward.features, reward.descriptions, reward.weights, strict=True

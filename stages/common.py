@@ -5,9 +5,9 @@ from __future__ import annotations
 import functools
 import json
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import typer
 import yaml
@@ -15,6 +15,9 @@ import yaml
 from algae.artifacts import Provenance, lm_backends_of, params_hash
 from algae.errors import AlgaeError
 from algae.params import flag, number, seed_list, whole_number  # noqa: F401  (the stages use them)
+
+T = TypeVar("T")
+R = TypeVar("R")
 
 PARAMS_OPTION = typer.Option(Path("params.yaml"), "--params", help="The pipeline's params file.")
 
@@ -69,12 +72,13 @@ def provenance(
 
 def answers_as_asked(params: dict[str, Any]) -> dict[str, Any]:
     """The params as the answers they lead to: a replay counts as the backend it replays, and
-    where the cache folder sits changes no answer. So a replay of a shared cache writes the
-    artifacts of the run that filled it, byte for byte."""
+    neither where the cache folder sits nor how many questions are in flight at once changes
+    an answer. So a replay of a shared cache, or a concurrent run, writes the artifacts of
+    the serial live run, byte for byte."""
     lm = params.get("lm")
     if not isinstance(lm, dict):
         return params
-    lm = {k: v for k, v in lm.items() if k not in ("cache", "replay_of")}
+    lm = {k: v for k, v in lm.items() if k not in ("cache", "replay_of", "concurrency")}
     if params["lm"].get("backend") == "replay":
         lm["backend"] = params["lm"].get("replay_of")
     return {**params, "lm": lm}
@@ -296,3 +300,19 @@ def progress(items, stage: str, unit: str):
 
     items = list(items)
     return tqdm(items, desc=stage, unit=unit, file=sys.stderr, leave=False, mininterval=1.0)
+
+
+def each_run(session, items: Iterable[T], work: Callable[[T], R], stage: str) -> list[R]:
+    """work(item) for every item, the results in the items' order, with a progress bar. A
+    session with lm.concurrency > 1 (a network backend) has that many in flight at once:
+    a model's answers take seconds, and the results, the cache and the artifacts are those of
+    a serial run (each exchange is keyed by its own conversation)."""
+    items = list(items)
+    if session.concurrency <= 1:
+        return [work(item) for item in progress(items, stage, "run")]
+    from concurrent.futures import ThreadPoolExecutor
+
+    _ = session.backend.identity  # the model snapshot is resolved once, before the threads
+    with ThreadPoolExecutor(max_workers=session.concurrency) as pool:
+        futures = [pool.submit(work, item) for item in items]
+        return [future.result() for future in progress(futures, stage, "run")]

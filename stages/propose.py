@@ -24,10 +24,10 @@ from stages.common import (
     asked_backend,
     clear_errors,
     configure_sandbox,
+    each_run,
     load_params,
     number,
     prefetch_training_features,
-    progress,
     provenance,
     read_asked,
     read_demos,
@@ -69,8 +69,9 @@ def propose(
     session = make_session(params["lm"], "propose")
     open_runs = {key: by_id for key, by_id in scenes.items() if key not in passed}
     prefetch_training_features(open_runs, {key: learned[key].features for key in open_runs})
-    rows = []
-    for key, by_id in progress(scenes.items(), f"propose (iteration {iteration})", "run"):
+
+    def ask(run: tuple) -> dict:
+        key, by_id = run
         if key in passed:
             outcome = Outcome(SKIPPED, "validated: the reward already explains the demonstrations")
         else:
@@ -88,7 +89,9 @@ def propose(
                 number(params, "irl.l2", params_file, at_least=0),
                 asked[key],
             )
-        rows.append(lm_record_row(key, iteration, "propose", outcome, session.backend.identity))
+        return lm_record_row(key, iteration, "propose", outcome, session.backend.identity)
+
+    rows = each_run(session, scenes.items(), ask, f"propose (iteration {iteration})")
     report_lm_use("propose", session, rows)
     prov = provenance(
         "propose",

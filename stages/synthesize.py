@@ -25,8 +25,8 @@ from stages.common import (
     asked_backend,
     clear_errors,
     configure_sandbox,
+    each_run,
     load_params,
-    progress,
     provenance,
     read_demos,
     read_rewards,
@@ -60,8 +60,7 @@ def synthesize(
         for key, rows in group_rows(table, ("domain", "scenario", "seed")).items():
             added_in[key] = {r["feature"]: r["added_in"] for r in rows}
     session = make_session(params["lm"], "synthesize")
-    records, features = [], []
-    for key, by_id in progress(scenes.items(), f"synthesize (iteration {iteration})", "run"):
+    for key in scenes:
         if key not in proposed:
             raise AlgaeError(f"{proposals}: no proposal for {key[1]}/seed {key[2]}")
         if len(proposed[key]) != 1:
@@ -69,13 +68,19 @@ def synthesize(
                 f"{proposals}: {len(proposed[key])} proposals for {key[1]}/seed {key[2]}, "
                 "expected one"
             )
+
+    def ask(run: tuple) -> Outcome:
+        key, by_id = run
         (proposal,) = proposed[key]
         if proposal["status"] != ACCEPTED:
-            outcome = Outcome(SKIPPED, f"no proposal to write code for ({proposal['status']})")
-        else:
-            outcome = synthesize_feature(
-                session, prompts, by_id["train"], proposal["name"], proposal["description"]
-            )
+            return Outcome(SKIPPED, f"no proposal to write code for ({proposal['status']})")
+        return synthesize_feature(
+            session, prompts, by_id["train"], proposal["name"], proposal["description"]
+        )
+
+    outcomes = each_run(session, scenes.items(), ask, f"synthesize (iteration {iteration})")
+    records, features = [], []
+    for key, outcome in zip(scenes, outcomes, strict=True):
         reward = learned[key]
         specs, descriptions = list(reward.features), list(reward.descriptions)
         if outcome.feature is not None and outcome.feature.name in {s.name for s in specs}:

@@ -2,9 +2,9 @@
 
 An entry is one JSON file named by the SHA-256 of (backend identity, system text, messages,
 context digest), so the cache is content-addressed: any machine that renders the same prompt
-for the same backend and settings finds the same file, and the folder can be committed or
-tracked by DVC and shared. Entries are written to a temporary file and renamed into place, so
-processes can share the folder and a kill mid-write leaves no partial entry. Backend errors are
+for the same backend and settings finds the same file, and a model's folder can be committed
+and shared. Entries are written to a temporary file and renamed into place, so processes and
+threads can share the folder and a kill mid-write leaves no partial entry. Backend errors are
 never stored; an answer that failed to parse is stored with status "unparseable", so a rerun
 replays the same re-ask chain without calling the backend and never mistakes it for an answer.
 A request the server refused as such (HTTP 400, 413, 422: a prompt longer than the model's
@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import sys
+import threading
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,7 +79,7 @@ class ResponseCache:
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         record = {"key": key, "status": entry.status, "reply": asdict(entry.reply), **about}
-        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}-{threading.get_ident()}")
         try:
             tmp.write_text(json.dumps(record, sort_keys=True, ensure_ascii=False, indent=1))
             os.replace(tmp, path)

@@ -19,6 +19,7 @@ from algae.lm.session import Session
 from algae.params import flag, number, whole_number
 
 BACKENDS = ("offline", "anthropic", "openai", "replay")
+NETWORK_BACKENDS = ("anthropic", "openai")
 PRIORS = ("smollm2", "none")
 
 
@@ -87,7 +88,15 @@ def make_session(lm: dict[str, Any], stage: str) -> Session:
     reasks = whole_number({"max_reasks": 2, **lm}, "max_reasks", "params: lm")
     name = _need(lm, "backend", "lm")
     folder = cache_folder(lm, _need(lm, "replay_of", "lm") if name == "replay" else name)
-    return Session(make_backend(lm, stage=stage), ResponseCache(folder), max_reasks=reasks)
+    # the offline backend computes (one core does it fastest) and a replay only reads files:
+    # only a model behind a network waits, so only it asks several questions at once
+    concurrency = whole_number({"concurrency": 1, **lm}, "concurrency", "params: lm", at_least=1)
+    return Session(
+        make_backend(lm, stage=stage),
+        ResponseCache(folder),
+        max_reasks=reasks,
+        concurrency=concurrency if name in NETWORK_BACKENDS else 1,
+    )
 
 
 def cache_folder(lm: dict[str, Any], backend: str) -> Path:

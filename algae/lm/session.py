@@ -11,6 +11,7 @@ inspectable, and usage is summed per run.
 from __future__ import annotations
 
 import json
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Generic, TypeVar
@@ -103,6 +104,11 @@ class Session:
     cache: ResponseCache
     max_reasks: int = 2
     backend_calls: int = 0
+    #: how many runs' questions a stage may have in flight at once (lm.concurrency; network
+    #: backends only): each conversation is keyed by its own turns, so the answers and the
+    #: artifacts are those of a serial run
+    concurrency: int = 1
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     def ask(
         self,
@@ -176,7 +182,8 @@ class Session:
                     reply = Reply(text=str(exc), stop_reason=REFUSED, usage={})
                 except LMError as exc:
                     raise LMError(f"{exc} [query {prompt.query}, prompt hash {key[:16]}]") from None
-                self.backend_calls += 1
+                with self._lock:
+                    self.backend_calls += 1
             else:
                 reply = entry.reply
             refused = reply.stop_reason == REFUSED

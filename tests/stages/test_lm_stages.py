@@ -252,3 +252,48 @@ def test_a_committed_cache_replays_a_model_run_on_a_fresh_checkout(tmp_path, col
     # the replay keyed its lookups by the snapshot the live run resolved
     record = json.loads(read_artifact(second["proposals"], LM_RECORDS).to_pylist()[0]["backend"])
     assert record["snapshot"] == "gpt-test-2026-01-01"
+
+
+def test_concurrent_questions_give_the_artifacts_of_a_serial_run(tmp_path, collected):
+    """lm.concurrency: several runs' questions in flight at once, the same bytes as one at a
+    time (the collected fixture has several seeds, so several runs per stage)."""
+    import threading
+    import time
+
+    from tests.lm.fake_messages_api import FakeMessagesAPI, chat_completion
+
+    in_flight, most = [0], [0]
+    lock = threading.Lock()
+
+    def answer(body):
+        with lock:
+            in_flight[0] += 1
+            most[0] = max(most[0], in_flight[0])
+        time.sleep(0.05)
+        with lock:
+            in_flight[0] -= 1
+        if "JSON object" in body["messages"][-1]["content"]:
+            return chat_completion(
+                '{"name": "stove_distance", "description": "distance to the stove", '
+                '"confidence": 0.7}'
+            )
+        return chat_completion(f"```python\n{GOOD}```")
+
+    params, demos, _ = collected
+    outputs = {}
+    with FakeMessagesAPI(responder=answer) as api:
+        settings = {"model": "gpt-test", "base_url": f"{api.url}/v1", "max_tokens": 400}
+        for workers in (1, 4):
+            most[0] = 0
+            run_params = lm_params(
+                tmp_path,
+                params,
+                backend="openai",
+                openai=settings,
+                concurrency=workers,
+                cache=str(tmp_path / f"cache-{workers}"),
+            )
+            outputs[workers] = iteration(tmp_path, run_params, demos, tmp_path / f"w{workers}")
+            assert (most[0] > 1) == (workers > 1)
+    for name in ("proposals", "synthesis", "features"):
+        assert outputs[1][name].read_bytes() == outputs[4][name].read_bytes(), name

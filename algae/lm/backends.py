@@ -3,12 +3,14 @@ replay-only, and offline."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 from algae.errors import AlgaeError
 from algae.lm.cache import Reply
@@ -66,27 +68,26 @@ def _snapshot_entry(base_url: str, model: str) -> str:
     return f"{base_url} {model}"
 
 
-def recorded_snapshot(folder: Path, base_url: str, model: str) -> str | None:
-    """The snapshot a live run recorded for this server and model name, if any."""
-    path = folder / SNAPSHOTS_FILE
+def _snapshot_book(path: Path) -> dict[str, str]:
     try:
         book = json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
     except (OSError, ValueError) as exc:
         raise LMError(f"{path}: not a readable snapshot record ({exc})") from None
-    found = book.get(_snapshot_entry(base_url, model)) if isinstance(book, dict) else None
+    if not isinstance(book, dict):
+        raise LMError(f"{path}: not a readable snapshot record (expected a JSON object)")
+    return book
+
+
+def recorded_snapshot(folder: Path, base_url: str, model: str) -> str | None:
+    """The snapshot a live run recorded for this server and model name, if any."""
+    found = _snapshot_book(folder / SNAPSHOTS_FILE).get(_snapshot_entry(base_url, model))
     return found if isinstance(found, str) else None
 
 
 def record_snapshot(folder: Path, base_url: str, model: str, snapshot: str) -> None:
     """Add the resolution to the folder's record (a temporary file, then a rename)."""
     path = folder / SNAPSHOTS_FILE
-    book = {}
-    if path.exists():
-        try:
-            book = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            book = {}
-    book[_snapshot_entry(base_url, model)] = snapshot
+    book = {**_snapshot_book(path), _snapshot_entry(base_url, model): snapshot}
     folder.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
@@ -123,6 +124,35 @@ class Snapshot:
         return cls(folder, recorded_snapshot(folder, base_url, model), resolved=True)
 
 
+@contextmanager
+def sdk_errors(sdk: Any, where: str, timeout: float, retries: int) -> Iterator[None]:
+    """The errors of an SDK call as ours, once the SDK's own retries are spent. Anthropic's
+    and OpenAI's SDKs are generated alike and name their errors alike."""
+    try:
+        yield
+    except sdk.APITimeoutError:
+        raise LMError(f"{where}: no answer within {timeout:g} s after {retries} retries") from None
+    except sdk.APIStatusError as exc:
+        raise status_error(where, exc.status_code, exc.message) from None
+    except sdk.APIConnectionError as exc:
+        raise LMError(f"{where}: cannot reach the server ({exc})") from None
+    except (sdk.APIResponseValidationError, ValueError) as exc:
+        raise LMError(f"{where}: the server's answer was malformed ({exc})") from None
+
+
+def retrieve_snapshot(sdk: Any, client: Any, model: str, where: str) -> str | None:
+    """The id the server's models endpoint gives the model name; None where the server has
+    no such endpoint or the key may not use it."""
+    try:
+        return str(client.models.retrieve(model).id)
+    except (sdk.NotFoundError, sdk.PermissionDeniedError):
+        return None
+    except sdk.APIStatusError as exc:
+        raise status_error(f"{where} (models)", exc.status_code, exc.message) from None
+    except sdk.APIError as exc:
+        raise LMError(f"{where}: cannot ask which model '{model}' is ({exc})") from None
+
+
 def _function_answer(tool: AnswerTool, arguments: str) -> str:
     """Function-call arguments (a JSON string) as the parser's text; arguments that are not
     JSON are passed on as they are, for the parser to name what is wrong."""
@@ -132,33 +162,16 @@ def _function_answer(tool: AnswerTool, arguments: str) -> str:
         return str(arguments)
 
 
-def _live_identity(name: str, backend: Any, retrieve: Callable[[], str | None]) -> dict[str, Any]:
-    identity = {
-        "backend": name,
-        "model": backend.model,
-        "max_tokens": backend.max_tokens,
-        "temperature": backend.temperature,
-        "base_url": backend.resolved_base_url,
-    }
-    if backend.structured:  # answers through a tool are not the same answers as free text
-        identity["structured"] = True
-    snapshot = backend.snapshot.get(retrieve, backend.resolved_base_url, backend.model)
-    if snapshot is not None:
-        identity["snapshot"] = snapshot
-    return identity
-
-
-#: Where the anthropic SDK sends requests when nothing else is set.
-DEFAULT_ANTHROPIC_URL = "https://api.anthropic.com"
-
-
 @dataclass
-class AnthropicBackend:
-    """Claude through the official SDK; the SDK retries 429, 529 and connection errors.
+class LiveBackend:
+    """What Claude's and OpenAI's backends share: the settings an answer depends on, the
+    server they talk to, the model snapshot it resolves the name to, and one SDK client."""
 
-    Since anthropic 1.0 the SDK has no `temperature` argument; where one is set it travels in
-    the request body, which models that still take sampling settings accept.
-    """
+    #: the backend's name in params and identities, its SDK's module, and where it goes
+    #: when neither params nor the environment say (set by each subclass)
+    NAME: ClassVar[str] = ""
+    SDK: ClassVar[str] = ""
+    DEFAULT_URL: ClassVar[str] = ""
 
     model: str
     max_tokens: int
@@ -167,9 +180,7 @@ class AnthropicBackend:
     timeout: float = 60.0
     base_url: str | None = None
     api_key: str | None = None
-    #: mark the system text and first question as a cacheable prefix (changes no answer)
-    prompt_caching: bool = True
-    #: answers through a tool with the query's input schema (tool use), not as free text
+    #: answers through a tool with the query's input schema (tool use, function calling)
     structured: bool = True
     snapshot: Snapshot = field(default_factory=Snapshot)
     _client: Any = field(default=None, repr=False)
@@ -179,46 +190,76 @@ class AnthropicBackend:
         """What an answer depends on, the server and the model snapshot included: a cache
         filled through a proxy or a local stand-in, or by an alias's earlier snapshot, must
         not be replayed as the API's answers."""
-        return _live_identity("anthropic", self, self._retrieve_snapshot)
-
-    def _retrieve_snapshot(self) -> str | None:
-        import anthropic
-
-        try:
-            return str(self.client().models.retrieve(self.model).id)
-        except (anthropic.NotFoundError, anthropic.PermissionDeniedError):
-            return None  # a server without the models endpoint, or a key not allowed it
-        except anthropic.APIStatusError as exc:
-            raise status_error("anthropic (models)", exc.status_code, exc.message) from None
-        except anthropic.APIError as exc:
-            raise LMError(f"anthropic: cannot ask which model '{self.model}' is ({exc})") from None
+        identity: dict[str, Any] = {
+            "backend": self.NAME,
+            "model": self.model,
+            "max_tokens": self.max_tokens,
+            "temperature": self.temperature,
+            "base_url": self.resolved_base_url,
+        }
+        if self.structured:  # answers through a tool are not the same answers as free text
+            identity["structured"] = True
+        sdk = importlib.import_module(self.SDK)
+        snapshot = self.snapshot.get(
+            lambda: retrieve_snapshot(sdk, self.client(), self.model, self.NAME),
+            self.resolved_base_url,
+            self.model,
+        )
+        if snapshot is not None:
+            identity["snapshot"] = snapshot
+        return identity
 
     @property
     def resolved_base_url(self) -> str:
-        """The server the SDK talks to: params' base_url, else ANTHROPIC_BASE_URL, else the
-        API's own address (the SDK's default)."""
-        return (
-            self.base_url or os.environ.get("ANTHROPIC_BASE_URL") or DEFAULT_ANTHROPIC_URL
-        ).rstrip("/")
+        """The server the SDK talks to: params' base_url, else the SDK's environment variable
+        (ANTHROPIC_BASE_URL, OPENAI_BASE_URL), else the API's own address."""
+        variable = f"{self.NAME.upper()}_BASE_URL"
+        return (self.base_url or os.environ.get(variable) or self.DEFAULT_URL).rstrip("/")
 
     def client(self):
         if self._client is None:
-            import anthropic
-
-            key = self.api_key or os.environ.get("ANTHROPIC_API_KEY")
-            if not key:
-                raise LMError(
-                    "lm.backend is 'anthropic' but ANTHROPIC_API_KEY is not set: export your "
-                    "key, or set lm.backend to 'offline' (no key needed) or 'replay' (answers "
-                    "from the cache only) in params.yaml"
-                )
-            self._client = anthropic.Anthropic(
-                api_key=key,
+            sdk = importlib.import_module(self.SDK)
+            make = sdk.Anthropic if self.NAME == "anthropic" else sdk.OpenAI
+            self._client = make(
+                api_key=self.key(),
                 base_url=self.resolved_base_url,
                 max_retries=self.max_retries,
                 timeout=self.timeout,
             )
         return self._client
+
+    def key(self) -> str:
+        raise NotImplementedError
+
+
+#: Where the anthropic SDK sends requests when nothing else is set.
+DEFAULT_ANTHROPIC_URL = "https://api.anthropic.com"
+
+
+@dataclass
+class AnthropicBackend(LiveBackend):
+    """Claude through the official SDK; the SDK retries 429, 529 and connection errors.
+
+    Since anthropic 1.0 the SDK has no `temperature` argument; where one is set it travels in
+    the request body, which models that still take sampling settings accept.
+    """
+
+    NAME: ClassVar[str] = "anthropic"
+    SDK: ClassVar[str] = "anthropic"
+    DEFAULT_URL: ClassVar[str] = DEFAULT_ANTHROPIC_URL
+
+    #: mark the system text and first question as a cacheable prefix (changes no answer)
+    prompt_caching: bool = True
+
+    def key(self) -> str:
+        key = self.api_key or os.environ.get("ANTHROPIC_API_KEY")
+        if not key:
+            raise LMError(
+                "lm.backend is 'anthropic' but ANTHROPIC_API_KEY is not set: export your "
+                "key, or set lm.backend to 'offline' (no key needed) or 'replay' (answers "
+                "from the cache only) in params.yaml"
+            )
+        return key
 
     def complete(
         self,
@@ -242,7 +283,7 @@ class AnthropicBackend:
                 ],
                 "tool_choice": {"type": "tool", "name": tool.name},
             }
-        try:
+        with sdk_errors(anthropic, "anthropic", self.timeout, self.max_retries):
             response = self.client().messages.create(
                 model=self.model,
                 max_tokens=self.max_tokens,
@@ -251,16 +292,6 @@ class AnthropicBackend:
                 extra_body=extra or None,
                 **tools,
             )
-        except anthropic.APITimeoutError:
-            raise LMError(
-                f"anthropic: no answer within {self.timeout:g} s after {self.max_retries} retries"
-            ) from None
-        except anthropic.APIStatusError as exc:
-            raise status_error("anthropic", exc.status_code, exc.message) from None
-        except anthropic.APIConnectionError as exc:
-            raise LMError(f"anthropic: cannot reach the API ({exc})") from None
-        except (anthropic.APIResponseValidationError, ValueError) as exc:
-            raise LMError(f"anthropic: the server's answer was malformed ({exc})") from None
         try:
             called = [b for b in response.content if getattr(b, "type", "") == "tool_use"]
             text = (
@@ -302,67 +333,29 @@ _FINISH_REASONS = {"stop": "end_turn", "length": "max_tokens", "tool_calls": "to
 
 
 @dataclass
-class OpenAIBackend:
+class OpenAIBackend(LiveBackend):
     """Any server that speaks OpenAI's chat completions: OpenAI itself (GPT-4o, the paper's
     model), or a local one (llama.cpp's, vLLM, Ollama) at `base_url`. The SDK retries 429,
     5xx and connection errors. The key comes from the environment variable `api_key_env`; a
     local server that needs none gets a placeholder, since the SDK insists on some key."""
 
-    model: str
-    max_tokens: int
-    temperature: float | None = None
-    max_retries: int = 4
-    timeout: float = 60.0
-    base_url: str | None = None
+    NAME: ClassVar[str] = "openai"
+    SDK: ClassVar[str] = "openai"
+    DEFAULT_URL: ClassVar[str] = DEFAULT_OPENAI_URL
+
     api_key_env: str = "OPENAI_API_KEY"
-    api_key: str | None = None
-    #: answers through function calling with the query's JSON schema, not as free text
-    structured: bool = True
-    snapshot: Snapshot = field(default_factory=Snapshot)
-    _client: Any = field(default=None, repr=False)
 
-    @property
-    def identity(self) -> dict[str, Any]:
-        return _live_identity("openai", self, self._retrieve_snapshot)
-
-    def _retrieve_snapshot(self) -> str | None:
-        import openai
-
-        try:
-            return str(self.client().models.retrieve(self.model).id)
-        except (openai.NotFoundError, openai.PermissionDeniedError):
-            return None
-        except openai.APIStatusError as exc:
-            raise status_error("openai (models)", exc.status_code, exc.message) from None
-        except openai.APIError as exc:
-            raise LMError(f"openai: cannot ask which model '{self.model}' is ({exc})") from None
-
-    @property
-    def resolved_base_url(self) -> str:
-        return (self.base_url or os.environ.get("OPENAI_BASE_URL") or DEFAULT_OPENAI_URL).rstrip(
-            "/"
-        )
-
-    def client(self):
-        if self._client is None:
-            import openai
-
-            key = self.api_key or os.environ.get(self.api_key_env)
-            if not key:
-                if self.resolved_base_url == DEFAULT_OPENAI_URL:
-                    raise LMError(
-                        f"lm.backend is 'openai' but {self.api_key_env} is not set: export "
-                        "your key, point lm.openai.base_url at a local server, or set "
-                        "lm.backend to 'offline' or 'replay' in params.yaml"
-                    )
-                key = "no-key"  # a local server ignores it
-            self._client = openai.OpenAI(
-                api_key=key,
-                base_url=self.resolved_base_url,
-                max_retries=self.max_retries,
-                timeout=self.timeout,
+    def key(self) -> str:
+        key = self.api_key or os.environ.get(self.api_key_env)
+        if key:
+            return key
+        if self.resolved_base_url == DEFAULT_OPENAI_URL:
+            raise LMError(
+                f"lm.backend is 'openai' but {self.api_key_env} is not set: export "
+                "your key, point lm.openai.base_url at a local server, or set "
+                "lm.backend to 'offline' or 'replay' in params.yaml"
             )
-        return self._client
+        return "no-key"  # a local server ignores it
 
     def complete(
         self,
@@ -383,23 +376,13 @@ class OpenAIBackend:
             ]
             extra["tool_choice"] = {"type": "function", "function": {"name": tool.name}}
         where = f"openai ({self.resolved_base_url})"
-        try:
+        with sdk_errors(openai, where, self.timeout, self.max_retries):
             response = self.client().chat.completions.create(
                 model=self.model,
                 max_tokens=self.max_tokens,
                 messages=[{"role": "system", "content": system}, *messages],
                 **extra,
             )
-        except openai.APITimeoutError:
-            raise LMError(
-                f"{where}: no answer within {self.timeout:g} s after {self.max_retries} retries"
-            ) from None
-        except openai.APIStatusError as exc:
-            raise status_error(where, exc.status_code, exc.message) from None
-        except openai.APIConnectionError as exc:
-            raise LMError(f"{where}: cannot reach the server ({exc})") from None
-        except (openai.APIResponseValidationError, ValueError) as exc:
-            raise LMError(f"{where}: the server's answer was malformed ({exc})") from None
         try:
             choice = response.choices[0]
             calls = choice.message.tool_calls or []

@@ -13,17 +13,14 @@ GOOD = '{"name": "stove_proximity", "description": "closeness to the stove", "co
 PROMPT = Prompt("propose", "system text", "user text")
 
 
+#: settings both network backends are tested with
+SETTINGS = {"max_tokens": 200, "temperature": 0.0, "max_retries": 2, "timeout": 5.0}
+
+
 def backend(url, **kw):
-    settings = {
-        "model": "claude-test",
-        "max_tokens": 200,
-        "temperature": 0.0,
-        "max_retries": 2,
-        "timeout": 5.0,
-        "base_url": url,
-        "api_key": "test-key",
-    } | kw
-    return AnthropicBackend(**settings)
+    return AnthropicBackend(
+        **(SETTINGS | {"model": "claude-test", "base_url": url, "api_key": "test-key"} | kw)
+    )
 
 
 @pytest.fixture
@@ -176,16 +173,9 @@ def test_code_refused_by_the_sandbox_is_reasked_through_claude_and_the_second_is
 def openai_backend(url, **kw):
     from algae.lm.backends import OpenAIBackend
 
-    settings = {
-        "model": "gpt-test",
-        "max_tokens": 200,
-        "temperature": 0.0,
-        "max_retries": 2,
-        "timeout": 5.0,
-        "base_url": f"{url}/v1",
-        "api_key": "test-key",
-    } | kw
-    return OpenAIBackend(**settings)
+    return OpenAIBackend(
+        **(SETTINGS | {"model": "gpt-test", "base_url": f"{url}/v1", "api_key": "test-key"} | kw)
+    )
 
 
 def test_openai_good_answer_sends_the_system_text_first_and_maps_usage(api, tmp_path):

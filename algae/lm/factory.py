@@ -58,6 +58,7 @@ def make_backend(
             max_retries=whole_number(a, "max_retries", where),
             timeout=number(a, "timeout", where, at_least=0.1),
             base_url=a.get("base_url"),
+            structured=flag({"structured": True, **a}, "structured", where),
         )
         live: AnthropicBackend | OpenAIBackend = (
             AnthropicBackend(

@@ -2,6 +2,7 @@
 
 import pytest
 
+from algae.errors import AlgaeError
 from algae.lm.backends import AnthropicBackend, LMError, ReplayBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.parsing import parse_proposal
@@ -270,10 +271,14 @@ def test_params_select_the_openai_backend_and_a_replay_keys_as_it_did(api, tmp_p
         "openai": {"model": "gpt-4o", "max_tokens": 512, "base_url": f"{api.url}/v1"},
     }
     made = make_backend(lm)
-    assert isinstance(made, OpenAIBackend) and made.max_tokens == 512
+    assert isinstance(made, OpenAIBackend) and made.max_tokens == 512 and made.structured
     assert made.identity["snapshot"] == "gpt-4o-2024-08-06" and api.model_lookups == ["gpt-4o"]
     replayed = make_backend({**lm, "backend": "replay", "replay_of": "openai"})
     assert replayed.identity == made.identity and api.model_lookups == ["gpt-4o"]
+    plain = make_backend({**lm, "openai": {**lm["openai"], "structured": False}})
+    assert not plain.structured and "structured" not in plain.identity
+    with pytest.raises(AlgaeError, match="'structured' should be true or false"):
+        make_backend({**lm, "openai": {**lm["openai"], "structured": "no"}})
 
 
 @pytest.mark.parametrize("make", ["anthropic", "openai"])

@@ -98,7 +98,10 @@ def test_the_spec_flag_not_the_name_makes_a_scenario_iterative():
 
 def test_shipped_metrics_have_the_agreed_shape():
     metrics = json.loads((ROOT / "reports" / "metrics.json").read_text())
-    assert set(metrics) == {"table1", "iterative", "run", "queries"}
+    assert set(metrics) == {"table1", "iterative", "run", "queries", "lm_use"}
+    stages = {(use["stage"], use["iteration"]) for use in metrics["lm_use"]}
+    assert {("propose", 0), ("synthesize", 0), ("LM-Feature:lm_feature", -1)} <= stages
+    assert all(use["cost_usd"] is None for use in metrics["lm_use"])  # offline: no prices
     for asked in metrics["queries"].values():  # at most one query per run
         assert set(asked) == {"runs", "asked", "per_run"} and asked["asked"] <= asked["runs"]
     methods = {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}

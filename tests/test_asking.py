@@ -33,7 +33,7 @@ def test_a_tie_is_raised_below_the_margin_against_another_family():
     assert find_tie(training, GOAL, 0.1, margin=-1.0) is None
 
 
-def test_the_query_scene_keeps_the_objects_and_is_where_the_rewards_disagree():
+def test_the_query_scene_has_the_training_objects_and_is_where_the_rewards_disagree():
     _, training = _stove()
     tie = find_tie(training, GOAL, 0.1, margin=1e9)
 
@@ -42,7 +42,9 @@ def test_the_query_scene_keeps_the_objects_and_is_where_the_rewards_disagree():
 
     first = chosen(0)
     train = training.primary
-    assert first.scene.split == "query" and first.scene.objects == train.objects
+    assert first.scene.split == "query"
+    kinds = sorted((o.type, o.color) for o in train.objects)
+    assert sorted((o.type, o.color) for o in first.scene.objects) == kinds
     assert (first.scene.start, first.scene.goal) != (train.start, train.goal)
     assert 0 < first.information <= np.log(len(tie.contenders))
     assert chosen(0) == first  # the learner's own stream: the same scene every run

@@ -373,11 +373,21 @@ class GridDomain:
         return TrajectorySet(states=walks, exact=True)
 
     def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
-        """A scene to ask the user for one more demonstration in: the training scene's objects
-        where they are, with a new start and goal (free cells, the goal reachable in exactly
-        `moves` moves and at least two cells away). Only what the learner sees is used."""
+        """A scene to ask the user for one more demonstration in: a new start and goal (free
+        cells, the goal reachable in exactly `moves` moves and at least two cells away), and in
+        half of the draws every object moved to a cell of its own, since "near it" and "on
+        average far from it" part ways mostly once the object is elsewhere (the learner does
+        not know which object matters, so all move). Only what the learner sees is used."""
         width, height, moves = (int(train.layout[k]) for k in ("width", "height", "moves"))
-        taken = {tuple(int(v) for v in o.position) for o in train.objects}
+        objects = train.objects
+        if rng.random() < 0.5:
+            cells = [(x, y) for y in range(height) for x in range(width)]
+            picked = rng.choice(len(cells), size=len(objects), replace=False)
+            objects = tuple(
+                dataclasses.replace(o, position=tuple(float(v) for v in cells[int(i)]))
+                for o, i in zip(objects, picked, strict=True)
+            )
+        taken = {tuple(int(v) for v in o.position) for o in objects}
         free = [(x, y) for y in range(height) for x in range(width) if (x, y) not in taken]
         for _ in range(1000):
             start = free[int(rng.integers(len(free)))]
@@ -390,6 +400,7 @@ class GridDomain:
                     split="query",
                     start=tuple(float(v) for v in start),
                     goal=tuple(float(v) for v in goal),
+                    objects=objects,
                 )
         raise AlgaeError(f"scene {train.domain}/{train.scenario}: no start and goal to ask in")
 

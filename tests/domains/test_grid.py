@@ -193,3 +193,25 @@ def test_yaml_booleans_and_unreadable_object_names_are_named_with_a_hint(tmp_pat
     data["objects"]["oil.spill"] = {"color": "black"}
     with pytest.raises(AlgaeError, match=r"'oil.spill' cannot be named by a feature"):
         load_scenario(write_spec(tmp_path, data))
+
+
+def test_query_scenes_move_every_object_in_some_draws_and_none_in_others():
+    """A query scene may move every object (the learner does not know which one matters), to
+    cells of their own off the start and goal; other draws keep the training layout."""
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml")
+    train = scenario.sample_scenes(0, 1)[0]
+    domain = domain_for(train.kind)
+    rng = np.random.default_rng(0)
+    kept = moved = 0
+    for _ in range(30):
+        scene = domain.query_scene(train, rng, "query-0")
+        cells = [o.position for o in scene.objects]
+        assert len(set(cells)) == len(cells) and not {scene.start, scene.goal} & set(cells)
+        assert [(o.type, o.color) for o in scene.objects] == [
+            (o.type, o.color) for o in train.objects
+        ]
+        if scene.objects == train.objects:
+            kept += 1
+        else:
+            moved += 1
+    assert kept and moved

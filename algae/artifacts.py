@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -309,7 +310,8 @@ def build_table(kind: ArtifactKind, rows: Iterable[Mapping[str, Any]]) -> pa.Tab
 
 
 def _temporary_sibling(path: Path) -> Path:
-    return path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    """A name beside the file, its own per process and thread (a stage may write from a pool)."""
+    return path.with_name(f".{path.name}.tmp-{os.getpid()}-{threading.get_ident()}")
 
 
 def write_artifacts(items: Iterable[tuple[Path, ArtifactKind, pa.Table, Provenance]]) -> None:

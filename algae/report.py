@@ -281,9 +281,10 @@ TOKEN_KINDS = {
 
 
 def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dict]:
-    """Language-model use per stage (query and iteration): runs, exchanges, refused answers,
-    tokens of each kind and, where params give the backend's prices (USD per million tokens,
-    by kind), the estimated cost. Cache tokens count only where the backend reports them."""
+    """Language-model use per stage (query and iteration): runs, exchanges, unusable answers
+    (a parse error or a refusal by the checks), tokens of each kind and, where params give
+    the backend's prices (USD per million tokens, by kind), the estimated cost. Cache tokens
+    count only where the backend reports them."""
     import json
 
     stages: dict[tuple[str, int], dict] = {}
@@ -291,8 +292,7 @@ def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dic
         use = stages.setdefault(
             (r["query"], r["iteration"]),
             {"stage": r["query"], "iteration": r["iteration"], "runs": 0, "exchanges": 0}
-            | {"unusable": 0}
-            | dict.fromkeys(TOKEN_KINDS.values(), 0),
+            | {"unusable": 0, **dict.fromkeys(TOKEN_KINDS.values(), 0)},
         )
         use["runs"] += 1
         for exchange in json.loads(r["exchanges"]) if r["exchanges"] else []:

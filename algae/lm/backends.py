@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, Protocol
 
+from algae.artifacts import write_text
 from algae.errors import AlgaeError
 from algae.lm.cache import Reply
 from algae.lm.parsing import tool_answer_text
@@ -85,16 +86,13 @@ def recorded_snapshot(folder: Path, base_url: str, model: str) -> str | None:
 
 
 def record_snapshot(folder: Path, base_url: str, model: str, snapshot: str) -> None:
-    """Add the resolution to the folder's record (a temporary file, then a rename)."""
+    """Add the resolution to the folder's record (written atomically; left alone where it
+    already holds it, as it does for every stage after the first)."""
     path = folder / SNAPSHOTS_FILE
-    book = {**_snapshot_book(path), _snapshot_entry(base_url, model): snapshot}
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(json.dumps(book, sort_keys=True, indent=1) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    book = _snapshot_book(path)
+    entry = _snapshot_entry(base_url, model)
+    if book.get(entry) != snapshot:
+        write_text(path, json.dumps({**book, entry: snapshot}, sort_keys=True, indent=1) + "\n")
 
 
 @dataclass
@@ -167,10 +165,11 @@ class LiveBackend:
     """What Claude's and OpenAI's backends share: the settings an answer depends on, the
     server they talk to, the model snapshot it resolves the name to, and one SDK client."""
 
-    #: the backend's name in params and identities, its SDK's module, and where it goes
-    #: when neither params nor the environment say (set by each subclass)
+    #: the backend's name in params and identities, its SDK's module and client class, and
+    #: where it goes when neither params nor the environment say (set by each subclass)
     NAME: ClassVar[str] = ""
     SDK: ClassVar[str] = ""
+    CLIENT: ClassVar[str] = ""
     DEFAULT_URL: ClassVar[str] = ""
 
     model: str
@@ -218,8 +217,7 @@ class LiveBackend:
 
     def client(self):
         if self._client is None:
-            sdk = importlib.import_module(self.SDK)
-            make = sdk.Anthropic if self.NAME == "anthropic" else sdk.OpenAI
+            make = getattr(importlib.import_module(self.SDK), self.CLIENT)
             self._client = make(
                 api_key=self.key(),
                 base_url=self.resolved_base_url,
@@ -246,6 +244,7 @@ class AnthropicBackend(LiveBackend):
 
     NAME: ClassVar[str] = "anthropic"
     SDK: ClassVar[str] = "anthropic"
+    CLIENT: ClassVar[str] = "Anthropic"
     DEFAULT_URL: ClassVar[str] = DEFAULT_ANTHROPIC_URL
 
     #: mark the system text and first question as a cacheable prefix (changes no answer)
@@ -341,6 +340,7 @@ class OpenAIBackend(LiveBackend):
 
     NAME: ClassVar[str] = "openai"
     SDK: ClassVar[str] = "openai"
+    CLIENT: ClassVar[str] = "OpenAI"
     DEFAULT_URL: ClassVar[str] = DEFAULT_OPENAI_URL
 
     api_key_env: str = "OPENAI_API_KEY"

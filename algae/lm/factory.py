@@ -44,11 +44,11 @@ def make_backend(
         from algae.lm.smollm import SmolLMPrior
 
         return OfflineBackend(SmolLMPrior())
-    if name in ("anthropic", "openai"):
+    if name in NETWORK_BACKENDS:
         a = _need(lm, name, "lm")
         _need(a, "max_tokens", f"lm.{name}")
         where = f"params: lm.{name}"
-        a = {"max_retries": 4, "timeout": 60.0, **a}
+        a = {"max_retries": 4, "timeout": 60.0, "structured": True, "prompt_caching": True, **a}
         settings = dict(
             model=str(_need(a, "model", f"lm.{name}")),
             max_tokens=whole_number(a, "max_tokens", where, at_least=1),
@@ -58,12 +58,12 @@ def make_backend(
             max_retries=whole_number(a, "max_retries", where),
             timeout=number(a, "timeout", where, at_least=0.1),
             base_url=a.get("base_url"),
-            structured=flag({"structured": True, **a}, "structured", where),
+            structured=flag(a, "structured", where),
         )
         live: AnthropicBackend | OpenAIBackend = (
             AnthropicBackend(
                 **settings,
-                prompt_caching=flag({"prompt_caching": True, **a}, "prompt_caching", where),
+                prompt_caching=flag(a, "prompt_caching", where),
             )
             if name == "anthropic"
             else OpenAIBackend(**settings, api_key_env=str(a.get("api_key_env", "OPENAI_API_KEY")))

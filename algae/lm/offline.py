@@ -370,7 +370,7 @@ class OfflineBackend:
             basis = proposal_basis(context, ranked)
             if not ranked:
                 text = "Every feature I can express is already in the reward."
-            elif ranked[0].evidence <= 0.0:
+            elif max(r.evidence for r in ranked) <= 0.0:
                 text = (
                     "No feature I can express predicts the held-out demonstrations better than "
                     "the current reward does."

@@ -163,17 +163,16 @@ class Session:
         """Ask on from the conversation's last turn until an answer parses or the attempts
         run out; a parse error is told to the model in the next turn."""
         prompt, answer = talk.request.prompt, talk.answer
+        identity = self.backend.identity
+        tool = answer_tool(self.backend, prompt.query)
+        extra = {} if tool is None else {"tool": tool}
         while talk.attempts_left > 0:
             talk.attempts_left -= 1
             messages = talk.messages
-            key = exchange_key(
-                self.backend.identity, prompt.system, messages, talk.request.context_digest
-            )
+            key = exchange_key(identity, prompt.system, messages, talk.request.context_digest)
             entry = self.cache.get(key)
             from_cache = entry is not None
             if entry is None:
-                tool = answer_tool(self.backend, prompt.query)
-                extra = {} if tool is None else {"tool": tool}
                 try:
                     reply = self.backend.complete(
                         prompt.system, messages, talk.request.context, **extra
@@ -200,7 +199,7 @@ class Session:
                 self.cache.put(
                     key,
                     Entry(reply, REFUSED if refused else ANSWER if error is None else UNPARSEABLE),
-                    identity=self.backend.identity,
+                    identity=identity,
                     system=prompt.system,
                     messages=messages,
                 )

@@ -85,15 +85,9 @@ class FakeMessagesAPI:
                 name = self.path.rsplit("/", 1)[-1]
                 api.model_lookups.append(name)
                 if name in api.models:
-                    status, payload = 200, model_info(api.models[name])
+                    self._send(200, model_info(api.models[name]))
                 else:
-                    status, payload = 404, error("not_found_error", f"model: {name}")
-                data = json.dumps(payload).encode()
-                self.send_response(status)
-                self.send_header("content-type", "application/json")
-                self.send_header("content-length", str(len(data)))
-                self.end_headers()
-                self.wfile.write(data)
+                    self._send(404, error("not_found_error", f"model: {name}"))
 
             def do_POST(self):
                 length = int(self.headers.get("content-length", 0))
@@ -113,6 +107,9 @@ class FakeMessagesAPI:
                 else:
                     status, payload, delay = 500, error("api_error", "nothing queued"), 0.0
                 time.sleep(delay)
+                self._send(status, payload)
+
+            def _send(self, status: int, payload) -> None:
                 data = payload if isinstance(payload, bytes) else json.dumps(payload).encode()
                 try:
                     self.send_response(status)

@@ -200,3 +200,18 @@ def test_no_candidate_that_predicts_held_out_demos_better_means_no_answer(monkey
     monkeypatch.setattr(offline, "rank_candidates", lambda c, p: _ranked((0.0, 0.3), (-0.5, 0.2)))
     reply = OfflineBackend(UniformPrior()).complete("", [], ctx)
     assert "No feature I can express predicts the held-out demonstrations" in reply.text
+
+
+def test_a_prior_favoured_candidate_is_named_while_any_candidate_has_positive_evidence(
+    monkeypatch,
+):
+    """With a language prior the most probable candidate need not have the best evidence;
+    the backend declines only where no candidate predicts held-out demonstrations better."""
+    import json
+
+    import algae.lm.offline as offline
+
+    ctx = context("gridrobot_stove.yaml")
+    monkeypatch.setattr(offline, "rank_candidates", lambda c, p: _ranked((-0.1, 0.3), (0.4, 0.2)))
+    reply = OfflineBackend(UniformPrior()).complete("", [], ctx)
+    assert json.loads(reply.text)["name"] == "distance(object_0)"

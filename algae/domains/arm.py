@@ -24,6 +24,7 @@ from algae.domains.base import (
     object_color,
     positive_field,
     region_box,
+    scattered,
 )
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
@@ -453,13 +454,17 @@ class ArmDomain:
         return state_vectors(q, human, laptop, frames), clear
 
     def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
-        """A scene to ask the user for one more demonstration in: the training scene's objects
-        where they are, with new start and goal poses (uniform within the joint limits, the
-        end effector in front of the arm and above the table, as any scene's), travelling at
-        least half as far as the training scene's start and goal. Only what the learner sees
-        is used."""
+        """A scene to ask the user for one more demonstration in: new start and goal poses
+        (uniform within the joint limits, the end effector in front of the arm and above the
+        table, as any scene's), travelling at least half as far as the training scene's start
+        and goal; in half of the draws every object also moves, within the plane of the
+        workspace the end effector is drawn in (EE_BOX), at its own height (see
+        `scattered`). Only what the learner sees is used."""
         where = f"scene {train.domain}/{train.scenario}"
         travel = float(np.linalg.norm(np.subtract(train.goal, train.start)))
+        objects = train.objects
+        if rng.random() < 0.5:
+            objects = scattered(objects, rng, (EE_BOX[0], EE_BOX[1]))
         for _ in range(1000):
             start_q = np.array(_pose(rng, where))
             goal_q = _nearest_turn(start_q, np.array(_pose(rng, where)))
@@ -471,6 +476,7 @@ class ArmDomain:
                     split="query",
                     start=tuple(round(float(v), 6) for v in start_ee),
                     goal=tuple(round(float(v), 6) for v in goal_ee),
+                    objects=objects,
                     layout={
                         **train.layout,
                         "start_joints": [round(float(v), 6) for v in start_q],

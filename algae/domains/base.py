@@ -7,6 +7,7 @@ own module; the learning code (IRL, planning, validation) only sees arrays from 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -221,6 +222,30 @@ def region_box(value: Any, where: str) -> Box:
     ):
         raise AlgaeError(f"{where} should be [[x min, x max], [y min, y max]] with min < max")
     return tuple(tuple(float(v) for v in side) for side in value)  # type: ignore[return-value]
+
+
+def scattered(
+    objects: Sequence[SceneObject],
+    rng: np.random.Generator,
+    box: Box,
+    heights: tuple[float, float] | None = None,
+) -> tuple[SceneObject, ...]:
+    """Every object moved to a point drawn uniformly in the plane's `box`, at its own height
+    or, given `heights` (low, high), at one drawn uniformly between them.
+
+    Query scenes use it: two candidate features about different objects, or about one object
+    in different relations ("near it" against "on average far from it"), predict the same
+    demonstrations while the objects stay where training had them, and part ways once they
+    are elsewhere. The learner does not know which object matters, so all of them move."""
+    (x0, x1), (y0, y1) = box
+    moved = []
+    for o in objects:
+        x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
+        rest = o.position[2:]
+        if heights is not None:
+            rest = (round(float(rng.uniform(*heights)), 6),)
+        moved.append(dataclasses.replace(o, position=(round(x, 6), round(y, 6), *rest)))
+    return tuple(moved)
 
 
 def feature_matrix(

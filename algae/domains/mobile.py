@@ -30,6 +30,7 @@ from algae.domains.base import (
     object_color,
     positive_field,
     region_box,
+    scattered,
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
@@ -462,19 +463,26 @@ class MobileDomain:
     kinds = KINDS
 
     def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
-        """A scene to ask the user for one more demonstration in: the training scene's objects
-        where they are, with new start and goal poses: the body within the box its training
-        start and goal span (the floor the learner saw it cross), the hand within reach and
-        upright, travelling at least half as far as in training. Only what the learner sees
-        is used."""
+        """A scene to ask the user for one more demonstration in: new start and goal poses,
+        the body within the box its training start and goal span (the floor the learner saw
+        it cross), the hand within reach and upright, travelling at least half as far as in
+        training; in half of the draws every object also moves within that box and to a
+        height between the lowest and the highest of the scene's objects (a room's objects
+        stand on floors, shelves and tables: a relation to an object's height can only be told
+        from one to another's where they stand at other heights; see `scattered`). Only what
+        the learner sees is used."""
         start0, goal0 = np.array(train.layout["start_pose"]), np.array(train.layout["goal_pose"])
         low, high = np.minimum(start0[:2], goal0[:2]), np.maximum(start0[:2], goal0[:2])
-        crossed = ((low[0], high[0]), (low[1], high[1]))
+        crossed = ((float(low[0]), float(high[0])), (float(low[1]), float(high[1])))
         travel = float(np.linalg.norm(goal0[:2] - start0[:2]))
+        placed = train.objects
+        if rng.random() < 0.5:
+            tops = [o.position[2] for o in placed]
+            placed = scattered(placed, rng, crossed, (min(tops), max(tops)))
         for _ in range(1000):
             start, goal = random_pose(rng, crossed), random_pose(rng, crossed)
             if np.linalg.norm(goal[:2] - start[:2]) >= 0.5 * travel:
-                objects = [(o.type, o.color, o.position) for o in train.objects]
+                objects = [(o.type, o.color, o.position) for o in placed]
                 return mobile_scene(
                     train.domain,
                     train.scenario,

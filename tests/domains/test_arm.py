@@ -141,3 +141,29 @@ def test_bad_specs_name_the_field(change, message):
     change(data)
     with pytest.raises(AlgaeError, match=message):
         parse_scenario(data, "jaco.yaml")
+
+
+def test_query_scenes_move_every_object_within_the_workspace_in_some_draws(scenes):
+    """A query scene keeps the table top and the objects' heights; in some draws every object
+    moves in the plane of the workspace the end effector is drawn in, in others none does."""
+    from algae.domains.arm import EE_BOX
+
+    train = scenes[0]
+    rng = np.random.default_rng(0)
+    kept = moved = 0
+    for _ in range(12):
+        scene = domain_for(train.kind).query_scene(train, rng, "query-0")
+        assert scene.layout["table_top"] == train.layout["table_top"]
+        assert [(o.type, o.color, o.position[2]) for o in scene.objects] == [
+            (o.type, o.color, o.position[2]) for o in train.objects
+        ]
+        if scene.objects == train.objects:
+            kept += 1
+            continue
+        moved += 1
+        for before, after in zip(train.objects, scene.objects, strict=True):
+            assert after.position[:2] != before.position[:2]
+            assert all(
+                lo <= v <= hi for v, (lo, hi) in zip(after.position[:2], EE_BOX[:2], strict=True)
+            )
+    assert kept and moved

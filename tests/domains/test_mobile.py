@@ -118,3 +118,27 @@ def test_bad_specs_name_the_field(change, message):
     change(data)
     with pytest.raises(AlgaeError, match=message):
         parse_scenario(data, "spot.yaml")
+
+
+def test_query_scenes_move_every_object_in_the_crossed_floor_and_heights_in_some_draws(sampled):
+    """A query scene's objects either stay, or all move: within the box the training start
+    and goal span, to heights between the lowest and the highest of the scene's objects."""
+    _, scenes = sampled
+    train = scenes[0]
+    (x0, y0), (x1, y1) = np.sort([train.start[:2], train.goal[:2]], axis=0)
+    tops = [o.position[2] for o in train.objects]
+    rng = np.random.default_rng(0)
+    kept = moved = 0
+    for _ in range(12):
+        scene = MobileDomain().query_scene(train, rng, "query-0")
+        assert [(o.type, o.color) for o in scene.objects] == [
+            (o.type, o.color) for o in train.objects
+        ]
+        if scene.objects == train.objects:
+            kept += 1
+            continue
+        moved += 1
+        for o in scene.objects:
+            x, y, z = o.position
+            assert x0 <= x <= x1 and y0 <= y <= y1 and min(tops) <= z <= max(tops)
+    assert kept and moved

@@ -20,7 +20,7 @@ import numpy as np
 
 from algae.domains.base import Scene
 from algae.features.spec import COORDINATE, FeatureSpec
-from algae.lm.offline import SceneOnlyContext
+from algae.lm.contexts import SceneOnlyContext
 from algae.lm.parsing import parse_feature_list
 from algae.lm.prompts import render, scene_fields
 from algae.lm.queries import ACCEPTED, FAILED, Outcome, synthesize_features

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from algae.errors import AlgaeError
+from algae.features.ranking import UniformPrior
 from algae.lm.backends import (
     AnthropicBackend,
     Backend,
@@ -14,7 +15,7 @@ from algae.lm.backends import (
     Snapshot,
 )
 from algae.lm.cache import ResponseCache
-from algae.lm.offline import OfflineBackend, UniformPrior
+from algae.lm.offline import OfflineBackend
 from algae.lm.session import Session
 from algae.params import flag, number, whole_number
 

@@ -19,7 +19,7 @@ from algae.domains import domain_for
 from algae.domains.base import Scene
 from algae.features.spec import CODE, FeatureSpec
 from algae.features.values import code_values_many
-from algae.lm.offline import ProposeContext, SynthesizeContext
+from algae.lm.contexts import ProposeContext, SynthesizeContext
 from algae.lm.parsing import parse_function, parse_proposal
 from algae.lm.prompts import propose_prompt, synthesize_prompt
 from algae.lm.session import Answer, Request, Session

@@ -7,8 +7,10 @@ import yaml
 from algae.domains import load_scenario
 from algae.domains.grid import parse_scenario
 from algae.features.candidates import families
+from algae.features.ranking import UniformPrior, rank_candidates
 from algae.features.spec import FeatureSpec
-from algae.lm.offline import OfflineBackend, ProposeContext, UniformPrior, rank_candidates
+from algae.lm.contexts import ProposeContext
+from algae.lm.offline import OfflineBackend
 from algae.pipeline import collect, fit, optimize
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -79,7 +81,7 @@ def test_proposals_follow_the_demonstrations_not_the_hidden_reward():
 
 
 def test_backend_answers_in_the_requested_formats():
-    from algae.lm.offline import SynthesizeContext
+    from algae.lm.contexts import SynthesizeContext
     from algae.lm.parsing import parse_function, parse_proposal
 
     ctx = context("gridrobot_stove.yaml")
@@ -130,7 +132,8 @@ def test_the_offline_identity_covers_every_module_an_answer_loads(tmp_path):
     import subprocess
     import sys
 
-    from algae.lm.offline import SynthesizeContext, answer_source_files
+    from algae.lm.contexts import SynthesizeContext
+    from algae.lm.offline import answer_source_files
 
     ctx = context("gridrobot_stove.yaml")
     contexts = tmp_path / "contexts.pickle"
@@ -138,7 +141,8 @@ def test_the_offline_identity_covers_every_module_an_answer_loads(tmp_path):
     contexts.write_bytes(pickle.dumps([ctx, SynthesizeContext(ctx.scene, name, description)]))
     script = (
         "import pickle, sys\n"
-        "from algae.lm.offline import OfflineBackend, UniformPrior\n"
+        "from algae.features.ranking import UniformPrior\n"
+        "from algae.lm.offline import OfflineBackend\n"
         "backend = OfflineBackend(UniformPrior())\n"
         f"for c in pickle.loads(open({str(contexts)!r}, 'rb').read()):\n"
         "    backend.complete('', [], c)\n"
@@ -168,7 +172,7 @@ def test_once_the_reward_holds_the_true_one_an_answer_says_it_is_unlikely():
 
 
 def _ranked(*evidence_and_posterior):
-    from algae.lm.offline import Ranked
+    from algae.features.ranking import Ranked
 
     return [
         Ranked(FeatureSpec("distance", f"object_{i}"), f"distance to object {i}", e, -1.0, p)

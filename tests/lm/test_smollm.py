@@ -55,7 +55,7 @@ def test_identity_names_the_model_file_by_hash(prior):
 
 
 def test_ranking_with_the_prior_still_follows_strong_evidence(prior):
-    from algae.lm.offline import rank_candidates
+    from algae.features.ranking import rank_candidates
     from tests.lm.test_offline import context
 
     ranked = rank_candidates(context("lavaland_lava.yaml"), prior)

@@ -9,8 +9,8 @@ that would tell most: of scenes the domain draws from what the learner sees (the
 scene's objects, new start and goal), the one where the contenders' rewards predict the most
 different demonstrations (the mutual information between which contender is right and the
 demonstrated trajectory, under each one's MaxEnt distribution). Nothing here reads the hidden
-reward; the simulated user's answer (`answer_query`) does, behind the same barrier as
-collect-demos.
+reward; the simulated user's answer (`algae.oracle.answer_query`) does, behind the same
+barrier as collect-demos.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algae.demos import sample_demonstrations
 from algae.domains import domain_for
 from algae.domains.base import Scene, feature_matrix
 from algae.errors import AlgaeError
@@ -121,19 +120,3 @@ def choose_query_scene(
 def _entropy(p: np.ndarray) -> float:
     p = p[p > 0]
     return float(-(p * np.log(p)).sum())
-
-
-def answer_query(
-    scene: Scene,
-    true_reward: Sequence[tuple[FeatureSpec, float]],
-    rationality: float,
-    rng: np.random.Generator,
-) -> np.ndarray:
-    """The simulated user's answer: one Boltzmann-rational demonstration in the query scene, as
-    collect-demos draws them (oracle code: it reads the hidden reward)."""
-    from algae.pipeline import true_reward_of_set
-
-    trajectories = domain_for(scene.kind).trajectory_set(scene)
-    values = true_reward_of_set(scene, trajectories, true_reward)
-    (pick,) = sample_demonstrations(values, 1, rationality, rng)
-    return trajectories.states[pick][None]

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from algae.algorithm import fit
 from algae.domains.base import Scene
 from algae.features.spec import COORDINATE, FeatureSpec
 from algae.lm.contexts import SceneOnlyContext
@@ -25,7 +26,6 @@ from algae.lm.parsing import parse_feature_list
 from algae.lm.prompts import render, scene_fields
 from algae.lm.queries import ACCEPTED, FAILED, Outcome, synthesize_features
 from algae.lm.session import Session
-from algae.pipeline import fit
 
 
 @dataclass

@@ -11,14 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from algae.algorithm import optimize
 from algae.baselines import random_index
 from algae.domains import domain_for
 from algae.domains.base import Scene, TrajectorySet
 from algae.errors import AlgaeError
-from algae.evaluate import normalized_reward
 from algae.features.spec import CODE, FeatureSpec
 from algae.features.values import run_code_features
-from algae.pipeline import optimize, true_reward_of_set
+from algae.oracle import normalized_reward, true_reward_of_set
 from algae.refine import Refinement
 from algae.sandbox import CodeRejected
 

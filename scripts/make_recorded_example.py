@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 from algae.domains.mobile import STATES
-from algae.recorded import TRAJECTORY_COLUMNS
+from algae.spot_recording import TRAJECTORY_COLUMNS
 
 OUT = Path(__file__).resolve().parent.parent / "examples" / "spot_kitchen"
 TASK = "A legged robot with an arm walks through a kitchen from its start pose to its goal pose."

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import typer
 
+from algae.algorithm import run_stream
+from algae.artifact_rows import key_columns, trajectory_rows
 from algae.artifacts import (
     DEMOS,
     QUERIES,
@@ -16,11 +18,9 @@ from algae.artifacts import (
     read_artifact,
     write_artifacts,
 )
-from algae.asking import answer_query
 from algae.domains.base import Scene
 from algae.errors import AlgaeError
-from algae.pipeline import run_stream
-from algae.records import key_columns, trajectory_rows
+from algae.oracle import answer_query
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

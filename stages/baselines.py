@@ -6,11 +6,11 @@ from pathlib import Path
 
 import typer
 
+from algae.artifact_rows import key_columns, lm_record_row
 from algae.artifacts import LM_RECORDS, METHOD_REWARDS, build_table, write_artifacts
 from algae.baselines import full_state, lm_feature, lm_reward
 from algae.domains import domain_for
 from algae.lm.factory import make_session
-from algae.records import key_columns, lm_record_row
 from stages.common import (
     PARAMS_OPTION,
     asked_backend,

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import typer
 
+from algae.artifact_rows import key_columns, reward_rows, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artifacts
 from algae.domains import load_scenario
 from algae.errors import AlgaeError
-from algae.pipeline import collect
-from algae.records import key_columns, reward_rows, trajectory_rows
+from algae.oracle import collect
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -106,8 +106,8 @@ def clear_errors(command: Callable[..., None]) -> Callable[..., None]:
 
 def read_demos(demos_dir: Path):
     """The collect-demos artifact: scenes and demonstrations grouped by (domain, scenario, seed)."""
+    from algae.artifact_rows import require_keys, scenes_by_key, trajectories_by_key
     from algae.artifacts import DEMOS, SCENES, read_artifact
-    from algae.records import require_keys, scenes_by_key, trajectories_by_key
 
     scenes_path, demos_path = demos_dir / "scenes.parquet", demos_dir / "demos.parquet"
     scenes = scenes_by_key(read_artifact(scenes_path, SCENES), str(scenes_path))
@@ -142,8 +142,8 @@ def read_asked(demos_dir: Path, scenes) -> dict:
     """The demonstrations a user gave where the learner asked (scenes of split 'query'), per
     (domain, scenario, seed): [(scene, demonstrations (n, horizon, state length))], in
     scene_id order; empty for a run that did not ask."""
+    from algae.artifact_rows import trajectories_by_key
     from algae.artifacts import DEMOS, read_artifact
-    from algae.records import trajectories_by_key
 
     demos_path = demos_dir / "demos.parquet"
     table = read_artifact(demos_path, DEMOS)
@@ -169,8 +169,8 @@ def read_plans(path: Path, scenes, complete: bool = True) -> dict:
     """An optimize artifact: ONE trajectory per (domain, scenario, seed) of `scenes` (every
     one of them unless `complete` is False: a report reads one file per group), with the
     state length of the scene's domain; grouped like trajectories_by_key."""
+    from algae.artifact_rows import require_keys, trajectories_by_key
     from algae.artifacts import TRAJECTORIES, read_artifact
-    from algae.records import require_keys, trajectories_by_key
 
     plans = trajectories_by_key(read_artifact(path, TRAJECTORIES), str(path))
     if complete:
@@ -202,8 +202,8 @@ def _require_state_length(scene, trajectories: dict, path: Path, key) -> None:
 
 def read_rewards(path: Path, kind, needed):
     """A weights-shaped artifact (learned or true reward) grouped by key, checked for coverage."""
+    from algae.artifact_rows import require_keys, rewards_by_key
     from algae.artifacts import read_artifact
-    from algae.records import require_keys, rewards_by_key
 
     rewards = rewards_by_key(read_artifact(path, kind), str(path))
     require_keys(needed, rewards, str(path), "reward")

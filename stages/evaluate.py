@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from algae.artifact_rows import key_columns, require_keys, scenes_by_key
 from algae.artifacts import (
     EVALUATION,
     METHOD_REWARDS,
@@ -20,7 +21,6 @@ from algae.artifacts import (
 from algae.errors import AlgaeError
 from algae.evaluation import Reward, evaluate_scene, prefetch_code_features
 from algae.features.spec import FeatureSpec
-from algae.records import key_columns, require_keys, scenes_by_key
 from algae.refine import Refinement
 from stages.common import (
     PARAMS_OPTION,

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import fit
+from algae.artifact_rows import reward_rows
 from algae.artifacts import FEATURES, WEIGHTS, build_table, write_artifact
 from algae.domains import domain_for
-from algae.pipeline import fit
-from algae.records import reward_rows
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import typer
 
+from algae.artifact_rows import key_columns, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, build_table, write_artifacts
-from algae.recorded import DOMAIN, read_scene_file, read_trajectories, recorded_scene
-from algae.records import key_columns, trajectory_rows
+from algae.spot_recording import DOMAIN, read_scene_file, read_trajectories, recorded_scene
 from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance, whole_number
 
 #: A recording is one scene given once; its rows carry seed 0 like a one-seed benchmark run.

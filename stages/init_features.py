@@ -6,9 +6,9 @@ from pathlib import Path
 
 import typer
 
+from algae.artifact_rows import feature_rows
 from algae.artifacts import FEATURES, build_table, write_artifact
 from algae.domains import domain_for
-from algae.records import feature_rows
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

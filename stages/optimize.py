@@ -6,9 +6,9 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import optimize as plan
+from algae.artifact_rows import trajectory_rows
 from algae.artifacts import TRAJECTORIES, WEIGHTS, build_table, write_artifact
-from algae.pipeline import optimize as plan
-from algae.records import trajectory_rows
 from algae.refine import Refinement
 from stages.common import (
     PARAMS_OPTION,

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import contrast_demo
+from algae.artifact_rows import lm_record_row
 from algae.artifacts import (
     LM_RECORDS,
     VERDICTS,
@@ -17,8 +19,6 @@ from algae.artifacts import (
 )
 from algae.lm.factory import make_session
 from algae.lm.queries import SKIPPED, Outcome, propose_feature
-from algae.loop import contrast_demo
-from algae.records import lm_record_row
 from stages.common import (
     PARAMS_OPTION,
     asked_backend,

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import contrast_demo
 from algae.artifacts import (
     EVALUATION,
     LM_RECORDS,
@@ -20,9 +21,8 @@ from algae.artifacts import (
 )
 from algae.domains import read_mapping
 from algae.errors import AlgaeError
-from algae.html_report import Figure, html_report
-from algae.loop import contrast_demo
-from algae.report import (
+from algae.html_page import Figure, html_report
+from algae.results import (
     CEILING,
     TABLE1_CAPTION,
     added_features,

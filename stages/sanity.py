@@ -13,12 +13,13 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import fit, optimize
+from algae.artifact_rows import require_keys, scenes_by_key
 from algae.artifacts import SCENES, TRUE_REWARD, read_artifact, write_json
 from algae.errors import AlgaeError
 from algae.evaluation import Reward, evaluate_scene
-from algae.pipeline import fit, optimize, score
-from algae.records import require_keys, scenes_by_key
-from algae.report import mean_se
+from algae.oracle import score
+from algae.results import mean_se
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import contrast_demo
+from algae.artifact_rows import require_keys
 from algae.artifacts import VALIDATION, WEIGHTS, read_artifact, write_files
 from algae.errors import AlgaeError
-from algae.loop import contrast_demo
-from algae.records import require_keys
-from algae.report import learned_reward_markdown, validation_caption
+from algae.results import learned_reward_markdown, validation_caption
 from stages.common import clear_errors, read_demos, read_plans, read_rewards
 
 

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import typer
 
+from algae.algorithm import already_known
+from algae.artifact_rows import feature_rows, lm_record_row
 from algae.artifacts import (
     FEATURES,
     LM_RECORDS,
@@ -18,8 +19,7 @@ from algae.artifacts import (
 )
 from algae.errors import AlgaeError
 from algae.lm.factory import make_session
-from algae.lm.queries import ACCEPTED, REJECTED, SKIPPED, Outcome, synthesize_feature
-from algae.records import feature_rows, lm_record_row
+from algae.lm.queries import ACCEPTED, SKIPPED, Outcome, synthesize_feature
 from stages.common import (
     PARAMS_OPTION,
     asked_backend,
@@ -83,13 +83,7 @@ def synthesize(
     for key, outcome in zip(scenes, outcomes, strict=True):
         reward = learned[key]
         specs, descriptions = list(reward.features), list(reward.descriptions)
-        if outcome.feature is not None and outcome.feature.name in {s.name for s in specs}:
-            outcome = replace(
-                outcome,
-                status=REJECTED,
-                reason=f"a feature named {outcome.feature.name} is already in the set",
-                feature=None,
-            )
+        outcome = already_known(outcome, specs)
         records.append(
             lm_record_row(key, iteration, "synthesize", outcome, session.backend.identity)
         )

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import typer
 
+from algae.algorithm import validate_demo_rank
+from algae.artifact_rows import key_columns
 from algae.artifacts import (
     TRUE_REWARD,
     VALIDATION,
@@ -18,8 +20,7 @@ from algae.artifacts import (
     write_artifacts,
 )
 from algae.errors import AlgaeError
-from algae.pipeline import validate_demo_rank, validate_oracle
-from algae.records import key_columns
+from algae.oracle import validate_oracle
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -4,12 +4,13 @@ from pathlib import Path
 
 import numpy as np
 
-from algae.asking import answer_query, choose_query_scene, find_tie
+from algae.algorithm import fit
+from algae.asking import choose_query_scene, find_tie
 from algae.domains import domain_for, load_scenario
 from algae.features.candidates import Training
 from algae.features.spec import FeatureSpec
 from algae.irl import fit_maxent, fit_maxent_scenes
-from algae.pipeline import collect, fit
+from algae.oracle import answer_query, collect
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = [FeatureSpec("distance", "goal")]

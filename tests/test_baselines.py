@@ -3,7 +3,7 @@ import numpy as np
 from algae.baselines import full_state, random_index
 from algae.domains import load_scenario
 from algae.evaluation import Reward, evaluate_scene
-from algae.pipeline import collect
+from algae.oracle import collect
 from tests.stages.conftest import ROOT
 
 

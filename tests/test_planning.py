@@ -5,10 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algae import pipeline
+from algae import algorithm
+from algae.algorithm import optimize
 from algae.domains import domain_for, load_scenario
 from algae.features.spec import FeatureSpec
-from algae.pipeline import collect, optimize
+from algae.oracle import collect
 from algae.planning import best_index
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,7 +33,7 @@ def test_a_sampled_set_never_plans_a_demonstration_and_the_grid_may(spec_file, m
     assert demo >= 0  # the simulated user demonstrates from the set
     # a reward of "be this demonstration": minus the distance to its states at every step
     phi = -np.linalg.norm(trajectories.states - got.demos[0], axis=-1).sum(axis=-1)
-    monkeypatch.setattr(pipeline, "feature_matrix", lambda *_: phi[:, None])
+    monkeypatch.setattr(algorithm, "feature_matrix", lambda *_: phi[:, None])
     plan = optimize(scene, GOAL, np.ones(1), demos=got.demos).index
     assert (plan == demo) is trajectories.exact
     assert optimize(scene, GOAL, np.ones(1)).index == demo  # without demos nothing is barred

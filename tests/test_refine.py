@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from algae.algorithm import optimize
 from algae.domains import domain_for, load_scenario
 from algae.domains.arm import clear_of_table
 from algae.domains.base import feature_matrix
@@ -12,7 +13,6 @@ from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
 from algae.evaluation import Reward, evaluate_scene
 from algae.features.spec import FeatureSpec
-from algae.pipeline import optimize
 from algae.refine import Refinement, refine
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -174,7 +174,7 @@ class ArmScenario:
         objects = {o.type: o.position for o in self.objects}
 
         def draw(scene_id: str, split: str, make) -> Scene:
-            from algae.pipeline import draw_relevant_scene
+            from algae.oracle import draw_relevant_scene
 
             return draw_relevant_scene(
                 lambda: self._scene(scene_id, split, *make(), set_size),

@@ -139,7 +139,7 @@ class GridScenario:
         matters in it, as the arm's and Spot's are (`score_missing_some` below `relevance`):
         a test scene where the task alone is already best cannot tell learners apart. The
         training scene's map is fixed, so there only a bad spec fails, with the score."""
-        from algae.pipeline import draw_relevant_scene
+        from algae.oracle import draw_relevant_scene
 
         return draw_relevant_scene(
             lambda: self._scene(scene_id, split, *make()),

@@ -183,7 +183,7 @@ class MobileScenario:
         height, the poses kept). Every scene is drawn again until the hidden preference
         matters in it, as for the arm (`score_missing_some` below `relevance`; with Spot's one
         preference: the set's best trajectory for the distance to the goal alone)."""
-        from algae.pipeline import draw_relevant_scene
+        from algae.oracle import draw_relevant_scene
 
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         placed = {o.type: o.position for o in self.objects}

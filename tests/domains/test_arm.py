@@ -10,9 +10,8 @@ from algae.domains import domain_for, load_scenario
 from algae.domains.arm import CLEARANCE, end_effector, parse_scenario
 from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
-from algae.evaluate import normalized_reward
 from algae.features.spec import FeatureSpec
-from algae.pipeline import score_missing_some, true_reward_of_set
+from algae.oracle import normalized_reward, score_missing_some, true_reward_of_set
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "scenes" / "jaco_laptop.yaml"

@@ -174,7 +174,7 @@ def test_a_grid_scene_where_the_task_alone_is_best_is_refused_with_its_score(tmp
 
 
 def test_grid_test_scenes_are_drawn_until_the_preference_matters():
-    from algae.pipeline import score_missing_some
+    from algae.oracle import score_missing_some
 
     scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
     for seed in range(3):

@@ -10,7 +10,7 @@ from algae.domains import load_scenario
 from algae.domains.mobile import HAND_Z, REACH, MobileDomain, parse_scenario
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
-from algae.pipeline import score_missing_some
+from algae.oracle import score_missing_some
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ("spot_get_watering_can", "spot_water_plant", "spot_throw_away_rag")

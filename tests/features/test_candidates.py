@@ -19,7 +19,7 @@ from algae.features.candidates import (
 )
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
-from algae.pipeline import collect
+from algae.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
 GOAL = (FeatureSpec("distance", "goal"),)

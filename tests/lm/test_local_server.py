@@ -11,13 +11,14 @@ from pathlib import Path
 
 import pytest
 
+from algae.algorithm import fit, optimize
 from algae.domains import load_scenario
 from algae.features.spec import FeatureSpec
 from algae.lm.backends import OpenAIBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.queries import STATUSES, propose_feature, synthesize_feature
 from algae.lm.session import Session
-from algae.pipeline import collect, fit, optimize
+from algae.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
 SERVER = os.environ.get("ALGAE_LOCAL_SERVER", "")

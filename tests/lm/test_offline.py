@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import yaml
 
+from algae.algorithm import fit, optimize
 from algae.domains import load_scenario
 from algae.domains.grid import parse_scenario
 from algae.features.candidates import families
@@ -11,7 +12,7 @@ from algae.features.ranking import UniformPrior, rank_candidates
 from algae.features.spec import FeatureSpec
 from algae.lm.contexts import ProposeContext
 from algae.lm.offline import OfflineBackend
-from algae.pipeline import collect, fit, optimize
+from algae.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
 START = (FeatureSpec("distance", "goal"),)

@@ -100,9 +100,9 @@ def test_initial_features_must_list_names(initial):
 
 
 def test_a_feature_the_scene_does_not_have_names_the_file(tmp_path, collected):
+    from algae.artifact_rows import feature_rows
     from algae.artifacts import FEATURES, build_table
     from algae.features.spec import FeatureSpec
-    from algae.records import feature_rows
     from stages.common import read_demos, read_rewards
 
     _, demos, _ = collected

@@ -8,7 +8,7 @@ import yaml
 
 from algae.domains import domain_for
 from algae.errors import AlgaeError
-from algae.recorded import read_scene_file, read_trajectories, recorded_scene
+from algae.spot_recording import read_scene_file, read_trajectories, recorded_scene
 from tests.stages.conftest import ROOT
 
 EXAMPLE = ROOT / "examples" / "spot_kitchen"

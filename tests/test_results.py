@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from algae.artifact_rows import LearnedReward
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
-from algae.records import LearnedReward
-from algae.report import (
+from algae.results import (
     CEILING,
     GAP,
     iterative,
@@ -162,7 +162,7 @@ def test_the_learned_reward_page_says_what_each_validation_statistic_is():
 
 
 def test_the_ceiling_row_comes_from_sanity_and_the_gap_is_algae_minus_it():
-    from algae.report import with_ceiling
+    from algae.results import with_ceiling
 
     table = {"ALGAE": {"D/S": {"goal": {"mean": 0.9, "se": 0.01}}}}
     sanity = {"D": {"under_shifts": {"S": {"goal": {"mean": 0.95, "se": 0.0}}, "T": {}}}}
@@ -173,7 +173,7 @@ def test_the_ceiling_row_comes_from_sanity_and_the_gap_is_algae_minus_it():
 
 
 def test_the_summary_holds_a_few_numbers_per_shift_and_curve():
-    from algae.report import summary, with_ceiling
+    from algae.results import summary, with_ceiling
 
     sanity = {"D": {"under_shifts": {"S": {"goal": {"mean": 1.0, "se": 0.0}}}}}
     table = with_ceiling(table1(rows(), (), SEVERAL), sanity)
@@ -199,7 +199,7 @@ def _record(query, iteration, status, exchanges, seed=0):
 
 
 def test_lm_use_sums_tokens_per_stage_and_prices_them():
-    from algae.report import lm_use
+    from algae.results import lm_use
 
     usage = {"input_tokens": 1000, "output_tokens": 100, "cache_read_input_tokens": 4000}
     records = [
@@ -223,7 +223,7 @@ def test_lm_use_sums_tokens_per_stage_and_prices_them():
 
 
 def test_attempts_that_failed_lists_each_attempts_problem():
-    from algae.report import attempts_that_failed
+    from algae.results import attempts_that_failed
 
     records = [
         _record("synthesize", 1, "accepted", [{"rejection": "calls open"}, {}]),

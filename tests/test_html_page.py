@@ -3,8 +3,8 @@
 import json
 import re
 
-from algae.html_report import Figure, html_report
-from algae.report import added_features, iterative, proposal_bases, table1
+from algae.html_page import Figure, html_report
+from algae.results import added_features, iterative, proposal_bases, table1
 from tests.test_report import SEVERAL, rows
 
 RUN = {"lm_backend": "offline", "lm_model": "smollm2", "lm_calls": 7, "seeds": 2}

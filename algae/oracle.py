@@ -1,29 +1,26 @@
-"""One (scenario, seed) worth of each pipeline step, on library objects rather than files.
+"""The oracle side of the benchmark: everything that reads the hidden true reward.
 
-The stages in `stages/` loop over the scenarios and seeds of a domain, read and write artifacts,
-and call these; keeping the work here makes every step usable (and testable) without files.
+The simulated user (scenes, demonstrations, the answer to a query), the paper's oracle
+validation and the scoring of plans all live here, so that the information barrier of
+DESIGN.md is one module wide: no learning step (algae/algorithm.py, algae/features, algae/lm)
+imports it, and tests/test_dvc_pipeline.py checks that only the oracle stages reach the files
+it reads.
 """
 
 from __future__ import annotations
 
 import itertools
-import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from algae.algorithm import Validation, contrast_demo, run_stream
 from algae.demos import sample_demonstrations
 from algae.domains import Scenario, domain_for
 from algae.domains.base import Scene, TrajectorySet, feature_matrix
 from algae.errors import AlgaeError
-from algae.evaluate import normalized_reward
-from algae.features.candidates import Training, known_matrices
 from algae.features.spec import FeatureSpec
-from algae.irl import IrlFit, fit_maxent_scenes
-from algae.loop import contrast_demo, oracle_distance
-from algae.planning import best_index
-from algae.refine import Refinement, refine
 
 
 @dataclass(frozen=True)
@@ -32,13 +29,6 @@ class Collected:
 
     scenes: list[Scene]
     demos: np.ndarray  # (n_demos, horizon, state_dim)
-
-
-def run_stream(seed: int, domain: str, scenario: str, purpose: int) -> np.random.Generator:
-    """A run's random stream for one purpose (1 the simulated user's demonstrations, 2 the
-    learner's candidate query scenes, 3 the user's answers), apart from every other and from
-    the one that samples the scenario's scenes."""
-    return np.random.default_rng([seed, purpose, zlib.crc32(f"{domain}/{scenario}".encode())])
 
 
 def demo_stream(seed: int, domain: str, scenario: str) -> np.random.Generator:
@@ -68,6 +58,20 @@ def collect(
     return Collected(scenes=scenes, demos=trajectories.states[picks])
 
 
+def answer_query(
+    scene: Scene,
+    true_reward: Sequence[tuple[FeatureSpec, float]],
+    rationality: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """The simulated user's answer: one Boltzmann-rational demonstration in the query scene, as
+    collect-demos draws them (oracle code: it reads the hidden reward)."""
+    trajectories = domain_for(scene.kind).trajectory_set(scene)
+    values = true_reward_of_set(scene, trajectories, true_reward)
+    (pick,) = sample_demonstrations(values, 1, rationality, rng)
+    return trajectories.states[pick][None]
+
+
 def true_reward_of_set(
     scene: Scene, trajectories: TrajectorySet, reward: Sequence[tuple[FeatureSpec, float]]
 ) -> np.ndarray:
@@ -75,6 +79,18 @@ def true_reward_of_set(
     domain = domain_for(scene.kind)
     phi = feature_matrix(domain, scene, trajectories.states, [spec for spec, _ in reward])
     return phi @ np.array([w for _, w in reward], dtype=float)
+
+
+def normalized_reward(true_rewards: np.ndarray, index: int) -> float:
+    """(R*(τ) − R*(worst)) / (R*(best) − R*(worst)) over the scene's trajectory set.
+
+    0 is the worst trajectory in the set and 1 the best; a scene where every trajectory scores
+    the same gives 1.
+    """
+    low, high = float(true_rewards.min()), float(true_rewards.max())
+    if high - low <= 1e-12 * max(1.0, abs(high)):
+        return 1.0
+    return float((true_rewards[index] - low) / (high - low))
 
 
 def score_missing_some(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
@@ -132,70 +148,6 @@ def draw_relevant_scene(
     )
 
 
-def fit(
-    scene: Scene,
-    demos: np.ndarray,
-    features: Sequence[FeatureSpec],
-    l2: float,
-    more: Sequence[tuple[Scene, np.ndarray]] = (),
-) -> IrlFit:
-    """MaxEnt IRL weights for a feature set from the demonstrations of a scene, and of the
-    scenes in `more` (where a user was asked for one more), each in its own scene's set."""
-    training = Training.of([(scene, demos), *more])
-    return fit_maxent_scenes(known_matrices(training, features), l2)
-
-
-@dataclass(frozen=True)
-class Plan:
-    index: int
-    states: np.ndarray
-    learned_reward: float
-
-
-def optimize(
-    scene: Scene,
-    features: Sequence[FeatureSpec],
-    weights: np.ndarray,
-    refinement: Refinement | None = None,
-    demos: np.ndarray | None = None,
-) -> Plan:
-    """The best trajectory of the scene's set under a learned reward, refined beyond the set
-    when `refinement` is given (index -1 then: the plan is no member of the set).
-
-    Where the set is a sample (arm, Spot), the user's demonstrations given in `demos` are no
-    candidates for the plan: the robot's planner never had the user's trajectories, and a wrong
-    reward could otherwise "explain" a demonstration by selecting it. (They stay in the set for
-    the MaxEnt partition function, whose support must hold what was demonstrated.) The grid's
-    set is every walk, so a demonstration is also a walk the planner finds on its own."""
-    domain = domain_for(scene.kind)
-    trajectories = domain.trajectory_set(scene)
-    set_phi = feature_matrix(domain, scene, trajectories.states, features)
-    barred = planner_barred(trajectories, demos)
-    index = best_index(set_phi, weights, barred)
-    best = trajectories.states[index]
-    if refinement is not None:
-        refined = refine(scene, features, weights, best, refinement)
-        if not np.array_equal(refined, best):
-            value = float(feature_matrix(domain, scene, refined[None], features)[0] @ weights)
-            return Plan(-1, refined, value)
-    return Plan(index, best, float(set_phi[index] @ weights))
-
-
-def planner_barred(trajectories: TrajectorySet, demos: np.ndarray | None) -> np.ndarray:
-    """Indices of the set the planner may not return: the demonstrations' own, in a sampled set."""
-    if demos is None or trajectories.exact:
-        return np.zeros(0, dtype=int)
-    members = [trajectories.index_of(d) for d in demos]
-    return np.array(sorted({i for i in members if i >= 0}), dtype=int)
-
-
-@dataclass(frozen=True)
-class Validation:
-    demo_id: int
-    distance: float
-    passed: bool
-
-
 def validate_oracle(
     scene: Scene,
     demos: np.ndarray,
@@ -214,6 +166,17 @@ def validate_oracle(
     return Validation(demo_id, distance, distance < epsilon)
 
 
+def oracle_distance(set_true: np.ndarray, optimized: np.ndarray, demo: np.ndarray) -> float:
+    """‖φ*(τ_opt) − φ*(τ_H)‖ with each true feature min-max scaled over the trajectory set.
+
+    The paper compares raw true-feature counts; scaling each feature to [0, 1] over the set
+    first lets one epsilon serve every domain and feature unit.
+    """
+    low, high = set_true.min(0), set_true.max(0)
+    span = np.where(high > low, high - low, 1.0)
+    return float(np.linalg.norm((optimized - demo) / span))
+
+
 def score(
     scene: Scene, trajectory: np.ndarray, reward: Sequence[tuple[FeatureSpec, float]]
 ) -> float:
@@ -224,25 +187,3 @@ def score(
     if index < 0:
         raise ValueError(f"trajectory is not in the set of scene {scene.scene_id}")
     return normalized_reward(true_reward_of_set(scene, trajectories, reward), index)
-
-
-def validate_demo_rank(
-    scene: Scene,
-    demos: np.ndarray,
-    features: Sequence[FeatureSpec],
-    weights: np.ndarray,
-    threshold: float,
-) -> Validation:
-    """Reward-free validation: does the learned reward rank every demonstration near the top?
-
-    The statistic is the largest, over the demonstrations, fraction of the trajectory set that
-    the learned reward scores strictly higher than the demonstration. It needs no hidden
-    reward: the paper names oracle validation as its limitation, and this is one answer to it.
-    """
-    domain = domain_for(scene.kind)
-    set_phi = feature_matrix(domain, scene, domain.trajectory_set(scene).states, features)
-    demo_phi = feature_matrix(domain, scene, demos, features)
-    set_reward, demo_reward = set_phi @ weights, demo_phi @ weights
-    fractions = [(set_reward > r + 1e-9).mean() for r in demo_reward]
-    worst = int(np.argmax(fractions))
-    return Validation(worst, float(fractions[worst]), bool(fractions[worst] <= threshold))

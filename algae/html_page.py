@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from html import escape
 from urllib.parse import quote
 
-from algae.report import TABLE1_CAPTION, table1_layout
+from algae.results import TABLE1_CAPTION, table1_layout
 
 _STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 90em; color: #222; }

@@ -69,6 +69,7 @@ verify:
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/mypy
 
 test: lint
 	PATH="$(BIN):$$PATH" $(BIN)/pytest

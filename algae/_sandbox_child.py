@@ -27,6 +27,7 @@ import select
 import signal
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -121,7 +122,7 @@ def _values(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarray
     """The code's values on each of its inputs; raises on anything but real numbers."""
     safe = {n: getattr(builtins, n) for n in BUILTINS if hasattr(builtins, n)}
     safe["__import__"] = _restricted_import
-    namespace = {"__builtins__": safe}
+    namespace: dict[str, Any] = {"__builtins__": safe}
     exec(compile(code, "<feature>", "exec"), namespace)
     function = namespace[FUNCTION_NAME]
     out = []
@@ -141,7 +142,8 @@ class _Inputs:
     writes into its input fails with numpy's own error."""
 
     def __init__(self, bundle) -> None:
-        self._bundle, self._loaded = bundle, {}
+        self._bundle = bundle
+        self._loaded: dict[int, np.ndarray] = {}
 
     def __getitem__(self, ref: int) -> np.ndarray:
         if ref not in self._loaded:
@@ -172,7 +174,7 @@ def _job_process(
         except BaseException as exc:  # everything, SystemExit from the code included
             result = {"error": _text(f"{type(exc).__name__}: {exc}"[:500])}
         buffer = io.BytesIO()
-        np.savez(buffer, **result)
+        np.savez(buffer, **result)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
         view = memoryview(buffer.getvalue())
         while view:
             view = view[os.write(pipe, view) :]
@@ -234,7 +236,8 @@ def _unpacked(data: bytes, sizes: list[int]) -> list[np.ndarray]:
             raise ValueError("not an npz archive")
         with result:
             # the size limit is on the bytes sent; a compressed entry could unpack to far more
-            if sum(info.file_size for info in result.zip.infolist()) > len(data):
+            archive = result.zip
+            if archive is None or sum(i.file_size for i in archive.infolist()) > len(data):
                 raise ValueError("compressed entries")
             if "error" in result.files:
                 raise _Failed(bytes(result["error"]).decode(errors="replace")[:500])
@@ -378,7 +381,8 @@ def main() -> int:
     except (ImportError, OSError, RuntimeError) as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return NO_FILTER_STATUS
-    values, errors = {}, []
+    values: dict[str, np.ndarray] = {}
+    errors: list[str | None] = []
     inputs = _Inputs(bundle)
     for job, (code, refs) in enumerate(jobs):
         try:
@@ -390,7 +394,7 @@ def main() -> int:
             errors.append(str(exc))
     values["errors"] = _text(json.dumps(errors))
     buffer = io.BytesIO()
-    np.savez(buffer, **values)
+    np.savez(buffer, **values)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
     sys.stdout.buffer.write(buffer.getvalue())
     return 0
 

@@ -5,7 +5,7 @@ Stages stay thin by calling these: a table in, typed groups out, and rows back f
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Collection, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,7 +127,7 @@ def reward_rows(
     ]
 
 
-def require_keys(needed: Iterable[Key], available: dict, where: str, what: str) -> None:
+def require_keys(needed: Iterable[Key], available: Collection, where: str, what: str) -> None:
     """Fail clearly when one artifact lacks a (scenario, seed) that another one has."""
     missing = [k for k in needed if k not in available]
     if missing:

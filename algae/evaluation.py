@@ -86,7 +86,7 @@ def evaluate_scene(
     truth = true_reward_of_set(scene, trajectories, true_reward)
     picks = []  # (reward, set index or -1, the plan's true reward)
     for reward in rewards:
-        if reward.features is None:
+        if reward.features is None or reward.weights is None:  # Random: both None
             index = random_index(
                 len(trajectories), seed, scene.scene_id, scene.scenario, scene.domain
             )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 import io
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import matplotlib
 
@@ -176,7 +176,7 @@ def paths_figure(
         figure = plt.figure(figsize=(3.0 * (count + 1), 3.0))
         _draw_frame(figure.add_subplot(1, count + 1, 1), scene, paths[0], first)
         axes = [figure.add_subplot(1, count + 1, i + 2, projection="3d") for i in range(count)]
-        draw = functools.partial(_draw_arm, bounds=_arm_bounds(scene, paths))
+        draw: Callable[..., None] = functools.partial(_draw_arm, bounds=_arm_bounds(scene, paths))
     elif scene.kind == "mobile":
         figure, axes = plt.subplots(1, count, figsize=(2.8 * count, 2.9), sharex=True, sharey=True)
         draw = _draw_mobile

@@ -132,7 +132,7 @@ def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray | None, int]:
     theta = np.zeros(k)
     value, grad = scenes_log_likelihood(theta, z_scenes, l2)
     for iteration in range(1, 101):
-        hessian = 0.0
+        hessian = np.zeros((k, k))
         for z_set, z_demo in z_scenes:
             p = softmax(z_set @ theta)
             mean = p @ z_set

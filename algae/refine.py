@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, feature_matrix
+from algae.domains.base import Deformable, Scene, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 
@@ -64,7 +64,7 @@ class Refinement:
 
 def can_refine(scene: Scene) -> bool:
     """Whether the scene's domain offers deformations to search (the arm does)."""
-    return hasattr(domain_for(scene.kind), "deformations")
+    return isinstance(domain_for(scene.kind), Deformable)
 
 
 def refine(
@@ -77,7 +77,7 @@ def refine(
     """The best deformation of `base` (horizon, state_dim) under θᵀφ, or `base` itself when
     nothing scores higher (or the domain has no deformations). Deterministic: a fixed seed."""
     domain = domain_for(scene.kind)
-    if not can_refine(scene):
+    if not isinstance(domain, Deformable):
         return base
     shape = (settings.waves, int(domain.deformed_coordinates))
 

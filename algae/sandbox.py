@@ -227,7 +227,8 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
     payload = json.dumps(
         {"scenes": scenes, "jobs": manifest, "feature_seconds": limits.feature_seconds}
     ).encode()
-    np.savez(bundle, manifest=np.frombuffer(payload, dtype=np.uint8), **arrays)
+    named = {"manifest": np.frombuffer(payload, dtype=np.uint8), **arrays}
+    np.savez(bundle, **named)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
     if limits.isolation == "process":
         print(
             "warning: running generated code with process isolation only (no bubblewrap)",
@@ -277,6 +278,7 @@ def _exchange(child: subprocess.Popen, command, stdin: bytes, limits, stdout_byt
     deadline = time.monotonic() + limits.wall_seconds
     overflow = False
     with selectors.DefaultSelector() as selector:
+        assert child.stdout is not None and child.stderr is not None  # opened as pipes
         selector.register(child.stdout, selectors.EVENT_READ, out)
         selector.register(child.stderr, selectors.EVENT_READ, err)
         while selector.get_map() and not overflow:

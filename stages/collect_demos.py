@@ -51,7 +51,10 @@ def collect_demos(
     if not isinstance(domains, list) or not domains:
         raise AlgaeError(f"{params_file}: 'groups.{group}' should list domain names")
     params.update(load_params(params_file, *(f"domains.{d}" for d in domains)))
-    scene_rows, test_rows, demo_rows, true_rows = [], [], [], []
+    scene_rows: list[dict] = []
+    test_rows: list[dict] = []
+    demo_rows: list[dict] = []
+    true_rows: list[dict] = []
     for domain, spec_file in _spec_files(params, domains, params_file):
         scenario = load_scenario(Path(spec_file))
         if scenario.domain != domain:

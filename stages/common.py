@@ -236,8 +236,9 @@ def _stack_by_id(trajectories):
 
 
 def configure_sandbox(section: dict) -> None:
-    """Apply params.yaml's `sandbox` section to this process's synthesized features."""
-    from algae.features.values import use_sandbox_limits
+    """Put a runner with params.yaml's `sandbox` limits in charge of the stage's synthesized
+    features (algae/features/values.py)."""
+    from algae.features.values import CodeFeatureRunner, put_in_charge
     from algae.sandbox import ISOLATIONS, SandboxLimits
 
     where = Path("params: sandbox")
@@ -249,18 +250,17 @@ def configure_sandbox(section: dict) -> None:
             f"{where}: field 'isolation' is {section['isolation']!r}, expected one of "
             f"{', '.join(ISOLATIONS)}"
         )
-    use_sandbox_limits(
-        SandboxLimits(
-            cpu_seconds=whole_number(section, "cpu_seconds", where, at_least=1),
-            wall_seconds=number(section, "wall_seconds", where, at_least=0.1),
-            # below ~256 MB the sandbox's Python cannot even import numpy
-            memory_bytes=whole_number(section, "memory_mb", where, at_least=256) << 20,
-            isolation=section["isolation"],
-            feature_seconds=number(section, "feature_seconds", where, at_least=0.01)
-            if "feature_seconds" in section
-            else SandboxLimits.feature_seconds,
-        )
+    limits = SandboxLimits(
+        cpu_seconds=whole_number(section, "cpu_seconds", where, at_least=1),
+        wall_seconds=number(section, "wall_seconds", where, at_least=0.1),
+        # below ~256 MB the sandbox's Python cannot even import numpy
+        memory_bytes=whole_number(section, "memory_mb", where, at_least=256) << 20,
+        isolation=section["isolation"],
+        feature_seconds=number(section, "feature_seconds", where, at_least=0.01)
+        if "feature_seconds" in section
+        else SandboxLimits.feature_seconds,
     )
+    put_in_charge(CodeFeatureRunner(limits))
 
 
 def report_lm_use(stage: str, session, rows: list[dict]) -> None:
@@ -311,8 +311,10 @@ def each_run(session, items: Iterable[T], work: Callable[[T], R], stage: str) ->
     if session.concurrency <= 1:
         return [work(item) for item in progress(items, stage, "run")]
     from concurrent.futures import ThreadPoolExecutor
+    from contextvars import copy_context
 
     _ = session.backend.identity  # the model snapshot is resolved once, before the threads
     with ThreadPoolExecutor(max_workers=session.concurrency) as pool:
-        futures = [pool.submit(work, item) for item in items]
+        # each in the stage's context: the threads use its code-feature runner
+        futures = [pool.submit(copy_context().run, work, item) for item in items]
         return [future.result() for future in progress(futures, stage, "run")]

@@ -84,6 +84,13 @@ def report(
     identity = json.loads(records[0]["backend"]) if records else {}
     backend = identity.get("backend", params["lm"]["backend"])
     prices = (params["lm"].get(backend) or {}).get("prices") if backend != "offline" else None
+    run_facts = {
+        "lm_backend": backend,
+        "lm_model": identity.get("model") or identity.get("prior", ""),
+        "lm_calls": sum(r["n_exchanges"] for r in records),
+        "seeds": len(params["seeds"]),
+    }
+    use = lm_use(records, prices)
     metrics = {
         "table1": table,
         "queries": asked,
@@ -91,13 +98,8 @@ def report(
             column: {method: [p["mean"] for p in points] for method, points in by_method.items()}
             for column, by_method in curves.items()
         },
-        "run": {
-            "lm_backend": backend,
-            "lm_model": identity.get("model") or identity.get("prior", ""),
-            "lm_calls": sum(r["n_exchanges"] for r in records),
-            "seeds": len(params["seeds"]),
-        },
-        "lm_use": lm_use(records, prices),
+        "run": run_facts,
+        "lm_use": use,
     }
     # every output is made before any is written, so that a bad input replaces none of them
     outputs: dict[Path, str | bytes] = {
@@ -122,12 +124,12 @@ def report(
     page = html_report(
         table,
         curves,
-        metrics["run"],
+        run_facts,
         added_features(records),
         figures,
         final_iteration(rows),
         proposal_bases(records),
-        metrics["lm_use"],
+        use,
         attempts_that_failed(records),
     )
     outputs[out / "index.html"] = page

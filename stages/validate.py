@@ -79,9 +79,9 @@ def validate(
     scenes, demos = read_demos(demos_dir)
     plans = read_plans(optimized, scenes)
     done = _passed_before(previous)
-    if mode == "oracle":
+    if hidden is not None and mode == "oracle":
         truth = read_rewards(hidden, TRUE_REWARD, scenes)
-    else:
+    elif weights is not None:
         learned = read_rewards(weights, WEIGHTS, scenes)
         prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
     rows = []

@@ -5,7 +5,7 @@ import re
 
 from algae.html_page import Figure, html_report
 from algae.results import added_features, iterative, proposal_bases, table1
-from tests.test_report import SEVERAL, rows
+from tests.test_results import SEVERAL, rows
 
 RUN = {"lm_backend": "offline", "lm_model": "smollm2", "lm_calls": 7, "seeds": 2}
 

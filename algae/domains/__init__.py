@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 
 import yaml
@@ -17,7 +18,7 @@ DOMAINS: dict[str, Domain] = {
     arm.KIND: arm.ArmDomain(),
     mobile.KIND: mobile.MobileDomain(),
 }
-_SCENARIO_PARSERS = {
+_SCENARIO_PARSERS: dict[str, Callable[[dict, str], Scenario]] = {
     grid.KIND: grid.parse_scenario,
     arm.KIND: arm.parse_scenario,
     mobile.KIND: mobile.parse_scenario,

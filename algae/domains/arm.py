@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -139,7 +140,7 @@ def describe(spec: FeatureSpec) -> str:
 class ArmObject:
     type: str
     color: str
-    position: tuple[float, float, float]
+    position: tuple[float, ...]  # x, y, z
     region: tuple[tuple[float, float], tuple[float, float]] | None  # where a shift may put it
 
 
@@ -173,7 +174,7 @@ class ArmScenario:
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         objects = {o.type: o.position for o in self.objects}
 
-        def draw(scene_id: str, split: str, make) -> Scene:
+        def draw(scene_id: str, split: str, make: Callable[[], tuple[Any, Any, dict]]) -> Scene:
             from algae.oracle import draw_relevant_scene
 
             return draw_relevant_scene(
@@ -213,7 +214,7 @@ class ArmScenario:
     def _moved(self, rng: np.random.Generator, objects: dict) -> dict:
         moved = dict(objects)
         for o in self.objects:
-            if o.type in self.shift_objects:
+            if o.type in self.shift_objects and o.region is not None:  # the spec says it has one
                 (x0, x1), (y0, y1) = o.region
                 moved[o.type] = (
                     float(rng.uniform(x0, x1)),
@@ -383,7 +384,8 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     wanted = int(layout["trajectories"])
     table_top = float(layout["table_top"])
     human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
-    kept_q, kept_frames = [], []
+    kept_q: list[np.ndarray] = []
+    kept_frames: list[tuple[np.ndarray, np.ndarray]] = []
     found = drawn = 0
     for _ in range(SAMPLING_ROUNDS):
         # draw what the clearance rate seen so far says is missing, with a margin: forward

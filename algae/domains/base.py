@@ -11,7 +11,7 @@ import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -201,6 +201,26 @@ class Domain(Protocol):
 
     def describe(self, spec: FeatureSpec) -> str:
         """The feature in words, as a user or a language model reads it."""
+        ...
+
+    def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
+        """A scene to ask the user for one more demonstration in, drawn from what the learner
+        sees of the training scene (algae/asking.py)."""
+        ...
+
+
+@runtime_checkable
+class Deformable(Domain, Protocol):
+    """A domain whose plans a local optimizer may bend beyond the sampled set (algae/refine.py)."""
+
+    #: how many coordinates per waypoint `deformations` bends
+    deformed_coordinates: int
+
+    def deformations(
+        self, scene: Scene, base: np.ndarray, coefficients: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Trajectories near `base` for coefficients (n, waves, deformed_coordinates), and which
+        ones are feasible."""
         ...
 
 

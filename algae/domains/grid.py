@@ -69,7 +69,7 @@ def describe(spec: FeatureSpec) -> str:
     if spec.kind == CODE:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
-        return f"coordinate {'xy'[spec.index]} of the robot at step {spec.step}"
+        return f"coordinate {'xy'[spec.index or 0]} of the robot at step {spec.step}"
     return KINDS[spec.kind].describe(spec) if spec.kind in KINDS else spec.name
 
 

@@ -68,18 +68,21 @@ def load_chain(path: Path = URDF) -> Chain:
         rpy = origin.get("rpy", "0 0 0") if origin is not None else "0 0 0"
         axis = joint.find("axis")
         if joint.get("type") != "fixed" and (
-            axis is None or axis.get("xyz").split() != ["0", "0", "1"]
+            axis is None or axis.get("xyz", "").split() != ["0", "0", "1"]
         ):
             raise ValueError(f"{path}: joint {joint.get('name')} must turn about z")
-        names.append(joint.get("name"))
+        names.append(joint.get("name", ""))
         origins.append(_transform(xyz, rpy))
         moves = joint.get("type") in ("revolute", "continuous")
         movable.append(moves)
         if moves:
             limit = joint.find("limit")
-            bounded = joint.get("type") == "revolute" and limit is not None
-            lower.append(float(limit.get("lower")) if bounded else -np.inf)
-            upper.append(float(limit.get("upper")) if bounded else np.inf)
+            if joint.get("type") == "revolute" and limit is not None:
+                lower.append(float(limit.get("lower", "-inf")))
+                upper.append(float(limit.get("upper", "inf")))
+            else:
+                lower.append(-np.inf)
+                upper.append(np.inf)
     return Chain(
         tuple(names), np.array(origins), np.array(lower), np.array(upper), np.array(movable)
     )

@@ -79,7 +79,7 @@ def _static_body(client: int, shape: int, size: dict, position, rgba) -> int:
     )
 
 
-def set_pose(world: World, q: Sequence[float]) -> None:
+def set_pose(world: World, q: Sequence[float] | np.ndarray) -> None:
     import pybullet
 
     for joint, angle in enumerate(q):
@@ -119,7 +119,9 @@ def render(world: World, width: int = 320, height: int = 240) -> np.ndarray:
     return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[..., :3]
 
 
-def render_poses(scene: Scene, poses: Sequence[Sequence[float]], **size) -> list[np.ndarray]:
+def render_poses(
+    scene: Scene, poses: Sequence[Sequence[float] | np.ndarray], **size
+) -> list[np.ndarray]:
     """One frame per pose of the arm in the scene."""
     frames = []
     with jaco_world(scene) as world:

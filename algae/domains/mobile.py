@@ -16,6 +16,7 @@ height moves its z.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -188,7 +189,7 @@ class MobileScenario:
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         placed = {o.type: o.position for o in self.objects}
 
-        def draw(scene_id: str, split: str, make) -> Scene:
+        def draw(scene_id: str, split: str, make: Callable[[], tuple[Any, Any, dict]]) -> Scene:
             return draw_relevant_scene(
                 lambda: self._scene(scene_id, split, *make(), set_size),
                 self.true_reward,
@@ -250,7 +251,7 @@ def mobile_scene(
     split: str,
     start: np.ndarray,
     goal: np.ndarray,
-    objects: list[tuple[str, str, tuple[float, float, float]]],
+    objects: list[tuple[str, str, tuple[float, ...]]],
     set_size: int,
 ) -> Scene:
     """A learner-visible Spot scene from its start and goal poses (10 numbers each) and its

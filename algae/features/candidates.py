@@ -255,17 +255,17 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
         round_parameter(lo + (hi - lo) * (i + 0.5) / PROFILE_POINTS) for i in range(PROFILE_POINTS)
     ]
     grid = [r for r in dict.fromkeys(grid) if r > 0]
-    made = {r: columns(r) for r in grid}
-    usable = [r for r in grid if _informative(stacked_sets(made[r]), base.set_phi)]
+    by_value = {r: columns(r) for r in grid}
+    usable = [r for r in grid if _informative(stacked_sets(by_value[r]), base.set_phi)]
     if not usable:
         return None
-    r = _profile_maximum(usable, made, base, lo, hi, columns)
-    chosen = made.get(r) or columns(r)
+    r = _profile_maximum(usable, by_value, base, lo, hi, columns)
+    chosen = by_value.get(r) or columns(r)
     if not _informative(stacked_sets(chosen), base.set_phi):
         return None
     return Evidence(
         family.spec(r),
-        held_out_log_likelihood([base.with_column(made[r]) for r in usable], base.l2)
+        held_out_log_likelihood([base.with_column(by_value[r]) for r in usable], base.l2)
         - base.held_out,
         base.gain(chosen),
     )

@@ -39,7 +39,8 @@ SHORTLIST = 4
 
 
 class Prior(Protocol):
-    identity: dict[str, Any]
+    @property
+    def identity(self) -> dict[str, Any]: ...
 
     def log_scores(self, context: str, candidates: list[str]) -> np.ndarray:
         """Length-normalized log-likelihood of each candidate after the context."""
@@ -142,8 +143,8 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
         Ranked(e.spec, description, e.held_out, float(lp), float(p), e.in_sample)
         for (e, description), lp, p in zip(rows, log_prior, posterior, strict=True)
     ]
-    order = sorted(range(len(ranked)), key=lambda i: (-ranked[i].posterior, i))
-    return [ranked[i] for i in order]
+    by_posterior = sorted(range(len(ranked)), key=lambda i: (-ranked[i].posterior, i))
+    return [ranked[i] for i in by_posterior]
 
 
 def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
@@ -173,7 +174,7 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
         low = prior.log_scores(task + "The person wants the robot to keep this low:", picked)
     out = []
     for j, i in enumerate(chosen):
-        entry = {"name": options[i].name, "description": descriptions[i]}
+        entry: dict[str, Any] = {"name": options[i].name, "description": descriptions[i]}
         if context.with_weights:
             entry["weight"] = 1.0 if float(high[j]) >= float(low[j]) else -1.0
         out.append(entry)

@@ -97,10 +97,10 @@ def from_mapping(entry: Any, where: str) -> FeatureSpec:
             raise AlgaeError(f"{where}: a coordinate feature needs integer step and index")
         return FeatureSpec(kind=COORDINATE, step=step, index=index)
     if isinstance(entry, dict) and entry.get("kind") == CODE:
-        fields = {k: entry.get(k) for k in ("label", "description", "code")}
-        if not all(isinstance(v, str) for v in fields.values()):
+        label, description, code = (entry.get(k) for k in ("label", "description", "code"))
+        if not (isinstance(label, str) and isinstance(description, str) and isinstance(code, str)):
             raise AlgaeError(f"{where}: a code feature needs string label, description and code")
-        return FeatureSpec(kind=CODE, **fields)
+        return FeatureSpec(kind=CODE, label=label, description=description, code=code)
     if not isinstance(entry, dict):
         raise AlgaeError(f"{where}: expected a mapping with 'feature' and 'object', got {entry!r}")
     kind = entry.get("feature", entry.get("kind"))
@@ -127,7 +127,7 @@ def parse_preference(
     `where` is the entry's label, such as "preference[2]"."""
     if not isinstance(entries, list) or not entries:
         raise AlgaeError(f"{source}: field 'preference' should list weighted features")
-    out = []
+    out: list[tuple[FeatureSpec, float]] = []
     for i, entry in enumerate(entries):
         where = f"preference[{i}]"
         spec = from_mapping(entry, f"{source}: {where}")

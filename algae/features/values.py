@@ -1,15 +1,23 @@
 """Feature values at states, whether the feature is vocabulary or synthesized code.
 
-Synthesized code runs only in the sandbox. Results are memoized per (code, scene, states) for
-the life of the process, since a stage evaluates the same feature on the same trajectory set
-several times (fitting, planning, validation) and each sandbox start costs ~0.2 s.
+Synthesized code runs only in the sandbox, under the limits of the `CodeFeatureRunner` in
+charge, which also memoizes its results per (code, scene, states): a stage evaluates the same
+feature on the same trajectory set several times (fitting, planning, validation) and each
+sandbox start costs ~0.2 s. A stage puts its runner in charge (`run_code_with`, from params'
+`sandbox` section) for what it does; code outside any runner's charge runs under the default
+limits with nothing memoized beyond the call. No state lives in this module: each runner
+holds its own, and the one in charge is held by the context (a ContextVar, which threads
+started through `contextvars.copy_context` see too).
 """
 
 from __future__ import annotations
 
 import hashlib
 import weakref
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,18 +25,44 @@ from algae.domains.base import Domain, Scene
 from algae.features.spec import CODE, COORDINATE, FeatureSpec
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
 
-_limits = SandboxLimits()
-_memo: dict[str, np.ndarray] = {}
+
+@dataclass
+class CodeFeatureRunner:
+    """The limits synthesized features run under, and what they returned so far."""
+
+    limits: SandboxLimits = field(default_factory=SandboxLimits)
+    #: values by (code digest + input key)
+    memo: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once
+    #: per feature would cost more than evaluating the feature
+    array_digests: dict[int, tuple[weakref.ref, str]] = field(default_factory=dict, repr=False)
 
 
-def use_sandbox_limits(limits: SandboxLimits) -> None:
-    """Set the limits (and isolation) that synthesized features run under in this process."""
-    global _limits
-    _limits = limits
+_in_charge: ContextVar[CodeFeatureRunner] = ContextVar("code_feature_runner")
 
 
-def sandbox_limits() -> SandboxLimits:
-    return _limits
+@contextmanager
+def run_code_with(runner: CodeFeatureRunner) -> Iterator[CodeFeatureRunner]:
+    """Put `runner` in charge of synthesized features for the block."""
+    token = _in_charge.set(runner)
+    try:
+        yield runner
+    finally:
+        _in_charge.reset(token)
+
+
+def put_in_charge(runner: CodeFeatureRunner) -> None:
+    """Put `runner` in charge for the rest of the current context: a stage's command, which
+    the process ends with."""
+    _in_charge.set(runner)
+
+
+def runner_in_charge() -> CodeFeatureRunner:
+    """The runner in charge, or a fresh one (default limits, memo for this call only)."""
+    try:
+        return _in_charge.get()
+    except LookupError:
+        return CodeFeatureRunner()
 
 
 def scene_for_code(scene: Scene) -> dict:
@@ -88,17 +122,19 @@ def code_values_many(
 ) -> list[list[np.ndarray] | CodeRejected]:
     """Several code features, each on its (scene, states) inputs, in as few sandbox processes
     as the batch size allows; an input shared by several codes is sent once per process."""
+    runner = runner_in_charge()
+    memo = runner.memo
     inputs: dict[str, tuple[Scene, np.ndarray]] = {}
     keys = []
     for _, job_inputs in jobs:
         job_keys = []
         for scene, states in job_inputs:
-            key = _input_key(scene, states)
+            key = _input_key(scene, states, runner.array_digests)
             inputs.setdefault(key, (scene, states))
             job_keys.append(key)
         keys.append(job_keys)
     missing = {
-        j: [key for key in dict.fromkeys(job_keys) if _code_key(jobs[j][0], key) not in _memo]
+        j: [key for key in dict.fromkeys(job_keys) if _code_key(jobs[j][0], key) not in memo]
         for j, job_keys in enumerate(keys)
     }
     failed: dict[int, CodeRejected] = {}
@@ -110,14 +146,16 @@ def code_values_many(
             (jobs[j][0], [(flat[k], scene_for_code(inputs[k][0])) for k in wanted])
             for j, wanted in todo
         ]
-        for (j, wanted), result in zip(todo, run_feature_jobs(sandbox_jobs, _limits), strict=True):
+        for (j, wanted), result in zip(
+            todo, run_feature_jobs(sandbox_jobs, runner.limits), strict=True
+        ):
             if isinstance(result, CodeRejected):
                 failed[j] = result
                 continue
             for key, values in zip(wanted, result, strict=True):
-                _memo[_code_key(jobs[j][0], key)] = values.reshape(inputs[key][1].shape[:-1])
+                memo[_code_key(jobs[j][0], key)] = values.reshape(inputs[key][1].shape[:-1])
     return [
-        failed[j] if j in failed else [_memo[_code_key(jobs[j][0], k)] for k in keys[j]]
+        failed[j] if j in failed else [memo[_code_key(jobs[j][0], k)] for k in keys[j]]
         for j in range(len(jobs))
     ]
 
@@ -144,20 +182,15 @@ def _code_key(code: str, input_key: str) -> str:
     return hashlib.sha256(code.encode()).hexdigest() + input_key
 
 
-#: Digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once per
-#: feature would cost more than evaluating the feature.
-_array_digests: dict[int, tuple[weakref.ref, str]] = {}
-
-
-def _input_key(scene: Scene, states: np.ndarray) -> str:
+def _input_key(scene: Scene, states: np.ndarray, digests: dict) -> str:
     digest = hashlib.sha256(scene.to_json().encode())
     digest.update(str(states.shape).encode())
-    digest.update(_states_digest(states).encode())
+    digest.update(_states_digest(states, digests).encode())
     return digest.hexdigest()
 
 
-def _states_digest(states: np.ndarray) -> str:
-    cached = _array_digests.get(id(states))
+def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str]]) -> str:
+    cached = digests.get(id(states))
     if cached is not None and cached[0]() is states:
         return cached[1]
     value = hashlib.sha256(np.ascontiguousarray(states, dtype=float).tobytes()).hexdigest()
@@ -165,6 +198,6 @@ def _states_digest(states: np.ndarray) -> str:
     # view of a writable array can); the entry goes when the array does.
     if not states.flags.writeable and states.base is None:
         key = id(states)
-        _array_digests[key] = (weakref.ref(states), value)
-        weakref.finalize(states, _array_digests.pop, key, None)
+        digests[key] = (weakref.ref(states), value)
+        weakref.finalize(states, digests.pop, key, None)
     return value

@@ -41,7 +41,8 @@ class Backend(Protocol):
     """identity says what determines an answer, and is part of every cache key. A backend
     with `structured` true is also given the answer's schema, as a tool to call."""
 
-    identity: dict[str, Any]
+    @property
+    def identity(self) -> dict[str, Any]: ...
 
     def complete(self, system: str, messages: list[dict[str, str]], context: Any) -> Reply: ...
 
@@ -397,8 +398,9 @@ class OpenAIBackend(LiveBackend):
                 "output_tokens": int(response.usage.completion_tokens),
             }
             details = getattr(response.usage, "prompt_tokens_details", None)
-            if getattr(details, "cached_tokens", None) is not None:  # OpenAI caches by itself
-                usage["cache_read_input_tokens"] = int(details.cached_tokens)
+            cached = getattr(details, "cached_tokens", None)
+            if cached is not None:  # OpenAI caches by itself
+                usage["cache_read_input_tokens"] = int(cached)
             finish = str(choice.finish_reason)
         except (AttributeError, IndexError, TypeError, ValueError) as exc:
             raise LMError(f"{where}: the server's answer was malformed ({exc})") from None

@@ -50,7 +50,7 @@ def make_backend(
         _need(a, "max_tokens", f"lm.{name}")
         where = f"params: lm.{name}"
         a = {"max_retries": 4, "timeout": 60.0, "structured": True, "prompt_caching": True, **a}
-        settings = dict(
+        settings: dict[str, Any] = dict(
             model=str(_need(a, "model", f"lm.{name}")),
             max_tokens=whole_number(a, "max_tokens", where, at_least=1),
             temperature=None

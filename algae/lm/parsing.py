@@ -7,6 +7,7 @@ import json
 import math
 import re
 from dataclasses import dataclass
+from typing import Any
 
 from algae.text import printable
 
@@ -131,7 +132,7 @@ def parse_feature_list(text: str, with_weights: bool) -> list[dict]:
 #: Each query's answer as a JSON schema, for backends that take answers through a tool (tool
 #: use, function calling). Its input is turned back into the text that the query's parser
 #: reads (`tool_answer_text`), so that one set of checks serves both ways of answering.
-_FEATURE = {
+_FEATURE: dict[str, Any] = {
     "type": "object",
     "properties": {
         "name": {"type": "string", "description": "a short snake_case name"},

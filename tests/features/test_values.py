@@ -10,7 +10,7 @@ from algae.domains.grid import GridDomain
 from algae.features import values
 from algae.features.candidates import candidate_code
 from algae.features.spec import FeatureSpec
-from algae.sandbox import CodeRejected
+from algae.sandbox import CodeRejected, SandboxLimits
 
 ROOT = Path(__file__).resolve().parents[2]
 STOVE = FeatureSpec("proximity", "stove", radius=1.5)
@@ -24,10 +24,9 @@ def inputs():
     return [(scene, GridDomain().trajectory_set(scene).states) for scene in scenes]
 
 
-def test_batches_give_the_same_values_as_one_process(inputs, monkeypatch):
+def test_batches_give_the_same_values_as_one_process(inputs, monkeypatch, fresh_runner):
     code = candidate_code(inputs[0][0], STOVE, "closeness to the stove")
     direct = [GridDomain().state_features(s, x, STOVE) for s, x in inputs]
-    values._memo.clear()
     calls = []
     real = values.run_feature_jobs
     monkeypatch.setattr(values, "run_feature_jobs", lambda j, lim: calls.append(j) or real(j, lim))
@@ -41,3 +40,22 @@ def test_batches_give_the_same_values_as_one_process(inputs, monkeypatch):
     again = values.code_values_many([(code, inputs[::-1])])
     assert len(calls) == len(inputs)
     np.testing.assert_allclose(again[0][0], direct[-1])
+
+
+def test_each_runner_keeps_its_own_values_and_limits(inputs, monkeypatch):
+    """Nothing is shared through the module: a runner in charge memoizes for itself, under its
+    own limits, and outside every runner's charge nothing outlives the call."""
+    code = candidate_code(inputs[0][0], STOVE, "closeness to the stove")
+    seen = []
+    real = values.run_feature_jobs
+    monkeypatch.setattr(values, "run_feature_jobs", lambda j, lim: seen.append(lim) or real(j, lim))
+    tight = values.CodeFeatureRunner(SandboxLimits(wall_seconds=29.0))
+    with values.run_code_with(tight):
+        values.code_values(code, inputs[:1])
+        values.code_values(code, inputs[:1])
+        with values.run_code_with(values.CodeFeatureRunner()) as other:
+            values.code_values(code, inputs[:1])
+            assert len(other.memo) == 1
+        assert values.runner_in_charge() is tight
+    assert [lim.wall_seconds for lim in seen] == [29.0, SandboxLimits().wall_seconds]
+    assert len(tight.memo) == 1

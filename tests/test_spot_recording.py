@@ -8,7 +8,12 @@ import yaml
 
 from algae.domains import domain_for
 from algae.errors import AlgaeError
-from algae.spot_recording import read_scene_file, read_trajectories, recorded_scene
+from algae.spot_recording import (
+    STATE_COLUMNS,
+    read_scene_file,
+    read_trajectories,
+    recorded_scene,
+)
 from tests.stages.conftest import ROOT
 
 EXAMPLE = ROOT / "examples" / "spot_kitchen"
@@ -72,12 +77,33 @@ def test_text_in_a_number_column_is_refused(example_csv, column, row, text, mess
         read_trajectories(path)
 
 
-def test_a_demonstration_of_the_wrong_length_is_named(example_csv):
+def test_a_demonstration_of_any_length_is_resampled_to_five_states(example_csv):
+    """Without a clock, at equal steps of the body's path: the ends stay, the states between
+    lie on the recorded path; with a `time` column, at equal steps of time."""
     table, path = example_csv
     second = table.demo_id.unique()[1]
-    drop = table.index[(table.demo_id == second) & (table.timestep == 3)]
+    rows = table[table.demo_id == second].sort_values("timestep")
+    drop = rows.index[rows.timestep == 3]
     table.drop(index=drop).to_csv(path, index=False)
-    with pytest.raises(AlgaeError, match=rf"demo_id {second} has 4 rows .* 5 states"):
+    got = read_trajectories(path)
+    kept = rows.drop(index=drop)[[*STATE_COLUMNS]].to_numpy()
+    demo = got.demos[list(got.ids).index(second)]
+    assert demo.shape == (5, 10)
+    np.testing.assert_allclose(demo[[0, -1], :6], kept[[0, -1], :6])
+    travelled = np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=1)
+    np.testing.assert_allclose(travelled, travelled.mean(), rtol=0.35)  # even steps of path
+    np.testing.assert_allclose(np.linalg.norm(demo[:, 6:], axis=1), 1.0)
+    clocked = table.drop(index=drop).assign(time=lambda t: 2.0 * t.timestep)
+    clocked.drop(columns=["timestep"]).to_csv(path, index=False)
+    by_time = read_trajectories(path).demos[list(got.ids).index(second)]
+    np.testing.assert_allclose(by_time[2, :3], kept[2, :3], atol=1e-9)  # t = 4 s is a row
+
+
+def test_too_short_a_demonstration_is_named(example_csv):
+    table, path = example_csv
+    second = table.demo_id.unique()[1]
+    table[(table.demo_id != second) | (table.timestep == 0)].to_csv(path, index=False)
+    with pytest.raises(AlgaeError, match=rf"demo_id {second} has 1 row\(s\); .* at least 2"):
         read_trajectories(path)
 
 
@@ -85,7 +111,7 @@ def test_a_repeated_timestep_is_refused(example_csv):
     table, path = example_csv
     table.loc[1, "timestep"] = 0
     table.to_csv(path, index=False)
-    with pytest.raises(AlgaeError, match=r"timesteps \[0, 0, 2, 3, 4\]"):
+    with pytest.raises(AlgaeError, match=r"has 'timestep' 0 twice \(line 3\)"):
         read_trajectories(path)
 
 
@@ -111,10 +137,15 @@ def write_scene(tmp_path, change):
     return path
 
 
-def test_an_unknown_object_is_named(tmp_path):
-    path = write_scene(tmp_path, lambda d: d["objects"][2].update(name="banana"))
-    with pytest.raises(AlgaeError, match=r"scene.yaml: objects\[2\]: unknown object 'banana'"):
-        read_scene_file(path)
+def test_any_object_is_taken_by_its_name_with_a_colour_given_or_gray(tmp_path):
+    path = write_scene(tmp_path, lambda d: d["objects"][2].update(name="Garden Gnome"))
+    objects = read_scene_file(path).objects
+    assert objects[2][:2] == ("garden_gnome", "gray")
+    path = write_scene(tmp_path, lambda d: d["objects"][2].update(name="gnome", color="red"))
+    assert read_scene_file(path).objects[2][:2] == ("gnome", "red")
+    twice = write_scene(tmp_path, lambda d: d["objects"][3].update(name="apple"))
+    with pytest.raises(AlgaeError, match=r"'apple' is listed more than once"):
+        read_scene_file(twice)
 
 
 @pytest.mark.parametrize(
@@ -125,6 +156,7 @@ def test_an_unknown_object_is_named(tmp_path):
         (lambda d: d.update(colour="red"), r"unknown field 'colour'"),
         (lambda d: d.update(objects=[]), r"field 'objects'"),
         (lambda d: d["objects"][0].update(colour="red"), r"objects\[0\]: unknown field 'colour'"),
+        (lambda d: d["objects"][0].update(name="3d printer"), r"should start with a letter"),
         (lambda d: d["objects"][1].update(xyz=[True, 0, 0]), r"objects\[1\] \(plant_pot\): 'xyz'"),
         (lambda d: d.update(scenario="my kitchen"), r"letters, digits, '_', '\+' and '-'"),
     ],

@@ -58,10 +58,10 @@ def broken_copy(tmp_path, how):
         table = table.drop(columns=["robot_z"])
     elif how == "nan":
         table.loc[4, "hand_qx"] = float("nan")
-    elif how == "wrong length":
-        table = table.drop(index=table.index[-1])
-    elif how == "unknown object":
-        scene["objects"][1]["name"] = "garden gnome"
+    elif how == "repeated timestep":
+        table.loc[table.index[-1], "timestep"] = table.loc[table.index[-2], "timestep"]
+    elif how == "bad xyz":
+        scene["objects"][1]["xyz"] = [0.0, 1.0]
     table.to_csv(tmp_path / "demos.csv", index=False)
     (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
     return tmp_path / "demos.csv", tmp_path / "scene.yaml"
@@ -72,8 +72,8 @@ def broken_copy(tmp_path, how):
     [
         ("missing column", "demos.csv: missing column 'robot_z'"),
         ("nan", "demos.csv: column 'hand_qx' at line 6 is empty"),
-        ("wrong length", "has 4 rows with timesteps [0, 1, 2, 3]; a Spot demonstration has 5"),
-        ("unknown object", "scene.yaml: objects[1]: unknown object 'garden gnome'"),
+        ("repeated timestep", "has 'timestep' 3 twice"),
+        ("bad xyz", "scene.yaml: objects[1] (plant_pot): 'xyz' should be three numbers"),
     ],
 )
 def test_a_broken_copy_is_refused_clearly_and_writes_nothing(tmp_path, how, message):

@@ -54,9 +54,11 @@ pipeline: $(STAMP)
 	DVC=$(BIN)/dvc scripts/offline-plots-template
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro
 
-# ALGAE on the shipped Spot recording: import-demos, the loop (demo-rank validation), a summary.
+# ALGAE on the shipped recordings (a Spot's, a JACO's): import-demos, the loop (demo-rank
+# validation), a summary each.
 example: $(STAMP)
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro examples/spot_kitchen/dvc.yaml
+	PATH="$(BIN):$$PATH" $(BIN)/dvc repro examples/jaco_candle/dvc.yaml
 
 # reports/index.html in headless Chromium (Debian's chromium): broken images, sideways scroll.
 check-report:

@@ -225,27 +225,61 @@ class ArmScenario:
 
     def _scene(self, scene_id, split, start, goal, placed: dict, set_size: int) -> Scene:
         start_q, goal_q = np.array(start), _nearest_turn(np.array(start), np.array(goal))
-        return Scene(
-            kind=KIND,
-            domain=self.domain,
-            scenario=self.scenario,
-            scene_id=scene_id,
-            split=split,
-            task=self.task,
-            start=tuple(round(float(v), 6) for v in end_effector(tuple(start_q))),
-            goal=tuple(round(float(v), 6) for v in end_effector(tuple(goal_q))),
-            objects=tuple(
-                SceneObject(o.type, o.color, tuple(float(v) for v in placed[o.type]))
-                for o in self.objects
-            ),
-            layout={
-                "start_joints": [round(float(v), 6) for v in start_q],
-                "goal_joints": [round(float(v), 6) for v in goal_q],
-                "waypoints": WAYPOINTS,
-                "trajectories": int(set_size),
-                "table_top": float(placed["table"][2]),
-            },
+        objects = [(o.type, o.color, placed[o.type]) for o in self.objects]
+        return arm_scene(
+            (self.domain, self.scenario, self.task, scene_id, split),
+            start_q,
+            goal_q,
+            objects,
+            set_size,
+            float(placed["table"][2]),
         )
+
+
+def arm_scene(
+    names: tuple[str, str, str, str, str],
+    start_q: np.ndarray,
+    goal_q: np.ndarray,
+    objects: list[tuple[str, str, tuple[float, ...]]],
+    set_size: int,
+    table_top: float,
+) -> Scene:
+    """A learner-visible arm scene, (domain, scenario, task, scene_id, split) named, from its
+    start and goal joint angles and its objects (type, colour, xyz): what a sampled benchmark
+    scene and an imported recording both become."""
+    domain, scenario, task, scene_id, split = names
+    return Scene(
+        kind=KIND,
+        domain=domain,
+        scenario=scenario,
+        scene_id=scene_id,
+        split=split,
+        task=task,
+        start=tuple(round(float(v), 6) for v in end_effector(tuple(start_q))),
+        goal=tuple(round(float(v), 6) for v in end_effector(tuple(goal_q))),
+        objects=tuple(
+            SceneObject(name, color, tuple(float(v) for v in xyz)) for name, color, xyz in objects
+        ),
+        layout={
+            "start_joints": [round(float(v), 6) for v in start_q],
+            "goal_joints": [round(float(v), 6) for v in goal_q],
+            "waypoints": WAYPOINTS,
+            "trajectories": int(set_size),
+            "table_top": float(table_top),
+        },
+    )
+
+
+def state_objects(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """The human's and the laptop's xyz for the state vector's last six numbers (the paper's
+    97). A scene without one of them (a recording of other objects) fills its place with the
+    table's xyz: the features read every object from the scene itself, not from the state."""
+    types = set(scene.object_types())
+    (table,) = scene.positions_of("table")
+    human, laptop = (
+        scene.positions_of(name)[0] if name in types else table for name in STATE_OBJECTS
+    )
+    return human, laptop
 
 
 @lru_cache(maxsize=4096)
@@ -383,7 +417,7 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     rng = np.random.default_rng(zlib.crc32(scene_json.encode()))
     wanted = int(layout["trajectories"])
     table_top = float(layout["table_top"])
-    human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
+    human, laptop = state_objects(scene)
     kept_q: list[np.ndarray] = []
     kept_frames: list[tuple[np.ndarray, np.ndarray]] = []
     found = drawn = 0
@@ -452,7 +486,7 @@ class ArmDomain:
         q = np.clip(base[None, :, :7] + bumps, chain.lower, chain.upper)
         frames = forward_kinematics(q)
         clear = clear_of_table(frames[0], float(scene.layout["table_top"]))
-        human, laptop = (scene.positions_of(name)[0] for name in STATE_OBJECTS)
+        human, laptop = state_objects(scene)
         return state_vectors(q, human, laptop, frames), clear
 
     def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:

@@ -41,22 +41,25 @@ def jaco_world(scene: Scene) -> Iterator[World]:
             str(URDF), basePosition=BASE_POSITION, useFixedBase=True, physicsClientId=client
         )
         bodies = {"table": pybullet.loadURDF("table/table.urdf", [0, 0, 0], physicsClientId=client)}
-        (laptop,) = scene.positions_of("laptop")
-        bodies["laptop"] = _static_body(
-            client,
-            pybullet.GEOM_BOX,
-            {"halfExtents": LAPTOP_HALF_EXTENTS},
-            laptop + np.array([0.0, 0.0, LAPTOP_HALF_EXTENTS[2]]),
-            (0.5, 0.5, 0.5, 1.0),
-        )
-        (human,) = scene.positions_of("human")
-        bodies["human"] = _static_body(
-            client,
-            pybullet.GEOM_CAPSULE,
-            {"radius": PERSON_RADIUS, "height": PERSON_HEIGHT},
-            human,
-            (0.82, 0.71, 0.55, 1.0),
-        )
+        present = set(scene.object_types())  # a recording may have neither
+        if "laptop" in present:
+            (laptop,) = scene.positions_of("laptop")
+            bodies["laptop"] = _static_body(
+                client,
+                pybullet.GEOM_BOX,
+                {"halfExtents": LAPTOP_HALF_EXTENTS},
+                laptop + np.array([0.0, 0.0, LAPTOP_HALF_EXTENTS[2]]),
+                (0.5, 0.5, 0.5, 1.0),
+            )
+        if "human" in present:
+            (human,) = scene.positions_of("human")
+            bodies["human"] = _static_body(
+                client,
+                pybullet.GEOM_CAPSULE,
+                {"radius": PERSON_RADIUS, "height": PERSON_HEIGHT},
+                human,
+                (0.82, 0.71, 0.55, 1.0),
+            )
         yield World(client, arm, bodies)
     finally:
         pybullet.disconnect(client)

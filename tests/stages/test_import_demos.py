@@ -1,5 +1,5 @@
-"""import-demos on the shipped Spot recording and on broken copies of it, and the loop's
-reward-free steps on what it writes."""
+"""import-demos on the shipped Spot and JACO recordings and on broken copies of them, and the
+loop's reward-free steps on what it writes."""
 
 import pandas as pd
 import pytest
@@ -10,6 +10,7 @@ from stages.common import read_demos
 from tests.stages.conftest import ROOT, fit_optimize_rank_validate, run
 
 EXAMPLE = ROOT / "examples" / "spot_kitchen"
+ARM_EXAMPLE = ROOT / "examples" / "jaco_candle"
 
 
 def small_params(tmp_path):
@@ -20,9 +21,10 @@ def small_params(tmp_path):
     return path
 
 
-def import_demos(params, trajectories, scene, out):
+def import_demos(params, trajectories, scene, out, *robot):
     return run(
         "import-demos",
+        *robot,
         "--trajectories",
         trajectories,
         "--scene",
@@ -105,3 +107,24 @@ def test_an_unknown_validation_mode_names_the_option(tmp_path):
     )
     assert result.exit_code == 1
     assert "--mode is 'gut-feeling'" in result.output
+
+
+def test_the_arm_recording_imports_and_the_loop_validates_it(tmp_path):
+    """12 demonstrations of 41 waypoints in, 21 waypoints of the paper's 97 numbers out, and
+    the reward-free loop runs on them; the Spot's columns are not what a JACO file has."""
+    params, demos = small_params(tmp_path), tmp_path / "demos"
+    given = (ARM_EXAMPLE / "demos.csv", ARM_EXAMPLE / "scene.yaml", demos)
+    result = import_demos(params, *given, "--robot", "jaco")
+    assert result.exit_code == 0, result.output
+    assert "resampled to 21 waypoints by time" in result.output
+    _, stacked = read_demos(demos)
+    assert stacked[("JACO", "Candle", 0)].shape == (12, 21, 97)
+    result, out, _ = fit_optimize_rank_validate(tmp_path, demos, params, "--mode", "demo-rank")
+    assert result.exit_code == 0, result.output
+    (row,) = read_artifact(out, VALIDATION).to_pylist()
+    assert row["mode"] == "demo-rank"
+    wrong = import_demos(params, *given[:2], tmp_path / "spot", "--robot", "spot")
+    assert wrong.exit_code == 1 and "give --robot jaco" in " ".join(wrong.output.split())
+    assert not (tmp_path / "spot").exists()
+    unknown = import_demos(params, *given[:2], tmp_path / "x", "--robot", "ur5")
+    assert unknown.exit_code == 1 and "--robot is 'ur5'" in unknown.output

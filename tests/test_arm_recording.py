@@ -1,0 +1,135 @@
+"""A JACO recording on its way in (algae/arm_recording.py): resampled, unwound, checked."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from algae.arm_recording import (
+    JOINT_COLUMNS,
+    read_arm_scene_file,
+    read_arm_trajectories,
+    recorded_arm_scene,
+)
+from algae.domains.jaco_kinematics import BASE_POSITION, load_chain
+from algae.domains.jaco_states import WAYPOINTS
+from algae.errors import AlgaeError
+from tests.stages.conftest import ROOT
+
+EXAMPLE = ROOT / "examples" / "jaco_candle"
+FREE = ~np.isfinite(load_chain().lower)
+
+
+@pytest.fixture
+def example(tmp_path):
+    """The shipped recording's table and a path to write a changed copy to."""
+    return pd.read_csv(EXAMPLE / "demos.csv"), tmp_path / "demos.csv"
+
+
+def imported(table: pd.DataFrame, path):
+    table.to_csv(path, index=False)
+    return read_arm_trajectories(path)
+
+
+def test_the_shipped_recording_imports_resampled_by_its_clock(example):
+    table, path = example
+    got = imported(table, path)
+    assert got.q.shape == (12, WAYPOINTS, 7) and got.resampled_by == "time"
+    assert got.ids == tuple(sorted(table.demo_id.unique()))
+    first = table[table.demo_id == got.ids[0]][list(JOINT_COLUMNS)].to_numpy()
+    np.testing.assert_allclose(got.q[0, [0, -1]], first[[0, -1]], atol=1e-9)
+    # every demonstration in one winding: the odd ones were recorded a turn further round
+    assert np.abs(got.q[:, 0] - got.q[0, 0]).max() < 0.1
+    scene = recorded_arm_scene(read_arm_scene_file(EXAMPLE / "scene.yaml"), got, 50, str(path))
+    assert {o.type for o in scene.objects} == {"table", "candle", "fruit_bowl", "notebook"}
+    np.testing.assert_allclose(scene.layout["start_joints"], got.q[:, 0].mean(axis=0), atol=1e-6)
+
+
+def test_any_winding_and_wraps_at_pi_give_the_same_demonstrations(example):
+    table, path = example
+    want = imported(table, path).q
+    wound = table.copy()
+    continuous = [c for c, free in zip(JOINT_COLUMNS, FREE, strict=True) if free]
+    wound[continuous] += 2 * 2 * np.pi
+    np.testing.assert_allclose(imported(wound, path).q, want, atol=1e-9)
+    wrapped = table.copy()
+    wrapped[continuous] = (wrapped[continuous] + np.pi) % (2 * np.pi) - np.pi
+    np.testing.assert_allclose(imported(wrapped, path).q, want, atol=1e-9)
+
+
+def test_without_a_clock_the_waypoints_are_spaced_by_path_length(example):
+    table, path = example
+    table = table.drop(columns=["time"]).assign(waypoint=table.groupby("demo_id").cumcount())
+    got = imported(table, path)
+    assert got.resampled_by == "path length" and got.q.shape == (12, WAYPOINTS, 7)
+
+
+def _nan_at(t, column, row):
+    return t.astype({column: object}).assign(**{column: t[column].where(t.index != row, "nan")})
+
+
+def _jump(t, column, row, size):
+    return t.assign(**{column: t[column].where(t.index != row, t[column] + size)})
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda t: t.drop(columns=["joint_7"]), r"missing column 'joint_7'"),
+        (lambda t: t.assign(joint_8=0.0), r"'joint_8': the JACO has 7 joints"),
+        (lambda t: t.assign(**{c: np.degrees(t[c]) for c in JOINT_COLUMNS}), r"like degrees"),
+        (lambda t: _nan_at(t, "joint_3", 4), r"column 'joint_3' at line 6 is 'nan'"),
+        (lambda t: t.assign(time=t.time.where(t.index != 5, 0.0)), r"'time' repeated or going"),
+        (lambda t: _jump(t, "joint_2", 7, 2.0), r"joint_2 turns 2.0\d between line 9 .* closely"),
+        (lambda t: t.assign(joint_2=t.joint_2 + 4.2), r"joint_2 spans .* beyond the joint's"),
+    ],
+)  # fmt: skip
+def test_what_real_recordings_get_wrong_is_named(example, change, message):
+    table, path = example
+    with pytest.raises(AlgaeError, match=message):
+        imported(change(table), path)
+
+
+def test_demonstrations_that_do_not_share_a_start_are_refused(example):
+    table, path = example
+    moved = table.assign(joint_1=table.joint_1.where(table.demo_id != 105, table.joint_1 + 0.6))
+    recorded = read_arm_scene_file(EXAMPLE / "scene.yaml")
+    with pytest.raises(AlgaeError, match=r"demo_id 105 starts with its end effector .* from"):
+        recorded_arm_scene(recorded, imported(moved, path), 50, str(path))
+
+
+def test_an_end_effector_below_the_table_top_is_refused(example, tmp_path):
+    table, path = example
+    scene = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    scene["table_top"] = 0.4
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
+    recorded = read_arm_scene_file(tmp_path / "scene.yaml")
+    below = r"demo_id \d+ at line \d+: the end effector .* below the table top"
+    with pytest.raises(AlgaeError, match=below):
+        recorded_arm_scene(recorded, imported(table, path), 50, str(path))
+
+
+def test_objects_given_beside_a_base_pose_land_where_the_base_frame_puts_them(tmp_path):
+    in_base = read_arm_scene_file(EXAMPLE / "scene.yaml")
+    scene = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    base, yaw = np.array([2.0, 1.0, 0.7]), np.pi / 2
+    turn = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    for o in scene["objects"]:
+        o["xyz"] = [float(v) for v in base + turn @ np.array(o["xyz"])]
+    scene["table_top"] += float(base[2])
+    scene["base"] = {"xyz": base.tolist(), "yaw": yaw}
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
+    world = read_arm_scene_file(tmp_path / "scene.yaml")
+    assert world.table_top == pytest.approx(in_base.table_top)
+    for a, b in zip(world.objects, in_base.objects, strict=True):
+        assert a[:2] == b[:2]
+        np.testing.assert_allclose(a[2], b[2], atol=1e-6)
+    table = next(o for o in in_base.objects if o[0] == "table")
+    assert table[2] == pytest.approx((BASE_POSITION[0], BASE_POSITION[1], in_base.table_top))
+
+
+def test_a_pickle_is_never_loaded(tmp_path):
+    path = tmp_path / "demos.pkl"
+    path.write_bytes(b"not read")
+    with pytest.raises(AlgaeError, match=r"pickles are not read"):
+        read_arm_trajectories(path)

@@ -8,12 +8,12 @@ Trajectory file (CSV or Parquet), one row per waypoint:
     demo_id, time (seconds) or waypoint (0, 1, 2, ...), joint_1, ..., joint_7
 in radians. A demonstration may have any number of waypoints (at least 2); each is resampled
 to the domain's 21, at equal steps of time where the file has a `time` column, else of the
-end effector's path length. Angles of any winding are accepted: a continuous joint may be
-wound past 2π or wrap at ±π between rows; each demonstration is unwound to a continuous path,
-its continuous joints start within [-π, π) as the domain's own poses do (the first
-demonstration's turn, to which the others are brought), and its limited joints are brought
-within their limits by whole turns. Start and goal are the demonstrations' mean first and
-last poses.
+path length in joint space. Angles of any winding up to four turns are accepted: a
+continuous joint may be wound past 2π or wrap at ±π between rows; each demonstration is
+unwound to a continuous path, its continuous joints start within [-π, π) as the domain's own
+poses do (the first demonstration's turn, to which the others are brought), and its limited
+joints are brought within their limits by whole turns. Start and goal are the
+demonstrations' mean first and last poses.
 
 Scene file (YAML or JSON): `task` (one sentence), `table_top` (the table top's height, m),
 `objects` (a list of `{name, xyz}`, optional `color`; any names, which the features use as
@@ -116,7 +116,7 @@ def read_arm_trajectories(path: Path) -> ArmRecording:
             free = ~np.isfinite(chain.lower)
             turns = np.round((resampled[0][0, free] - q[0, free]) / (2 * np.pi))
             q[:, free] += 2 * np.pi * turns
-        along = d.order if d.clocked else path_length(forward_kinematics(q)[0][:, 6])
+        along = d.order if d.clocked else path_length(q)  # in joint space: a wrist turn counts
         recorded.append((q, d.rows))
         resampled.append(resample(q, along, WAYPOINTS))
     return ArmRecording(
@@ -140,11 +140,13 @@ def _unwound(q: np.ndarray, demo_id: int, rows: np.ndarray, path: Path) -> np.nd
     turned = (steps + np.pi) % (2 * np.pi) - np.pi
     if turned.size and np.abs(turned).max() > LARGEST_STEP:
         at, joint = np.unravel_index(int(np.argmax(np.abs(turned))), turned.shape)
-        size = float(np.abs(steps[at, joint]))
+        size = float(np.abs(turned[at, joint]))
         large = np.abs(turned[:, joint]) > LARGEST_STEP
-        unit = (  # degrees move every joint far between rows, a gap in the recording once
+        unit = (  # degrees move a joint far between most rows, a gap in the recording once
             "; the angles look like degrees: give radians (numpy.radians converts them)"
-            if large.mean() >= 0.25 and np.radians(np.abs(steps).max()) <= LARGEST_STEP
+            if large.sum() >= 3
+            and large.mean() >= 0.25
+            and np.radians(np.abs(steps).max()) <= LARGEST_STEP
             else "; a demonstration's waypoints must follow each other closely"
         )
         raise AlgaeError(

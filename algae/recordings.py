@@ -109,7 +109,8 @@ def numeric_column(table: pd.DataFrame, column: str, path: Path) -> np.ndarray:
     bad = np.flatnonzero(~np.isfinite(values))
     if bad.size:
         raw = table[column].iloc[bad[0]]
-        shown = "empty" if raw == "" else repr(raw) if isinstance(raw, str) else str(raw)
+        missing = raw is None or (not isinstance(raw, str) and bool(pd.isna(raw)))
+        shown = "empty" if missing or raw == "" else repr(raw) if isinstance(raw, str) else str(raw)
         raise AlgaeError(
             f"{path}: column '{column}' at {row_label(path, bad[0])} is {shown}; expected a "
             f"finite number ({bad.size} such row{'s' if bad.size > 1 else ''})"
@@ -141,9 +142,10 @@ def demonstrations(
     index: str,
     at_least: int,
 ) -> list[Demonstration]:
-    """The table's demonstrations by demo_id (ascending), each ordered by the `clock` column
-    where the file has one (seconds; strictly increasing within a demonstration), else by the
-    `index` column (whole numbers, each once)."""
+    """The table's demonstrations by demo_id (ascending). Where the file has the `clock`
+    column (seconds), each demonstration's rows are taken in file order and the clock must
+    increase row by row (one that repeats or runs back is a fault of the recording); else
+    the rows are ordered by the `index` column (whole numbers, each once, rows in any order)."""
     ids = whole_numbers(numeric_column(table, "demo_id", path), "demo_id", path)
     clocked = clock in table.columns
     if not clocked and index not in table.columns:
@@ -159,14 +161,15 @@ def demonstrations(
     out = []
     for demo_id in np.unique(ids):
         rows = np.flatnonzero(ids == demo_id)
-        rows = rows[np.argsort(order[rows], kind="stable")]
+        if not clocked:
+            rows = rows[np.argsort(order[rows], kind="stable")]
         steps = np.diff(order[rows])
         if steps.size and not (steps > 0).all():
             at = rows[1:][steps <= 0][0]
             raise AlgaeError(
-                f"{path}: demo_id {int(demo_id)} has column '{order_column}' repeated or going "
-                f"backwards ({order[at]:g} at {row_label(path, at)} after the same or a later "
-                f"value); each demonstration's {order_column} must increase row by row"
+                f"{path}: demo_id {int(demo_id)}: column '{order_column}' is {order[at]:g} at "
+                f"{row_label(path, at)}, not later than the row before; each demonstration's "
+                f"{order_column} must increase row by row"
                 if clocked
                 else f"{path}: demo_id {int(demo_id)} has '{index}' {order[at]:g} twice "
                 f"({row_label(path, at)}); each waypoint once"
@@ -189,12 +192,15 @@ def resample(states: np.ndarray, along: np.ndarray, count: int) -> np.ndarray:
     span = along[-1] - along[0]
     if not span > 1e-12:
         along, span = np.arange(len(states), dtype=float), float(len(states) - 1)
+    # a pause (the same value twice) must not hide a state: each a hair later than the last
+    along = along + 1e-9 * span * np.arange(len(along))
+    span = along[-1] - along[0]
     at = along[0] + span * np.linspace(0.0, 1.0, count)
     return np.stack([np.interp(at, along, states[:, j]) for j in range(states.shape[1])], axis=1)
 
 
 def path_length(points: np.ndarray) -> np.ndarray:
-    """Cumulative distance travelled along points (n, 3), from 0."""
+    """Cumulative distance travelled along points (n, d), from 0."""
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
 
 
@@ -205,7 +211,7 @@ def scene_mapping(path: Path, fields: tuple[str, ...], required: tuple[str, ...]
         raise AlgaeError(
             f"{path}: unknown field '{unknown[0]}'; a scene file has {', '.join(fields)}"
         )
-    for name in required:
+    for name in ("task", *required):
         if name not in data:
             raise AlgaeError(f"{path}: missing field '{name}'")
     task = data.get("task")
@@ -253,6 +259,8 @@ def _scene_object(item: Any, where: str) -> tuple[str, str, tuple[float, float, 
     kind = re.sub(r"[^a-z0-9_]+", "_", item["name"].strip().lower()).strip("_")
     if not kind or not kind[0].isalpha():
         raise AlgaeError(f"{where}: name '{item['name']}' should start with a letter")
+    if kind in ("start", "goal"):  # the features' words for the scene's own start and goal
+        raise AlgaeError(f"{where}: '{kind}' names the scene's own {kind}; call the object else")
     xyz = item.get("xyz")
     if (
         not isinstance(xyz, list)

@@ -11,8 +11,8 @@ Trajectory file (CSV or Parquet), one row per state:
 in metres and a unit quaternion (x, y, z, w) for the hand's rotation. A demonstration may have
 any number of states (at least 2), ordered by `time` (seconds) where the file has it, else by
 `timestep`; each is resampled to the Spot's 5 states, at equal steps of time or, without a
-clock, of the body's path length (quaternions interpolated in one hemisphere and made unit
-again). Other columns are ignored.
+clock, of the path length the body and the hand travel together (quaternions interpolated in
+one hemisphere and made unit again). Other columns are ignored.
 
 Scene file (YAML or JSON): `task` (one sentence), `objects` (a list of `{name, xyz}`, where xyz
 is the object's top centre, as a segmentation and captioning pipeline would report it, and
@@ -36,6 +36,7 @@ from algae.recordings import (
     read_table,
     require_columns,
     resample,
+    row_label,
     scenario_label,
     scene_mapping,
     scene_objects,
@@ -89,8 +90,8 @@ def read_trajectories(path: Path) -> Recording:
     demos = np.stack(
         [
             _resampled(
-                _unit_quaternions(d.states[None], (d.demo_id,), path)[0],
-                d.order if d.clocked else path_length(d.states[:, 0:3]),
+                _unit_quaternions(d.states[None], (d.demo_id,), path, d.rows)[0],
+                d.order if d.clocked else path_length(d.states[:, 0:6]),  # body and hand
             )
             for d in found
         ]
@@ -152,14 +153,19 @@ def recorded_scene(
     )
 
 
-def _unit_quaternions(demos: np.ndarray, ids: tuple[int, ...], path: Path) -> np.ndarray:
+def _unit_quaternions(
+    demos: np.ndarray, ids: tuple[int, ...], path: Path, rows: np.ndarray
+) -> np.ndarray:
+    """The states with each hand quaternion made unit; one far from unit length is refused,
+    named by its row of the table (`rows`: the demonstration's rows, in its order)."""
     length = np.linalg.norm(demos[..., QUATERNION], axis=-1)
     off = np.abs(length - 1.0)
     if off.max() > QUATERNION_TOLERANCE:
         d, t = np.unravel_index(int(np.argmax(off)), off.shape)
         raise AlgaeError(
-            f"{path}: demo_id {ids[d]} timestep {t}: the hand quaternion (hand_qx..hand_qw) has "
-            f"length {length[d, t]:.3f}; expected a unit quaternion (x, y, z, w)"
+            f"{path}: demo_id {ids[d]} at {row_label(path, int(rows[t]))}: the hand quaternion "
+            f"(hand_qx..hand_qw) has length {length[d, t]:.3f}; expected a unit quaternion "
+            "(x, y, z, w)"
         )
     out = demos.copy()
     out[..., QUATERNION] /= length[..., None]

@@ -79,7 +79,7 @@ def _jump(t, column, row, size):
         (lambda t: t.assign(joint_8=0.0), r"'joint_8': the JACO has 7 joints"),
         (lambda t: t.assign(**{c: np.degrees(t[c]) for c in JOINT_COLUMNS}), r"like degrees"),
         (lambda t: _nan_at(t, "joint_3", 4), r"column 'joint_3' at line 6 is 'nan'"),
-        (lambda t: t.assign(time=t.time.where(t.index != 5, 0.0)), r"'time' repeated or going"),
+        (lambda t: t.assign(time=t.time.where(t.index != 5, 0.0)), r"'time' is 0 at line 7"),
         (lambda t: _jump(t, "joint_2", 7, 2.0), r"joint_2 turns 2.0\d between line 9 .* closely"),
         (lambda t: t.assign(joint_2=t.joint_2 + 4.2), r"joint_2 spans .* beyond the joint's"),
     ],
@@ -133,3 +133,35 @@ def test_a_pickle_is_never_loaded(tmp_path):
     path.write_bytes(b"not read")
     with pytest.raises(AlgaeError, match=r"pickles are not read"):
         read_arm_trajectories(path)
+
+
+def test_a_wrist_turn_before_the_hand_moves_is_kept_by_path_length(example):
+    """Without a clock the spacing is by path length in joint space: a demonstration that
+    first only turns joint_7 keeps that turn, and its first and last recorded states."""
+    table, path = example
+    first = table[table.demo_id == table.demo_id.min()].drop(columns=["time"])
+    turn = pd.concat([first.iloc[[0]]] * 5, ignore_index=True)
+    turn["joint_7"] = first.joint_7.iloc[0] + np.linspace(0.0, 0.9, 5)
+    rest = first.assign(joint_7=first.joint_7 + 0.9)
+    demo = pd.concat([turn, rest.iloc[1:]], ignore_index=True)
+    demo = demo.assign(waypoint=np.arange(len(demo)))
+    got = imported(demo, path)
+    np.testing.assert_allclose(got.q[0, 0], demo[list(JOINT_COLUMNS)].to_numpy()[0], atol=1e-9)
+    np.testing.assert_allclose(got.q[0, -1], demo[list(JOINT_COLUMNS)].to_numpy()[-1], atol=1e-9)
+    assert 0.0 < got.q[0, 1, 6] - got.q[0, 0, 6] < 0.9  # the turn is spread over waypoints
+
+
+def test_a_clock_that_runs_back_is_refused_where_it_does(example):
+    table, path = example
+    table.loc[[3, 4], "time"] = table.loc[[4, 3], "time"].to_numpy()
+    with pytest.raises(AlgaeError, match=r"column 'time' is [\d.]+ at line 6, not later"):
+        imported(table, path)
+
+
+@pytest.mark.parametrize("name", ["goal", "Start"])
+def test_an_object_named_like_the_scenes_own_start_or_goal_is_refused(tmp_path, name):
+    scene = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    scene["objects"][0]["name"] = name
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
+    with pytest.raises(AlgaeError, match=rf"'{name.lower()}' names the scene's own"):
+        read_arm_scene_file(tmp_path / "scene.yaml")

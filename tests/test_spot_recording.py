@@ -78,7 +78,7 @@ def test_text_in_a_number_column_is_refused(example_csv, column, row, text, mess
 
 
 def test_a_demonstration_of_any_length_is_resampled_to_five_states(example_csv):
-    """Without a clock, at equal steps of the body's path: the ends stay, the states between
+    """Without a clock, at equal steps of body and hand's path: the ends stay, the states between
     lie on the recorded path; with a `time` column, at equal steps of time."""
     table, path = example_csv
     second = table.demo_id.unique()[1]
@@ -90,7 +90,7 @@ def test_a_demonstration_of_any_length_is_resampled_to_five_states(example_csv):
     demo = got.demos[list(got.ids).index(second)]
     assert demo.shape == (5, 10)
     np.testing.assert_allclose(demo[[0, -1], :6], kept[[0, -1], :6])
-    travelled = np.linalg.norm(np.diff(demo[:, :3], axis=0), axis=1)
+    travelled = np.linalg.norm(np.diff(demo[:, :6], axis=0), axis=1)
     np.testing.assert_allclose(travelled, travelled.mean(), rtol=0.35)  # even steps of path
     np.testing.assert_allclose(np.linalg.norm(demo[:, 6:], axis=1), 1.0)
     clocked = table.drop(index=drop).assign(time=lambda t: 2.0 * t.timestep)
@@ -119,7 +119,7 @@ def test_a_quaternion_that_is_not_a_rotation_is_refused(example_csv):
     table, path = example_csv
     table.loc[3, ["hand_qx", "hand_qy", "hand_qz", "hand_qw"]] = [0.0, 0.0, 0.0, 2.0]
     table.to_csv(path, index=False)
-    with pytest.raises(AlgaeError, match=r"timestep 3: the hand quaternion .* length 2.000"):
+    with pytest.raises(AlgaeError, match=r"at line 5: the hand quaternion .* length 2.000"):
         read_trajectories(path)
 
 

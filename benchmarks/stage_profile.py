@@ -41,7 +41,9 @@ def ordered_stages(clone: Path) -> list[tuple[str, str, Path]]:
             if not getattr(stage, "cmd", None):
                 continue
             cmd = stage.cmd if isinstance(stage.cmd, str) else " && ".join(stage.cmd)
-            out.append((stage.addressing, cmd, Path(stage.wdir)))
+            where = Path(stage.path).resolve().relative_to(clone.resolve())
+            name = stage.name if where == Path("dvc.yaml") else f"{where}:{stage.name}"
+            out.append((name, cmd, Path(stage.wdir)))
         return out
 
 

@@ -107,13 +107,13 @@ def read_arm_trajectories(path: Path) -> ArmRecording:
     )
     found = demonstrations(table, path, JOINT_COLUMNS, "time", "waypoint", at_least=2)
     chain = load_chain()
+    free = ~np.isfinite(chain.lower)  # the continuous joints
     recorded: list[tuple[np.ndarray, np.ndarray]] = []
     resampled: list[np.ndarray] = []
     for d in found:
         q = _unwound(d.states, d.demo_id, d.rows, path)
         q = _within_limits(q, chain.lower, chain.upper, d.demo_id, path)
         if resampled:  # the first demonstration's turn of every continuous joint
-            free = ~np.isfinite(chain.lower)
             turns = np.round((resampled[0][0, free] - q[0, free]) / (2 * np.pi))
             q[:, free] += 2 * np.pi * turns
         along = d.order if d.clocked else path_length(q)  # in joint space: a wrist turn counts

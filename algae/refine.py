@@ -62,11 +62,6 @@ class Refinement:
         return made
 
 
-def can_refine(scene: Scene) -> bool:
-    """Whether the scene's domain offers deformations to search (the arm does)."""
-    return isinstance(domain_for(scene.kind), Deformable)
-
-
 def refine(
     scene: Scene,
     features: Sequence[FeatureSpec],

@@ -90,7 +90,7 @@ def read_trajectories(path: Path) -> Recording:
     demos = np.stack(
         [
             _resampled(
-                _unit_quaternions(d.states[None], (d.demo_id,), path, d.rows)[0],
+                _unit_quaternions(d.states, d.demo_id, path, d.rows),
                 d.order if d.clocked else path_length(d.states[:, 0:6]),  # body and hand
             )
             for d in found
@@ -107,9 +107,8 @@ def _resampled(states: np.ndarray, along: np.ndarray) -> np.ndarray:
     if len(states) == STATES:
         return states
     states = states.copy()
-    q = states[:, QUATERNION]
+    q = states[:, QUATERNION]  # a view: the flip below turns the states' own quaternions
     q[q @ q[0] < 0] *= -1
-    states[:, QUATERNION] = q
     return resample(states, along, STATES)
 
 
@@ -153,22 +152,20 @@ def recorded_scene(
     )
 
 
-def _unit_quaternions(
-    demos: np.ndarray, ids: tuple[int, ...], path: Path, rows: np.ndarray
-) -> np.ndarray:
-    """The states with each hand quaternion made unit; one far from unit length is refused,
-    named by its row of the table (`rows`: the demonstration's rows, in its order)."""
-    length = np.linalg.norm(demos[..., QUATERNION], axis=-1)
+def _unit_quaternions(states: np.ndarray, demo_id: int, path: Path, rows: np.ndarray) -> np.ndarray:
+    """One demonstration's states with each hand quaternion made unit; one far from unit
+    length is refused, named by its row of the table (`rows`: the demonstration's rows)."""
+    length = np.linalg.norm(states[:, QUATERNION], axis=-1)
     off = np.abs(length - 1.0)
     if off.max() > QUATERNION_TOLERANCE:
-        d, t = np.unravel_index(int(np.argmax(off)), off.shape)
+        t = int(np.argmax(off))
         raise AlgaeError(
-            f"{path}: demo_id {ids[d]} at {row_label(path, int(rows[t]))}: the hand quaternion "
-            f"(hand_qx..hand_qw) has length {length[d, t]:.3f}; expected a unit quaternion "
+            f"{path}: demo_id {demo_id} at {row_label(path, int(rows[t]))}: the hand quaternion "
+            f"(hand_qx..hand_qw) has length {length[t]:.3f}; expected a unit quaternion "
             "(x, y, z, w)"
         )
-    out = demos.copy()
-    out[..., QUATERNION] /= length[..., None]
+    out = states.copy()
+    out[:, QUATERNION] /= length[:, None]
     return out
 
 

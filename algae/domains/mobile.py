@@ -126,16 +126,6 @@ KINDS = kinds_table(
     ),
 )
 
-#: The objects this Spot knows, with the colour its figures draw them in: the benchmark's room
-#: (see the scene specs) and what an imported recording's scene file may name.
-KNOWN_OBJECTS = {
-    "watering_can": "green",
-    "plant_pot": "brown",
-    "apple": "red",
-    "towel": "white",
-    "textbook": "blue",
-}
-
 
 def describe(spec: FeatureSpec) -> str:
     """A feature in words, as a user or a language model would read it."""

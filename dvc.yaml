@@ -49,40 +49,46 @@ stages:
 
   # Where the training scene cannot tell the best candidate feature from a rival, the learner
   # asks for one demonstration in a scene of its choosing (ask, a learning stage), and the
-  # simulated user answers (answer, an oracle stage like collect-demos). The loop learns from
-  # data/<group>/training: the demonstrations and the answers. queries.enabled: false is the
-  # paper's protocol (training = demos).
+  # simulated user answers (answer, an oracle stage like collect-demos). Each round of
+  # queries.rounds reads what the round before wrote and asks again where the answers so far
+  # still tie; the loop learns from data/<group>/training: the demonstrations and every answer.
+  # queries.enabled: false is the paper's protocol (training = demos).
   ask:
     matrix:
       group: ${groups}
-    cmd: algae ask --demos data/${item.group}/demos --out data/${item.group}/queries.parquet
+      round: ${queries.rounds}
+    cmd: >-
+      algae ask --demos data/${item.group}/${item.round.demos}
+      --out data/${item.group}/queries-${item.round.r}.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
+      - data/${item.group}/${item.round.demos}
     params:
       - queries
       - features
       - irl
     outs:
-      - data/${item.group}/queries.parquet
+      - data/${item.group}/queries-${item.round.r}.parquet
 
   answer:
     matrix:
       group: ${groups}
+      round: ${queries.rounds}
     cmd: >-
-      algae answer --demos data/${item.group}/demos --queries data/${item.group}/queries.parquet
-      --hidden hidden/${item.group}/true_reward.parquet --out data/${item.group}/training
+      algae answer --demos data/${item.group}/${item.round.demos}
+      --queries data/${item.group}/queries-${item.round.r}.parquet
+      --hidden hidden/${item.group}/true_reward.parquet --out data/${item.group}/${item.round.out}
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
-      - data/${item.group}/queries.parquet
+      - data/${item.group}/${item.round.demos}
+      - data/${item.group}/queries-${item.round.r}.parquet
       - hidden/${item.group}/true_reward.parquet
     params:
       - demos.rationality
     outs:
-      - data/${item.group}/training
+      - data/${item.group}/${item.round.out}
 
   # ALGAE's loop, unrolled: fit-irl -> optimize -> validate -> propose -> synthesize.
   fit-irl:

@@ -3,6 +3,8 @@ seeds:
 - 0
 - 1
 - 2
+workers: auto        # processes a stage runs its scenario x seed runs on: auto = the cores this
+                     # process may use, 1 = serial; the results are a serial run's (README, Scaling)
 groups:              # domains run together by one pipeline (one stage per step for the group)
   nav2d:
   - GridRobot
@@ -57,6 +59,8 @@ queries:             # ask the user for one more demonstration where the evidenc
   enabled: true
   margin: 2.3        # nats: ask unless the best candidate leads the rival 10:1 (e^2.3)
   candidate_scenes: 8  # scenes the domain draws (new start and goal) to choose the query from
+  rounds:            # ask, then answer, unrolled for DVC (no arithmetic); a round reads the folder
+  - {r: 0, demos: demos, out: training}  # the one before wrote, the last writes training (README)
 features:
   initial:           # the learner's starting feature set
   - distance(goal)

@@ -131,11 +131,15 @@ def already_known(outcome: Outcome, features: Sequence[FeatureSpec]) -> Outcome:
 # The steps, one per stage.
 
 
-def run_stream(seed: int, domain: str, scenario: str, purpose: int) -> np.random.Generator:
+def run_stream(
+    seed: int, domain: str, scenario: str, purpose: int, round_: int = 0
+) -> np.random.Generator:
     """A run's random stream for one purpose (1 the simulated user's demonstrations, 2 the
-    learner's candidate query scenes, 3 the user's answers), apart from every other and from
-    the one that samples the scenario's scenes."""
-    return np.random.default_rng([seed, purpose, zlib.crc32(f"{domain}/{scenario}".encode())])
+    learner's candidate query scenes, 3 the user's answers) and, for the queries, one round of
+    asking (0 the first), apart from every other and from the one that samples the scenario's
+    scenes."""
+    entropy = [seed, purpose, zlib.crc32(f"{domain}/{scenario}".encode())]
+    return np.random.default_rng(entropy + ([round_] if round_ else []))
 
 
 def contrast_demo(n_demos: int, seed: int, iteration: int, scenario: str) -> int:

@@ -83,6 +83,7 @@ def choose_query_scene(
     l2: float,
     rng: np.random.Generator,
     draws: int,
+    scene_id: str = "query-0",
 ) -> QueryScene | None:
     """Of `draws` scenes the domain offers (new start and goal, the objects in place), the one
     where a demonstration would tell most about which contender is right: each contender's
@@ -101,7 +102,7 @@ def choose_query_scene(
     chosen: QueryScene | None = None
     for _ in range(draws):
         try:
-            scene = domain.query_scene(train, rng, "query-0")
+            scene = domain.query_scene(train, rng, scene_id)
             states = domain.trajectory_set(scene).states
         except AlgaeError:
             continue  # e.g. poses whose paths hardly ever clear the table: draw again

@@ -7,11 +7,16 @@ finite-horizon soft value iteration over a tabular MDP, with Adam on a linear re
 
 For both to fit one model, the benchmark gives algae a set the MDP also has: every sequence of
 8 moves from the start (4^8 = 65,536), a move off the grid staying put. With deterministic
-moves, maximum causal entropy over the MDP is maximum entropy over these sequences, so the
-weights should agree up to one convention: imitation's soft values sum the reward of states
-0..H-1 while its occupancy (and so its gradient) counts states 0..H (../shared/notes/peers.md),
-and algae counts states 0..H on both sides. The benchmark reports both fits' weights, the
-demonstrations' exact log-likelihood at each (algae's model), and the time each took.
+moves, maximum causal entropy over the MDP is maximum entropy over these sequences. One
+convention differs: imitation's soft values sum the reward of states 0..H-1 of its horizon while
+its occupancy (and so its gradient) counts states 0..H (../shared/notes/peers.md); algae counts
+the H+1 states 0..H on both sides. So the peer's MDP is the grid unrolled in time: a state is
+(cell, t) for t = 0..H, every move from t = H leads to one absorbing end state whose features
+are zero, and the horizon is H+1. Its soft values then sum the reward of the cells at t = 0..H,
+and the end state, the one its occupancy adds, carries no feature: the same likelihood as
+algae's, so the same maximum. The peer runs with its defaults (Adam, lr 0.01, its own stopping
+rule) and with lr 0.1, the rate that fitted fastest in ../shared/notes/peers.md; the ratio is
+taken against the fastest peer run whose weights agree with algae's (cosine >= 0.999).
 
 It needs torch and imitation, which the project does not depend on; in a separate venv, with
 the CPU build of torch (a plain `pip install torch` pulls a multi-GB CUDA build):
@@ -25,7 +30,6 @@ benchmarks/results/irl_peer.json (the committed run's).
 
 from __future__ import annotations
 
-import itertools
 import json
 import sys
 import time
@@ -53,22 +57,22 @@ def cell_index(xy: np.ndarray) -> np.ndarray:
     return xy[..., 0] * SIZE + xy[..., 1]
 
 
-def step(xy: np.ndarray, move: int) -> np.ndarray:
-    """One move; off the grid the robot stays put (the MDP's dynamics, shared by both)."""
+def step(xy: np.ndarray, move) -> np.ndarray:
+    """One move (or one per row); off the grid the robot stays put (the MDP's dynamics,
+    shared by both)."""
     moved = xy + MOVES[move]
     inside = np.all((moved >= 0) & (moved < SIZE), axis=-1, keepdims=True)
     return np.where(inside, moved, xy)
 
 
 def every_move_sequence(start: np.ndarray) -> np.ndarray:
-    """States (4^H, H+1, 2) of every H-move sequence from the start."""
-    sequences = np.array(list(itertools.product(range(4), repeat=HORIZON)))
+    """States (4^H, H+1, 2) of every H-move sequence from the start (the base-4 digits of
+    0..4^H-1 are the moves)."""
+    sequences = (np.arange(4**HORIZON)[:, None] // 4 ** np.arange(HORIZON)) % 4
     states = np.zeros((len(sequences), HORIZON + 1, 2), dtype=int)
     states[:, 0] = start
     for t in range(HORIZON):
-        for move in range(4):
-            chosen = sequences[:, t] == move
-            states[chosen, t + 1] = step(states[chosen, t], move)
+        states[:, t + 1] = step(states[:, t], sequences[:, t])
     return states
 
 
@@ -80,18 +84,22 @@ def cell_features(scene) -> np.ndarray:
 
 
 def fit_algae(phi_cells: np.ndarray, start: np.ndarray, demos: np.ndarray):
-    """Weights, (enumeration, fit) seconds and the feature sums: no L2 penalty, as the peer."""
+    """Weights, seconds (enumerating the set, summing its features, fitting) and the feature
+    sums: no L2 penalty, as the peer."""
     began = time.perf_counter()
     states = every_move_sequence(start)
+    enumerated = time.perf_counter()
     set_phi = phi_cells[cell_index(states)].sum(axis=1)
     demo_phi = phi_cells[cell_index(demos)].sum(axis=1)
-    enumerated = time.perf_counter()
+    summed = time.perf_counter()
     fit = fit_maxent(set_phi, demo_phi, l2=0.0)
     done = time.perf_counter()
-    return fit.weights, (enumerated - began, done - enumerated), (set_phi, demo_phi)
+    seconds = (enumerated - began, summed - enumerated, done - summed)
+    return fit.weights, seconds, (set_phi, demo_phi)
 
 
-def fit_peer(phi_cells: np.ndarray, start: np.ndarray, demos: np.ndarray, max_iter: int):
+def fit_peer(phi_cells: np.ndarray, start: np.ndarray, demos: np.ndarray, lr: float):
+    """The peer's weights and seconds on the time-unrolled MDP (the module's docstring)."""
     import torch as th
     from imitation.algorithms.mce_irl import MCEIRL
     from imitation.rewards.reward_nets import BasicRewardNet
@@ -99,24 +107,37 @@ def fit_peer(phi_cells: np.ndarray, start: np.ndarray, demos: np.ndarray, max_it
 
     th.set_num_threads(1)
     th.manual_seed(0)
+    n_cells = SIZE * SIZE
+    end = n_cells * (HORIZON + 1)  # the absorbing state, after t = H
+
+    def unrolled(cell: int, t: int) -> int:
+        return t * n_cells + cell
+
     cells = np.array([(x, y) for x in range(SIZE) for y in range(SIZE)])
-    transition = np.zeros((SIZE * SIZE, 4, SIZE * SIZE))
-    for s, xy in enumerate(cells):
-        for move in range(4):
-            transition[s, move, cell_index(step(xy, move))] = 1.0
-    initial = np.zeros(SIZE * SIZE)
-    initial[cell_index(start)] = 1.0
+    transition = np.zeros((end + 1, 4, end + 1))
+    for t in range(HORIZON + 1):
+        for cell, xy in enumerate(cells):
+            for move in range(4):
+                to = unrolled(int(cell_index(step(xy, move))), t + 1) if t < HORIZON else end
+                transition[unrolled(cell, t), move, to] = 1.0
+    transition[end, :, end] = 1.0
+    observations = np.zeros((end + 1, phi_cells.shape[1]), dtype=np.float32)
+    observations[:end] = np.tile(phi_cells, (HORIZON + 1, 1))
+    initial = np.zeros(end + 1)
+    initial[unrolled(int(cell_index(start)), 0)] = 1.0
     env = TabularModelPOMDP(
         transition_matrix=transition,
-        observation_matrix=phi_cells.astype(np.float32),
-        reward_matrix=np.zeros(SIZE * SIZE),
-        horizon=HORIZON,
+        observation_matrix=observations,
+        reward_matrix=np.zeros(end + 1),
+        horizon=HORIZON + 1,
         initial_state_dist=initial,
     )
-    occupancy = np.zeros(SIZE * SIZE)
+    occupancy = np.zeros(end + 1)
     for demo in demos:
-        np.add.at(occupancy, cell_index(demo), 1.0)
-    occupancy /= len(demos)  # visits of each cell at t = 0..H per demonstration
+        for t, cell in enumerate(cell_index(demo)):
+            occupancy[unrolled(int(cell), t)] += 1.0
+    occupancy /= len(demos)
+    occupancy[end] = 1.0  # every trajectory ends there, after its H+1 states
     net = BasicRewardNet(
         env.observation_space,
         env.action_space,
@@ -127,12 +148,24 @@ def fit_peer(phi_cells: np.ndarray, start: np.ndarray, demos: np.ndarray, max_it
     )
     began = time.perf_counter()
     peer = MCEIRL(
-        occupancy, env, net, rng=np.random.default_rng(0), log_interval=None, linf_eps=1e-3
+        occupancy,
+        env,
+        net,
+        rng=np.random.default_rng(0),
+        log_interval=None,
+        optimizer_kwargs={"lr": lr},
     )
-    peer.train(max_iter=max_iter)
+    peer.train(max_iter=PEER_MAX_ITER)
     seconds = time.perf_counter() - began
     (layer,) = [m for m in net.modules() if isinstance(m, th.nn.Linear)]
-    return layer.weight.detach().numpy().ravel().astype(float), seconds
+    weights = layer.weight.detach().numpy().ravel().astype(float)
+    bias = 0.0 if layer.bias is None else float(layer.bias.detach().numpy().ravel()[0])
+    return weights, bias, seconds
+
+
+#: the peer stops at its own rule (occupancy within linf_eps 1e-3) or after this many steps
+PEER_MAX_ITER = 20000
+PEER_RATES = (0.01, 0.1)
 
 
 def main(argv: list[str]) -> None:
@@ -156,21 +189,30 @@ def main(argv: list[str]) -> None:
         "weights": ours.round(4).tolist(),
         "seconds": round(sum(our_seconds), 4),
         "enumerate_seconds": round(our_seconds[0], 4),
-        "fit_seconds": round(our_seconds[1], 4),
+        "feature_seconds": round(our_seconds[1], 4),
+        "fit_seconds": round(our_seconds[2], 4),
     }
-    for max_iter in (1000, 10000):
-        theirs, their_seconds = fit_peer(phi_cells, start, demos, max_iter)
-        results["imitation_mce_irl"][f"max_iter_{max_iter}"] = {
+    for lr in PEER_RATES:
+        theirs, bias, their_seconds = fit_peer(phi_cells, start, demos, lr)
+        results["imitation_mce_irl"][f"lr_{lr}"] = {
             "weights": theirs.round(4).tolist(),
+            "bias": round(bias, 4),
             "seconds": round(their_seconds, 3),
             "log_likelihood": round(log_likelihood(theirs, set_phi, demo_phi)[0], 4),
             "cosine_to_algae": round(
-                float(theirs @ ours / np.linalg.norm(theirs) / np.linalg.norm(ours)), 4
+                float(theirs @ ours / np.linalg.norm(theirs) / np.linalg.norm(ours)), 5
             ),
         }
     results["algae"]["log_likelihood"] = round(log_likelihood(ours, set_phi, demo_phi)[0], 4)
-    best = min(v["seconds"] for v in results["imitation_mce_irl"].values())
-    results["speedup_vs_fastest_peer_run"] = round(best / sum(our_seconds), 1)
+    agreeing = [
+        v["seconds"] for v in results["imitation_mce_irl"].values() if v["cosine_to_algae"] >= 0.999
+    ]
+    # the peer's clock starts with its MDP built; algae's with the set enumerated, or before
+    fastest = min(agreeing) if agreeing else None
+    results["speedup_vs_fastest_agreeing_peer_run"] = {
+        "features_and_fit": round(fastest / sum(our_seconds[1:]), 1) if fastest else None,
+        "enumeration_too": round(fastest / sum(our_seconds), 1) if fastest else None,
+    }
     text = json.dumps(results, indent=2) + "\n"
     if "--write" in argv:
         RESULT.parent.mkdir(exist_ok=True)

@@ -30,7 +30,8 @@ def queries(checkout: Path) -> list[dict]:
     return [
         row
         for group in groups(checkout)
-        for row in pq.read_table(checkout / "data" / group / "queries.parquet").to_pylist()
+        for path in sorted((checkout / "data" / group).glob("queries-*.parquet"))
+        for row in pq.read_table(path).to_pylist()
     ]
 
 
@@ -61,17 +62,18 @@ def main(argv: list[str]) -> None:
         "",
         "## The runs that asked",
         "",
-        "| run | tied candidates (margin, nats) | features added, queries on | off |",
+        "| run (query scene) | tied candidates (margin, nats) | features added, queries on | off |",
         "|---|---|---|---|",
     ]
     for q in queries(ROOT):
         run = f"{q['domain']}/{q['scenario']} seed {q['seed']}"
+        asked = f"{run} ({q['scene_id']})"
         added = [
             [f for k, f in sorted(found.items()) if k.startswith(run + " ")]
             for found in (features_on, features_off)
         ]
         lines.append(
-            f"| {run} | {q['best']} vs {q['rival']} ({q['margin']:.2f}) | "
+            f"| {asked} | {q['best']} vs {q['rival']} ({q['margin']:.2f}) | "
             f"{', '.join(added[0]) or 'none'} | {', '.join(added[1]) or 'none'} |"
         )
     lines += ["", "## Table 1, queries on", "", table_on, "## Table 1, queries off", "", table_off]

@@ -27,6 +27,7 @@ from stages.common import (
     load_params,
     number,
     provenance,
+    read_asked,
     read_demos,
     read_rewards,
 )
@@ -48,6 +49,7 @@ def answer(
     scenes_table = read_artifact(demos_dir / "scenes.parquet", SCENES)
     demos_table = read_artifact(demos_dir / "demos.parquet", DEMOS)
     scenes, _ = read_demos(demos_dir)  # checks the folder as every stage does
+    asked_before = read_asked(demos_dir, scenes)
     truth = read_rewards(hidden, TRUE_REWARD, scenes)
     scene_rows, demo_rows = scenes_table.to_pylist(), demos_table.to_pylist()
     for row in read_artifact(queries, QUERIES).to_pylist():
@@ -55,8 +57,15 @@ def answer(
         if key not in scenes:
             raise AlgaeError(f"{queries}: a query for {key[1]}/seed {key[2]}, not in {demos_dir}")
         scene = Scene.from_json(row["description"], f"{queries}: scene {row['scene_id']}")
+        if scene.scene_id in scenes[key]:
+            raise AlgaeError(
+                f"{queries}: {key[1]}/seed {key[2]} asks in scene '{scene.scene_id}', which "
+                f"{demos_dir} already holds (answer each round's queries once, on the folder "
+                "its ask read)"
+            )
         true = list(zip(truth[key].features, truth[key].weights, strict=True))
-        (states,) = answer_query(scene, true, rationality, answer_stream(key))
+        stream = answer_stream(key, len(asked_before[key]))
+        (states,) = answer_query(scene, true, rationality, stream)
         scene_rows.append(
             {
                 **key_columns(key),
@@ -75,7 +84,8 @@ def answer(
     )
 
 
-def answer_stream(key: tuple[str, str, int]) -> np.random.Generator:
-    """The simulated user's stream for answering, apart from the one its demonstrations used."""
+def answer_stream(key: tuple[str, str, int], round_: int) -> np.random.Generator:
+    """The simulated user's stream for answering in one round of asking, apart from the one
+    its demonstrations used."""
     domain, scenario, seed = key
-    return run_stream(seed, domain, scenario, 3)
+    return run_stream(seed, domain, scenario, 3, round_)

@@ -16,14 +16,16 @@ from algae.features.candidates import Training
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    each_unit,
     flag,
     initial_features,
     load_params,
     number,
-    progress,
     provenance,
+    read_asked,
     read_demos,
     whole_number,
+    workers_of,
 )
 
 
@@ -34,46 +36,56 @@ def ask(
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Per scenario and seed: rank the candidate features by held-out evidence with the
-    initial features known; where the best leads the best of another family by less than
-    `queries.margin` nats, pick the scene (of `queries.candidate_scenes` the domain draws) where
-    a demonstration tells most about which of the close candidates is right. A learning stage:
-    it reads no hidden reward."""
+    initial features known, over the demonstrations and any answers to earlier rounds of
+    asking (a --demos folder that answer wrote); where the best leads the best of another
+    family by less than `queries.margin` nats, pick the scene (of `queries.candidate_scenes` the
+    domain draws) where a demonstration tells most about which of the close candidates is
+    right. A learning stage: it reads no hidden reward."""
     keys = ("queries.enabled", "queries.margin", "queries.candidate_scenes", "irl.l2")
     params = load_params(params_file, *keys, "features.initial")
     scenes, demos = read_demos(demos_dir)
+    asked = read_asked(demos_dir, scenes)
     known = initial_features(params, params_file)
     margin = number(params, "queries.margin", params_file, at_least=0)
     draws = whole_number(params, "queries.candidate_scenes", params_file, at_least=1)
     l2 = number(params, "irl.l2", params_file, at_least=0)
+
+    def query_of(run: tuple) -> dict | None:
+        """The run's query row, or None where it has no tie or no scene tells it apart."""
+        key, by_id = run
+        training = Training.of([(by_id["train"], demos[key]), *asked[key]])
+        tie = find_tie(training, known, l2, margin)
+        if tie is None:
+            return None
+        round_ = len(asked[key])  # the scenes asked in before: this round's number
+        rng, scene_id = query_stream(key, round_), f"query-{round_}"
+        chosen = choose_query_scene(training, known, tie, l2, rng, draws, scene_id)
+        if chosen is None:
+            return None
+        return {
+            **key_columns(key),
+            "scene_id": chosen.scene.scene_id,
+            "description": chosen.scene.to_json(),
+            "best": tie.best.spec.name,
+            "rival": tie.rival.spec.name,
+            "margin": round(tie.margin, 6),
+            "contenders": json.dumps([c.spec.name for c in tie.contenders]),
+            "information": round(chosen.information, 6),
+            "plans": json.dumps(list(chosen.plans)),
+        }
+
     rows = []
     if flag(params, "queries.enabled", params_file):
-        for key, by_id in progress(scenes.items(), "ask", "scenario"):
-            training = Training.of([(by_id["train"], demos[key])])
-            tie = find_tie(training, known, l2, margin)
-            if tie is None:
-                continue
-            chosen = choose_query_scene(training, known, tie, l2, query_stream(key), draws)
-            if chosen is None:
-                continue
-            rows.append(
-                {
-                    **key_columns(key),
-                    "scene_id": chosen.scene.scene_id,
-                    "description": chosen.scene.to_json(),
-                    "best": tie.best.spec.name,
-                    "rival": tie.rival.spec.name,
-                    "margin": round(tie.margin, 6),
-                    "contenders": json.dumps([c.spec.name for c in tie.contenders]),
-                    "information": round(chosen.information, 6),
-                    "plans": json.dumps(list(chosen.plans)),
-                }
-            )
+        workers = workers_of(params_file)
+        queries = each_unit(scenes.items(), query_of, "ask", "run", workers)
+        rows = [row for row in queries if row is not None]
     typer.echo(f"ask: {len(rows)} of {len(scenes)} runs ask for one more demonstration", err=True)
     prov = provenance("ask", next(iter(scenes))[0], params)
     write_artifact(out, QUERIES, build_table(QUERIES, rows), prov)
 
 
-def query_stream(key: tuple[str, str, int]) -> np.random.Generator:
-    """The random stream that draws a run's candidate query scenes, apart from every other."""
+def query_stream(key: tuple[str, str, int], round_: int) -> np.random.Generator:
+    """The random stream that draws a run's candidate query scenes in one round of asking,
+    apart from every other."""
     domain, scenario, seed = key
-    return run_stream(seed, domain, scenario, 2)
+    return run_stream(seed, domain, scenario, 2, round_)

@@ -23,6 +23,7 @@ from stages.common import (
     provenance,
     read_demos,
     report_lm_use,
+    workers_of,
 )
 
 
@@ -55,9 +56,8 @@ def baselines(
         }
 
     reward_rows, record_rows = [], []
-    for key, methods in zip(
-        scenes, each_run(session, scenes.items(), fit_or_ask, "baselines"), strict=True
-    ):
+    per_run = each_run(session, scenes.items(), fit_or_ask, "baselines", workers_of(params_file))
+    for key, methods in zip(scenes, per_run, strict=True):
         for method, reward in methods.items():
             for spec, description, weight in zip(
                 reward.features, reward.descriptions, reward.weights, strict=True

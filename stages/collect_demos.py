@@ -10,16 +10,17 @@ from algae.artifact_rows import key_columns, reward_rows, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artifacts
 from algae.domains import load_scenario
 from algae.errors import AlgaeError
-from algae.oracle import collect
+from algae.oracle import Collected, collect
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    each_unit,
     load_params,
     number,
-    progress,
     provenance,
     seed_list,
     whole_number,
+    workers_of,
 )
 
 
@@ -55,38 +56,46 @@ def collect_demos(
     test_rows: list[dict] = []
     demo_rows: list[dict] = []
     true_rows: list[dict] = []
+    scenarios = []
     for domain, spec_file in _spec_files(params, domains, params_file):
         scenario = load_scenario(Path(spec_file))
         if scenario.domain != domain:
             raise AlgaeError(
                 f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'"
             )
-        seeds = seed_list(params, params_file)
-        for seed in progress(seeds, f"collect-demos {domain}/{scenario.scenario}", "seed"):
-            key = (domain, scenario.scenario, seed)
-            got = collect(
-                scenario,
-                seed,
-                whole_number(params, "demos.per_scene", params_file, at_least=1),
-                number(params, "demos.rationality", params_file, at_least=0),
-                whole_number(params, "scenes.test_per_shift", params_file, at_least=1),
-                whole_number(params, "scenes.sampled_set_size", params_file, at_least=1),
+        scenarios.append(scenario)
+    counts = (
+        whole_number(params, "demos.per_scene", params_file, at_least=1),
+        number(params, "demos.rationality", params_file, at_least=0),
+        whole_number(params, "scenes.test_per_shift", params_file, at_least=1),
+        whole_number(params, "scenes.sampled_set_size", params_file, at_least=1),
+    )
+    runs = [(scenario, seed) for scenario in scenarios for seed in seed_list(params, params_file)]
+
+    def collect_run(run: tuple) -> Collected:
+        scenario, seed = run
+        return collect(scenario, seed, *counts)
+
+    workers = workers_of(params_file)
+    for (scenario, seed), got in zip(
+        runs, each_unit(runs, collect_run, "collect-demos", "run", workers), strict=True
+    ):
+        key = (scenario.domain, scenario.scenario, seed)
+        for scene in got.scenes:
+            (scene_rows if scene.split == "train" else test_rows).append(
+                {
+                    **key_columns(key),
+                    "scene_id": scene.scene_id,
+                    "split": scene.split,
+                    "description": scene.to_json(),
+                }
             )
-            for scene in got.scenes:
-                (scene_rows if scene.split == "train" else test_rows).append(
-                    {
-                        **key_columns(key),
-                        "scene_id": scene.scene_id,
-                        "split": scene.split,
-                        "description": scene.to_json(),
-                    }
-                )
-            for demo_id, states in enumerate(got.demos):
-                demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)
-            specs = [spec for spec, _ in scenario.true_reward]
-            true_rows += reward_rows(
-                key, specs, [w for _, w in scenario.true_reward], iterative=scenario.iterative
-            )
+        for demo_id, states in enumerate(got.demos):
+            demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)
+        specs = [spec for spec, _ in scenario.true_reward]
+        true_rows += reward_rows(
+            key, specs, [w for _, w in scenario.true_reward], iterative=scenario.iterative
+        )
     prov = provenance("collect-demos", ",".join(domains), params)
     write_artifacts(
         [

@@ -293,23 +293,69 @@ def prefetch_training_features(scenes, feature_sets) -> None:
     )
 
 
-def progress(items, stage: str, unit: str):
+def progress(items, stage: str, unit: str, total: int | None = None):
     """The items, with a progress bar on stderr (tqdm): a long stage (JACO's collect-demos and
-    evaluate take about a minute) shows which unit it is at, and artifacts stay untouched."""
+    evaluate take about a minute) shows which unit it is at, and artifacts stay untouched. An
+    iterator is shown as it yields, out of `total`."""
     from tqdm import tqdm
 
+    if total is None:
+        items = list(items)
+    return tqdm(
+        items, desc=stage, unit=unit, total=total, file=sys.stderr, leave=False, mininterval=1.0
+    )
+
+
+def workers_of(params_file: Path) -> int:
+    """params.yaml `workers` (optional; 'auto', the default, is the cores this process may
+    use): how many processes a stage runs its runs on. Not a DVC param of any stage: the
+    results are those of a serial run whatever it is, so changing it reruns nothing."""
+    from algae.workers import worker_count
+
+    path = Path(params_file)
+    data = yaml.safe_load(path.read_text()) if path.exists() else None
+    value = data.get("workers", "auto") if isinstance(data, dict) else "auto"
+    return worker_count(value, str(path))
+
+
+def each_unit(
+    items: Iterable[T], work: Callable[[T], R], stage: str, unit: str, workers: int
+) -> list[R]:
+    """work(item) for every item on `workers` processes (algae.workers), the results in the
+    items' order, with a progress bar."""
+    from algae.workers import run_units
+
     items = list(items)
-    return tqdm(items, desc=stage, unit=unit, file=sys.stderr, leave=False, mininterval=1.0)
+    return list(progress(run_units(items, work, workers), stage, unit, total=len(items)))
 
 
-def each_run(session, items: Iterable[T], work: Callable[[T], R], stage: str) -> list[R]:
+def each_run(
+    session, items: Iterable[T], work: Callable[[T], R], stage: str, workers: int = 1
+) -> list[R]:
     """work(item) for every item, the results in the items' order, with a progress bar. A
-    session with lm.concurrency > 1 (a network backend) has that many in flight at once:
-    a model's answers take seconds, and the results, the cache and the artifacts are those of
-    a serial run (each exchange is keyed by its own conversation)."""
+    session with lm.concurrency > 1 (a network backend) has that many in flight at once on
+    threads: a model's answers take seconds, and the results, the cache and the artifacts are
+    those of a serial run (each exchange is keyed by its own conversation). Otherwise a local
+    backend's runs (offline, replay) go to `workers` processes (each_unit), and the calls that
+    reached the backend in each are added to the session's count; a network backend's stay in
+    this process, one at a time (its client is not forked)."""
+    from algae.lm.backends import LiveBackend
+    from algae.workers import forks
+
     items = list(items)
     if session.concurrency <= 1:
-        return [work(item) for item in progress(items, stage, "run")]
+        local = not isinstance(session.backend, LiveBackend)
+        if not (local and forks(len(items), workers)):
+            return [work(item) for item in progress(items, stage, "run")]
+        _ = session.backend.identity  # resolved once, before the fork
+
+        def counted(item: T) -> tuple[R, int]:
+            before = session.backend_calls
+            return work(item), session.backend_calls - before
+
+        done = each_unit(items, counted, stage, "run", workers)
+        session.backend_calls += sum(calls for _, calls in done)
+        return [result for result, _ in done]
     from concurrent.futures import ThreadPoolExecutor
     from contextvars import copy_context
 

@@ -26,11 +26,12 @@ from stages.common import (
     PARAMS_OPTION,
     clear_errors,
     configure_sandbox,
+    each_unit,
     load_params,
-    progress,
     provenance,
     read_demos,
     read_rewards,
+    workers_of,
 )
 
 
@@ -84,16 +85,24 @@ def evaluate(
         rewards.append(Reward("Random", -1, None, None))
         rewards_of[key] = rewards
     require_keys(scenes, {k[:3] for k in by_method}, str(baselines), "baseline rewards")
-    rows = []
-    for key, by_id in progress(scenes.items(), "evaluate", "scenario"):
-        # One scenario at a time: its sets stay in the domain's cache while every method is
-        # scored on them, and only its states are held at once.
+
+    def evaluate_run(run: tuple) -> list[dict]:
+        # One run at a time per worker: its sets stay in the domain's cache while every
+        # method is scored on them, and only its states are held at once.
+        key, by_id = run
         label = f"{key[0]}/{key[1]}/seed {key[2]}"
         prefetch_code_features([(label, rewards_of[key], list(by_id.values()))])
         true = list(zip(truth[key].features, truth[key].weights, strict=True))
-        for scene in (s for s in by_id.values() if s.split != "query"):
-            for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement):
-                rows.append({**key_columns(key), **score.__dict__, "iterative": key in iterative})
+        return [
+            {**key_columns(key), **score.__dict__, "iterative": key in iterative}
+            for scene in by_id.values()
+            if scene.split != "query"
+            for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement)
+        ]
+
+    workers = workers_of(params_file)
+    per_run = each_unit(scenes.items(), evaluate_run, "evaluate", "run", workers)
+    rows = [row for run_rows in per_run for row in run_rows]
     prov = provenance("evaluate", next(iter(scenes))[0], params, inputs=[*weights, baselines])
     write_artifact(out, EVALUATION, build_table(EVALUATION, rows), prov)
 

@@ -14,6 +14,7 @@ from stages.common import (
     PARAMS_OPTION,
     clear_errors,
     configure_sandbox,
+    each_unit,
     initial_features,
     load_params,
     number,
@@ -22,6 +23,7 @@ from stages.common import (
     read_asked,
     read_demos,
     read_rewards,
+    workers_of,
 )
 
 
@@ -47,13 +49,14 @@ def fit_irl(
         learned = read_rewards(features, FEATURES, scenes)
         feature_sets = {key: learned[key].features for key in scenes}
     prefetch_training_features(scenes, feature_sets)
-    rows = []
-    for key, by_id in scenes.items():
+    l2 = number(params, "irl.l2", params_file, at_least=0)
+
+    def fit_run(run: tuple) -> list[dict]:
+        key, by_id = run
         train, specs = by_id["train"], feature_sets[key]
         describe = domain_for(train.kind).describe
-        l2 = number(params, "irl.l2", params_file, at_least=0)
         result = fit(train, demos[key], specs, l2, asked[key])
-        rows += reward_rows(
+        return reward_rows(
             key,
             specs,
             result.weights,
@@ -61,6 +64,9 @@ def fit_irl(
             log_likelihood=result.log_likelihood,
             converged=result.converged,
         )
+
+    per_run = each_unit(scenes.items(), fit_run, "fit-irl", "run", workers_of(params_file))
+    rows = [row for run_rows in per_run for row in run_rows]
     prov = provenance("fit-irl", _domain_of(scenes), params, inputs=[features])
     write_artifact(out, WEIGHTS, build_table(WEIGHTS, rows), prov)
 

@@ -14,11 +14,13 @@ from stages.common import (
     PARAMS_OPTION,
     clear_errors,
     configure_sandbox,
+    each_unit,
     load_params,
     prefetch_training_features,
     provenance,
     read_demos,
     read_rewards,
+    workers_of,
 )
 
 
@@ -38,12 +40,16 @@ def optimize(
     scenes, demos = read_demos(demos_dir)
     learned = read_rewards(weights, WEIGHTS, scenes)
     prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
-    rows = []
-    for key, by_id in scenes.items():
+
+    def plan_run(run: tuple) -> list[dict]:
+        key, by_id = run
         reward = learned[key]
         best = plan(by_id["train"], reward.features, reward.weights, refinement, demos[key])
-        rows += trajectory_rows(
+        return trajectory_rows(
             key, "train", "traj_index", best.index, best.states, learned_reward=best.learned_reward
         )
+
+    per_run = each_unit(scenes.items(), plan_run, "optimize", "run", workers_of(params_file))
+    rows = [row for run_rows in per_run for row in run_rows]
     prov = provenance("optimize", next(iter(scenes))[0], params, inputs=[weights])
     write_artifact(out, TRAJECTORIES, build_table(TRAJECTORIES, rows), prov)

@@ -34,6 +34,7 @@ from stages.common import (
     read_plans,
     read_rewards,
     report_lm_use,
+    workers_of,
 )
 
 
@@ -91,7 +92,8 @@ def propose(
             )
         return lm_record_row(key, iteration, "propose", outcome, session.backend.identity)
 
-    rows = each_run(session, scenes.items(), ask, f"propose (iteration {iteration})")
+    stage, workers = f"propose (iteration {iteration})", workers_of(params_file)
+    rows = each_run(session, scenes.items(), ask, stage, workers)
     report_lm_use("propose", session, rows)
     prov = provenance(
         "propose",

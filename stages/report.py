@@ -62,9 +62,11 @@ def report(
     """Write table1.md, metrics.json (every number), summary.json (the few that DVC compares
     across experiments), iterative.csv, figures/*.png and index.html (all of them on one page
     that opens offline) under --out, and the groups' sanity reports joined in sanity.json."""
-    params = load_params(params_file, "lm", "seeds", "domains", "groups", "loop.fits")
+    keys = ("lm", "seeds", "domains", "groups", "loop.fits", "queries.rounds")
+    params = load_params(params_file, *keys)
     if data is not None:
-        found = group_inputs(data, list(params["groups"]), len(params["loop.fits"]))
+        rounds = len(params["queries.rounds"])
+        found = group_inputs(data, list(params["groups"]), len(params["loop.fits"]), rounds)
         evaluation, lm_records = [*evaluation, *found.evaluation], [*lm_records, *found.records]
         demos_dir, optimized = [*demos_dir, *found.demos], [*optimized, *found.optimized]
         sanity, queries = [*sanity, *found.sanity], [*queries, *found.queries]
@@ -148,9 +150,10 @@ class GroupInputs:
     queries: list[Path]
 
 
-def group_inputs(data: Path, groups: list[str], fits: int) -> GroupInputs:
+def group_inputs(data: Path, groups: list[str], fits: int, rounds: int) -> GroupInputs:
     """The report's inputs for every group, ALGAE's iterations 0..fits-1 (propose and
-    synthesize run in all but the last); a group whose files are missing is named."""
+    synthesize run in all but the last) and the queries of its rounds of asking; a group whose
+    files are missing is named."""
     found = GroupInputs([], [], [], [], [], [])
     for group in groups:
         folder = data / group
@@ -166,7 +169,7 @@ def group_inputs(data: Path, groups: list[str], fits: int) -> GroupInputs:
         found.demos.append(folder / "demos")
         found.optimized.extend(folder / f"iter-{k}" / "optimized.parquet" for k in range(fits))
         found.sanity.append(folder / "sanity.json")
-        found.queries.append(folder / "queries.parquet")
+        found.queries.extend(folder / f"queries-{r}.parquet" for r in range(rounds))
     return found
 
 
@@ -182,18 +185,20 @@ def _joined_sanity(paths: list[Path]) -> dict:
 
 
 def queries_per_column(rows: list[dict], queries: list[dict]) -> dict:
-    """{"Domain/Scenario": {"runs": seeds evaluated, "asked": runs that asked for one more
-    demonstration, "per_run": asked / runs}} for every column of the evaluation."""
+    """{"Domain/Scenario": {"runs": seeds evaluated, "asked": runs that asked for at least one
+    more demonstration, "queries": demonstrations asked for, "per_run": queries / runs}} for
+    every column of the evaluation."""
     runs: dict[str, set] = {}
     for r in rows:
         runs.setdefault(f"{r['domain']}/{r['scenario']}", set()).add(r["seed"])
-    asked: dict[str, set] = {}
+    asked: dict[str, list] = {}
     for q in queries:
-        asked.setdefault(f"{q['domain']}/{q['scenario']}", set()).add(q["seed"])
+        asked.setdefault(f"{q['domain']}/{q['scenario']}", []).append(q["seed"])
     return {
         column: {
             "runs": len(seeds),
-            "asked": len(asked.get(column, ())),
+            "asked": len(set(asked.get(column, ()))),
+            "queries": len(asked.get(column, ())),
             "per_run": round(len(asked.get(column, ())) / len(seeds), 4),
         }
         for column, seeds in runs.items()
@@ -217,14 +222,15 @@ def _table_page(table: dict, rows: list[dict], asked: dict) -> str:
 
 
 def _queries_line(asked: dict) -> str:
-    """Which columns asked the user for one more demonstration (params.yaml: queries)."""
+    """How many more demonstrations each column asked for (params.yaml: queries)."""
     if not asked:
         return ""
-    cells = ", ".join(f"{c} {a['asked']}/{a['runs']}" for c, a in asked.items())
-    total = sum(a["asked"] for a in asked.values()) / sum(a["runs"] for a in asked.values())
+    cells = ", ".join(f"{c} {a['queries']}/{a['runs']}" for c, a in asked.items())
+    total = sum(a["queries"] for a in asked.values()) / sum(a["runs"] for a in asked.values())
     return (
-        "\nRuns that asked for one more demonstration where the evidence tied (at most one "
-        f"each; `queries` in params.yaml), per column: {cells}; {total:.2f} per run overall.\n"
+        "\nDemonstrations asked for where the evidence tied (at most one per round of "
+        f"`queries.rounds` in params.yaml), per column over its runs: {cells}; {total:.2f} per "
+        "run overall.\n"
     )
 
 

@@ -9,6 +9,7 @@ where the ceiling itself is short, the weights from a few demonstrations are.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import typer
@@ -23,10 +24,12 @@ from algae.results import mean_se
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
+    each_unit,
     load_params,
     number,
     read_demos,
     read_rewards,
+    workers_of,
 )
 
 
@@ -46,6 +49,7 @@ def sanity(
             "sanity: give one --hidden and one --test-scenes file for every --demos folder"
         )
     l2 = number(load_params(params_file, "irl.l2"), "irl.l2", params_file, at_least=0)
+    workers = workers_of(params_file)
     report: dict[str, dict] = {}
     for demos_dir, hidden_file, tests_file in zip(demos_dirs, hidden, test_scenes, strict=True):
         scenes, demos = read_demos(demos_dir)
@@ -53,22 +57,20 @@ def sanity(
         tests = scenes_by_key(read_artifact(tests_file, SCENES), str(tests_file))
         require_keys(scenes, tests, str(tests_file), "test scenes")
         shifted: dict[tuple[str, str, str], dict[int, list[float]]] = {}
-        for key, by_id in scenes.items():
+        runs = [
+            (key[2], by_id["train"], demos[key], truth[key], tests[key])
+            for key, by_id in scenes.items()
+        ]
+        ceilings = each_unit(runs, functools.partial(_ceiling, l2), "sanity", "run", workers)
+        for key, (value, tested) in zip(scenes, ceilings, strict=True):
             domain, scenario, seed = key
-            train, true = by_id["train"], truth[key]
-            reward = list(zip(true.features, true.weights, strict=True))
-            result = fit(train, demos[key], true.features, l2)
-            best = optimize(train, true.features, result.weights, demos=demos[key])
-            value = score(train, best.states, reward)
             entry = report.setdefault(domain, {"by_scenario": {}, "seeds": []})
             entry["by_scenario"].setdefault(scenario, {})[str(seed)] = round(value, 6)
             if seed not in entry["seeds"]:
                 entry["seeds"].append(seed)
-            fitted = [Reward("True-Features", 0, true.features, result.weights)]
-            for scene in tests[key].values():
-                (got,) = evaluate_scene(scene, reward, fitted, seed)
-                per_seed = shifted.setdefault((domain, scenario, scene.split), {})
-                per_seed.setdefault(seed, []).append(got.normalized_reward)
+            for split, normalized in tested:
+                per_seed = shifted.setdefault((domain, scenario, split), {})
+                per_seed.setdefault(seed, []).append(normalized)
         for (domain, scenario, split), per_seed in shifted.items():
             means = [sum(v) / len(v) for _, v in sorted(per_seed.items())]
             ceiling = report[domain].setdefault("under_shifts", {}).setdefault(scenario, {})
@@ -77,3 +79,17 @@ def sanity(
         values = [v for by_seed in entry["by_scenario"].values() for v in by_seed.values()]
         entry["min_normalized_reward"] = min(values)
     write_json(out, report)
+
+
+def _ceiling(l2: float, run: tuple) -> tuple[float, list[tuple[str, float]]]:
+    """One run's true-feature fit: its training-scene score and (split, score) per test scene."""
+    seed, train, demos, true, tests = run
+    reward = list(zip(true.features, true.weights, strict=True))
+    result = fit(train, demos, true.features, l2)
+    best = optimize(train, true.features, result.weights, demos=demos)
+    fitted = [Reward("True-Features", 0, true.features, result.weights)]
+    tested = []
+    for scene in tests.values():
+        (got,) = evaluate_scene(scene, reward, fitted, seed)
+        tested.append((scene.split, got.normalized_reward))
+    return score(train, best.states, reward), tested

@@ -18,7 +18,7 @@ FIGURE_PLANS = 4
 
 @clear_errors
 def show_queries(
-    queries: Path = typer.Option(..., help="An ask output (queries.parquet)."),
+    queries: Path = typer.Option(..., help="An ask output (queries-R.parquet, round R)."),
     out: Path | None = typer.Option(
         None, help="Folder for one figure per query: the scene and each contender's plan."
     ),

@@ -31,6 +31,7 @@ from stages.common import (
     read_demos,
     read_rewards,
     report_lm_use,
+    workers_of,
 )
 
 
@@ -78,7 +79,8 @@ def synthesize(
             session, prompts, by_id["train"], proposal["name"], proposal["description"]
         )
 
-    outcomes = each_run(session, scenes.items(), ask, f"synthesize (iteration {iteration})")
+    stage, workers = f"synthesize (iteration {iteration})", workers_of(params_file)
+    outcomes = each_run(session, scenes.items(), ask, stage, workers)
     records, features = [], []
     for key, outcome in zip(scenes, outcomes, strict=True):
         reward = learned[key]

@@ -147,7 +147,7 @@ def test_a_params_file_with_one_group_of_its_own_runs_that_group_alone(tmp_path)
     params["groups"] = {"mine": ["GridRobot"]}
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     groups = {
-        name.split("@")[1].split("-it")[0]
+        name.split("@")[1].split("-it")[0].split("-round")[0]
         for name, _, _ in resolved_stages(tmp_path)
         if "@" in name
     }
@@ -157,12 +157,17 @@ def test_a_params_file_with_one_group_of_its_own_runs_that_group_alone(tmp_path)
 def test_the_hand_written_iteration_lists_match_the_loop_length():
     """DVC has no arithmetic, so evaluate, report and the example's validate-0 and summarize
     name iterations 0..K by hand: a K in params.yaml's `loop` that they do not follow would
-    leave iterations out of Table 1 or read files nothing writes."""
+    leave iterations out of Table 1 or read files nothing writes. The rounds of asking chain
+    by hand too: each reads the folder the one before wrote, the last writes training."""
     loop = yaml.safe_load((ROOT / "params.yaml").read_text())["loop"]
     k = len(loop["fits"]) - 1
     assert [f["k"] for f in loop["fits"]] == list(range(k + 1))
     assert [c["k"] for c in loop["checks"]] == list(range(1, k + 1))
     assert [a["k"] for a in loop["asks"]] == list(range(k))
+    rounds = yaml.safe_load((ROOT / "params.yaml").read_text())["queries"]["rounds"]
+    assert [r["r"] for r in rounds] == list(range(len(rounds)))
+    assert rounds[0]["demos"] == "demos" and rounds[-1]["out"] == "training"
+    assert all(a["out"] == b["demos"] for a, b in itertools.pairwise(rounds))
     by_name = {name: cmd for name, cmd, _ in resolved_stages(ROOT)}
 
     def iterations(cmd: str, flag: str, file: str) -> list[int]:

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from algae.artifact_rows import LearnedReward
 from algae.errors import AlgaeError
@@ -102,8 +103,10 @@ def test_shipped_metrics_have_the_agreed_shape():
     stages = {(use["stage"], use["iteration"]) for use in metrics["lm_use"]}
     assert {("propose", 0), ("synthesize", 0), ("LM-Feature:lm_feature", -1)} <= stages
     assert all(use["cost_usd"] is None for use in metrics["lm_use"])  # offline: no prices
-    for asked in metrics["queries"].values():  # at most one query per run
-        assert set(asked) == {"runs", "asked", "per_run"} and asked["asked"] <= asked["runs"]
+    rounds = len(yaml.safe_load((ROOT / "params.yaml").read_text())["queries"]["rounds"])
+    for asked in metrics["queries"].values():  # at most one query per run and round
+        assert set(asked) == {"runs", "asked", "queries", "per_run"}
+        assert asked["asked"] <= asked["runs"] and asked["queries"] <= rounds * asked["asked"]
     methods = {"ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random"}
     assert set(metrics["table1"]) == methods | {CEILING, GAP}
     for method, cells in metrics["table1"].items():

@@ -37,6 +37,32 @@ def test_each_run_that_asks_gets_one_scene_and_one_demonstration_the_loop_learns
     assert result.exit_code == 0, result.output
 
 
+def test_a_second_round_asks_again_where_the_answers_still_tie_and_adds_to_them(tmp_path):
+    params, _, first_queries, answered = _asked(tmp_path)  # margin 1e9: every run stays tied
+    queries_file, training = tmp_path / "queries-1.parquet", tmp_path / "training-1"
+    result = run("ask", "--demos", answered, "--out", queries_file, "--params", params)
+    assert result.exit_code == 0, result.output
+    first = read_artifact(first_queries, QUERIES).to_pylist()
+    second = read_artifact(queries_file, QUERIES).to_pylist()
+    assert {r["scene_id"] for r in second} == {"query-1"}
+    assert {r["seed"] for r in second} == {r["seed"] for r in first}
+    assert [r["description"] for r in second] != [r["description"] for r in first]
+    hidden = tmp_path / "hidden" / "true_reward.parquet"
+    steps = ("answer", "--demos", answered, "--queries", queries_file, "--hidden", hidden)
+    result = run(*steps, "--out", training, "--params", params)
+    assert result.exit_code == 0, result.output
+    scenes = read_artifact(training / "scenes.parquet", SCENES).to_pylist()
+    in_seed_0 = sorted(r["scene_id"] for r in scenes if r["seed"] == 0)
+    assert in_seed_0 == ["query-0", "query-1", "train"]
+    twice = ("answer", "--demos", answered, "--queries", first_queries, "--hidden", hidden)
+    again = run(*twice, "--out", tmp_path / "again", "--params", params)
+    assert again.exit_code == 1
+    assert "asks in scene 'query-0', which" in again.output and "already holds" in again.output
+    weights = tmp_path / "weights.parquet"
+    result = run("fit-irl", "--demos", training, "--out", weights, "--params", params)
+    assert result.exit_code == 0, result.output
+
+
 def test_with_queries_off_the_training_data_are_the_demonstrations(tmp_path):
     _, demos, queries_file, training = _asked(tmp_path, enabled=False)
     assert read_artifact(queries_file, QUERIES).num_rows == 0

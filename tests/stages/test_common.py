@@ -113,3 +113,35 @@ def test_a_feature_the_scene_does_not_have_names_the_file(tmp_path, collected):
     write_artifact(path, FEATURES, build_table(FEATURES, rows), Provenance("x", "GridRobot", "x"))
     with pytest.raises(AlgaeError, match=rf"{path}: column 'spec' of .*unicorn"):
         read_rewards(path, FEATURES, scenes)
+
+
+def test_stages_on_two_workers_write_the_tables_of_a_serial_run(tmp_path):
+    from algae.artifacts import DEMOS, SCENES, WEIGHTS, read_artifact
+    from tests.stages.conftest import collect_demos, run, small_params
+
+    tables = {}
+    for workers in (1, 2):
+        folder = tmp_path / f"w{workers}"
+        folder.mkdir()
+        params = small_params(folder, workers=workers)
+        demos, hidden = folder / "demos", folder / "hidden" / "true_reward.parquet"
+        assert collect_demos(params, demos, hidden).exit_code == 0
+        weights = folder / "weights.parquet"
+        result = run("fit-irl", "--demos", demos, "--out", weights, "--params", params)
+        assert result.exit_code == 0, result.output
+        tables[workers] = [
+            read_artifact(demos / "scenes.parquet", SCENES),
+            read_artifact(demos / "demos.parquet", DEMOS),
+            read_artifact(weights, WEIGHTS),
+        ]
+    for serial, pooled in zip(tables[1], tables[2], strict=True):
+        assert pooled.equals(serial)
+
+
+def test_a_bad_workers_field_is_named(tmp_path):
+    from tests.stages.conftest import collect_demos, small_params
+
+    params = small_params(tmp_path, workers="many")
+    result = collect_demos(params, tmp_path / "demos", tmp_path / "hidden" / "t.parquet")
+    assert result.exit_code == 1
+    assert "field 'workers' should be 'auto' or a whole number >= 1, got 'many'" in result.output

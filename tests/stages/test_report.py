@@ -8,7 +8,7 @@ def test_the_report_reads_each_group_of_params_where_the_pipeline_writes_it(tmp_
     for group in ("mine", "theirs"):
         (tmp_path / group).mkdir()
         (tmp_path / group / "evaluation.parquet").write_bytes(b"")
-    found = group_inputs(tmp_path, ["mine"], fits=3)  # iterations 0..2; propose in 0..1
+    found = group_inputs(tmp_path, ["mine"], fits=3, rounds=2)  # iterations 0..2; propose 0..1
     assert found.evaluation == [tmp_path / "mine" / "evaluation.parquet"]
     assert [p.relative_to(tmp_path).as_posix() for p in found.records] == [
         "mine/iter-0/proposals.parquet",
@@ -19,8 +19,9 @@ def test_the_report_reads_each_group_of_params_where_the_pipeline_writes_it(tmp_
     ]
     assert [p.parent.name for p in found.optimized] == ["iter-0", "iter-1", "iter-2"]
     assert found.sanity == [tmp_path / "mine" / "sanity.json"]
+    assert [p.name for p in found.queries] == ["queries-0.parquet", "queries-1.parquet"]
     with pytest.raises(AlgaeError, match=r"group 'absent' of params\.yaml has not been evaluated"):
-        group_inputs(tmp_path, ["mine", "absent"], fits=3)
+        group_inputs(tmp_path, ["mine", "absent"], fits=3, rounds=2)
 
 
 def test_the_groups_sanity_reports_join_into_one(tmp_path):
@@ -36,7 +37,8 @@ def test_queries_are_counted_per_column_over_the_runs_evaluated():
     from stages.report import _queries_line, queries_per_column
 
     rows = [{"domain": "D", "scenario": s, "seed": k} for s in ("A", "B") for k in (0, 1, 2)]
-    asked = queries_per_column(rows, [{"domain": "D", "scenario": "A", "seed": 1}])
-    assert asked["D/A"] == {"runs": 3, "asked": 1, "per_run": 0.3333}
-    assert asked["D/B"]["asked"] == 0
-    assert "D/A 1/3, D/B 0/3; 0.17 per run overall" in _queries_line(asked)
+    query = {"domain": "D", "scenario": "A", "seed": 1}
+    asked = queries_per_column(rows, [query, query, {**query, "seed": 2}])  # seed 1 asked twice
+    assert asked["D/A"] == {"runs": 3, "asked": 2, "queries": 3, "per_run": 1.0}
+    assert asked["D/B"]["asked"] == 0 and asked["D/B"]["queries"] == 0
+    assert "D/A 3/3, D/B 0/3; 0.50 per run overall" in _queries_line(asked)

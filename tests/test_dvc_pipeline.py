@@ -207,3 +207,71 @@ def test_the_lm_cache_is_no_input_of_the_report():
     if Path(cache).parts[0] == "data":
         ignored = (ROOT / ".dvcignore").read_text().splitlines()
         assert f"/{cache.rstrip('/')}/" in ignored
+
+
+def test_queued_experiments_run_side_by_side_with_dvc_queue(tmp_path):
+    """README, Scaling: many experiments at once are `dvc exp run --queue -S ...` then
+    `dvc queue start --jobs N`. Checked once on a one-stage pipeline of an algae command (the
+    queue's mechanics are DVC's; each experiment runs in a workspace of its own)."""
+    import json
+    import shutil
+    import subprocess
+    import sys
+    import time
+
+    dvc = str(Path(sys.executable).with_name("dvc"))
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+
+    def sh(*args: str) -> str:
+        done = subprocess.run(args, cwd=tmp_path, env=env, capture_output=True, text=True)
+        assert done.returncode == 0, f"{' '.join(args)}:\n{done.stdout}\n{done.stderr}"
+        return done.stdout
+
+    shutil.copy(ROOT / "scenes" / "gridrobot_stove.yaml", tmp_path / "stove.yaml")
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params.update(
+        seeds=[0], workers=1, groups={"g": ["GridRobot"]}, domains={"GridRobot": ["stove.yaml"]}
+    )
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    stage = {
+        "cmd": "algae collect-demos --group g --demos demos --hidden hidden/t.parquet "
+        "--test-scenes hidden/s.parquet && python -c \"import pyarrow.parquet as pq, json; "
+        "print(json.dumps({'demo_rows': pq.read_table('demos/demos.parquet').num_rows}))\" "
+        "> rows.json",
+        "deps": ["stove.yaml"],
+        "params": ["seeds", "demos.per_scene"],
+        "outs": ["demos", "hidden"],
+        "metrics": [{"rows.json": {"cache": False}}],
+    }
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": {"collect": stage}}))
+    sh("git", "init", "--quiet")
+    sh("git", "config", "user.email", "t@example.org")
+    sh("git", "config", "user.name", "t")
+    sh(dvc, "init", "--quiet")
+    sh(dvc, "config", "core.analytics", "false")
+    sh("git", "add", "-A")
+    sh("git", "commit", "--quiet", "-m", "a one-stage pipeline")
+    for per_scene in (2, 4):
+        sh(dvc, "exp", "run", "--queue", "-S", f"demos.per_scene={per_scene}")
+    sh(dvc, "queue", "start", "--jobs", "2")
+    deadline = time.monotonic() + 300
+    while True:
+        status = sh(dvc, "queue", "status")
+        if "Queued" not in status and "Running" not in status:
+            break
+        assert time.monotonic() < deadline, status
+        time.sleep(2)
+    assert status.count("Success") == 2, status
+    shown = json.loads(sh(dvc, "exp", "show", "--json"))
+    runs = [
+        exp["revs"][0]["data"]
+        for commit in shown
+        for exp in commit.get("experiments") or []
+    ]
+    got = {
+        run["params"]["params.yaml"]["data"]["demos"]["per_scene"]: run["metrics"]["rows.json"][
+            "data"
+        ]["demo_rows"]
+        for run in runs
+    }
+    assert set(got) == {2, 4} and got[2] > 0 and got[4] == 2 * got[2]  # rows per demo alike

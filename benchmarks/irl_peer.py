@@ -183,7 +183,10 @@ def main(argv: list[str]) -> None:
     start = np.array(scene.start, dtype=int)
     demos = np.asarray(got.demos, dtype=int)
     phi_cells = cell_features(scene)
-    ours, our_seconds, (set_phi, demo_phi) = fit_algae(phi_cells, start, demos)
+    # best of five: algae's parts take milliseconds, where one run's clock is mostly noise
+    tries = [fit_algae(phi_cells, start, demos) for _ in range(5)]
+    ours, _, (set_phi, demo_phi) = tries[0]
+    our_seconds = tuple(min(t[1][i] for t in tries) for i in range(3))
     results = {"features": [f.name for f in FEATURES], "algae": {}, "imitation_mce_irl": {}}
     results["algae"] = {
         "weights": ours.round(4).tolist(),

@@ -12,7 +12,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 
 def logsumexp(scores: np.ndarray) -> float:
@@ -162,6 +161,8 @@ def _lbfgs(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int]:
     def negative(theta: np.ndarray) -> tuple[float, np.ndarray]:
         value, grad = scenes_log_likelihood(theta, z_scenes, l2)
         return -value, -grad
+
+    from scipy.optimize import minimize  # imported here: ~0.27 s, most stages never call it
 
     result = minimize(
         negative,

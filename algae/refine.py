@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from algae.domains import domain_for
 from algae.domains.base import Deformable, Scene, feature_matrix
@@ -85,6 +84,8 @@ def refine(
         return np.where(feasible, -values, _INFEASIBLE)
 
     dims = int(np.prod(shape))
+    from scipy.optimize import differential_evolution  # here: 0.27 s to import
+
     result = differential_evolution(
         negative_reward,
         [(-settings.amplitude, settings.amplitude)] * dims,

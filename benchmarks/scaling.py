@@ -59,8 +59,7 @@ def timed_run(clone: Path, config: Config) -> float:
     (clone / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
     print(
-        f"scaling: {config.scenarios} scenarios x {config.seeds} seeds, "
-        f"{config.workers} worker(s)",
+        f"scaling: {config.scenarios} scenarios x {config.seeds} seeds, {config.workers} worker(s)",
         file=sys.stderr,
     )
     began = time.perf_counter()

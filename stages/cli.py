@@ -9,48 +9,68 @@ import os
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
+import importlib  # noqa: E402
+import sys  # noqa: E402
+from typing import Any  # noqa: E402
+
 import typer  # noqa: E402
 
-from stages.answer import answer  # noqa: E402
-from stages.ask import ask  # noqa: E402
-from stages.baselines import baselines  # noqa: E402
-from stages.check_feature import check_feature  # noqa: E402
-from stages.collect_demos import collect_demos  # noqa: E402
-from stages.evaluate import evaluate  # noqa: E402
-from stages.fit_irl import fit_irl  # noqa: E402
-from stages.import_demos import import_demos  # noqa: E402
-from stages.init_features import init_features  # noqa: E402
-from stages.optimize import optimize  # noqa: E402
-from stages.propose import propose  # noqa: E402
-from stages.report import report  # noqa: E402
-from stages.sanity import sanity  # noqa: E402
-from stages.show_queries import show_queries  # noqa: E402
-from stages.summarize import summarize  # noqa: E402
-from stages.synthesize import synthesize  # noqa: E402
-from stages.validate import validate  # noqa: E402
+#: subcommand -> (module, function). A stage's process imports only its own module: importing
+#: every stage (pandas for the importers, matplotlib for the report, ...) cost each of the
+#: pipeline's ~120 stage runs about a third of a second before any work.
+COMMANDS = {
+    "collect-demos": ("stages.collect_demos", "collect_demos"),
+    "import-demos": ("stages.import_demos", "import_demos"),
+    "init-features": ("stages.init_features", "init_features"),
+    "ask": ("stages.ask", "ask"),
+    "answer": ("stages.answer", "answer"),
+    "fit-irl": ("stages.fit_irl", "fit_irl"),
+    "optimize": ("stages.optimize", "optimize"),
+    "validate": ("stages.validate", "validate"),
+    "propose": ("stages.propose", "propose"),
+    "synthesize": ("stages.synthesize", "synthesize"),
+    "baselines": ("stages.baselines", "baselines"),
+    "evaluate": ("stages.evaluate", "evaluate"),
+    "report": ("stages.report", "report"),
+    "sanity": ("stages.sanity", "sanity"),
+    "summarize": ("stages.summarize", "summarize"),
+    "check-feature": ("stages.check_feature", "check_feature"),
+    "show-queries": ("stages.show_queries", "show_queries"),
+}
 
-app = typer.Typer(
-    no_args_is_help=True,
-    add_completion=False,
-    help="ALGAE: learn reward features from demonstrations. Each command is one pipeline stage.",
-)
-app.command("collect-demos")(collect_demos)
-app.command("import-demos")(import_demos)
-app.command("init-features")(init_features)
-app.command("ask")(ask)
-app.command("answer")(answer)
-app.command("fit-irl")(fit_irl)
-app.command("optimize")(optimize)
-app.command("validate")(validate)
-app.command("propose")(propose)
-app.command("synthesize")(synthesize)
-app.command("baselines")(baselines)
-app.command("evaluate")(evaluate)
-app.command("report")(report)
-app.command("sanity")(sanity)
-app.command("summarize")(summarize)
-app.command("check-feature")(check_feature)
-app.command("show-queries")(show_queries)
+
+def build_app(names: list[str]) -> typer.Typer:
+    """The `algae` command with the named subcommands (in COMMANDS' order)."""
+    app = typer.Typer(
+        no_args_is_help=True,
+        add_completion=False,
+        help="ALGAE: learn reward features from demonstrations. Each command is one pipeline "
+        "stage.",
+    )
+
+    @app.callback()
+    def _group() -> None:
+        """Keeps `algae <stage>` a subcommand even where only that stage is loaded."""
+
+    for name, (module, function) in COMMANDS.items():
+        if name in names:
+            app.command(name)(getattr(importlib.import_module(module), function))
+    return app
+
+
+def main() -> None:
+    """The console script: `algae <stage> ...` loads that stage alone; anything else (no
+    argument, --help, an unknown name) loads them all, so that help lists every stage."""
+    name = sys.argv[1] if len(sys.argv) > 1 else ""
+    build_app([name] if name in COMMANDS else list(COMMANDS))()
+
+
+def __getattr__(attribute: str) -> Any:
+    """`stages.cli.app`: every subcommand (what tests invoke through typer's CliRunner)."""
+    if attribute == "app":
+        return build_app(list(COMMANDS))
+    raise AttributeError(f"module {__name__!r} has no attribute {attribute!r}")
+
 
 if __name__ == "__main__":
-    app()
+    main()

@@ -15,6 +15,7 @@ import yaml
 from algae.artifacts import Provenance, lm_backends_of, params_hash
 from algae.errors import AlgaeError
 from algae.params import flag, number, seed_list, whole_number  # noqa: F401  (the stages use them)
+from algae.workers import Workers
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -306,9 +307,9 @@ def progress(items, stage: str, unit: str, total: int | None = None):
     )
 
 
-def workers_of(params_file: Path) -> int:
+def workers_of(params_file: Path) -> Workers:
     """params.yaml `workers` (optional; 'auto', the default, is the cores this process may
-    use): how many processes a stage runs its runs on. Not a DVC param of any stage: the
+    use; 'ray' a Ray cluster): where a stage runs its runs. Not a DVC param of any stage: the
     results are those of a serial run whatever it is, so changing it reruns nothing."""
     from algae.workers import worker_count
 
@@ -319,7 +320,7 @@ def workers_of(params_file: Path) -> int:
 
 
 def each_unit(
-    items: Iterable[T], work: Callable[[T], R], stage: str, unit: str, workers: int
+    items: Iterable[T], work: Callable[[T], R], stage: str, unit: str, workers: Workers
 ) -> list[R]:
     """work(item) for every item on `workers` processes (algae.workers), the results in the
     items' order, with a progress bar."""
@@ -330,7 +331,7 @@ def each_unit(
 
 
 def each_run(
-    session, items: Iterable[T], work: Callable[[T], R], stage: str, workers: int = 1
+    session, items: Iterable[T], work: Callable[[T], R], stage: str, workers: Workers | None = None
 ) -> list[R]:
     """work(item) for every item, the results in the items' order, with a progress bar. A
     session with lm.concurrency > 1 (a network backend) has that many in flight at once on
@@ -340,12 +341,11 @@ def each_run(
     reached the backend in each are added to the session's count; a network backend's stay in
     this process, one at a time (its client is not forked)."""
     from algae.lm.backends import LiveBackend
-    from algae.workers import forks
 
     items = list(items)
     if session.concurrency <= 1:
         local = not isinstance(session.backend, LiveBackend)
-        if not (local and forks(len(items), workers)):
+        if workers is None or not (local and workers.spreads(len(items))):
             return [work(item) for item in progress(items, stage, "run")]
         _ = session.backend.identity  # resolved once, before the fork
 

@@ -235,7 +235,7 @@ def test_queued_experiments_run_side_by_side_with_dvc_queue(tmp_path):
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     stage = {
         "cmd": "algae collect-demos --group g --demos demos --hidden hidden/t.parquet "
-        "--test-scenes hidden/s.parquet && python -c \"import pyarrow.parquet as pq, json; "
+        '--test-scenes hidden/s.parquet && python -c "import pyarrow.parquet as pq, json; '
         "print(json.dumps({'demo_rows': pq.read_table('demos/demos.parquet').num_rows}))\" "
         "> rows.json",
         "deps": ["stove.yaml"],
@@ -263,11 +263,7 @@ def test_queued_experiments_run_side_by_side_with_dvc_queue(tmp_path):
         time.sleep(2)
     assert status.count("Success") == 2, status
     shown = json.loads(sh(dvc, "exp", "show", "--json"))
-    runs = [
-        exp["revs"][0]["data"]
-        for commit in shown
-        for exp in commit.get("experiments") or []
-    ]
+    runs = [exp["revs"][0]["data"] for commit in shown for exp in commit.get("experiments") or []]
     got = {
         run["params"]["params.yaml"]["data"]["demos"]["per_scene"]: run["metrics"]["rows.json"][
             "data"

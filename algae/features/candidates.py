@@ -19,7 +19,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from algae.domains import domain_for
 from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
@@ -290,6 +289,8 @@ def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns
     # a value that leaves the feature uninformative scores inf, which makes scipy's parabolic
     # step nan (and say so); the search then steps by golden section, as it should
     with np.errstate(invalid="ignore"):
+        from scipy.optimize import minimize_scalar  # here: 0.27 s to import, seldom needed
+
         found = minimize_scalar(
             negative_gain,
             bounds=(left, right),

@@ -110,6 +110,17 @@ class Session:
     concurrency: int = 1
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
+    def __getstate__(self) -> dict[str, Any]:
+        """A session pickles without its lock (a Ray task takes a copy; the count it adds is
+        returned with each run's result, stages/common.each_run)."""
+        state = self.__dict__.copy()
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
     def ask(
         self,
         prompt: Prompt,

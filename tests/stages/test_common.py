@@ -144,4 +144,6 @@ def test_a_bad_workers_field_is_named(tmp_path):
     params = small_params(tmp_path, workers="many")
     result = collect_demos(params, tmp_path / "demos", tmp_path / "hidden" / "t.parquet")
     assert result.exit_code == 1
-    assert "field 'workers' should be 'auto' or a whole number >= 1, got 'many'" in result.output
+    assert "field 'workers' should be 'auto', 'ray' or a whole number >= 1, got 'many'" in (
+        result.output
+    )

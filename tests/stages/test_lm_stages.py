@@ -3,6 +3,7 @@
 import json
 
 import pyarrow.parquet as pq
+import pytest
 import yaml
 
 from algae.artifacts import FEATURES, LM_RECORDS, WEIGHTS, read_artifact
@@ -297,3 +298,30 @@ def test_concurrent_questions_give_the_artifacts_of_a_serial_run(tmp_path, colle
             assert (most[0] > 1) == (workers > 1)
     for name in ("proposals", "synthesis", "features"):
         assert outputs[1][name].read_bytes() == outputs[4][name].read_bytes(), name
+
+
+@pytest.mark.parametrize("workers", [2, "ray"])
+def test_an_iteration_on_workers_writes_the_bytes_of_a_serial_run(tmp_path, collected, workers):
+    """fit-irl, optimize, propose and synthesize with their runs on 2 forked processes, or as
+    tasks of a local Ray instance (skipped where the `ray` extra is not installed), against
+    one process: the offline backend's answers and every artifact are the same."""
+    if workers == "ray":
+        ray = pytest.importorskip(
+            "ray", reason="Ray is an opt-in extra: pip install -e '.[ray]' to run this test"
+        )
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    params, demos, _ = collected
+    outputs = {}
+    try:
+        for each in (1, workers):
+            data = yaml.safe_load(params.read_text())
+            data["workers"] = each
+            spread = tmp_path / f"params-workers-{each}.yaml"
+            spread.write_text(yaml.safe_dump(data))
+            run_params = lm_params(tmp_path, spread, cache=str(tmp_path / f"cache-{each}"))
+            outputs[each] = iteration(tmp_path, run_params, demos, tmp_path / f"w{each}")
+    finally:
+        if workers == "ray":
+            ray.shutdown()
+    for name in ("weights", "optimized", "proposals", "synthesis", "features"):
+        assert outputs[1][name].read_bytes() == outputs[workers][name].read_bytes(), name

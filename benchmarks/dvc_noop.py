@@ -1,11 +1,10 @@
 """How long a no-op `dvc repro` takes, and what ruamel.yaml's C parser buys it.
 
-A no-op repro of the 68-stage pipeline is mostly YAML parsing: DVC reads params.yaml once per
-stage and dvc.lock twice. The script times the project's own params.yaml and dvc.lock parsed
+A no-op repro is much YAML parsing: DVC reads params.yaml once per stage and dvc.lock twice. The script times the project's own params.yaml and dvc.lock parsed
 the way DVC parses them (YAML(typ="safe"), which uses the C parser when ruamel.yaml.clib is
 installed) against ruamel's pure-Python parser in the same run, then times one no-op
-`dvc repro` (target: under 5 s; run it after `make pipeline`, so that every stage is up to
-date).
+`dvc repro` (target: at most 2 s; run it after `make pipeline`, so that every stage is up to
+date), best of three.
 """
 
 from __future__ import annotations
@@ -33,9 +32,9 @@ def parse_seconds(texts: list[str], pure: bool, rounds: int = 3) -> float:
 
 
 def main() -> None:
-    stages = 68  # params.yaml per stage, plus the lock twice
     params = (ROOT / "params.yaml").read_text()
     lock = (ROOT / "dvc.lock").read_text()
+    stages = len(YAML(typ="safe").load(lock)["stages"])  # params.yaml per stage, the lock twice
     texts = [params] * stages + [lock] * 2
     c_parser = parse_seconds(texts, pure=False)
     python_parser = parse_seconds(texts, pure=True)
@@ -46,15 +45,18 @@ def main() -> None:
     )
     if "up to date" not in status.stdout:  # a repro now would run stages, not time a no-op
         sys.exit("benchmarks/dvc_noop.py: the pipeline is not up to date; run `make pipeline`")
-    start = time.perf_counter()
-    done = subprocess.run([str(dvc), "repro"], cwd=ROOT, capture_output=True, text=True)
-    noop = time.perf_counter() - start
+    noop = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        done = subprocess.run([str(dvc), "repro"], cwd=ROOT, capture_output=True, text=True)
+        noop = min(noop, time.perf_counter() - start)
     up_to_date = "Data and pipelines are up to date" in done.stdout
     print(
         json.dumps(
             {
                 "yaml_parse_s": {"c": round(c_parser, 3), "python": round(python_parser, 3)},
                 "yaml_speedup": round(python_parser / c_parser, 1),
+                "stages": stages,
                 "noop_repro_s": round(noop, 2),
                 "noop_was_up_to_date": up_to_date,
             },

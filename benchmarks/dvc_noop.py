@@ -1,10 +1,10 @@
 """How long a no-op `dvc repro` takes, and what ruamel.yaml's C parser buys it.
 
-A no-op repro is much YAML parsing: DVC reads params.yaml once per stage and dvc.lock twice. The script times the project's own params.yaml and dvc.lock parsed
-the way DVC parses them (YAML(typ="safe"), which uses the C parser when ruamel.yaml.clib is
-installed) against ruamel's pure-Python parser in the same run, then times one no-op
-`dvc repro` (target: at most 2 s; run it after `make pipeline`, so that every stage is up to
-date), best of three.
+A no-op repro is much YAML parsing: DVC reads params.yaml once per stage and dvc.lock twice.
+The script times the project's own params.yaml and dvc.lock parsed the way DVC parses them
+(YAML(typ="safe"), which uses the C parser when ruamel.yaml.clib is installed) against
+ruamel's pure-Python parser in the same run, then times a no-op `dvc repro`, best of three
+(target: at most 2 s; run it after `make pipeline`, so that every stage is up to date).
 """
 
 from __future__ import annotations

@@ -4,17 +4,21 @@ It clones this checkout's last commit into a scratch folder and runs every stage
 the DVC graph there, in DVC's own order, timing each, as a fresh `dvc repro` would run them
 (without DVC's bookkeeping between stages, which `dvc_noop.py` measures). It prints, and with
 --write saves to benchmarks/results/stage_profile.md, the time per stage kind (fit-irl,
-evaluate, ...), per group of domains and the slowest single stages. Run from the repository
-root inside the venv, while nothing else runs on the machine:
+evaluate, ...), per group of domains and the slowest single stages; then it runs the three
+slowest stages again, each in one process (`workers: 1` in the clone's params.yaml, so that
+the profiler sees every run's work) under cProfile, and lists the functions they spend their
+time in. Run from the repository root inside the venv, while nothing else runs on the
+machine:
 
     python benchmarks/stage_profile.py [--workdir DIR] [--write]
 
-Not a test: it takes as long as a fresh pipeline run (about 11 minutes on 2 cores).
+Not a test: it takes a little longer than a fresh pipeline run (about 9 minutes on 2 cores).
 """
 
 from __future__ import annotations
 
 import os
+import pstats
 import subprocess
 import sys
 import tempfile
@@ -22,6 +26,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import yaml
 from scratch_run import ROOT, workdir
 
 RESULT = ROOT / "benchmarks" / "results" / "stage_profile.md"
@@ -64,10 +69,58 @@ def main(argv: list[str]) -> None:
                 stderr=subprocess.DEVNULL,
             )  # fmt: skip
             timings.append((name, time.perf_counter() - began))
-    text = report(timings)
+        slowest = sorted(zip(timings, stages, strict=True), key=lambda ts: -ts[0][1])[:3]
+        inside = [(name, profile(clone, cmd, wdir, env)) for (name, _), (_, cmd, wdir) in slowest]
+    text = report(timings) + "".join(within(name, stats) for name, stats in inside)
     print(text)
     if "--write" in argv:
         RESULT.write_text(text)
+
+
+def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
+    """One stage's command again, in one process, under cProfile (it rewrites the clone's
+    outputs with the same bytes)."""
+    params = clone / "params.yaml"
+    data = yaml.safe_load(params.read_text())
+    serial = {**data, "workers": 1}
+    params.write_text(yaml.safe_dump(serial, sort_keys=False))
+    out = clone / "stage.prof"
+    assert cmd.startswith("algae "), cmd
+    profiled = f"python -m cProfile -o {out} -m stages.cli {cmd[len('algae ') :]}"
+    try:
+        print(f"profiling: {cmd}", file=sys.stderr)
+        subprocess.run(
+            profiled, shell=True, cwd=wdir, env=env, check=True, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+    finally:
+        params.write_text(yaml.safe_dump(data, sort_keys=False))
+    return pstats.Stats(str(out))
+
+
+def within(name: str, stats: pstats.Stats, top: int = 8) -> str:
+    """The project's functions a profiled stage spends most time in (cumulative, so a caller
+    includes its callees), with the share of the stage's whole time."""
+    entries = stats.stats  # type: ignore[attr-defined]
+    total = max(cumulative for _, _, _, cumulative, _ in entries.values())
+    ours = [
+        (cumulative, own, f"{Path(file).relative_to(ROOT) if file.startswith(str(ROOT)) else file}"
+         f":{line} {function}")
+        for (file, line, function), (_, _, own, cumulative, _) in entries.items()
+        if "/algae/" in file and "/site-packages/" not in file
+    ]  # fmt: skip
+    lines = [
+        "",
+        f"Within {name}, in one process ({total:.1f} s under the profiler): the project's "
+        "functions by cumulative time.",
+        "",
+        "| function | cumulative s | share | own s |",
+        "|---|---|---|---|",
+    ]
+    for cumulative, own, where in sorted(ours, reverse=True)[:top]:
+        share = 100 * cumulative / total
+        lines.append(f"| {where} | {cumulative:.1f} | {share:.0f} % | {own:.1f} |")
+    return "\n".join(lines) + "\n"
 
 
 def report(timings: list[tuple[str, float]]) -> str:
@@ -84,7 +137,8 @@ def report(timings: list[tuple[str, float]]) -> str:
         "# Where a fresh pipeline run spends its time",
         "",
         "Written by `benchmarks/stage_profile.py`: every stage's command of the DVC graph run in",
-        "a fresh clone, in DVC's order, one after the other on this machine.",
+        "a fresh clone, in DVC's order, one after the other on this machine, each stage's runs on",
+        "its `workers` (params.yaml).",
         "",
         f"{len(timings)} stages, {total:.0f} s in all (the examples' stages included).",
         "",

@@ -71,7 +71,7 @@ def main(argv: list[str]) -> None:
             timings.append((name, time.perf_counter() - began))
         slowest = sorted(zip(timings, stages, strict=True), key=lambda ts: -ts[0][1])[:3]
         inside = [(name, profile(clone, cmd, wdir, env)) for (name, _), (_, cmd, wdir) in slowest]
-    text = report(timings) + "".join(within(name, stats) for name, stats in inside)
+    text = report(timings) + "".join(within(name, stats, clone) for name, stats in inside)
     print(text)
     if "--write" in argv:
         RESULT.write_text(text)
@@ -98,20 +98,23 @@ def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
     return pstats.Stats(str(out))
 
 
-def within(name: str, stats: pstats.Stats, top: int = 8) -> str:
-    """The project's functions a profiled stage spends most time in (cumulative, so a caller
-    includes its callees), with the share of the stage's whole time."""
+def within(name: str, stats: pstats.Stats, clone: Path, top: int = 8) -> str:
+    """The library functions (algae/, not the stage's command or the pool that hands it the
+    runs) a profiled stage spends most time in, by cumulative time (a caller includes its
+    callees), with the share of the stage's whole time."""
     entries = stats.stats  # type: ignore[attr-defined]
     total = max(cumulative for _, _, _, cumulative, _ in entries.values())
-    ours = [
-        (cumulative, own, f"{Path(file).relative_to(ROOT) if file.startswith(str(ROOT)) else file}"
-         f":{line} {function}")
-        for (file, line, function), (_, _, own, cumulative, _) in entries.items()
-        if "/algae/" in file and "/site-packages/" not in file
-    ]  # fmt: skip
+    ours = []
+    for (file, line, function), (_, _, own, cumulative, _) in entries.items():
+        path = Path(file)
+        if not path.is_relative_to(clone):
+            continue
+        where = path.relative_to(clone).as_posix()
+        if where.startswith("algae/") and where != "algae/workers.py":
+            ours.append((cumulative, own, f"{where}:{line} {function}"))
     lines = [
         "",
-        f"Within {name}, in one process ({total:.1f} s under the profiler): the project's "
+        f"Within {name}, in one process ({total:.1f} s under the profiler): the library's "
         "functions by cumulative time.",
         "",
         "| function | cumulative s | share | own s |",

@@ -5,7 +5,6 @@ seeds:
 - 2
 workers: auto        # processes a stage runs its scenario x seed runs on: auto = the cores this
                      # process may use, 1 = serial; the results are a serial run's (README, Scaling)
-set_store: data/set-store  # training scenes' trajectory sets kept between stages (README, Scaling)
 groups:              # domains run together by one pipeline (one stage per step for the group)
   nav2d:
   - GridRobot

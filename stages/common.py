@@ -13,7 +13,6 @@ import typer
 import yaml
 
 from algae.artifacts import Provenance, lm_backends_of, params_hash
-from algae.domains.set_store import use_set_store
 from algae.errors import AlgaeError
 from algae.params import flag, number, seed_list, whole_number  # noqa: F401  (the stages use them)
 from algae.workers import Workers
@@ -98,8 +97,6 @@ def clear_errors(command: Callable[..., None]) -> Callable[..., None]:
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> None:
         try:
-            if "params_file" in kwargs:
-                use_set_store(set_store_of(kwargs["params_file"]))
             command(*args, **kwargs)
         except AlgaeError as exc:
             typer.echo(f"error: {exc}", err=True)
@@ -310,31 +307,16 @@ def progress(items, stage: str, unit: str, total: int | None = None):
     )
 
 
-def set_store_of(params_file: Path) -> Path | None:
-    """params.yaml `set_store` (optional): the folder, relative to the params file's, where
-    training scenes' trajectory sets are kept between stages (algae/domains/set_store.py).
-    No DVC param either: a stored set is read back bit for bit."""
-    value = _optional_field(Path(params_file), "set_store", None)
-    if value is None:
-        return None
-    if not isinstance(value, str) or not value:
-        raise AlgaeError(f"{params_file}: field 'set_store' should be a folder name, got {value!r}")
-    return Path(params_file).parent / value
-
-
-def _optional_field(path: Path, name: str, default: Any) -> Any:
-    """A top-level field of a params file that may be absent (as may the file)."""
-    data = yaml.safe_load(path.read_text()) if path.exists() else None
-    return data.get(name, default) if isinstance(data, dict) else default
-
-
 def workers_of(params_file: Path) -> Workers:
     """params.yaml `workers` (optional; 'auto', the default, is the cores this process may
     use; 'ray' a Ray cluster): where a stage runs its runs. Not a DVC param of any stage: the
     results are those of a serial run whatever it is, so changing it reruns nothing."""
     from algae.workers import worker_count
 
-    return worker_count(_optional_field(Path(params_file), "workers", "auto"), str(params_file))
+    path = Path(params_file)
+    data = yaml.safe_load(path.read_text()) if path.exists() else None
+    value = data.get("workers", "auto") if isinstance(data, dict) else "auto"
+    return worker_count(value, str(path))
 
 
 def each_unit(

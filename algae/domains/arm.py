@@ -34,7 +34,6 @@ from algae.domains.jaco_states import (
     sample_joint_trajectories,
     state_vectors,
 )
-from algae.domains.set_store import stored_states
 from algae.errors import AlgaeError
 from algae.features.spec import (
     CODE,
@@ -413,14 +412,6 @@ def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
 @lru_cache(maxsize=24)
 def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
-    if scene.split == "train":  # read by every learning stage: kept on disk (set_store.py)
-        states = stored_states(scene_json, lambda: _sampled_states(scene, scene_json))
-        return TrajectorySet(states, exact=False)
-    return TrajectorySet(_sampled_states(scene, scene_json), exact=False)
-
-
-def _sampled_states(scene: Scene, scene_json: str) -> np.ndarray:
-    """The set's states: straight line first, then draws that clear the table."""
     layout = scene.layout
     start, goal = np.array(layout["start_joints"]), np.array(layout["goal_joints"])
     rng = np.random.default_rng(zlib.crc32(scene_json.encode()))
@@ -454,7 +445,7 @@ def _sampled_states(scene: Scene, scene_json: str) -> np.ndarray:
     frames = tuple(np.concatenate([f[i] for f in kept_frames])[:wanted] for i in range(2))
     states = state_vectors(q, human, laptop, frames)
     states.setflags(write=False)
-    return states
+    return TrajectorySet(states=states, exact=False)
 
 
 class ArmDomain:

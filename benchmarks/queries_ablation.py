@@ -21,17 +21,21 @@ import tempfile
 from pathlib import Path
 
 import pyarrow.parquet as pq
+import yaml
 from scratch_run import ROOT, added_features, algae_cells, groups, run_changed, workdir
 
 RESULT = ROOT / "benchmarks" / "results" / "queries_ablation.md"
 
 
 def queries(checkout: Path) -> list[dict]:
+    """Every round's queries of every group, as the report finds them (params.yaml's rounds;
+    a file a removed round left behind is not read)."""
+    params = yaml.safe_load((checkout / "params.yaml").read_text())
     return [
         row
         for group in groups(checkout)
-        for path in sorted((checkout / "data" / group).glob("queries-*.parquet"))
-        for row in pq.read_table(path).to_pylist()
+        for r in range(len(params["queries"]["rounds"]))
+        for row in pq.read_table(checkout / "data" / group / f"queries-{r}.parquet").to_pylist()
     ]
 
 

@@ -17,7 +17,8 @@ import typer  # noqa: E402
 
 #: subcommand -> (module, function). A stage's process imports only its own module: importing
 #: every stage (pandas for the importers, matplotlib for the report, ...) cost each of the
-#: pipeline's ~120 stage runs about a third of a second before any work.
+#: pipeline's ~120 stage runs about half a second before any work (0.93 s -> 0.46 s for a
+#: light stage's start-up).
 COMMANDS = {
     "collect-demos": ("stages.collect_demos", "collect_demos"),
     "import-demos": ("stages.import_demos", "import_demos"),

@@ -331,7 +331,7 @@ def each_unit(
 
 
 def each_run(
-    session, items: Iterable[T], work: Callable[[T], R], stage: str, workers: Workers | None = None
+    session, items: Iterable[T], work: Callable[[T], R], stage: str, workers: Workers
 ) -> list[R]:
     """work(item) for every item, the results in the items' order, with a progress bar. A
     session with lm.concurrency > 1 (a network backend) has that many in flight at once on
@@ -345,7 +345,7 @@ def each_run(
     items = list(items)
     if session.concurrency <= 1:
         local = not isinstance(session.backend, LiveBackend)
-        if workers is None or not (local and workers.spreads(len(items))):
+        if not (local and workers.spreads(len(items))):
             return [work(item) for item in progress(items, stage, "run")]
         _ = session.backend.identity  # resolved once, before the fork
 

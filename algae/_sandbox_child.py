@@ -1,18 +1,19 @@
 """The process that runs feature functions inside the sandbox (see algae/sandbox.py).
 
-Reads an npz from stdin: a JSON manifest (the scenes, and per job a code and the indices of
-the inputs it runs on) and one states array per distinct input. Each job runs in a process of
-its own, forked from this one after numpy is imported (a fork costs milliseconds, a fresh
-interpreter ~0.2 s): a code that gets further than the static checks foresaw (changes numpy's
-global state, writes to a file descriptor, exits, forks) can change nothing that a later job
-or this process sees: this process is the subreaper of everything a job starts, and kills and
-reaps all of it before the next job begins. The job process has no stdin, stdout or stderr; it
-hands its values back through a pipe of its own, which this process reads up to the size it
-expects. Before the code runs, the job process loads a system-call filter (seccomp, through the
-system's libseccomp) that refuses what a feature never needs: opening or changing files, sockets,
-new processes, signals to other processes, and the kernel's privileged interfaces. That is the
-wall that holds where bubblewrap is absent (`process` isolation), and a second one inside it.
-Writes an npz of values and a JSON list of errors to stdout. It never touches files.
+Reads its input from stdin (`read_input`): a JSON manifest (the scenes, and per job a code and
+the indices of the inputs it runs on), then one states array per distinct input, raw. Each job
+runs in a process of its own, forked from this one after numpy is imported (a fork costs
+milliseconds, a fresh interpreter ~0.2 s): a code that gets further than the static checks
+foresaw (changes numpy's global state, writes to a file descriptor, exits, forks) can change
+nothing that a later job or this process sees: this process is the subreaper of everything a job
+starts, and kills and reaps all of it before the next job begins. The job process has no stdin,
+stdout or stderr; it hands its values back through a pipe of its own, which this process reads
+up to the size it expects. Before the code runs, the job process loads a system-call filter
+(seccomp, through the system's libseccomp) that refuses what a feature never needs: opening or
+changing files, sockets, new processes, signals to other processes, and the kernel's privileged
+interfaces. That is the wall that holds where bubblewrap is absent (`process` isolation), and a
+second one inside it. Writes an npz of values and a JSON list of errors to stdout. It never
+touches files.
 """
 
 import builtins
@@ -27,6 +28,7 @@ import select
 import signal
 import sys
 import time
+import zipfile  # noqa: F401  # np.savez imports it on first use: a job could not, past its filter
 from typing import Any
 
 import numpy as np
@@ -137,20 +139,60 @@ def _values(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarray
     return out
 
 
-class _Inputs:
-    """The states arrays of the bundle, each read once and read-only, so that a code that
-    writes into its input fails with numpy's own error."""
+#: How `input_frames` and `read_input` frame the input: an 8-byte little-endian length, that
+#: many bytes of JSON (the manifest and each states array's shape), then every array's float64
+#: bytes in order. Raw bytes rather than an npz: numpy reads an npz through zipfile in small
+#: pieces, which took a second per 180 MB of trajectory sets on each side of the pipe.
+LENGTH_BYTES = 8
+#: The largest manifest read (scenes and codes are small; the states come after it).
+MANIFEST_BYTES = 64 << 20
 
-    def __init__(self, bundle) -> None:
-        self._bundle = bundle
-        self._loaded: dict[int, np.ndarray] = {}
 
-    def __getitem__(self, ref: int) -> np.ndarray:
-        if ref not in self._loaded:
-            states = np.asarray(self._bundle[f"states_{ref}"], dtype=float)
-            states.setflags(write=False)
-            self._loaded[ref] = states
-        return self._loaded[ref]
+def input_frames(manifest: dict, arrays: list[np.ndarray]) -> list[memoryview]:
+    """The input as buffers to write one after the other (the arrays are not copied)."""
+    header = json.dumps({**manifest, "shapes": [list(a.shape) for a in arrays]}).encode()
+    data = [np.ascontiguousarray(a, dtype="<f8") for a in arrays]
+    return [
+        memoryview(len(header).to_bytes(LENGTH_BYTES, "little")),
+        memoryview(header),
+        *(_bytes_of(a) for a in data),
+    ]
+
+
+def read_input(stream) -> tuple[dict, list[np.ndarray]]:
+    """The manifest and the states arrays, each read-only, so that a code that writes into
+    its input fails with numpy's own error."""
+    size = int.from_bytes(_read_exactly(stream, LENGTH_BYTES), "little")
+    if size > MANIFEST_BYTES:
+        raise ValueError(f"a manifest of {size} bytes, more than {MANIFEST_BYTES}")
+    manifest = json.loads(_read_exactly(stream, size))
+    arrays = []
+    for shape in manifest["shapes"]:
+        array = np.empty(tuple(int(n) for n in shape), dtype="<f8")
+        _fill(stream, _bytes_of(array))
+        array.setflags(write=False)
+        arrays.append(array)
+    return manifest, arrays
+
+
+def _bytes_of(array: np.ndarray) -> memoryview:
+    """The bytes of a C-contiguous array, as a flat view (empty arrays too)."""
+    return memoryview(array.reshape(-1).view(np.uint8))
+
+
+def _read_exactly(stream, size: int) -> bytes:
+    buffer = bytearray(size)
+    _fill(stream, memoryview(buffer))
+    return bytes(buffer)
+
+
+def _fill(stream, view: memoryview) -> None:
+    filled = 0
+    while filled < len(view):
+        read = stream.readinto(view[filled:])
+        if not read:
+            raise EOFError(f"the input ended after {filled} of {len(view)} bytes")
+        filled += read
 
 
 def _job_process(
@@ -194,7 +236,7 @@ def _run_job(
     it took more CPU than `seconds_per_input` per input (every later evaluation of the feature,
     in each test scene and refinement generation, would pay it again). Whatever the job left
     running is killed and reaped before this returns."""
-    sizes = [inputs[ref].shape[0] for ref in refs]  # loaded here, before the fork, once
+    sizes = [inputs[ref].shape[0] for ref in refs]
     parent = os.getpid()
     read_end, write_end = os.pipe()
     pid = os.fork()
@@ -369,8 +411,7 @@ def main() -> int:
     _prctl(_PR_SET_DUMPABLE, 0)
     _prctl(_PR_SET_CHILD_SUBREAPER, 1)
     try:
-        bundle = np.load(io.BytesIO(sys.stdin.buffer.read()), allow_pickle=False)
-        manifest = json.loads(bytes(bundle["manifest"]).decode())
+        manifest, inputs = read_input(sys.stdin.buffer)
         scenes, jobs = manifest["scenes"], manifest["jobs"]
         seconds_per_input = float(manifest["feature_seconds"])
     except BaseException as exc:
@@ -383,7 +424,6 @@ def main() -> int:
         return NO_FILTER_STATUS
     values: dict[str, np.ndarray] = {}
     errors: list[str | None] = []
-    inputs = _Inputs(bundle)
     for job, (code, refs) in enumerate(jobs):
         try:
             per_input = _run_job(code, refs, scenes, inputs, seconds_per_input, refused)

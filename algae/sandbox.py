@@ -32,6 +32,7 @@ import numpy as np
 from algae._sandbox_child import (
     NO_FILTER_STATUS,
     PID_NAMESPACE_FLAG,
+    input_frames,
     killed_reason,
     result_bytes,
     shape_problem,
@@ -210,7 +211,7 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
     every candidate feature) is sent once, so a batch costs the size of its distinct inputs.
     """
     slots: dict[tuple[int, str], int] = {}
-    arrays: dict[str, np.ndarray] = {}
+    arrays: list[np.ndarray] = []
     scenes: list = []
     manifest = []
     for source, inputs in jobs:
@@ -219,16 +220,13 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
             key = (id(states), json.dumps(scene, sort_keys=True))
             if key not in slots:
                 slots[key] = len(scenes)
-                arrays[f"states_{len(scenes)}"] = np.asarray(states, dtype=float)
+                arrays.append(states)
                 scenes.append(scene)
             refs.append(slots[key])
         manifest.append([source, refs])
-    bundle = io.BytesIO()
-    payload = json.dumps(
-        {"scenes": scenes, "jobs": manifest, "feature_seconds": limits.feature_seconds}
-    ).encode()
-    named = {"manifest": np.frombuffer(payload, dtype=np.uint8), **arrays}
-    np.savez(bundle, **named)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
+    frames = input_frames(
+        {"scenes": scenes, "jobs": manifest, "feature_seconds": limits.feature_seconds}, arrays
+    )
     if limits.isolation == "process":
         print(
             "warning: running generated code with process isolation only (no bubblewrap)",
@@ -238,9 +236,7 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
     # what the values of every job take, plus the npz and error texts around them
     expected = sum(result_bytes(job_sizes) for job_sizes in sizes) + (1 << 16)
     with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
-        done = _bounded_run(
-            _command(limits.isolation, workdir), bundle.getvalue(), workdir, limits, expected
-        )
+        done = _bounded_run(_command(limits.isolation, workdir), frames, workdir, limits, expected)
     return _read_results(done, sizes, limits)
 
 
@@ -249,7 +245,11 @@ STDERR_BYTES = 1 << 16
 
 
 def _bounded_run(
-    command: list[str], stdin: bytes, workdir: str, limits: SandboxLimits, stdout_bytes: int
+    command: list[str],
+    stdin: Sequence[memoryview],
+    workdir: str,
+    limits: SandboxLimits,
+    stdout_bytes: int,
 ) -> subprocess.CompletedProcess:
     """Run the child under the wall-time limit, keeping at most `stdout_bytes` of its stdout
     (the values it owes) and the last STDERR_BYTES of its stderr: a child that writes more
@@ -271,7 +271,9 @@ def _bounded_run(
             _stop(child)
 
 
-def _exchange(child: subprocess.Popen, command, stdin: bytes, limits, stdout_bytes: int):
+def _exchange(
+    child: subprocess.Popen, command, stdin: Sequence[memoryview], limits, stdout_bytes: int
+):
     out, err = bytearray(), bytearray()
     feeder = threading.Thread(target=_feed, args=(child.stdin, stdin), daemon=True)
     feeder.start()
@@ -304,10 +306,11 @@ def _exchange(child: subprocess.Popen, command, stdin: bytes, limits, stdout_byt
     return subprocess.CompletedProcess(command, returncode, bytes(out), bytes(err))
 
 
-def _feed(pipe, data: bytes) -> None:
-    """Write the bundle to the child's stdin; a child that exits early just closes it."""
+def _feed(pipe, frames: Sequence[memoryview]) -> None:
+    """Write the input to the child's stdin; a child that exits early just closes it."""
     with contextlib.suppress(BrokenPipeError, OSError):
-        pipe.write(data)
+        for frame in frames:
+            pipe.write(frame)
     with contextlib.suppress(BrokenPipeError, OSError):
         pipe.close()
 

@@ -357,9 +357,9 @@ def test_a_child_that_writes_too_much_is_stopped():
 
     flood = [sys.executable, "-c", "import sys\nwhile True: sys.stdout.write('x' * 65536)"]
     with pytest.raises(CodeRejected, match="wrote more than the 1000 bytes"):
-        _bounded_run(flood, b"", ".", FAST, 1000)
+        _bounded_run(flood, [], ".", FAST, 1000)
     noisy = "import sys\nfor i in range(400): sys.stderr.write('y' * 65536)\nprint('done')"
-    done = _bounded_run([sys.executable, "-c", noisy], b"", ".", FAST, 1000)
+    done = _bounded_run([sys.executable, "-c", noisy], [], ".", FAST, 1000)
     assert done.stdout == b"done\n" and len(done.stderr) <= 1 << 16
 
 
@@ -569,3 +569,20 @@ def test_the_filter_leaves_threads_and_numpy_working():
             os._exit(status)
     _, status = os.waitpid(pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0
+
+
+def test_the_input_frames_read_back_as_read_only_arrays_and_a_short_input_is_named():
+    import io
+
+    from algae._sandbox_child import input_frames, read_input
+
+    arrays = [np.arange(12.0).reshape(4, 3), np.zeros((0, 5)), np.linspace(0, 1, 7)[:, None]]
+    manifest = {"scenes": [{"objects": []}], "jobs": [["code", [0, 2]]]}
+    data = b"".join(bytes(frame) for frame in input_frames(manifest, arrays))
+    read, states = read_input(io.BytesIO(data))
+    assert read["jobs"] == manifest["jobs"] and read["shapes"] == [[4, 3], [0, 5], [7, 1]]
+    for sent, got in zip(arrays, states, strict=True):
+        assert got.dtype == np.float64 and not got.flags.writeable
+        np.testing.assert_array_equal(got, sent)
+    with pytest.raises(EOFError, match="ended after"):
+        read_input(io.BytesIO(data[:-8]))

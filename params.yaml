@@ -5,14 +5,12 @@ seeds:
 - 2
 workers: auto        # processes a stage runs its scenario x seed runs on: auto = the cores this
                      # process may use, 1 = serial; the results are a serial run's (README, Scaling)
-groups:              # domains run together by one pipeline (one stage per step for the group)
-  nav2d:
-  - GridRobot
+groups:              # domains run together by one pipeline (one stage per step for the group):
+  all:               # one group, the fewest stages (each pays ~1 s of start-up); a group per
+  - GridRobot        # domain would rerun only the group whose scenes changed (README)
   - Lavaland
   - Island
-  jaco:
   - JACO
-  spot:
   - Spot
 domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:

@@ -312,7 +312,8 @@ def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dic
 
 def attempts_that_failed(records: Iterable[dict]) -> list[dict]:
     """Every query that took more than one attempt or got no usable answer, with what was
-    wrong with each attempt (a parse error, or the checks' reason to refuse its code)."""
+    wrong with each attempt (a parse error, or the checks' reason to refuse its code); by
+    column, seed and iteration, so that how the groups split the records changes nothing."""
     import json
 
     out = []
@@ -332,4 +333,4 @@ def attempts_that_failed(records: Iterable[dict]) -> list[dict]:
                 "attempts": [p or "used" for p in problems],
             }
         )
-    return out
+    return sorted(out, key=lambda a: (a["column"], a["seed"], a["iteration"]))

@@ -20,15 +20,13 @@ minutes on 2 cores.
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from scratch_run import ROOT
+from scratch_run import ROOT, fresh_repro
 
 RESULT = ROOT / "benchmarks" / "results" / "scaling.md"
 README = ROOT / "README.md"
@@ -50,22 +48,15 @@ class Config:
 
 def timed_run(clone: Path, config: Config) -> float:
     """Seconds of a fresh `dvc repro` in a new clone with the configuration's params."""
-    subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True)
-    params = yaml.safe_load((clone / "params.yaml").read_text())
-    params["seeds"] = list(range(config.seeds))
-    params["workers"] = config.workers
-    params["groups"] = {"run": list(config.domains)}
-    params["domains"] = {d: params["domains"][d] for d in config.domains}
-    (clone / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-    print(
-        f"scaling: {config.scenarios} scenarios x {config.seeds} seeds, {config.workers} worker(s)",
-        file=sys.stderr,
-    )
-    began = time.perf_counter()
-    # the root pipeline only: the examples have pipelines of their own
-    subprocess.run(["dvc", "repro", "--quiet", "dvc.yaml"], cwd=clone, env=env, check=True)
-    return time.perf_counter() - began
+
+    def configure(params: dict) -> None:
+        params["seeds"] = list(range(config.seeds))
+        params["workers"] = config.workers
+        params["groups"] = {"run": list(config.domains)}
+        params["domains"] = {d: params["domains"][d] for d in config.domains}
+
+    what = f"{config.scenarios} scenarios x {config.seeds} seeds, {config.workers} worker(s)"
+    return fresh_repro(clone, configure, what)[0]
 
 
 def table(seconds: dict[Config, float]) -> str:

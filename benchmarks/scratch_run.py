@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -51,6 +52,24 @@ def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
     no-op), apply `change` to its params.yaml and run `dvc repro` there with this Python's
     environment, whose algae is this checkout's (installed editable), so algae/ and stages/
     must be as committed."""
+    _changed_clone(clone, change)
+    print(f"running the pipeline with {what} in a scratch clone ({clone})", file=sys.stderr)
+    subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=_env(), check=True)
+
+
+def fresh_repro(clone: Path, change: Callable[[dict], None] | None, what: str) -> tuple[float, int]:
+    """Seconds of a fresh `dvc repro dvc.yaml` (the root pipeline: the examples have pipelines
+    of their own) in a new clone of the last commit with `change` applied to its params.yaml,
+    and how many stages it ran."""
+    _changed_clone(clone, change)
+    print(f"timing a fresh run ({what}) in a scratch clone ({clone})", file=sys.stderr)
+    began = time.perf_counter()
+    subprocess.run(["dvc", "repro", "--quiet", "dvc.yaml"], cwd=clone, env=_env(), check=True)
+    seconds = time.perf_counter() - began
+    return seconds, len(yaml.safe_load((clone / "dvc.lock").read_text())["stages"])
+
+
+def _changed_clone(clone: Path, change: Callable[[dict], None] | None) -> None:
     dirty = subprocess.run(
         ["git", "status", "--porcelain", "algae", "stages"],
         cwd=ROOT,
@@ -61,12 +80,14 @@ def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
         sys.exit(f"algae/ or stages/ differ from the last commit; commit them first:\n{dirty}")
     if not (clone / ".git").exists():
         subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True)
-    params = yaml.safe_load((clone / "params.yaml").read_text())
-    change(params)
-    (clone / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-    print(f"running the pipeline with {what} in a scratch clone ({clone})", file=sys.stderr)
-    subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=env, check=True)
+    if change is not None:
+        params = yaml.safe_load((clone / "params.yaml").read_text())
+        change(params)
+        (clone / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
 
 
 def workdir(argv: list[str]) -> Path | None:

@@ -71,7 +71,7 @@ def main(argv: list[str]) -> None:
             timings.append((name, time.perf_counter() - began))
         slowest = sorted(zip(timings, stages, strict=True), key=lambda ts: -ts[0][1])[:3]
         inside = [(name, profile(clone, cmd, wdir, env)) for (name, _), (_, cmd, wdir) in slowest]
-    text = report(timings) + "".join(within(name, stats, clone) for name, stats in inside)
+    text = report(timings) + "".join(within(name, stats, ROOT) for name, stats in inside)
     print(text)
     if "--write" in argv:
         RESULT.write_text(text)
@@ -86,7 +86,10 @@ def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
     params.write_text(yaml.safe_dump(serial, sort_keys=False))
     out = clone / "stage.prof"
     assert cmd.startswith("algae "), cmd
-    profiled = f"python -m cProfile -o {out} -m stages.cli {cmd[len('algae ') :]}"
+    # the console script, as the stage ran: `-m stages.cli` would import the clone's algae from
+    # the working folder while the sandbox's child imports the installed one (this checkout)
+    script = Path(sys.executable).parent / "algae"
+    profiled = f"python -m cProfile -o {out} {script} {cmd[len('algae ') :]}"
     try:
         print(f"profiling: {cmd}", file=sys.stderr)
         subprocess.run(
@@ -98,18 +101,19 @@ def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
     return pstats.Stats(str(out))
 
 
-def within(name: str, stats: pstats.Stats, clone: Path, top: int = 8) -> str:
-    """The library functions (algae/, not the stage's command or the pool that hands it the
-    runs) a profiled stage spends most time in, by cumulative time (a caller includes its
-    callees), with the share of the stage's whole time."""
+def within(name: str, stats: pstats.Stats, code: Path, top: int = 8) -> str:
+    """The library functions (algae/ under `code`, the installed checkout; not the stage's
+    command or the pool that hands it the runs) a profiled stage spends most time in, by
+    cumulative time (a caller includes its callees), with the share of the stage's whole
+    time."""
     entries = stats.stats  # type: ignore[attr-defined]
     total = max(cumulative for _, _, _, cumulative, _ in entries.values())
     ours = []
     for (file, line, function), (_, _, own, cumulative, _) in entries.items():
         path = Path(file)
-        if not path.is_relative_to(clone):
+        if not path.is_relative_to(code):
             continue
-        where = path.relative_to(clone).as_posix()
+        where = path.relative_to(code).as_posix()
         if where.startswith("algae/") and where != "algae/workers.py":
             ours.append((cumulative, own, f"{where}:{line} {function}"))
     lines = [
@@ -134,7 +138,7 @@ def report(timings: list[tuple[str, float]]) -> str:
         base = name.split(":")[-1]
         kind, _, item = base.partition("@")
         by_kind[kind].append(seconds)
-        group = "examples" if ":" in name else item.split("-")[0] if item else "all"
+        group = "examples" if ":" in name else item.split("-")[0] if item else "(none)"
         by_group[group] += seconds
     lines = [
         "# Where a fresh pipeline run spends its time",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -26,7 +27,11 @@ from stages.common import (
 
 @clear_errors
 def collect_demos(
-    group: str = typer.Option(..., help="A key of 'groups' in params.yaml: the domains to run."),
+    group: str = typer.Option(
+        ...,
+        help="The domains to run: a key of 'groups' in params.yaml, or one domain of 'domains' "
+        "(run alone).",
+    ),
     demos_dir: Path = typer.Option(..., "--demos", help="Output folder: scenes and demos."),
     hidden: Path = typer.Option(..., help="Output file for the HIDDEN true reward."),
     test_scenes: Path = typer.Option(
@@ -47,10 +52,8 @@ def collect_demos(
         "scenes.test_per_shift",
         "scenes.sampled_set_size",
     )
-    params = load_params(params_file, *keys, f"groups.{group}")
-    domains = params[f"groups.{group}"]
-    if not isinstance(domains, list) or not domains:
-        raise AlgaeError(f"{params_file}: 'groups.{group}' should list domain names")
+    params = load_params(params_file, *keys, "groups", "domains")
+    domains = domains_of(group, params["groups"], params["domains"], params_file)
     params.update(load_params(params_file, *(f"domains.{d}" for d in domains)))
     scene_rows: list[dict] = []
     test_rows: list[dict] = []
@@ -104,6 +107,23 @@ def collect_demos(
             (hidden, TRUE_REWARD, build_table(TRUE_REWARD, true_rows), prov),
             (test_scenes, SCENES, build_table(SCENES, test_rows), prov),
         ]
+    )
+
+
+def domains_of(group: str, groups: Any, domains: Any, params_file: Path) -> list[str]:
+    """The domains that --group names: a group's list, or a single domain of `domains` (one
+    can be run by hand without a group of its own)."""
+    if isinstance(groups, dict) and group in groups:
+        listed = groups[group]
+        if not isinstance(listed, list) or not listed:
+            raise AlgaeError(f"{params_file}: 'groups.{group}' should list domain names")
+        return listed
+    if isinstance(domains, dict) and group in domains:
+        return [group]
+    known = ", ".join([*(groups or {}), *(domains or {})])
+    raise AlgaeError(
+        f"{params_file}: --group '{group}' is neither a key of 'groups' nor a domain of "
+        f"'domains' (known: {known})"
     )
 
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import typer
@@ -36,7 +38,16 @@ from algae.results import (
     table1_markdown,
     with_ceiling,
 )
-from stages.common import PARAMS_OPTION, clear_errors, load_params, read_demos, read_plans
+from algae.workers import Workers
+from stages.common import (
+    PARAMS_OPTION,
+    clear_errors,
+    each_unit,
+    load_params,
+    read_demos,
+    read_plans,
+    workers_of,
+)
 
 
 @clear_errors
@@ -113,16 +124,17 @@ def report(
     if ceilings:
         outputs[out / "sanity.json"] = json_text(ceilings)
     # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
-    from algae.figures import iterative_figure, png_bytes
+    from algae.figures import iterative_figure
 
     figures = []
+    drawings: list[tuple[Path, Callable[[], object]]] = []
     for column, by_method in curves.items():
         name = column.replace("/", "_").replace("+", "_")
-        outputs[out / "figures" / f"iterative_{name}.png"] = png_bytes(
-            iterative_figure(column, by_method)
-        )
+        draw = partial(iterative_figure, column, by_method)
+        drawings.append((out / "figures" / f"iterative_{name}.png", draw))
         figures.append(Figure(f"figures/iterative_{name}.png", column))
-    figures += _training_figures(demos_dir, optimized, rows, out / "figures", outputs)
+    figures += _training_figures(demos_dir, optimized, rows, out / "figures", drawings)
+    outputs.update(_drawn(drawings, workers_of(params_file)))
     page = html_report(
         table,
         curves,
@@ -246,11 +258,11 @@ def _iterative_csv(curves: dict) -> str:
 
 
 def _training_figures(
-    demos_dirs, optimized, rows, folder: Path, outputs: dict[Path, str | bytes]
+    demos_dirs, optimized, rows, folder: Path, drawings: list[tuple[Path, Callable[[], object]]]
 ) -> list[Figure]:
-    """The demonstration beside each iteration's plan per training scene, added to
-    `outputs`; returns their entries for the HTML page."""
-    from algae.figures import png_bytes, training_scene_figure
+    """The demonstration beside each iteration's plan per training scene, added to `drawings`
+    (where each goes, and how to draw it); returns their entries for the HTML page."""
+    from algae.figures import training_scene_figure
 
     read = [read_demos(demos_dir) for demos_dir in demos_dirs]
     every_scene = {key: by_id for scenes, _ in read for key, by_id in scenes.items()}
@@ -268,8 +280,22 @@ def _training_figures(
             scores = [score.get((*key, k), float("nan")) for k in range(len(plans))]
             demo = demos[key][contrast_demo(len(demos[key]), key[2], 0, key[1])]
             captions = [f"reward {score:.2f}" for score in scores]
-            figure = training_scene_figure(by_id["train"], demo, plans, captions)
             name = f"train_{key[0]}_{key[1].replace('+', '_')}_seed{key[2]}.png"
-            outputs[folder / name] = png_bytes(figure)
+            draw = partial(training_scene_figure, by_id["train"], demo, plans, captions)
+            drawings.append((folder / name, draw))
             made.append(Figure(f"{folder.name}/{name}", f"{key[0]}/{key[1]}", key[2]))
     return made
+
+
+def _drawn(
+    drawings: list[tuple[Path, Callable[[], object]]], workers: Workers
+) -> dict[Path, bytes]:
+    """Every figure drawn and encoded as PNG, on `workers` processes (matplotlib and PyBullet's
+    renderer take most of the report's time; each figure is drawn alone, so the bytes are a
+    serial run's)."""
+    from algae.figures import png_bytes
+
+    pngs = each_unit(
+        [draw for _, draw in drawings], lambda draw: png_bytes(draw()), "report", "figure", workers
+    )
+    return {path: png for (path, _), png in zip(drawings, pngs, strict=True)}

@@ -15,10 +15,8 @@ ORACLE_STAGES = ("collect-demos", "answer", "validate", "validate-0", "evaluate"
 # Reporting stages feed no learning stage, so they may show validation statistics.
 REPORT_STAGES = ("summarize", "report")
 HIDDEN = (
-    "hidden/nav2d/true_reward.parquet",
-    "hidden/nav2d/test_scenes.parquet",
-    "hidden/jaco/true_reward.parquet",
-    "hidden/jaco/test_scenes.parquet",
+    "hidden/all/true_reward.parquet",
+    "hidden/all/test_scenes.parquet",
     "scenes/gridrobot_stove.yaml",
     "scenes/jaco_laptop.yaml",
 )
@@ -90,14 +88,14 @@ def test_the_recorded_example_reads_no_hidden_reward_at_all():
 @pytest.mark.parametrize(
     ("dep", "cmd"),
     [
-        ("hidden/nav2d/true_reward.parquet", "algae fit-irl"),
-        ("hidden/nav2d/test_scenes.parquet", "algae fit-irl"),
+        ("hidden/all/true_reward.parquet", "algae fit-irl"),
+        ("hidden/all/test_scenes.parquet", "algae fit-irl"),
         ("hidden", "algae report --data data"),
         ("scenes/gridrobot_stove.yaml", "algae fit-irl"),
         ("./scenes", "algae fit-irl"),
-        ("data/nav2d/demos", "algae fit-irl --features hidden/nav2d/true_reward.parquet"),
-        ("data/nav2d/demos", "algae fit-irl --spec=scenes/x.yaml"),
-        ("data/nav2d/iter-0/validation.parquet", "algae propose"),
+        ("data/all/demos", "algae fit-irl --features hidden/all/true_reward.parquet"),
+        ("data/all/demos", "algae fit-irl --spec=scenes/x.yaml"),
+        ("data/all/iter-0/validation.parquet", "algae propose"),
     ],
 )
 @pytest.mark.parametrize("stage", ["fit-irl", "baselines", "a-new-stage", "summarize"])

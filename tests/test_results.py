@@ -236,3 +236,17 @@ def test_attempts_that_failed_lists_each_attempts_problem():
     reasked, failed = attempts_that_failed(records)
     assert reasked["attempts"] == ["calls open", "used"] and reasked["status"] == "accepted"
     assert failed["attempts"] == ["no block"] and failed["column"] == "GridRobot/Stove"
+
+
+def test_attempts_that_failed_come_in_column_seed_and_iteration_order():
+    """The order the records files are read in (how params.yaml groups the domains) does not
+    change the table."""
+    from algae.results import attempts_that_failed
+
+    records = [
+        {**_record("propose", 2, "failed", [{"parse_error": "x"}]), "seed": 1},
+        _record("propose", 1, "failed", [{"parse_error": "y"}]),
+        {**_record("propose", 1, "failed", [{"parse_error": "z"}]), "domain": "Island"},
+    ]
+    order = [(a["column"], a["seed"], a["iteration"]) for a in attempts_that_failed(records)]
+    assert order == sorted(order) and len(order) == 3

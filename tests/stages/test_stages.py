@@ -43,6 +43,20 @@ def test_same_seed_gives_byte_identical_parquet(tmp_path, collected):
     assert (tmp_path / "w1.parquet").read_bytes() == (tmp_path / "w2.parquet").read_bytes()
 
 
+def test_a_domain_name_runs_that_domain_alone_and_an_unknown_name_is_refused(tmp_path, collected):
+    """--group takes a group, or one domain of `domains` by hand: the same scenes and demos."""
+    params, demos, hidden = collected  # the group 'kitchen' holds GridRobot alone
+    alone = tmp_path / "alone"
+    result = collect_demos(params, alone / "demos", alone / "hidden.parquet", group="GridRobot")
+    assert result.exit_code == 0, result.output
+    for name in ("scenes.parquet", "demos.parquet"):
+        assert (demos / name).read_bytes() == (alone / "demos" / name).read_bytes()
+    result = collect_demos(params, alone / "x", alone / "x.parquet", group="Lavaland")
+    assert result.exit_code != 0
+    assert "'Lavaland' is neither a key of 'groups' nor a domain of 'domains'" in result.output
+    assert "(known: island, kitchen, GridRobot, Island)" in result.output  # yaml sorts keys
+
+
 def test_other_seed_gives_other_demos(tmp_path, collected):
     _, demos, _ = collected
     (tmp_path / "p").mkdir()

@@ -177,7 +177,7 @@ def read_input(stream) -> tuple[dict, list[np.ndarray]]:
 
 def _bytes_of(array: np.ndarray) -> memoryview:
     """The bytes of a C-contiguous array, as a flat view (empty arrays too)."""
-    return memoryview(array.reshape(-1).view(np.uint8))
+    return array.reshape(-1).view(np.uint8).data
 
 
 def _read_exactly(stream, size: int) -> bytes:

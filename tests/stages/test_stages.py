@@ -45,7 +45,7 @@ def test_same_seed_gives_byte_identical_parquet(tmp_path, collected):
 
 def test_a_domain_name_runs_that_domain_alone_and_an_unknown_name_is_refused(tmp_path, collected):
     """--group takes a group, or one domain of `domains` by hand: the same scenes and demos."""
-    params, demos, hidden = collected  # the group 'kitchen' holds GridRobot alone
+    params, demos, _ = collected  # the group 'kitchen' holds GridRobot alone
     alone = tmp_path / "alone"
     result = collect_demos(params, alone / "demos", alone / "hidden.parquet", group="GridRobot")
     assert result.exit_code == 0, result.output

@@ -41,7 +41,9 @@ def by_family(params: dict) -> None:
 def differing_reports(clone: Path) -> list[str]:
     """The files under reports/ that differ from this checkout's (committed) ones."""
     ours = {p.relative_to(ROOT / "reports") for p in (ROOT / "reports").rglob("*") if p.is_file()}
-    theirs = {p.relative_to(clone / "reports") for p in (clone / "reports").rglob("*")}
+    theirs = {
+        p.relative_to(clone / "reports") for p in (clone / "reports").rglob("*") if p.is_file()
+    }
     return sorted(
         str(p)
         for p in ours | theirs
@@ -69,6 +71,7 @@ def main(argv: list[str]) -> None:
         for name, change in (("shipped", None), ("families", by_family)):
             clone = Path(scratch) / name
             runs[name] = fresh_repro(clone, change, name)
+            print(f"groups: {name}: {runs[name][0]:.0f} s, {runs[name][1]} stages", file=sys.stderr)
             problems = differing_reports(clone)
             if problems:
                 sys.exit(f"the {name} run's reports differ from the committed ones: {problems}")

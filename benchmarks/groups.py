@@ -22,11 +22,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from scratch_run import ROOT, fresh_repro
+from scratch_run import ROOT, fresh_repro, write_result
 
 RESULT = ROOT / "benchmarks" / "results" / "groups.md"
-README = ROOT / "README.md"
-BEGIN, END = "<!-- groups:begin -->", "<!-- groups:end -->"
 TARGET_SECONDS = 300.0
 FAMILIES = {"nav2d": ["GridRobot", "Lavaland", "Island"], "jaco": ["JACO"], "spot": ["Spot"]}
 
@@ -75,21 +73,17 @@ def main(argv: list[str]) -> None:
             problems = differing_reports(clone)
             if problems:
                 sys.exit(f"the {name} run's reports differ from the committed ones: {problems}")
-    shipped, families = runs["shipped"], runs["families"]
+    (shipped, shipped_stages), (families, family_stages) = runs["shipped"], runs["families"]
+    body = table(shipped, families, (shipped_stages, family_stages))
     text = (
         "# A fresh run of every shipped domain: how the groups split it\n\n"
         "Written by `benchmarks/groups.py`: each row a fresh `dvc repro dvc.yaml` (the root "
         "pipeline, the report included) in a new clone of the last commit, on this machine.\n\n"
-        + table(shipped[0], families[0], (shipped[1], families[1]))
+        + body
     )
     print(text)
     if "--write" in argv:
-        RESULT.write_text(text)
-        readme = README.read_text()
-        head, rest = readme.split(BEGIN)
-        _, tail = rest.split(END)
-        body = table(shipped[0], families[0], (shipped[1], families[1]))
-        README.write_text(f"{head}{BEGIN}\n{body}{END}{tail}")
+        write_result(RESULT, text, "groups", body)
 
 
 if __name__ == "__main__":

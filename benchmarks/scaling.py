@@ -26,11 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
-from scratch_run import ROOT, fresh_repro
+from scratch_run import ROOT, fresh_repro, write_result
 
 RESULT = ROOT / "benchmarks" / "results" / "scaling.md"
-README = ROOT / "README.md"
-BEGIN, END = "<!-- scaling:begin -->", "<!-- scaling:end -->"
 NAV2D = ("GridRobot", "Lavaland", "Island")
 
 
@@ -95,11 +93,7 @@ def main(argv: list[str]) -> None:
     )
     print(text)
     if "--write" in argv:
-        RESULT.write_text(text)
-        readme = README.read_text()
-        head, rest = readme.split(BEGIN)
-        _, tail = rest.split(END)
-        README.write_text(f"{head}{BEGIN}\n{table(seconds)}{END}{tail}")
+        write_result(RESULT, text, "scaling", table(seconds))
 
 
 if __name__ == "__main__":

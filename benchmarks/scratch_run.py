@@ -66,7 +66,11 @@ def fresh_repro(clone: Path, change: Callable[[dict], None] | None, what: str) -
     began = time.perf_counter()
     subprocess.run(["dvc", "repro", "--quiet", "dvc.yaml"], cwd=clone, env=_env(), check=True)
     seconds = time.perf_counter() - began
-    return seconds, len(yaml.safe_load((clone / "dvc.lock").read_text())["stages"])
+    from dvc.repo import Repo
+
+    with Repo(str(clone)) as repo:
+        root = (clone / "dvc.yaml").resolve()
+        return seconds, sum(Path(s.path).resolve() == root for s in repo.index.stages)
 
 
 def _changed_clone(clone: Path, change: Callable[[dict], None] | None) -> None:
@@ -88,6 +92,16 @@ def _changed_clone(clone: Path, change: Callable[[dict], None] | None) -> None:
 
 def _env() -> dict[str, str]:
     return {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+
+
+def write_result(result: Path, text: str, block: str, body: str) -> None:
+    """Replace the benchmark's results file with `text`, and the README's table between
+    `<!-- {block}:begin -->` and `<!-- {block}:end -->` with `body`."""
+    result.write_text(text)
+    readme = ROOT / "README.md"
+    head, rest = readme.read_text().split(f"<!-- {block}:begin -->")
+    _, tail = rest.split(f"<!-- {block}:end -->")
+    readme.write_text(f"{head}<!-- {block}:begin -->\n{body}<!-- {block}:end -->{tail}")
 
 
 def workdir(argv: list[str]) -> Path | None:

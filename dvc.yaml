@@ -1,7 +1,7 @@
 # The ALGAE pipeline, one stage per step and per group of domains: the groups are params.yaml's
 # (shipped: one group, all, of every domain), and every stage below expands over them, so a
 # params.yaml with one group of your own runs that group alone. A stage covers every domain,
-# scenario and seed of its group (each stage costs ~1 s of start-up, so stages stay coarse);
+# scenario and seed of its group (each stage costs ~2 s beyond its work, so stages stay coarse);
 # report joins the groups found under data/ into one Table 1.
 #
 # Who may read the HIDDEN true reward (hidden/<group>/, and the scene specs in scenes/) is

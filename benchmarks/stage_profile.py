@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import os
 import pstats
+import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -77,25 +79,48 @@ def main(argv: list[str]) -> None:
         RESULT.write_text(text)
 
 
+#: The stage's command in this process under cProfile, as the console script runs it. -P keeps
+#: the working folder (the clone) off sys.path: with it the clone's algae would be imported
+#: while the sandbox's child imports the installed one, and every generated feature would
+#: fail (so a profile of 2 s once stood for a failed stage). A stage's failure is an error.
+PROFILER = """
+import cProfile, sys
+from stages.cli import main
+out = sys.argv[1]
+sys.argv = ["algae", *sys.argv[2:]]
+profiler = cProfile.Profile()
+try:
+    profiler.runcall(main)
+except SystemExit as exit:
+    if exit.code not in (None, 0):
+        raise
+finally:
+    profiler.dump_stats(out)
+"""
+
+
 def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
-    """One stage's command again, in one process, under cProfile (it rewrites the clone's
-    outputs with the same bytes)."""
+    """One stage's command again, in one process, under cProfile, with nothing cached (it
+    rewrites the clone's outputs with the same bytes)."""
     params = clone / "params.yaml"
     data = yaml.safe_load(params.read_text())
-    serial = {**data, "workers": 1}
+    # one process, and an empty language-model cache, so that propose and synthesize compute
+    # their answers as in a fresh run instead of replaying the run's
+    cache = clone / "profile-lm-cache"
+    shutil.rmtree(cache, ignore_errors=True)
+    serial = {**data, "workers": 1, "lm": {**data["lm"], "cache": str(cache)}}
     params.write_text(yaml.safe_dump(serial, sort_keys=False))
     out = clone / "stage.prof"
     assert cmd.startswith("algae "), cmd
-    # the console script, as the stage ran: `-m stages.cli` would import the clone's algae from
-    # the working folder while the sandbox's child imports the installed one (this checkout)
-    script = Path(sys.executable).parent / "algae"
-    profiled = f"python -m cProfile -o {out} {script} {cmd[len('algae ') :]}"
+    command = [sys.executable, "-P", "-c", PROFILER, str(out), *shlex.split(cmd)[1:]]
     try:
         print(f"profiling: {cmd}", file=sys.stderr)
-        subprocess.run(
-            profiled, shell=True, cwd=wdir, env=env, check=True, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
+        done = subprocess.run(
+            command, cwd=wdir, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            text=True,
         )  # fmt: skip
+        if done.returncode != 0:
+            sys.exit(f"profiling {cmd} failed:\n{done.stderr[-2000:]}")
     finally:
         params.write_text(yaml.safe_dump(data, sort_keys=False))
     return pstats.Stats(str(out))

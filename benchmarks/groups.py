@@ -37,7 +37,8 @@ def by_family(params: dict) -> None:
 
 
 def differing_reports(clone: Path) -> list[str]:
-    """The files under reports/ that differ from this checkout's (committed) ones."""
+    """The files under reports/ that differ from this checkout's (the committed ones, when the
+    checkout's tree is clean, as it must be to benchmark its last commit)."""
     ours = {p.relative_to(ROOT / "reports") for p in (ROOT / "reports").rglob("*") if p.is_file()}
     theirs = {
         p.relative_to(clone / "reports") for p in (clone / "reports").rglob("*") if p.is_file()

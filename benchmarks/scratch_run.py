@@ -60,7 +60,7 @@ def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
 def fresh_repro(clone: Path, change: Callable[[dict], None] | None, what: str) -> tuple[float, int]:
     """Seconds of a fresh `dvc repro dvc.yaml` (the root pipeline: the examples have pipelines
     of their own) in a new clone of the last commit with `change` applied to its params.yaml,
-    and how many stages it ran."""
+    and how many stages its dvc.yaml has (a fresh run runs every one)."""
     _changed_clone(clone, change)
     print(f"timing a fresh run ({what}) in a scratch clone ({clone})", file=sys.stderr)
     began = time.perf_counter()

@@ -91,8 +91,8 @@ sys.argv = ["algae", *sys.argv[2:]]
 profiler = cProfile.Profile()
 try:
     profiler.runcall(main)
-except SystemExit as exit:
-    if exit.code not in (None, 0):
+except SystemExit as ended:
+    if ended.code not in (None, 0):
         raise
 finally:
     profiler.dump_stats(out)
@@ -101,7 +101,7 @@ finally:
 
 def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
     """One stage's command again, in one process, under cProfile, with nothing cached (it
-    rewrites the clone's outputs with the same bytes)."""
+    rewrites the clone's outputs; its own LM cache is thrown away with the clone)."""
     params = clone / "params.yaml"
     data = yaml.safe_load(params.read_text())
     # one process, and an empty language-model cache, so that propose and synthesize compute

@@ -6,8 +6,8 @@ seeds:
 workers: auto        # processes a stage runs its scenario x seed runs on: auto = the cores this
                      # process may use, 1 = serial; the results are a serial run's (README, Scaling)
 groups:              # domains run together by one pipeline (one stage per step for the group):
-  all:               # one group, the fewest stages (each costs ~2 s beyond its work); a group
-  - GridRobot        # per domain would rerun only the group whose scenes changed (README)
+  all:               # one group, the fewest stages (each costs ~2 s beyond its work); with a
+  - GridRobot        # group per domain a changed scene reruns little more than its group (README)
   - Lavaland
   - Island
   - JACO

@@ -159,7 +159,7 @@ def input_frames(manifest: dict, arrays: list[np.ndarray]) -> list[memoryview]:
     ]
 
 
-def read_input(stream) -> tuple[dict, list[np.ndarray]]:
+def read_input(stream: io.BufferedIOBase) -> tuple[dict, list[np.ndarray]]:
     """The manifest and the states arrays, each read-only, so that a code that writes into
     its input fails with numpy's own error."""
     size = int.from_bytes(_read_exactly(stream, LENGTH_BYTES), "little")
@@ -180,13 +180,15 @@ def _bytes_of(array: np.ndarray) -> memoryview:
     return array.reshape(-1).view(np.uint8).data
 
 
-def _read_exactly(stream, size: int) -> bytes:
+def _read_exactly(stream: io.BufferedIOBase, size: int) -> bytes:
+    """The next `size` bytes of the stream; an input that ends before them is an error."""
     buffer = bytearray(size)
     _fill(stream, memoryview(buffer))
     return bytes(buffer)
 
 
-def _fill(stream, view: memoryview) -> None:
+def _fill(stream: io.BufferedIOBase, view: memoryview) -> None:
+    """Read into `view` until it is full (a pipe hands over at most its buffer per read)."""
     filled = 0
     while filled < len(view):
         read = stream.readinto(view[filled:])
@@ -411,7 +413,10 @@ def main() -> int:
     _prctl(_PR_SET_DUMPABLE, 0)
     _prctl(_PR_SET_CHILD_SUBREAPER, 1)
     try:
-        manifest, inputs = read_input(sys.stdin.buffer)
+        stdin = sys.stdin.buffer  # a BufferedReader, though typed as any binary stream
+        if not isinstance(stdin, io.BufferedIOBase):
+            raise TypeError(f"stdin is a {type(stdin).__name__}, not a buffered binary stream")
+        manifest, inputs = read_input(stdin)
         scenes, jobs = manifest["scenes"], manifest["jobs"]
         seconds_per_input = float(manifest["feature_seconds"])
     except BaseException as exc:

@@ -120,10 +120,13 @@ def domains_of(group: str, groups: Any, domains: Any, params_file: Path) -> list
         return listed
     if isinstance(domains, dict) and group in domains:
         return [group]
-    known = ", ".join([*(groups or {}), *(domains or {})])
+    named = [
+        f"{field}: {', '.join(map(str, listed)) if isinstance(listed, dict) else 'none'}"
+        for field, listed in (("groups", groups), ("domains", domains))
+    ]
     raise AlgaeError(
         f"{params_file}: --group '{group}' is neither a key of 'groups' nor a domain of "
-        f"'domains' (known: {known})"
+        f"'domains' ({'; '.join(named)})"
     )
 
 

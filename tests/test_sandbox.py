@@ -576,7 +576,8 @@ def test_the_input_frames_read_back_as_read_only_arrays_and_a_short_input_is_nam
 
     from algae._sandbox_child import input_frames, read_input
 
-    arrays = [np.arange(12.0).reshape(4, 3), np.zeros((0, 5)), np.linspace(0, 1, 7)[:, None]]
+    strided = np.arange(24.0).reshape(4, 6)[:, ::2]  # not contiguous
+    arrays = [strided, np.zeros((0, 5)), np.arange(7, dtype=np.int32)[:, None]]
     manifest = {"scenes": [{"objects": []}], "jobs": [["code", [0, 2]]]}
     data = b"".join(bytes(frame) for frame in input_frames(manifest, arrays))
     read, states = read_input(io.BytesIO(data))
@@ -586,3 +587,5 @@ def test_the_input_frames_read_back_as_read_only_arrays_and_a_short_input_is_nam
         np.testing.assert_array_equal(got, sent)
     with pytest.raises(EOFError, match="ended after"):
         read_input(io.BytesIO(data[:-8]))
+    with pytest.raises(EOFError, match="ended after 3 of 8 bytes"):
+        read_input(io.BytesIO(data[:3]))  # cut inside the manifest's length

@@ -42,3 +42,25 @@ def test_queries_are_counted_per_column_over_the_runs_evaluated():
     assert asked["D/A"] == {"runs": 3, "asked": 2, "queries": 3, "per_run": 1.0}
     assert asked["D/B"]["asked"] == 0 and asked["D/B"]["queries"] == 0
     assert "D/A 3/3, D/B 0/3; 0.50 per run overall" in _queries_line(asked)
+
+
+def test_figures_drawn_on_workers_are_the_bytes_a_serial_run_draws(tmp_path):
+    from functools import partial
+
+    from algae.figures import iterative_figure
+    from algae.workers import Workers
+    from stages.report import _drawn
+
+    curves = {
+        "ALGAE": [{"mean": 0.4, "se": 0.1}, {"mean": 0.9, "se": 0.05}],
+        "Random": [{"mean": 0.2, "se": 0.1}, {"mean": 0.3, "se": 0.1}],
+    }
+    drawings = [
+        (tmp_path / f"{name}.png", partial(iterative_figure, name, curves))
+        for name in ("one", "two", "three")
+    ]
+    pooled = _drawn(drawings, Workers(processes=2))
+    assert list(pooled) == [path for path, _ in drawings]
+    assert all(png.startswith(b"\x89PNG") for png in pooled.values())
+    assert pooled == _drawn(drawings, Workers(processes=1))
+    assert len(set(pooled.values())) == 3  # each figure its own (the titles differ)

@@ -54,7 +54,7 @@ def test_a_domain_name_runs_that_domain_alone_and_an_unknown_name_is_refused(tmp
     result = collect_demos(params, alone / "x", alone / "x.parquet", group="Lavaland")
     assert result.exit_code != 0
     assert "'Lavaland' is neither a key of 'groups' nor a domain of 'domains'" in result.output
-    assert "(known: island, kitchen, GridRobot, Island)" in result.output  # yaml sorts keys
+    assert "(groups: island, kitchen; domains: GridRobot, Island)" in result.output
 
 
 def test_other_seed_gives_other_demos(tmp_path, collected):

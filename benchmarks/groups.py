@@ -1,7 +1,8 @@
 """A fresh run of every shipped domain: one group (as shipped) against a group per domain family.
 
 #19's target is a fresh `dvc repro` of every shipped domain in at most 5 minutes on 2 cores. A
-stage pays about a second of Python's and DVC's start-up whatever it holds, and `dvc.yaml` has
+stage pays Python's and DVC's start-up whatever it holds (about 2 s a stage, as this measured),
+and `dvc.yaml` has
 one stage per step and group, so how params.yaml groups the domains sets how many stages a run
 pays for. This clones the last commit twice into a scratch folder and times `dvc repro
 dvc.yaml` (the root pipeline; the examples have pipelines of their own) from nothing in each:

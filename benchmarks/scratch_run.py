@@ -54,7 +54,7 @@ def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
     must be as committed."""
     _changed_clone(clone, change)
     print(f"running the pipeline with {what} in a scratch clone ({clone})", file=sys.stderr)
-    subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=_env(), check=True)
+    subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=venv_env(), check=True)
 
 
 def fresh_repro(clone: Path, change: Callable[[dict], None] | None, what: str) -> tuple[float, int]:
@@ -64,7 +64,7 @@ def fresh_repro(clone: Path, change: Callable[[dict], None] | None, what: str) -
     _changed_clone(clone, change)
     print(f"timing a fresh run ({what}) in a scratch clone ({clone})", file=sys.stderr)
     began = time.perf_counter()
-    subprocess.run(["dvc", "repro", "--quiet", "dvc.yaml"], cwd=clone, env=_env(), check=True)
+    subprocess.run(["dvc", "repro", "--quiet", "dvc.yaml"], cwd=clone, env=venv_env(), check=True)
     seconds = time.perf_counter() - began
     from dvc.repo import Repo
 
@@ -90,7 +90,8 @@ def _changed_clone(clone: Path, change: Callable[[dict], None] | None) -> None:
         (clone / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
 
 
-def _env() -> dict[str, str]:
+def venv_env() -> dict[str, str]:
+    """This environment with this Python's venv first on PATH (the `algae` and `dvc` it runs)."""
     return {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
 
 

@@ -17,7 +17,6 @@ Not a test: it takes a little longer than a fresh pipeline run (about 9 minutes 
 
 from __future__ import annotations
 
-import os
 import pstats
 import shlex
 import shutil
@@ -29,7 +28,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import yaml
-from scratch_run import ROOT, workdir
+from scratch_run import ROOT, venv_env, workdir
 
 RESULT = ROOT / "benchmarks" / "results" / "stage_profile.md"
 
@@ -60,7 +59,7 @@ def main(argv: list[str]) -> None:
         clone = (keep or Path(scratch)) / "algae"
         if not (clone / ".git").exists():
             subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True)
-        env = {**os.environ, "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
+        env = venv_env()
         timings = []
         stages = ordered_stages(clone)
         for i, (name, cmd, wdir) in enumerate(stages, 1):

@@ -270,7 +270,16 @@ QUERIES = ArtifactKind(
         Column("best", pa.string(), "the best candidate feature by held-out evidence"),
         Column("rival", pa.string(), "the best candidate of another family"),
         Column("margin", pa.float64(), "the best's lead over the rival (nats), below the bar"),
-        Column("contenders", pa.string(), "JSON: each family's best within the margin, best first"),
+        Column(
+            "standard_error",
+            pa.float64(),
+            "the lead's standard error over the held-out demonstrations (nats)",
+        ),
+        Column(
+            "contenders",
+            pa.string(),
+            "JSON: each family's best that the best does not lead decisively, best first",
+        ),
         Column(
             "information",
             pa.float64(),

@@ -3,14 +3,15 @@
 The paper leaves human-in-the-loop validation to future work; this is one step of it. Before the
 loop starts, the learner ranks the candidate features by held-out evidence (the same ranking the
 offline proposer makes at iteration 0). Where the best candidate's lead over the best candidate
-of another family (another kind, or the same kind about another object) is below a margin, the
-training scene cannot tell them apart, and the learner asks for one demonstration in the scene
-that would tell most: of scenes the domain draws from what the learner sees (the training
-scene's objects, new start and goal), the one where the contenders' rewards predict the most
-different demonstrations (the mutual information between which contender is right and the
-demonstrated trajectory, under each one's MaxEnt distribution). Nothing here reads the hidden
-reward; the simulated user's answer (`algae.oracle.answer_query`) does, behind the same
-barrier as collect-demos.
+of another family (another kind, or the same kind about another object) is below a margin, or
+below a few standard errors of that lead over the held-out demonstrations (a lead that one
+demonstration makes and the others do not share is no lead), the training scene cannot tell them
+apart, and the learner asks for one demonstration in the scene that would tell most: of scenes
+the domain draws from what the learner sees (the training scene's objects, new start and goal),
+the one where the contenders' rewards predict the most different demonstrations (the mutual
+information between which contender is right and the demonstrated trajectory, under each one's
+MaxEnt distribution). Nothing here reads the hidden reward; the simulated user's answer
+(`algae.oracle.answer_query`) does, behind the same barrier as collect-demos.
 """
 
 from __future__ import annotations
@@ -37,22 +38,43 @@ from algae.irl import fit_maxent_scenes, softmax
 @dataclass(frozen=True)
 class Tie:
     """The best candidate, its rival (the best of another family), and every family's best
-    candidate within the margin of it, the contenders a demonstration should tell apart."""
+    candidate whose lead the best does not hold decisively, the contenders a demonstration
+    should tell apart."""
 
     best: Evidence
     rival: Evidence
     contenders: tuple[Evidence, ...]
+    #: the standard error of the best's lead over the rival (nats)
+    standard_error: float = 0.0
 
     @property
     def margin(self) -> float:
         return self.best.held_out - self.rival.held_out
 
 
+def lead_standard_error(best: Evidence, other: Evidence) -> float:
+    """The standard error of best's held-out lead over other, from their per-demonstration
+    differences: sqrt(n) times their standard deviation, as for a difference of
+    leave-one-out predictive log-likelihoods (Vehtari, Gelman and Gabry 2017). With as few
+    demonstrations as a scene has it is a rough measure, but it tells a lead that every
+    demonstration shares from one that a single demonstration makes; 0 with fewer than two."""
+    if len(best.fold_gains) < 2 or len(best.fold_gains) != len(other.fold_gains):
+        return 0.0
+    differences = np.subtract(best.fold_gains, other.fold_gains)
+    return float(np.sqrt(len(differences)) * differences.std(ddof=1))
+
+
 def find_tie(
-    training: Training, known: Sequence[FeatureSpec], l2: float, margin: float
+    training: Training,
+    known: Sequence[FeatureSpec],
+    l2: float,
+    margin: float,
+    standard_errors: float = 0.0,
 ) -> Tie | None:
     """The tie to ask about, or None: where no candidate gains held-out evidence (nothing seems
-    missing), or the best leads every other family by `margin` nats or more."""
+    missing), or the best leads the best of every other family decisively: by `margin` nats or
+    more and by `standard_errors` standard errors of the lead or more. The contenders are
+    every family's best whose lead the best does not hold decisively."""
     base = Baseline.of(known_matrices(training, known), l2)
     ranked = rank_by_evidence(training, base, [(s.kind, s.object) for s in known])
     if not ranked or ranked[0].held_out <= 0:
@@ -60,11 +82,16 @@ def find_tie(
     per_family: dict[tuple[str, str], Evidence] = {}
     for evidence in ranked:  # best first: each family's first is its best
         per_family.setdefault((evidence.spec.kind, evidence.spec.object), evidence)
-    leaders = list(per_family.values())
-    if len(leaders) < 2 or leaders[0].held_out - leaders[1].held_out >= margin:
+    best, *others = per_family.values()
+
+    def undecided(other: Evidence) -> bool:
+        lead = best.held_out - other.held_out
+        return lead < margin or lead < standard_errors * lead_standard_error(best, other)
+
+    if not others or not undecided(others[0]):
         return None
-    close = tuple(e for e in leaders if e.held_out > leaders[0].held_out - margin)
-    return Tie(leaders[0], leaders[1], close)
+    close = (best, *(e for e in others if undecided(e)))
+    return Tie(best, others[0], close, lead_standard_error(best, others[0]))
 
 
 @dataclass(frozen=True)

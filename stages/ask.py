@@ -38,15 +38,23 @@ def ask(
     """Per scenario and seed: rank the candidate features by held-out evidence with the
     initial features known, over the demonstrations and any answers to earlier rounds of
     asking (a --demos folder that answer wrote); where the best leads the best of another
-    family by less than `queries.margin` nats, pick the scene (of `queries.candidate_scenes` the
-    domain draws) where a demonstration tells most about which of the close candidates is
-    right. A learning stage: it reads no hidden reward."""
-    keys = ("queries.enabled", "queries.margin", "queries.candidate_scenes", "irl.l2")
+    family by less than `queries.margin` nats or less than `queries.standard_errors` standard
+    errors of that lead over the held-out demonstrations, pick the scene (of
+    `queries.candidate_scenes` the domain draws) where a demonstration tells most about which
+    of the close candidates is right. A learning stage: it reads no hidden reward."""
+    keys = (
+        "queries.enabled",
+        "queries.margin",
+        "queries.standard_errors",
+        "queries.candidate_scenes",
+        "irl.l2",
+    )
     params = load_params(params_file, *keys, "features.initial")
     scenes, demos = read_demos(demos_dir)
     asked = read_asked(demos_dir, scenes)
     known = initial_features(params, params_file)
     margin = number(params, "queries.margin", params_file, at_least=0)
+    standard_errors = number(params, "queries.standard_errors", params_file, at_least=0)
     draws = whole_number(params, "queries.candidate_scenes", params_file, at_least=1)
     l2 = number(params, "irl.l2", params_file, at_least=0)
 
@@ -54,7 +62,7 @@ def ask(
         """The run's query row, or None where it has no tie or no scene tells it apart."""
         key, by_id = run
         training = Training.of([(by_id["train"], demos[key]), *asked[key]])
-        tie = find_tie(training, known, l2, margin)
+        tie = find_tie(training, known, l2, margin, standard_errors)
         if tie is None:
             return None
         round_ = len(asked[key])  # the scenes asked in before: this round's number
@@ -69,6 +77,7 @@ def ask(
             "best": tie.best.spec.name,
             "rival": tie.rival.spec.name,
             "margin": round(tie.margin, 6),
+            "standard_error": round(tie.standard_error, 6),
             "contenders": json.dumps([c.spec.name for c in tie.contenders]),
             "information": round(chosen.information, 6),
             "plans": json.dumps(list(chosen.plans)),

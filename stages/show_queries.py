@@ -68,7 +68,8 @@ def query_text(row: dict, scene: Scene) -> str:
         f"  start: {at(scene.start)}   goal: {at(scene.goal)}",
         *(f"  {o.type} ({o.color}) at {at(o.position)}" for o in scene.objects),
         f"  why: the demonstrations so far fit {row['best']} and {row['rival']} almost alike "
-        f"(a lead of {row['margin']:.2f} nats); a demonstration here tells about "
+        f"(a lead of {row['margin']:.2f} nats, standard error {row['standard_error']:.2f}); "
+        f"a demonstration here tells about "
         f"{row['information']:.2f} nats of which matters",
     ]
     for name in ("start_joints", "goal_joints", "start_pose", "goal_pose"):

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 
 from algae.algorithm import fit
-from algae.asking import choose_query_scene, find_tie
+from algae.asking import choose_query_scene, find_tie, lead_standard_error
 from algae.domains import domain_for, load_scenario
-from algae.features.candidates import Training
+from algae.features.candidates import Evidence, Training
 from algae.features.spec import FeatureSpec
 from algae.irl import fit_maxent, fit_maxent_scenes
 from algae.oracle import answer_query, collect
@@ -16,9 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 GOAL = [FeatureSpec("distance", "goal")]
 
 
-def _stove():
+def _stove(seed: int = 0):
     scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
-    got = collect(scenario, 0, 3, 50.0, 0)
+    got = collect(scenario, seed, 3, 50.0, 0)
     return scenario, Training.of([(got.scenes[0], got.demos)])
 
 
@@ -32,6 +32,40 @@ def test_a_tie_is_raised_below_the_margin_against_another_family():
     families = [(c.spec.kind, c.spec.object) for c in tie.contenders]
     assert len(families) == len(set(families))  # one per family
     assert find_tie(training, GOAL, 0.1, margin=-1.0) is None
+
+
+def test_the_evidence_is_the_sum_of_one_gain_per_held_out_demonstration():
+    _, training = _stove(2)
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+    for candidate in tie.contenders:
+        assert len(candidate.fold_gains) == 3
+        assert np.isclose(sum(candidate.fold_gains), candidate.held_out)
+
+
+def test_a_lead_that_one_demonstration_makes_has_a_standard_error():
+    spec = FeatureSpec("distance", "goal")
+
+    def made(*gains: float) -> Evidence:
+        return Evidence(spec, sum(gains), 0.0, gains)
+
+    nothing = made(0.0, 0.0, 0.0)
+    assert lead_standard_error(made(1.0, 1.0, 1.0), nothing) == 0.0  # every demonstration
+    alone = lead_standard_error(made(2.34, -0.28, 0.31), nothing)
+    assert np.isclose(alone, np.sqrt(3) * np.std([2.34, -0.28, 0.31], ddof=1))
+    assert lead_standard_error(made(2.0), made(1.0)) == 0.0  # nothing held out
+
+
+def test_a_lead_above_the_margin_is_a_tie_within_its_standard_errors():
+    _, training = _stove(2)  # demonstrations that differ: the lead has a standard error
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+    lead, error = tie.margin, tie.standard_error
+    assert error > 0 and error == lead_standard_error(tie.best, tie.rival)
+    assert find_tie(training, GOAL, 0.1, margin=0.0) is None
+    assert find_tie(training, GOAL, 0.1, 0.0, standard_errors=0.5 * lead / error) is None
+    tied = find_tie(training, GOAL, 0.1, 0.0, standard_errors=2.0 * lead / error)
+    assert tied is not None and tied.margin == lead
+    _, same = _stove(0)  # three equal demonstrations: a lead no error can undo
+    assert find_tie(same, GOAL, 0.1, 0.0, standard_errors=1e9) is None
 
 
 def test_the_query_scene_has_the_training_objects_and_is_where_the_rewards_disagree():

@@ -117,6 +117,10 @@ class Evidence:
     spec: FeatureSpec
     held_out: float  # leave-one-out predictive log-likelihood gained over the known features
     in_sample: float  # log-likelihood gained by the fit on every demonstration
+    #: per held-out demonstration (every scene's, in order), its predictive log-likelihood
+    #: gained over the known features': what the held-out sum is made of, so that the lead of
+    #: one candidate over another has a standard error (algae/asking.py)
+    fold_gains: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -169,16 +173,16 @@ def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
     return tuple(out)
 
 
-def held_out_log_likelihood(options: Sequence[Scenes], l2: float) -> float:
-    """Σ_i log p(τ_i | fitted without τ_i) over every demonstration of every scene, where each
-    fold also picks, among `options` (per value of a parameter, the (set Φ, demonstrations' Φ)
-    of each scene; one option where there is none), the one its remaining demonstrations fit
-    best. With one demonstration nothing can be held out: the best option's in-sample
+def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
+    """Per demonstration of every scene, log p(τ_i | fitted without τ_i), where each fold also
+    picks, among `options` (per value of a parameter, the (set Φ, demonstrations' Φ) of each
+    scene; one option where there is none), the one its remaining demonstrations fit best.
+    With one demonstration nothing can be held out: one entry, the best option's in-sample
     log-likelihood."""
     folds = [(s, i) for s, (_, demo_phi) in enumerate(options[0]) for i in range(len(demo_phi))]
     if len(folds) < 2:
-        return max(fit_maxent_scenes(option, l2).log_likelihood for option in options)
-    total = 0.0
+        return (max(fit_maxent_scenes(option, l2).log_likelihood for option in options),)
+    scores = []
     for s, i in folds:
         best_value, best_score = -np.inf, 0.0
         for option in options:
@@ -191,8 +195,8 @@ def held_out_log_likelihood(options: Sequence[Scenes], l2: float) -> float:
                 best_value = fit.log_likelihood
                 set_phi, demo_phi = option[s]
                 best_score = float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights)
-        total += best_score
-    return total
+        scores.append(best_score)
+    return tuple(scores)
 
 
 @dataclass(frozen=True)
@@ -203,7 +207,7 @@ class Baseline:
     scenes: Scenes
     l2: float
     in_sample: float
-    held_out: float
+    folds: tuple[float, ...]  # held_out_folds of the known features alone
 
     @staticmethod
     def of(scenes: Scenes, l2: float) -> Baseline:
@@ -211,7 +215,19 @@ class Baseline:
             tuple(scenes),
             l2,
             fit_maxent_scenes(scenes, l2).log_likelihood,
-            held_out_log_likelihood([scenes], l2),
+            held_out_folds([scenes], l2),
+        )
+
+    @property
+    def held_out(self) -> float:
+        return sum(self.folds)
+
+    def held_out_gain(self, options: Sequence[Scenes]) -> tuple[float, tuple[float, ...]]:
+        """The held-out log-likelihood that the options (each with the candidate's column)
+        gain over the known features, in all and per demonstration."""
+        folds = held_out_folds(options, self.l2)
+        return sum(folds) - self.held_out, tuple(
+            f - b for f, b in zip(folds, self.folds, strict=True)
         )
 
     @property
@@ -242,11 +258,8 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
         made = columns(None)
         if not _informative(stacked_sets(made), base.set_phi):
             return None
-        return Evidence(
-            family.spec(),
-            held_out_log_likelihood([base.with_column(made)], base.l2) - base.held_out,
-            base.gain(made),
-        )
+        held_out, fold_gains = base.held_out_gain([base.with_column(made)])
+        return Evidence(family.spec(), held_out, base.gain(made), fold_gains)
     lo, hi = parameter_span(training.primary, training.set_states[0], family)
     if not hi - lo > 1e-9:
         return None
@@ -262,12 +275,8 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
     chosen = by_value.get(r) or columns(r)
     if not _informative(stacked_sets(chosen), base.set_phi):
         return None
-    return Evidence(
-        family.spec(r),
-        held_out_log_likelihood([base.with_column(by_value[r]) for r in usable], base.l2)
-        - base.held_out,
-        base.gain(chosen),
-    )
+    held_out, fold_gains = base.held_out_gain([base.with_column(by_value[v]) for v in usable])
+    return Evidence(family.spec(r), held_out, base.gain(chosen), fold_gains)
 
 
 def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns) -> float:

@@ -4,7 +4,14 @@ from tests.stages.conftest import collect_demos, run, small_params
 
 def _asked(tmp_path, **queries):
     params = small_params(
-        tmp_path, queries={"enabled": True, "margin": 1e9, "candidate_scenes": 4, **queries}
+        tmp_path,
+        queries={
+            "enabled": True,
+            "margin": 1e9,
+            "standard_errors": 2.0,
+            "candidate_scenes": 4,
+            **queries,
+        },
     )
     demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
     assert collect_demos(params, demos, hidden).exit_code == 0
@@ -85,7 +92,8 @@ def test_a_real_user_is_told_where_to_demonstrate_and_shown_the_scene(tmp_path):
 
 def test_a_queries_switch_that_is_not_true_or_false_is_named(tmp_path):
     params = small_params(
-        tmp_path, queries={"enabled": "false", "margin": 2.3, "candidate_scenes": 4}
+        tmp_path,
+        queries={"enabled": "false", "margin": 2.3, "standard_errors": 2.0, "candidate_scenes": 4},
     )
     demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
     assert collect_demos(params, demos, hidden).exit_code == 0

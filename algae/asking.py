@@ -111,13 +111,16 @@ def choose_query_scene(
     rng: np.random.Generator,
     draws: int,
     scene_id: str = "query-0",
+    min_information: float = 0.0,
 ) -> QueryScene | None:
     """Of `draws` scenes the domain offers (new start and goal, the objects in place), the one
     where a demonstration would tell most about which contender is right: each contender's
     reward, fitted to the demonstrations so far, gives a MaxEnt distribution over the scene's
     trajectories, and the scene of highest mutual information between the contender (weighted
     by its held-out evidence) and the demonstrated trajectory wins. None where no scene tells
-    them apart (every contender predicts the same demonstrations)."""
+    them apart by more than `min_information` nats: the answer is one demonstration, drawn
+    with the user's noise, and it also enters the IRL fit, so a query that can hardly tell the
+    contenders apart can move the fit without settling the tie."""
     train = training.primary
     domain = domain_for(train.kind)
     evidence = np.array([c.held_out for c in tie.contenders])
@@ -139,7 +142,9 @@ def choose_query_scene(
         information = _entropy(belief @ predictions) - float(
             belief @ [_entropy(p) for p in predictions]
         )
-        if information > 1e-9 and (chosen is None or information > chosen.information):
+        if information > max(min_information, 1e-9) and (
+            chosen is None or information > chosen.information
+        ):
             plans = tuple(int(np.argmax(p)) for p in predictions)
             chosen = QueryScene(scene, information, plans)
     return chosen

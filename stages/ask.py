@@ -41,11 +41,13 @@ def ask(
     family by less than `queries.margin` nats or less than `queries.standard_errors` standard
     errors of that lead over the held-out demonstrations, pick the scene (of
     `queries.candidate_scenes` the domain draws) where a demonstration tells most about which
-    of the close candidates is right. A learning stage: it reads no hidden reward."""
+    of the close candidates is right, if it tells more than `queries.min_information` nats.
+    A learning stage: it reads no hidden reward."""
     keys = (
         "queries.enabled",
         "queries.margin",
         "queries.standard_errors",
+        "queries.min_information",
         "queries.candidate_scenes",
         "irl.l2",
     )
@@ -55,6 +57,7 @@ def ask(
     known = initial_features(params, params_file)
     margin = number(params, "queries.margin", params_file, at_least=0)
     standard_errors = number(params, "queries.standard_errors", params_file, at_least=0)
+    min_information = number(params, "queries.min_information", params_file, at_least=0)
     draws = whole_number(params, "queries.candidate_scenes", params_file, at_least=1)
     l2 = number(params, "irl.l2", params_file, at_least=0)
 
@@ -67,7 +70,7 @@ def ask(
             return None
         round_ = len(asked[key])  # the scenes asked in before: this round's number
         rng, scene_id = query_stream(key, round_), f"query-{round_}"
-        chosen = choose_query_scene(training, known, tie, l2, rng, draws, scene_id)
+        chosen = choose_query_scene(training, known, tie, l2, rng, draws, scene_id, min_information)
         if chosen is None:
             return None
         return {

@@ -85,6 +85,19 @@ def test_the_query_scene_has_the_training_objects_and_is_where_the_rewards_disag
     assert chosen(0) == first  # the learner's own stream: the same scene every run
 
 
+def test_a_query_scene_that_tells_too_little_is_not_asked_in():
+    _, training = _stove()
+    tie = find_tie(training, GOAL, 0.1, margin=1e9)
+
+    def chosen(least: float):
+        rng = np.random.default_rng(0)
+        return choose_query_scene(training, GOAL, tie, 0.1, rng, 6, min_information=least)
+
+    best = chosen(0.0)
+    assert chosen(0.999 * best.information) == best
+    assert chosen(best.information) is None  # no draw tells more than the best one
+
+
 def test_the_answer_is_one_demonstration_from_the_query_scenes_set():
     scenario, training = _stove()
     tie = find_tie(training, GOAL, 0.1, margin=1e9)

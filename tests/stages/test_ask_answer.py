@@ -9,6 +9,7 @@ def _asked(tmp_path, **queries):
             "enabled": True,
             "margin": 1e9,
             "standard_errors": 2.0,
+            "min_information": 0.0,  # any scene that tells the contenders apart at all
             "candidate_scenes": 4,
             **queries,
         },
@@ -93,7 +94,13 @@ def test_a_real_user_is_told_where_to_demonstrate_and_shown_the_scene(tmp_path):
 def test_a_queries_switch_that_is_not_true_or_false_is_named(tmp_path):
     params = small_params(
         tmp_path,
-        queries={"enabled": "false", "margin": 2.3, "standard_errors": 2.0, "candidate_scenes": 4},
+        queries={
+            "enabled": "false",
+            "margin": 2.3,
+            "standard_errors": 2.0,
+            "min_information": 0.01,
+            "candidate_scenes": 4,
+        },
     )
     demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
     assert collect_demos(params, demos, hidden).exit_code == 0

@@ -8,9 +8,10 @@ grid spanning the values that the kind's `span` takes over the scene's trajector
 bounded scalar search around the best grid point), never picked from a list.
 
 Candidates are compared by held-out evidence: the leave-one-demonstration-out predictive
-log-likelihood gained over the known features, the parameter and the weights refitted without
-the held-out demonstration. A feature (or a parameter) that only fits the demonstrations it was
-fitted to gains nothing held out, which a raw likelihood gain cannot tell.
+log-likelihood gained over the known features, the weights refitted without the held-out
+demonstration at every value of the parameter and the values' predictions averaged by how well
+each fits the rest. A feature (or a parameter) that only fits the demonstrations it was fitted
+to gains nothing held out, which a raw likelihood gain cannot tell.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import logsumexp
 
 from algae.domains import domain_for
 from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
@@ -174,28 +176,34 @@ def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
 
 
 def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
-    """Per demonstration of every scene, log p(τ_i | fitted without τ_i), where each fold also
-    picks, among `options` (per value of a parameter, the (set Φ, demonstrations' Φ) of each
-    scene; one option where there is none), the one its remaining demonstrations fit best.
-    With one demonstration nothing can be held out: one entry, the best option's in-sample
-    log-likelihood."""
+    """Per demonstration of every scene, log p(τ_i | the others), where `options` are the
+    values of a parameter (per value, the (set Φ, demonstrations' Φ) of each scene; one option
+    where there is none). Each fold fits every option to the remaining demonstrations and
+    averages their predictions of τ_i, each weighted by how well it fits them (the posterior
+    over the values, uniform before the data). Taking only the best-fitting value instead
+    would score a held-out demonstration as if that value were certain: a radius fitted to a
+    few demonstrations sits at the edge of their closest approach, and one that comes closer
+    would lose everything. With one demonstration nothing can be held out: one entry, the
+    best option's in-sample log-likelihood."""
     folds = [(s, i) for s, (_, demo_phi) in enumerate(options[0]) for i in range(len(demo_phi))]
     if len(folds) < 2:
         return (max(fit_maxent_scenes(option, l2).log_likelihood for option in options),)
     scores = []
     for s, i in folds:
-        best_value, best_score = -np.inf, 0.0
+        fitted, predicted = [], []
         for option in options:
             kept = [
                 (set_phi, np.delete(demo_phi, i, axis=0) if t == s else demo_phi)
                 for t, (set_phi, demo_phi) in enumerate(option)
             ]
             fit = fit_maxent_scenes(kept, l2)
-            if fit.log_likelihood > best_value:
-                best_value = fit.log_likelihood
-                set_phi, demo_phi = option[s]
-                best_score = float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights)
-        scores.append(best_score)
+            set_phi, demo_phi = option[s]
+            fitted.append(fit.log_likelihood)
+            predicted.append(float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights))
+        if len(options) == 1:
+            scores.append(predicted[0])
+        else:
+            scores.append(float(logsumexp(np.add(fitted, predicted)) - logsumexp(fitted)))
     return tuple(scores)
 
 

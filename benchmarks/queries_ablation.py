@@ -1,30 +1,34 @@
-"""Asking for one more demonstration, measured: the committed run (`queries.enabled: true`, the
-default) against the paper's protocol (`queries.enabled: false`) in a scratch clone.
+"""Asking for one more demonstration, measured: the committed run (`queries.enabled: true`, one
+round of asking, the defaults) against a scratch clone's run with one change to params.yaml:
 
-It clones this checkout's last commit, turns queries off in the clone's params.yaml, runs
-`dvc repro` there with this Python's environment, and sets the two Table 1s side by side with,
-for every run that asked, its query (the tied candidates, the margin) and the features ALGAE
-added with and without the answer. Run it from the repository root, inside the venv, while no
-other pipeline runs in this checkout (it reads this checkout's data/ and reports/):
+    python benchmarks/queries_ablation.py [--rounds] [--workdir DIR] [--write]
 
-    python benchmarks/queries_ablation.py [--workdir DIR] [--write]
-
-With --workdir the clone is kept there (and a finished one reused); with --write the findings
-replace benchmarks/results/queries_ablation.md (the last run's, committed). Not a test: it takes
-as long as a pipeline run (about 8 minutes on 2 cores).
+Without --rounds the clone turns queries off (the paper's protocol) and the findings go to
+benchmarks/results/queries_ablation.md; with --rounds it asks a second round (round 0 writes
+data/<group>/answered-0, round 1 reads it and writes training) and they go to
+benchmarks/results/query_rounds.md. It clones this checkout's last commit, runs `dvc repro`
+there with this Python's environment, and sets the two Table 1s side by side with, for every
+run that asked, its query (the tied candidates, the margin) and the features ALGAE added in
+each run. Run it from the repository root, inside the venv, while no other pipeline runs in
+this checkout (it reads this checkout's data/ and reports/). With --workdir the clone is kept
+there (and a finished one reused); with --write the findings replace the results file (the
+last run's, committed). Not a test: it takes as long as a pipeline run (about 6 minutes on 2
+cores).
 """
 
 from __future__ import annotations
 
 import sys
 import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import yaml
 from scratch_run import ROOT, added_features, algae_cells, groups, run_changed, workdir
 
-RESULT = ROOT / "benchmarks" / "results" / "queries_ablation.md"
+RESULTS = ROOT / "benchmarks" / "results"
 
 
 def queries(checkout: Path) -> list[dict]:
@@ -39,52 +43,100 @@ def queries(checkout: Path) -> list[dict]:
     ]
 
 
+def queries_off(params: dict) -> None:
+    params["queries"]["enabled"] = False
+
+
+def two_rounds(params: dict) -> None:
+    params["queries"]["rounds"] = [
+        {"r": 0, "demos": "demos", "out": "answered-0"},
+        {"r": 1, "demos": "answered-0", "out": "training"},
+    ]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    change: Callable[[dict], None]
+    what: str  # the change, as params.yaml says it
+    title: str
+    other: str  # the column of the clone's run
+    result: str  # the file under benchmarks/results
+
+
+COMPARISONS = {
+    False: Comparison(
+        queries_off,
+        "queries.enabled: false",
+        "queries on against the paper's protocol",
+        "off",
+        "queries_ablation.md",
+    ),
+    True: Comparison(
+        two_rounds,
+        "queries.rounds: two rounds",
+        "one round of asking against two",
+        "two rounds",
+        "query_rounds.md",
+    ),
+}
+
+
 def main(argv: list[str]) -> None:
     keep = workdir(argv)
+    comparison = COMPARISONS["--rounds" in argv]
     with tempfile.TemporaryDirectory() as scratch:
         clone = (keep or Path(scratch)) / "algae"
-
-        def queries_off(params: dict) -> None:
-            params["queries"]["enabled"] = False
-
-        run_changed(clone, queries_off, "queries.enabled: false")
-        on, off = algae_cells(ROOT), algae_cells(clone)
-        features_on, features_off = added_features(ROOT), added_features(clone)
-        table_off = (clone / "reports" / "table1.md").read_text()
-    table_on = (ROOT / "reports" / "table1.md").read_text()
+        run_changed(clone, comparison.change, comparison.what)
+        ours, theirs = algae_cells(ROOT), algae_cells(clone)
+        features_ours, features_theirs = added_features(ROOT), added_features(clone)
+        table_theirs = (clone / "reports" / "table1.md").read_text()
+        asked = queries(ROOT) + [q for q in queries(clone) if q["scene_id"] != "query-0"]
+    table_ours = (ROOT / "reports" / "table1.md").read_text()
+    mean = {
+        name: sum(cells.values()) / len(cells)
+        for name, cells in (("ours", ours), ("theirs", theirs))
+    }
     lines = [
-        "# Asking for one more demonstration: queries on against the paper's protocol",
+        f"# Asking for one more demonstration: {comparison.title}",
         "",
         "Written by `benchmarks/queries_ablation.py` from two pipeline runs of the same commit.",
         "",
-        f"ALGAE's mean over Table 1's cells: queries on {sum(on.values()) / len(on):.4f}, "
-        f"off {sum(off.values()) / len(off):.4f}.",
+        f"ALGAE's mean over Table 1's cells: committed {mean['ours']:.4f}, "
+        f"{comparison.other} {mean['theirs']:.4f}.",
         "",
-        "| cell | queries on | off |",
+        f"| cell | committed | {comparison.other} |",
         "|---|---|---|",
-        *(f"| {k} | {on[k]:.2f} | {off.get(k, float('nan')):.2f} |" for k in sorted(on)),
+        *(f"| {k} | {ours[k]:.2f} | {theirs.get(k, float('nan')):.2f} |" for k in sorted(ours)),
         "",
         "## The runs that asked",
         "",
-        "| run (query scene) | tied candidates (margin, nats) | features added, queries on | off |",
+        f"| run (query scene) | tied candidates (margin, nats) | features added, committed | "
+        f"{comparison.other} |",
         "|---|---|---|---|",
     ]
-    for q in queries(ROOT):
+    for q in asked:
         run = f"{q['domain']}/{q['scenario']} seed {q['seed']}"
-        asked = f"{run} ({q['scene_id']})"
         added = [
             [f for k, f in sorted(found.items()) if k.startswith(run + " ")]
-            for found in (features_on, features_off)
+            for found in (features_ours, features_theirs)
         ]
         lines.append(
-            f"| {asked} | {q['best']} vs {q['rival']} ({q['margin']:.2f}) | "
+            f"| {run} ({q['scene_id']}) | {q['best']} vs {q['rival']} ({q['margin']:.2f}) | "
             f"{', '.join(added[0]) or 'none'} | {', '.join(added[1]) or 'none'} |"
         )
-    lines += ["", "## Table 1, queries on", "", table_on, "## Table 1, queries off", "", table_off]
+    lines += [
+        "",
+        "## Table 1, committed",
+        "",
+        table_ours,
+        f"## Table 1, {comparison.other}",
+        "",
+        table_theirs,
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if "--write" in argv:
-        RESULT.write_text(text)
+        (RESULTS / comparison.result).write_text(text)
 
 
 if __name__ == "__main__":

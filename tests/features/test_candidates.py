@@ -13,6 +13,7 @@ from algae.features.candidates import (
     Training,
     candidate_code,
     families,
+    held_out_folds,
     known_matrices,
     rank_by_evidence,
     scene_only_candidates,
@@ -105,3 +106,29 @@ def test_held_out_evidence_does_not_reward_a_copy_of_a_known_feature():
     names = [e.spec.name for e in _ranked(scenario, 3)]
     assert "distance(goal)" not in names  # the known feature itself is no candidate
     assert names[0].startswith("proximity(stove")
+
+
+def test_a_held_out_demonstration_is_scored_by_every_parameter_value_not_the_best_alone():
+    # one scene, two demonstrations (rows 0 and 1 of the set), one known feature and a
+    # candidate column per parameter value: under `sharp` the kept demonstration (row 1) is
+    # the set's extreme, which the fit likes best, and the held-out one (row 0) looks poor;
+    # under `soft` both look alike
+    rng = np.random.default_rng(3)
+    known = rng.normal(size=(40, 1))
+    sharp, soft = rng.normal(size=40), rng.normal(size=40)
+    sharp[1], sharp[0] = 4.0, -2.0
+    soft[0] = soft[1] = 1.5
+
+    def option(column: np.ndarray):
+        set_phi = np.hstack([known, column[:, None]])
+        return ((set_phi, set_phi[[0, 1]]),)
+
+    only_sharp = held_out_folds([option(sharp)], 0.1)
+    both = held_out_folds([option(sharp), option(soft)], 0.1)
+    best_fit_first = held_out_folds([option(soft), option(sharp)], 0.1)
+    assert both == best_fit_first  # the order of the values does not matter
+    # the soft value fits the kept demonstration worse, and still lifts the held-out one's
+    # score: the best-fitting value alone would have given only_sharp's
+    assert both[0] > only_sharp[0]
+    alone = held_out_folds([option(soft)], 0.1)
+    assert min(only_sharp[0], alone[0]) < both[0] < max(only_sharp[0], alone[0])

@@ -58,7 +58,7 @@ queries:             # ask the user for one more demonstration where the evidenc
   margin: 2.3        # nats: ask unless the best candidate leads the rival 10:1 (e^2.3)
   standard_errors: 2.0  # and ask unless that lead is this many standard errors over the held-out
                      # demonstrations (a lead one demonstration makes alone is no lead)
-  min_information: 0.01  # nats: a query scene must tell at least this about which contender is
+  min_information: 0.01  # nats: a query scene must tell more than this about which contender is
                      # right (an answer is one noisy demonstration that also enters the fit)
   candidate_scenes: 8  # scenes the domain draws (new start and goal) to choose the query from
   rounds:            # ask, then answer, unrolled for DVC (no arithmetic); a round reads the folder

@@ -269,7 +269,7 @@ QUERIES = ArtifactKind(
         Column("description", pa.string(), "the query scene as JSON, as in scenes.parquet"),
         Column("best", pa.string(), "the best candidate feature by held-out evidence"),
         Column("rival", pa.string(), "the best candidate of another family"),
-        Column("margin", pa.float64(), "the best's lead over the rival (nats), below the bar"),
+        Column("margin", pa.float64(), "the best's lead over the rival (nats)"),
         Column(
             "standard_error",
             pa.float64(),

@@ -72,9 +72,12 @@ def find_tie(
     standard_errors: float = 0.0,
 ) -> Tie | None:
     """The tie to ask about, or None: where no candidate gains held-out evidence (nothing seems
-    missing), or the best leads the best of every other family decisively: by `margin` nats or
-    more and by `standard_errors` standard errors of the lead or more. The contenders are
-    every family's best whose lead the best does not hold decisively."""
+    missing), or the best leads the runner-up (the best of another family) decisively: by
+    `margin` nats or more and by `standard_errors` standard errors of the lead or more. Only
+    the runner-up decides whether to ask: a family further behind whose lead has a large error
+    (one demonstration against it, the others indifferent) is no reason to ask where the
+    runner-up is plainly beaten. Once asking, the contenders are every family's best whose
+    lead the best does not hold decisively."""
     base = Baseline.of(known_matrices(training, known), l2)
     ranked = rank_by_evidence(training, base, [(s.kind, s.object) for s in known])
     if not ranked or ranked[0].held_out <= 0:

@@ -64,6 +64,7 @@ def test_a_lead_above_the_margin_is_a_tie_within_its_standard_errors():
     assert find_tie(training, GOAL, 0.1, 0.0, standard_errors=0.5 * lead / error) is None
     tied = find_tie(training, GOAL, 0.1, 0.0, standard_errors=2.0 * lead / error)
     assert tied is not None and tied.margin == lead
+    assert tied.rival in tied.contenders  # a contender by its standard errors alone (margin 0)
     _, same = _stove(0)  # three equal demonstrations: a lead no error can undo
     assert find_tie(same, GOAL, 0.1, 0.0, standard_errors=1e9) is None
 

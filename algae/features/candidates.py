@@ -20,14 +20,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import logsumexp
 
 from algae.domains import domain_for
 from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
-from algae.irl import Scenes, fit_maxent_scenes, log_partition, stacked_sets
+from algae.irl import Scenes, fit_maxent_scenes, log_partition, logsumexp, stacked_sets
 
 #: Parameter values tried before the bounded search, evenly over the kind's span in the set.
 PROFILE_POINTS = 16
@@ -203,7 +202,7 @@ def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
         if len(options) == 1:
             scores.append(predicted[0])
         else:
-            scores.append(float(logsumexp(np.add(fitted, predicted)) - logsumexp(fitted)))
+            scores.append(logsumexp(np.add(fitted, predicted)) - logsumexp(np.array(fitted)))
     return tuple(scores)
 
 

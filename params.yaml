@@ -75,8 +75,11 @@ planning:            # argmax over the set, then optionally a local search beyon
   amplitude: 0.3     # bound on each half-sine bump's coefficient (rad for JACO's joints, m for Spot)
   waves: 2           # bumps of 1..waves half waves per joint
 validate:
-  mode: oracle       # oracle (true-feature distance, the paper's) | demo-rank (no hidden reward)
-  epsilon: 0.1       # oracle: threshold on the distance, true features scaled to [0, 1] over the set
+  mode: oracle-optimum  # oracle-optimum: the plan within epsilon of the user's own best trajectory
+                     # (true-feature distance) | oracle: of a sampled demonstration (the paper's;
+                     # our demonstrations are noisy, README) | demo-rank (no hidden reward)
+  epsilon: 0.1       # the oracle modes' threshold on the distance, true features scaled to
+                     # [0, 1] over the set
   rank_fraction: 0.02  # demo-rank: every demo must be in this top fraction of the set
 lm:
   backend: offline   # offline (embedded, no key) | anthropic (Claude) | openai (chat completions) | replay (cache only)

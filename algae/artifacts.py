@@ -100,7 +100,11 @@ _ITERATIVE = (
 #: What became of a language-model query (algae.lm.queries names them).
 STATUSES = ("accepted", "rejected", "failed", "skipped")
 METHODS = ("ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random")
-VALIDATION_MODES = ("oracle", "demo-rank")
+#: oracle-optimum: the plan against the user's own best (the default); oracle: against a sampled
+#: demonstration (the paper's); demo-rank: no hidden reward (algae/algorithm.py)
+VALIDATION_MODES = ("oracle-optimum", "oracle", "demo-rank")
+#: The modes that read the hidden true reward.
+ORACLE_MODES = ("oracle-optimum", "oracle")
 _STATE = pa.list_(pa.float64())
 
 SCENES = ArtifactKind(
@@ -173,10 +177,14 @@ VALIDATION = ArtifactKind(
         Column(
             "mode",
             pa.string(),
-            "oracle (true-feature distance) or a reward-free rule",
+            "oracle-optimum or oracle (true-feature distance) or a reward-free rule",
             choices=VALIDATION_MODES,
         ),
-        Column("demo_id", pa.int64(), "the demonstration it was compared against"),
+        Column(
+            "demo_id",
+            pa.int64(),
+            "the demonstration it was compared against; -1: none (oracle-optimum)",
+        ),
         Column("distance", pa.float64(), "the validation statistic"),
         Column("epsilon", pa.float64(), "the threshold"),
         Column("passed", pa.bool_(), "distance < epsilon"),

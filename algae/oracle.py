@@ -15,12 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algae.algorithm import Validation, contrast_demo, run_stream
+from algae.algorithm import Validation, contrast_demo, planner_barred, run_stream
 from algae.demos import sample_demonstrations
 from algae.domains import Scenario, domain_for
 from algae.domains.base import Scene, TrajectorySet, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.planning import best_index
 
 
 @dataclass(frozen=True)
@@ -164,6 +165,31 @@ def validate_oracle(
     pair = feature_matrix(domain, scene, np.stack([optimized, demos[demo_id]]), true_features)
     distance = oracle_distance(set_true, pair[0], pair[1])
     return Validation(demo_id, distance, distance < epsilon)
+
+
+def validate_oracle_optimum(
+    scene: Scene,
+    demos: np.ndarray,
+    optimized: np.ndarray,
+    true_reward: Sequence[tuple[FeatureSpec, float]],
+    epsilon: float,
+) -> Validation:
+    """The user's own judgement of the plan: does τ_opt lie within ε, in true-feature space,
+    of the trajectory the user would choose, the best of the planner's set under the hidden
+    reward (the demonstrations barred, as for the plan)? The paper compares τ_opt with a
+    demonstration instead, which its near-optimal demonstrations make the same test; ours are
+    Boltzmann-noisy (demos.rationality), and on JACO the hidden reward's own best plan lies
+    farther than ε from the sampled demonstration in most checks, so that the loop went on
+    adding features to a reward that needed none. demo_id is -1: no demonstration is used."""
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    specs = [spec for spec, _ in true_reward]
+    set_true = feature_matrix(domain, scene, trajectories.states, specs)
+    weights = np.array([w for _, w in true_reward], dtype=float)
+    best = best_index(set_true, weights, planner_barred(trajectories, demos))
+    planned = feature_matrix(domain, scene, optimized[None], specs)[0]
+    distance = oracle_distance(set_true, planned, set_true[best])
+    return Validation(-1, distance, distance < epsilon)
 
 
 def oracle_distance(set_true: np.ndarray, optimized: np.ndarray, demo: np.ndarray) -> float:

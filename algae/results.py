@@ -226,6 +226,8 @@ STATISTICS = {
     "above a demonstration",
     "oracle": "the distance in true-feature space between the optimized trajectory and a "
     "demonstration",
+    "oracle-optimum": "the distance in true-feature space between the optimized trajectory and "
+    "the user's own best trajectory of the planner's set",
 }
 
 

@@ -9,6 +9,7 @@ import typer
 from algae.algorithm import validate_demo_rank
 from algae.artifact_rows import key_columns
 from algae.artifacts import (
+    ORACLE_MODES,
     TRUE_REWARD,
     VALIDATION,
     VALIDATION_MODES,
@@ -20,7 +21,7 @@ from algae.artifacts import (
     write_artifacts,
 )
 from algae.errors import AlgaeError
-from algae.oracle import validate_oracle
+from algae.oracle import validate_oracle, validate_oracle_optimum
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -50,13 +51,17 @@ def validate(
         0, min=0, help="ALGAE iteration; picks the contrast demonstration."
     ),
     mode: str | None = typer.Option(
-        None, help="oracle | demo-rank; default validate.mode in params (a recording: demo-rank)."
+        None,
+        help="oracle-optimum | oracle | demo-rank; default validate.mode in params (a "
+        "recording: demo-rank).",
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Whether the optimized trajectory explains the demonstrations, by validate.mode:
 
-    oracle: ‖φ*(τ_opt) − φ*(τ_H)‖ < epsilon, true features scaled to [0, 1] over the set;
+    oracle-optimum: ‖φ*(τ_opt) − φ*(τ*)‖ < epsilon, τ* the best of the planner's set under the
+    hidden reward, true features scaled to [0, 1] over the set;
+    oracle (the paper's): ‖φ*(τ_opt) − φ*(τ_H)‖ < epsilon, τ_H a sampled demonstration;
     demo-rank: every demonstration lies within the top rank_fraction of the set under the
     learned reward (needs no hidden reward). A scenario that passed before stays passed.
     """
@@ -68,18 +73,19 @@ def validate(
     params["validate.mode"] = mode  # the provenance's params hash records the mode that ran
     if mode not in MODES:
         raise AlgaeError(f"{source} is '{mode}', expected one of {MODES}")
-    if mode == "oracle":
+    oracle = mode in ORACLE_MODES
+    if oracle:
         threshold = number(params, "validate.epsilon", params_file, at_least=0)
     else:
         threshold = number(params, "validate.rank_fraction", params_file, at_least=0, at_most=1)
-    needed = hidden if mode == "oracle" else weights
+    needed = hidden if oracle else weights
     if needed is None:
-        flag = "--hidden" if mode == "oracle" else "--weights"
+        flag = "--hidden" if oracle else "--weights"
         raise AlgaeError(f"validate: mode '{mode}' needs {flag}")
     scenes, demos = read_demos(demos_dir)
     plans = read_plans(optimized, scenes)
     done = _passed_before(previous)
-    if hidden is not None and mode == "oracle":
+    if hidden is not None and oracle:
         truth = read_rewards(hidden, TRUE_REWARD, scenes)
     elif weights is not None:
         learned = read_rewards(weights, WEIGHTS, scenes)
@@ -87,7 +93,16 @@ def validate(
     rows = []
     for key, by_id in scenes.items():
         (states,) = plans[key].values()
-        if mode == "oracle":
+        if mode == "oracle-optimum":
+            truth_of = truth[key]
+            result = validate_oracle_optimum(
+                by_id["train"],
+                demos[key],
+                states,
+                list(zip(truth_of.features, truth_of.weights, strict=True)),
+                threshold,
+            )
+        elif mode == "oracle":
             result = validate_oracle(
                 by_id["train"],
                 demos[key],

@@ -6,7 +6,7 @@ import yaml
 from algae.algorithm import run
 from algae.artifacts import FEATURES, TRUE_REWARD, VERDICTS, WEIGHTS, read_artifact
 from algae.lm.factory import make_session
-from algae.oracle import validate_oracle
+from algae.oracle import validate_oracle, validate_oracle_optimum
 from stages.common import initial_features, load_params, read_demos, read_rewards
 from tests.stages.conftest import ROOT, collect_demos, small_params
 from tests.stages.conftest import run as stage
@@ -67,14 +67,18 @@ def test_run_gives_the_staged_pipelines_features_weights_and_verdicts(tmp_path):
     }
     session = make_session(data["lm"], "algorithm")
     added = 0
+    epsilon = data["validate"]["epsilon"]
     for key, by_id in scenes.items():
         seed, given = key[2], demonstrations[key]
         true_features = truth[key].features
+        true_reward = list(zip(true_features, truth[key].weights, strict=True))
 
-        def oracle(scene, plan, k, given=given, seed=seed, true_features=true_features):
-            return validate_oracle(
-                scene, given, plan.states, true_features, data["validate"]["epsilon"], seed, k
-            )
+        def oracle(
+            scene, plan, k, given=given, seed=seed, true_features=true_features, truth=true_reward
+        ):
+            if data["validate"]["mode"] == "oracle":
+                return validate_oracle(scene, given, plan.states, true_features, epsilon, seed, k)
+            return validate_oracle_optimum(scene, given, plan.states, truth, epsilon)
 
         history = run(
             by_id["train"],

@@ -57,7 +57,7 @@ def collect_demos(params: Path, demos: Path, hidden: Path, group: str = "kitchen
     )
 
 
-def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path):
+def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path, *more: str):
     return run(
         "validate",
         "--demos",
@@ -72,6 +72,7 @@ def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path):
         out.with_name(f"verdicts_{out.name}"),
         "--params",
         params,
+        *more,
     )
 
 

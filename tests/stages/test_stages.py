@@ -74,12 +74,14 @@ def test_fit_optimize_validate_chain(tmp_path, collected):
     assert [r["feature"] for r in learned] == ["distance(goal)", "distance(goal)"]
     assert all(r["converged"] for r in learned)
     assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
-    result = validate(params, demos, plan, hidden, check)
-    assert result.exit_code == 0, result.output
-    rows = pq.read_table(check).to_pylist()
-    assert {r["mode"] for r in rows} == {"oracle"}
-    # distance to goal alone walks over the stove: the oracle must not accept it.
-    assert not any(r["passed"] for r in rows)
+    # distance to goal alone walks over the stove: neither oracle may accept it.
+    for mode in ("oracle-optimum", "oracle"):
+        result = validate(params, demos, plan, hidden, check, "--mode", mode)
+        assert result.exit_code == 0, result.output
+        rows = pq.read_table(check).to_pylist()
+        assert {r["mode"] for r in rows} == {mode}
+        assert not any(r["passed"] for r in rows)
+        assert {r["demo_id"] == -1 for r in rows} == {mode == "oracle-optimum"}
 
 
 def test_fit_irl_with_true_features_reaches_the_best_trajectory(tmp_path, collected):

@@ -1,0 +1,64 @@
+"""The oracle's validation modes: the paper's (against a sampled demonstration) and the user's
+own judgement (against the best trajectory under the hidden reward)."""
+
+from pathlib import Path
+
+import numpy as np
+
+from algae.algorithm import planner_barred
+from algae.domains import domain_for, load_scenario
+from algae.domains.base import feature_matrix
+from algae.oracle import collect, validate_oracle, validate_oracle_optimum
+from algae.planning import best_index
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _stove(rationality: float, seed: int = 0):
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    got = collect(scenario, seed, 3, rationality, 0)
+    scene = got.scenes[0]
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    reward = list(scenario.true_reward)
+    phi = feature_matrix(domain, scene, trajectories.states, [s for s, _ in reward])
+    return scene, got.demos, trajectories, phi, np.array([w for _, w in reward]), reward
+
+
+def test_the_users_own_best_passes_where_noisy_demonstrations_fail_the_papers_oracle():
+    scene, demos, trajectories, phi, weights, reward = _stove(rationality=2.0)
+    best = trajectories.states[best_index(phi, weights)]
+    check = validate_oracle_optimum(scene, demos, best, reward, 0.1)
+    assert check.passed and check.distance == 0.0 and check.demo_id == -1
+    # demonstrations this noisy are far from the best: the paper's test fails the true reward
+    specs = [s for s, _ in reward]
+    papers = [validate_oracle(scene, demos, best, specs, 0.1, 0, k) for k in range(4)]
+    assert not all(p.passed for p in papers)
+
+
+def test_a_plan_that_ignores_the_stove_fails():
+    scene, demos, trajectories, phi, weights, reward = _stove(rationality=50.0)
+    goal_only = best_index(phi[:, :1], weights[:1])
+    assert goal_only != best_index(phi, weights)  # the shortest walk passes the stove
+    check = validate_oracle_optimum(scene, demos, trajectories.states[goal_only], reward, 0.1)
+    assert not check.passed and check.distance > 0.1
+
+
+def test_in_a_sampled_set_the_users_best_is_one_the_planner_could_choose():
+    """Where the set is a sample, the planner may not return a demonstration; nor is the
+    user's best one, else a plan could fail for not being what the user already showed."""
+    scenario = load_scenario(ROOT / "scenes" / "jaco_human.yaml")
+    got = collect(scenario, 0, 3, 50.0, 0, 300)
+    scene = got.scenes[0]
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    reward = list(scenario.true_reward)
+    phi = feature_matrix(domain, scene, trajectories.states, [s for s, _ in reward])
+    weights = np.array([w for _, w in reward])
+    best = best_index(phi, weights)
+    shown = trajectories.states[best][None]  # the user demonstrated the set's very best
+    allowed = best_index(phi, weights, planner_barred(trajectories, shown))
+    assert allowed != best
+    plan = trajectories.states[allowed]
+    check = validate_oracle_optimum(scene, shown, plan, reward, 0.1)
+    assert check.passed and check.distance == 0.0

@@ -1,19 +1,21 @@
-"""Asking for one more demonstration, measured: the committed run (`queries.enabled: true`, one
-round of asking, the defaults) against a scratch clone's run with one change to params.yaml:
+"""Ablations of the loop, measured: the committed run (the defaults) against a scratch clone's
+run with one change to params.yaml:
 
-    python benchmarks/queries_ablation.py [--rounds] [--workdir DIR] [--write]
+    python benchmarks/queries_ablation.py [--rounds | --paper-validation] [--workdir DIR] [--write]
 
-Without --rounds the clone turns queries off (the paper's protocol) and the findings go to
+With neither flag the clone turns queries off (the paper's protocol) and the findings go to
 benchmarks/results/queries_ablation.md; with --rounds it asks a second round (round 0 writes
 data/<group>/answered-0, round 1 reads it and writes training) and they go to
-benchmarks/results/query_rounds.md. It clones this checkout's last commit, runs `dvc repro`
-there with this Python's environment, and sets the two Table 1s side by side with, for every
-run that asked, its query (the tied candidates, the margin) and the features ALGAE added in
-each run. Run it from the repository root, inside the venv, while no other pipeline runs in
-this checkout (it reads this checkout's data/ and reports/). With --workdir the clone is kept
-there (and a finished one reused); with --write the findings replace the results file (the
-last run's, committed). Not a test: it takes as long as a pipeline run (about 6 minutes on 2
-cores).
+benchmarks/results/query_rounds.md; with --paper-validation it validates as the paper does
+(`validate.mode: oracle`, the plan against a sampled demonstration) instead of by the user's
+own best trajectory, and they go to benchmarks/results/validation_ablation.md. It clones this
+checkout's last commit, runs `dvc repro` there with this Python's environment, and sets the
+two Table 1s side by side with, for every run that asked, its query (the tied candidates, the
+margin) and the features ALGAE added in each run. Run it from the repository root, inside the
+venv, while no other pipeline runs in this checkout (it reads this checkout's data/ and
+reports/). With --workdir the clone is kept there (and a finished one reused); with --write
+the findings replace the results file (the last run's, committed). Not a test: it takes as
+long as a pipeline run (about 6 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -54,6 +56,10 @@ def two_rounds(params: dict) -> None:
     ]
 
 
+def papers_validation(params: dict) -> None:
+    params["validate"]["mode"] = "oracle"
+
+
 @dataclass(frozen=True)
 class Comparison:
     change: Callable[[dict], None]
@@ -64,14 +70,21 @@ class Comparison:
 
 
 COMPARISONS = {
-    False: Comparison(
+    "--paper-validation": Comparison(
+        papers_validation,
+        "validate.mode: oracle",
+        "validation by the user's own best trajectory against the paper's oracle",
+        "paper's oracle",
+        "validation_ablation.md",
+    ),
+    "": Comparison(
         queries_off,
         "queries.enabled: false",
         "queries on against the paper's protocol",
         "off",
         "queries_ablation.md",
     ),
-    True: Comparison(
+    "--rounds": Comparison(
         two_rounds,
         "queries.rounds: two rounds",
         "one round of asking against two",
@@ -83,7 +96,10 @@ COMPARISONS = {
 
 def main(argv: list[str]) -> None:
     keep = workdir(argv)
-    comparison = COMPARISONS["--rounds" in argv]
+    flags = [flag for flag in COMPARISONS if flag and flag in argv]
+    if len(flags) > 1:
+        sys.exit(f"one comparison at a time: {' or '.join(flags)}")
+    comparison = COMPARISONS[flags[0] if flags else ""]
     with tempfile.TemporaryDirectory() as scratch:
         clone = (keep or Path(scratch)) / "algae"
         run_changed(clone, comparison.change, comparison.what)
@@ -97,7 +113,7 @@ def main(argv: list[str]) -> None:
         for name, cells in (("ours", ours), ("theirs", theirs))
     }
     lines = [
-        f"# Asking for one more demonstration: {comparison.title}",
+        f"# Ablation: {comparison.title}",
         "",
         "Written by `benchmarks/queries_ablation.py` from two pipeline runs of the same commit.",
         "",

@@ -28,6 +28,11 @@ class LearnedReward:
     log_likelihood: float
     converged: bool
 
+    @property
+    def terms(self) -> list[tuple[FeatureSpec, float]]:
+        """(feature, weight) pairs: the reward as the oracle's scoring and sampling take it."""
+        return list(zip(self.features, self.weights, strict=True))
+
 
 def scenes_by_key(table: pa.Table, where: str) -> dict[Key, dict[str, Scene]]:
     """Scenes grouped by (domain, scenario, seed), then by scene id."""

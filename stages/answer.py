@@ -63,7 +63,7 @@ def answer(
                 f"{demos_dir} already holds (answer each round's queries once, on the folder "
                 "its ask read)"
             )
-        true = list(zip(truth[key].features, truth[key].weights, strict=True))
+        true = truth[key].terms
         stream = answer_stream(key, len(asked_before[key]))
         (states,) = answer_query(scene, true, rationality, stream)
         scene_rows.append(

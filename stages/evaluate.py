@@ -92,7 +92,7 @@ def evaluate(
         key, by_id = run
         label = f"{key[0]}/{key[1]}/seed {key[2]}"
         prefetch_code_features([(label, rewards_of[key], list(by_id.values()))])
-        true = list(zip(truth[key].features, truth[key].weights, strict=True))
+        true = truth[key].terms
         return [
             {**key_columns(key), **score.__dict__, "iterative": key in iterative}
             for scene in by_id.values()

@@ -84,7 +84,7 @@ def sanity(
 def _ceiling(l2: float, run: tuple) -> tuple[float, list[tuple[str, float]]]:
     """One run's true-feature fit: its training-scene score and (split, score) per test scene."""
     seed, train, demos, true, tests = run
-    reward = list(zip(true.features, true.weights, strict=True))
+    reward = true.terms
     result = fit(train, demos, true.features, l2)
     best = optimize(train, true.features, result.weights, demos=demos)
     fitted = [Reward("True-Features", 0, true.features, result.weights)]

@@ -94,13 +94,8 @@ def validate(
     for key, by_id in scenes.items():
         (states,) = plans[key].values()
         if mode == "oracle-optimum":
-            truth_of = truth[key]
             result = validate_oracle_optimum(
-                by_id["train"],
-                demos[key],
-                states,
-                list(zip(truth_of.features, truth_of.weights, strict=True)),
-                threshold,
+                by_id["train"], demos[key], states, truth[key].terms, threshold
             )
         elif mode == "oracle":
             result = validate_oracle(

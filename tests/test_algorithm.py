@@ -71,7 +71,7 @@ def test_run_gives_the_staged_pipelines_features_weights_and_verdicts(tmp_path):
     for key, by_id in scenes.items():
         seed, given = key[2], demonstrations[key]
         true_features = truth[key].features
-        true_reward = list(zip(true_features, truth[key].weights, strict=True))
+        true_reward = truth[key].terms
 
         def oracle(
             scene, plan, k, given=given, seed=seed, true_features=true_features, truth=true_reward

@@ -22,7 +22,7 @@ def mean_se(values: Sequence[float]) -> dict[str, float]:
     return {"mean": round(float(v.mean()), 4), "se": round(se, 4)}
 
 
-def _per_seed(rows: Iterable[dict], **match) -> dict[int, float]:
+def per_seed(rows: Iterable[dict], **match) -> dict[int, float]:
     """Mean normalized reward over the matching test scenes, per seed."""
     by_seed: dict[int, list[float]] = {}
     for r in rows:
@@ -63,7 +63,7 @@ def table1(
         for domain, scenario in columns:
             cell = {}
             for shift in SHIFTS:
-                seeds = _per_seed(
+                seeds = per_seed(
                     rows,
                     method=method,
                     iteration=iteration,
@@ -101,7 +101,7 @@ def iterative(rows: Sequence[dict], several_missing: Collection[tuple[str, str]]
 
 
 def _curve_point(rows, method: str, iteration: int) -> dict[str, float]:
-    return mean_se(list(_per_seed(rows, method=method, iteration=iteration).values()))
+    return mean_se(list(per_seed(rows, method=method, iteration=iteration).values()))
 
 
 def _column_order(pairs: Sequence[tuple[str, str]], domain_order: Sequence[str]) -> list:

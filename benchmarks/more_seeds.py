@@ -26,6 +26,8 @@ import pyarrow.parquet as pq
 import yaml
 from scratch_run import ROOT, added_features, run_changed, workdir, write_result
 
+from algae.results import per_seed
+
 RESULTS = ROOT / "benchmarks" / "results"
 
 
@@ -42,16 +44,19 @@ def only_scene(scene_file: str, seeds: int, domain: str):
 
 def per_seed_means(clone: Path, scenario: str) -> dict[tuple[str, str, int], dict[int, float]]:
     """{(method, shift, seed): {iteration: mean normalized reward over the shift's test
-    scenes}}; the baselines have one iteration, -1."""
-    rows = pq.read_table(clone / "data" / "all" / "evaluation.parquet").to_pylist()
-    sums: dict[tuple[str, str, int, int], list[float]] = {}
-    for row in rows:
-        if row["scenario"] == scenario and row["split"] != "train":
-            key = (row["method"], row["split"], row["seed"], row["iteration"])
-            sums.setdefault(key, []).append(row["normalized_reward"])
+    scenes}}, by the report's own per-seed mean; the baselines have one iteration, -1."""
+    rows = [
+        r
+        for r in pq.read_table(clone / "data" / "all" / "evaluation.parquet").to_pylist()
+        if r["scenario"] == scenario and r["split"] != "train"
+    ]
     out: dict[tuple[str, str, int], dict[int, float]] = {}
-    for (method, shift, seed, iteration), values in sorted(sums.items()):
-        out.setdefault((method, shift, seed), {})[iteration] = sum(values) / len(values)
+    for method, shift, iteration in sorted(
+        {(r["method"], r["split"], r["iteration"]) for r in rows}
+    ):
+        by_seed = per_seed(rows, method=method, split=shift, iteration=iteration)
+        for seed, mean in by_seed.items():
+            out.setdefault((method, shift, seed), {})[iteration] = mean
     return out
 
 

@@ -37,7 +37,8 @@ stages:
   init-features:
     matrix:
       group: ${groups}
-    cmd: algae init-features --demos data/${item.group}/demos --out data/${item.group}/iter-0/features.parquet
+      protocol: ${protocols}
+    cmd: algae init-features --demos data/${item.group}/demos --out data/${item.group}/${item.protocol.name}/iter-0/features.parquet
     deps:
       - algae
       - stages
@@ -45,7 +46,7 @@ stages:
     params:
       - features
     outs:
-      - data/${item.group}/iter-0/features.parquet
+      - data/${item.group}/${item.protocol.name}/iter-0/features.parquet
 
   # Where the training scene cannot tell the best candidate feature from a rival, the learner
   # asks for one demonstration in a scene of its choosing (ask, a learning stage), and the
@@ -94,83 +95,87 @@ stages:
   fit-irl:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
       it: ${loop.fits}
     cmd: >-
-      algae fit-irl --demos data/${item.group}/training --features data/${item.group}/iter-${item.it.k}/features.parquet
-      --out data/${item.group}/iter-${item.it.k}/weights.parquet
+      algae fit-irl --demos data/${item.group}/${item.protocol.training} --features data/${item.group}/${item.protocol.name}/iter-${item.it.k}/features.parquet
+      --out data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/training
-      - data/${item.group}/iter-${item.it.k}/features.parquet
+      - data/${item.group}/${item.protocol.training}
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/features.parquet
     params:
       - irl
       - sandbox
     outs:
-      - data/${item.group}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
 
   optimize:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
       it: ${loop.fits}
     cmd: >-
-      algae optimize --demos data/${item.group}/training --weights data/${item.group}/iter-${item.it.k}/weights.parquet
-      --out data/${item.group}/iter-${item.it.k}/optimized.parquet
+      algae optimize --demos data/${item.group}/${item.protocol.training} --weights data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
+      --out data/${item.group}/${item.protocol.name}/iter-${item.it.k}/optimized.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/training
-      - data/${item.group}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/${item.protocol.training}
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
     params:
       - planning
       - sandbox
     outs:
-      - data/${item.group}/iter-${item.it.k}/optimized.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/optimized.parquet
 
   validate-0:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
     cmd: >-
-      algae validate --demos data/${item.group}/training --optimized data/${item.group}/iter-0/optimized.parquet
-      --weights data/${item.group}/iter-0/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
-      --iteration 0 --out data/${item.group}/iter-0/validation.parquet --verdicts data/${item.group}/iter-0/verdicts.parquet
+      algae validate --mode ${item.protocol.validate} --demos data/${item.group}/${item.protocol.training} --optimized data/${item.group}/${item.protocol.name}/iter-0/optimized.parquet
+      --weights data/${item.group}/${item.protocol.name}/iter-0/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
+      --iteration 0 --out data/${item.group}/${item.protocol.name}/iter-0/validation.parquet --verdicts data/${item.group}/${item.protocol.name}/iter-0/verdicts.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/training
-      - data/${item.group}/iter-0/optimized.parquet
-      - data/${item.group}/iter-0/weights.parquet
+      - data/${item.group}/${item.protocol.training}
+      - data/${item.group}/${item.protocol.name}/iter-0/optimized.parquet
+      - data/${item.group}/${item.protocol.name}/iter-0/weights.parquet
       - hidden/${item.group}/true_reward.parquet
     params:
       - validate
       - sandbox
     outs:
-      - data/${item.group}/iter-0/validation.parquet
-      - data/${item.group}/iter-0/verdicts.parquet
+      - data/${item.group}/${item.protocol.name}/iter-0/validation.parquet
+      - data/${item.group}/${item.protocol.name}/iter-0/verdicts.parquet
 
   validate:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
       it: ${loop.checks}
     cmd: >-
-      algae validate --demos data/${item.group}/training --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
-      --weights data/${item.group}/iter-${item.it.k}/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
-      --previous data/${item.group}/iter-${item.it.prev}/verdicts.parquet --iteration ${item.it.k}
-      --out data/${item.group}/iter-${item.it.k}/validation.parquet --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet
+      algae validate --mode ${item.protocol.validate} --demos data/${item.group}/${item.protocol.training} --optimized data/${item.group}/${item.protocol.name}/iter-${item.it.k}/optimized.parquet
+      --weights data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet --hidden hidden/${item.group}/true_reward.parquet
+      --previous data/${item.group}/${item.protocol.name}/iter-${item.it.prev}/verdicts.parquet --iteration ${item.it.k}
+      --out data/${item.group}/${item.protocol.name}/iter-${item.it.k}/validation.parquet --verdicts data/${item.group}/${item.protocol.name}/iter-${item.it.k}/verdicts.parquet
     deps:
       - algae
       - stages
-      - data/${item.group}/training
-      - data/${item.group}/iter-${item.it.k}/optimized.parquet
-      - data/${item.group}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/${item.protocol.training}
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/optimized.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
       - hidden/${item.group}/true_reward.parquet
-      - data/${item.group}/iter-${item.it.prev}/verdicts.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.prev}/verdicts.parquet
     params:
       - validate
       - sandbox
     outs:
-      - data/${item.group}/iter-${item.it.k}/validation.parquet
-      - data/${item.group}/iter-${item.it.k}/verdicts.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/validation.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/verdicts.parquet
 
   # Feature specification: the language model (offline by default) names one missing feature
   # and writes its code. It reads only the verdicts (which scenarios are done: Algorithm 1
@@ -178,96 +183,100 @@ stages:
   propose:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
       it: ${loop.asks}
     cmd: >-
-      algae propose --demos data/${item.group}/training --weights data/${item.group}/iter-${item.it.k}/weights.parquet
-      --optimized data/${item.group}/iter-${item.it.k}/optimized.parquet
-      --verdicts data/${item.group}/iter-${item.it.k}/verdicts.parquet --iteration ${item.it.k}
-      --out data/${item.group}/iter-${item.it.k}/proposals.parquet
+      algae propose --demos data/${item.group}/${item.protocol.training} --weights data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
+      --optimized data/${item.group}/${item.protocol.name}/iter-${item.it.k}/optimized.parquet
+      --verdicts data/${item.group}/${item.protocol.name}/iter-${item.it.k}/verdicts.parquet --iteration ${item.it.k}
+      --out data/${item.group}/${item.protocol.name}/iter-${item.it.k}/proposals.parquet
     deps:
       - algae
       - stages
       - prompts
-      - data/${item.group}/training
-      - data/${item.group}/iter-${item.it.k}/weights.parquet
-      - data/${item.group}/iter-${item.it.k}/optimized.parquet
-      - data/${item.group}/iter-${item.it.k}/verdicts.parquet
+      - data/${item.group}/${item.protocol.training}
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/optimized.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/verdicts.parquet
     params:
       - lm
       - irl
       - sandbox
     outs:
-      - data/${item.group}/iter-${item.it.k}/proposals.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/proposals.parquet
 
   synthesize:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
       it: ${loop.asks}
     cmd: >-
-      algae synthesize --demos data/${item.group}/training --proposals data/${item.group}/iter-${item.it.k}/proposals.parquet
-      --weights data/${item.group}/iter-${item.it.k}/weights.parquet --iteration ${item.it.k}
-      --features-in data/${item.group}/iter-${item.it.k}/features.parquet
-      --features-out data/${item.group}/iter-${item.it.next}/features.parquet
-      --out data/${item.group}/iter-${item.it.k}/synthesis.parquet
+      algae synthesize --demos data/${item.group}/${item.protocol.training} --proposals data/${item.group}/${item.protocol.name}/iter-${item.it.k}/proposals.parquet
+      --weights data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet --iteration ${item.it.k}
+      --features-in data/${item.group}/${item.protocol.name}/iter-${item.it.k}/features.parquet
+      --features-out data/${item.group}/${item.protocol.name}/iter-${item.it.next}/features.parquet
+      --out data/${item.group}/${item.protocol.name}/iter-${item.it.k}/synthesis.parquet
     deps:
       - algae
       - stages
       - prompts
-      - data/${item.group}/training
-      - data/${item.group}/iter-${item.it.k}/proposals.parquet
-      - data/${item.group}/iter-${item.it.k}/weights.parquet
-      - data/${item.group}/iter-${item.it.k}/features.parquet
+      - data/${item.group}/${item.protocol.training}
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/proposals.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/features.parquet
     params:
       - lm
       - sandbox
     outs:
-      - data/${item.group}/iter-${item.it.next}/features.parquet
-      - data/${item.group}/iter-${item.it.k}/synthesis.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.next}/features.parquet
+      - data/${item.group}/${item.protocol.name}/iter-${item.it.k}/synthesis.parquet
 
   baselines:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
     cmd: >-
-      algae baselines --demos data/${item.group}/demos --out data/${item.group}/baselines/rewards.parquet
-      --records data/${item.group}/baselines/lm_records.parquet
+      algae baselines --demos data/${item.group}/${item.protocol.training} --out data/${item.group}/${item.protocol.name}/baselines/rewards.parquet
+      --records data/${item.group}/${item.protocol.name}/baselines/lm_records.parquet
     deps:
       - algae
       - stages
       - prompts
-      - data/${item.group}/demos
+      - data/${item.group}/${item.protocol.training}
     params:
       - lm
       - irl
       - features
       - sandbox
     outs:
-      - data/${item.group}/baselines
+      - data/${item.group}/${item.protocol.name}/baselines
 
   evaluate:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
     cmd: >-
       algae evaluate --demos data/${item.group}/demos --hidden hidden/${item.group}/true_reward.parquet
       --test-scenes hidden/${item.group}/test_scenes.parquet
-      --weights data/${item.group}/iter-0/weights.parquet --weights data/${item.group}/iter-1/weights.parquet
-      --weights data/${item.group}/iter-2/weights.parquet --weights data/${item.group}/iter-3/weights.parquet
-      --baselines data/${item.group}/baselines/rewards.parquet --out data/${item.group}/evaluation.parquet
+      --weights data/${item.group}/${item.protocol.name}/iter-0/weights.parquet --weights data/${item.group}/${item.protocol.name}/iter-1/weights.parquet
+      --weights data/${item.group}/${item.protocol.name}/iter-2/weights.parquet --weights data/${item.group}/${item.protocol.name}/iter-3/weights.parquet
+      --baselines data/${item.group}/${item.protocol.name}/baselines/rewards.parquet --out data/${item.group}/${item.protocol.name}/evaluation.parquet
     deps:
       - algae
       - stages
       - data/${item.group}/demos
       - hidden/${item.group}/true_reward.parquet
       - hidden/${item.group}/test_scenes.parquet
-      - data/${item.group}/iter-0/weights.parquet
-      - data/${item.group}/iter-1/weights.parquet
-      - data/${item.group}/iter-2/weights.parquet
-      - data/${item.group}/iter-3/weights.parquet
-      - data/${item.group}/baselines
+      - data/${item.group}/${item.protocol.name}/iter-0/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-1/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-2/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-3/weights.parquet
+      - data/${item.group}/${item.protocol.name}/baselines
     params:
       - planning
       - sandbox
     outs:
-      - data/${item.group}/evaluation.parquet
+      - data/${item.group}/${item.protocol.name}/evaluation.parquet
 
   report:
     cmd: algae report --data data --out reports
@@ -302,21 +311,23 @@ stages:
           x: iteration
           y: mean
 
-  # IRL and planning handed the TRUE features with the same demonstrations: the ceiling of
-  # any feature learner (Table 1's last rows).
+  # IRL and planning handed the TRUE features with the same demonstrations as ALGAE (the
+  # training folder, asked ones included): the ceiling of any feature learner (Table 1's last
+  # rows). The baselines fit on the same folder: every row of the table has the same data.
   sanity:
     matrix:
       group: ${groups}
+      protocol: ${protocols}
     cmd: >-
-      algae sanity --demos data/${item.group}/demos --hidden hidden/${item.group}/true_reward.parquet
-      --test-scenes hidden/${item.group}/test_scenes.parquet --out data/${item.group}/sanity.json
+      algae sanity --demos data/${item.group}/${item.protocol.training} --hidden hidden/${item.group}/true_reward.parquet
+      --test-scenes hidden/${item.group}/test_scenes.parquet --out data/${item.group}/${item.protocol.name}/sanity.json
     deps:
       - algae
       - stages
-      - data/${item.group}/demos
+      - data/${item.group}/${item.protocol.training}
       - hidden/${item.group}/true_reward.parquet
       - hidden/${item.group}/test_scenes.parquet
     params:
       - irl
     outs:
-      - data/${item.group}/sanity.json
+      - data/${item.group}/${item.protocol.name}/sanity.json

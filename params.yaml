@@ -1,8 +1,15 @@
 # Every knob the pipeline reads. `dvc exp run -S key=value` changes one and reruns what it touches.
-seeds:
+seeds:             # Table 1's seeds; for quick development runs: dvc exp run -S 'seeds=[0,1,2]'
 - 0
 - 1
 - 2
+- 3
+- 4
+- 5
+- 6
+- 7
+- 8
+- 9
 workers: auto        # processes a stage runs its scenario x seed runs on: auto = the cores this
                      # process may use, 1 = serial; the results are a serial run's (README, Scaling)
 groups:              # domains run together by one pipeline (one stage per step for the group):
@@ -74,10 +81,22 @@ planning:            # argmax over the set, then optionally a local search beyon
   population: 6      # scipy's popsize: candidates per generation = population x waves x coordinates
   amplitude: 0.3     # bound on each half-sine bump's coefficient (rad for JACO's joints, m for Spot)
   waves: 2           # bumps of 1..waves half waves per joint
-validate:
-  mode: oracle-optimum  # oracle-optimum: the plan within epsilon of the user's own best trajectory
-                     # (true-feature distance) | oracle: of a sampled demonstration (the paper's;
-                     # our demonstrations are noisy, README) | demo-rank (no hidden reward)
+protocols:           # Table 1 is made under each: the demonstrations every method fits on
+                     # (a folder of data/<group>/) and how the simulated user judges a plan
+- name: ours         # the headline: asking on (queries), every row fitted on the answered
+  training: training  # demonstrations too; the plan judged as a person could: against the
+  validate: demo-compare  # user's own demonstrations, by their reward
+- name: paper        # the paper's: the three demonstrations, no asking, the paper's oracle
+  training: demos    # (the plan within epsilon of a sampled demonstration)
+  validate: oracle
+validate:            # the judges (validate --mode): demo-compare, the plan at least as good as
+                     # the user's own demonstrations by the user's reward | oracle-optimum, within
+                     # epsilon of the user's best trajectory of the whole set (an ablation) |
+                     # oracle, within epsilon of a sampled demonstration (the paper's) |
+                     # demo-rank, no hidden reward (a recording)
+  tolerance: 0.02    # demo-compare: how far the plan's reward may fall short of the median
+                     # demonstration's, the reward scaled to [0, 1] over the set: 1 / the
+                     # demonstrations' rationality, the differences the user's own choices blur
   epsilon: 0.1       # the oracle modes' threshold on the distance, true features scaled to
                      # [0, 1] over the set
   rank_fraction: 0.02  # demo-rank: every demo must be in this top fraction of the set

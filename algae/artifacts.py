@@ -100,11 +100,12 @@ _ITERATIVE = (
 #: What became of a language-model query (algae.lm.queries names them).
 STATUSES = ("accepted", "rejected", "failed", "skipped")
 METHODS = ("ALGAE", "Full-State", "LM-Feature", "LM-Reward", "Random")
-#: oracle-optimum: the plan against the user's own best (the default); oracle: against a sampled
+#: demo-compare: the plan against the user's own demonstrations, by their reward (the default);
+#: oracle-optimum: against the user's best of the whole set; oracle: within epsilon of a sampled
 #: demonstration (the paper's); demo-rank: no hidden reward (algae/algorithm.py)
-VALIDATION_MODES = ("oracle-optimum", "oracle", "demo-rank")
+VALIDATION_MODES = ("demo-compare", "oracle-optimum", "oracle", "demo-rank")
 #: The modes that read the hidden true reward.
-ORACLE_MODES = ("oracle-optimum", "oracle")
+ORACLE_MODES = ("demo-compare", "oracle-optimum", "oracle")
 _STATE = pa.list_(pa.float64())
 
 SCENES = ArtifactKind(
@@ -177,17 +178,18 @@ VALIDATION = ArtifactKind(
         Column(
             "mode",
             pa.string(),
-            "oracle-optimum or oracle (true-feature distance) or a reward-free rule",
+            "demo-compare (reward shortfall), oracle-optimum or oracle (true-feature distance) "
+            "or a reward-free rule",
             choices=VALIDATION_MODES,
         ),
         Column(
             "demo_id",
             pa.int64(),
-            "the demonstration it was compared against; -1: none (oracle-optimum)",
+            "the demonstration it was compared against; -1: none (demo-compare, oracle-optimum)",
         ),
         Column("distance", pa.float64(), "the validation statistic"),
         Column("epsilon", pa.float64(), "the threshold"),
-        Column("passed", pa.bool_(), "distance < epsilon"),
+        Column("passed", pa.bool_(), "distance < epsilon (demo-compare: <= its tolerance)"),
     ),
     key=(*_KEY_NAMES,),
 )

@@ -46,6 +46,8 @@ def html_report(
     bases: dict[tuple[str, int, int], dict] | None = None,
     lm_use: Sequence[dict] = (),
     attempts: Sequence[dict] = (),
+    per_seed: dict | None = None,
+    other_protocols: dict[str, tuple[dict, dict]] | None = None,
 ) -> str:
     """The page, from what `report` computes anyway (metrics' table and curves, run facts),
     with each added feature's runners-up where the backend said what it based them on."""
@@ -59,6 +61,18 @@ def html_report(
         f"<p>{escape(TABLE1_CAPTION)} ALGAE after {final_iteration} iterations.</p>",
         _table1(table),
     ]
+    if per_seed:
+        parts.append("<h2>ALGAE against the ceiling, seed by seed</h2>")
+        parts.append(
+            "<p>Each cell: ALGAE's mean over the seed's test scenes / the true-feature "
+            "ceiling's, from the same demonstrations; a gap of 0.05 or more is in bold.</p>"
+        )
+        parts.append(_per_seed(per_seed))
+    for title, (other_table, other_seeds) in (other_protocols or {}).items():
+        parts.append(f"<h2>Table 1 under the {escape(title)}</h2>")
+        parts.append(_table1(other_table))
+        if other_seeds:
+            parts.append(f"<h3>Seed by seed, {escape(title)}</h3>" + _per_seed(other_seeds))
     if curves:
         parts.append("<h2>Several missing features: normalized reward per iteration</h2>")
         for column, by_method in curves.items():
@@ -84,6 +98,7 @@ def _run_facts(run: dict, final_iteration: int) -> str:
         ("model or prior", run.get("lm_model", "")),
         ("language-model exchanges (cached or not)", run.get("lm_calls", "")),
         ("seeds", run.get("seeds", "")),
+        ("Table 1's protocol", run.get("protocol", "")),
         ("ALGAE iterations", final_iteration),
     ]
     rows = "".join(f"<tr><td>{escape(k)}</td><td>{escape(str(v))}</td></tr>" for k, v in facts)
@@ -102,6 +117,34 @@ def _table1(table: dict) -> str:
             + "</tr>"
         )
     # Table 1 has a column per scenario: it scrolls inside its own box, not the whole page
+    return f"<div class=wide><table>{head}</tr>{''.join(body)}</table></div>"
+
+
+def _per_seed(per_seed: dict) -> str:
+    """Table 1's columns as rows (one per shift), seeds as columns: whether a column's gap is
+    one seed's or all of them."""
+    seeds = sorted(
+        {p["seed"] for by_shift in per_seed.values() for ps in by_shift.values() for p in ps}
+    )
+    head = "<tr><th>Scenario</th><th>Shift</th>" + "".join(f"<th>{s}</th>" for s in seeds)
+    body = []
+    for column, by_shift in per_seed.items():
+        for shift, points in by_shift.items():
+            by_seed = {p["seed"]: p for p in points}
+            cells = []
+            for seed in seeds:
+                p = by_seed.get(seed)
+                if p is None:
+                    cells.append("<td></td>")
+                    continue
+                text = f"{p['algae']:.2f} / {p['ceiling']:.2f}"
+                short = p["ceiling"] - p["algae"] >= 0.05
+                cells.append(f"<td>{'<b>' + text + '</b>' if short else text}</td>")
+            body.append(
+                f"<tr><td>{escape(column)}</td><td class=name>{escape(shift)}</td>"
+                + "".join(cells)
+                + "</tr>"
+            )
     return f"<div class=wide><table>{head}</tr>{''.join(body)}</table></div>"
 
 

@@ -192,6 +192,62 @@ def validate_oracle_optimum(
     return Validation(-1, distance, distance < epsilon)
 
 
+def validate_demo_compare(
+    scene: Scene,
+    demos: np.ndarray,
+    optimized: np.ndarray,
+    true_reward: Sequence[tuple[FeatureSpec, float]],
+    tolerance: float,
+) -> Validation:
+    """The user's judgement as a person could make it: is the plan at least as good as what
+    they demonstrated? It passes when the plan's hidden reward falls short of the median
+    demonstration's by at most `tolerance`, the reward in the units the simulated user's own
+    choices are made in (scaled to [0, 1] over the scene's set, as demos.rationality is).
+
+    A person can compare a plan with their own few demonstrations; they cannot rank a
+    thousand sampled paths to find the best (oracle-optimum does that). The median, not the
+    best or the worst demonstration, because one noisy demonstration should neither make the
+    bar unreachable nor drop it to a plan that ignores the preference. distance is the
+    shortfall (negative where the plan is better); demo_id is -1: no one demonstration."""
+    domain = domain_for(scene.kind)
+    values = true_reward_of_set(scene, domain.trajectory_set(scene), true_reward)
+    low, high = float(values.min()), float(values.max())
+    span = high - low if high - low > 1e-12 * max(1.0, abs(high)) else 1.0
+    paths = np.concatenate([demos, optimized[None]])
+    specs = [spec for spec, _ in true_reward]
+    weights = np.array([w for _, w in true_reward], dtype=float)
+    rewards = feature_matrix(domain, scene, paths, specs) @ weights
+    shortfall = float((np.median(rewards[:-1]) - rewards[-1]) / span)
+    return Validation(-1, shortfall, shortfall <= tolerance)
+
+
+@dataclass(frozen=True)
+class Judge:
+    """How the simulated user judges a plan (validate.mode) and the threshold that mode reads:
+    epsilon for the true-feature distances, tolerance for demo-compare."""
+
+    mode: str
+    threshold: float
+
+    def __call__(
+        self,
+        scene: Scene,
+        demos: np.ndarray,
+        optimized: np.ndarray,
+        true_reward: Sequence[tuple[FeatureSpec, float]],
+        seed: int,
+        iteration: int,
+    ) -> Validation:
+        if self.mode == "demo-compare":
+            return validate_demo_compare(scene, demos, optimized, true_reward, self.threshold)
+        if self.mode == "oracle-optimum":
+            return validate_oracle_optimum(scene, demos, optimized, true_reward, self.threshold)
+        if self.mode == "oracle":
+            specs = [spec for spec, _ in true_reward]
+            return validate_oracle(scene, demos, optimized, specs, self.threshold, seed, iteration)
+        raise AlgaeError(f"validate: '{self.mode}' is not an oracle mode")
+
+
 def oracle_distance(set_true: np.ndarray, optimized: np.ndarray, demo: np.ndarray) -> float:
     """‖φ*(τ_opt) − φ*(τ_H)‖ with each true feature min-max scaled over the trajectory set.
 

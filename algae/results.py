@@ -144,6 +144,39 @@ def with_ceiling(table: dict, sanity: dict) -> dict:
     return out
 
 
+def seed_by_seed(rows: Sequence[dict], sanity: dict, columns: Collection[str]) -> dict:
+    """{"Domain/Scenario": {shift: [{"seed", "algae", "ceiling"}]}}: ALGAE at its final
+    iteration against the true-feature ceiling, seed by seed, for Table 1's columns, so that a
+    reader sees whether a column's gap is one seed's or every seed's."""
+    last = final_iteration(rows)
+    out: dict = {}
+    for domain, entry in sanity.items():
+        for scenario, by_shift in entry.get("per_seed_under_shifts", {}).items():
+            column = f"{domain}/{scenario}"
+            if column not in columns:
+                continue
+            for shift in SHIFTS:
+                ceilings = by_shift.get(shift, {})
+                algae = per_seed(
+                    rows,
+                    method="ALGAE",
+                    iteration=last,
+                    domain=domain,
+                    scenario=scenario,
+                    split=shift,
+                )
+                out.setdefault(column, {})[shift] = [
+                    {
+                        "seed": seed,
+                        "algae": round(value, 4),
+                        "ceiling": round(float(ceilings[str(seed)]), 4),
+                    }
+                    for seed, value in algae.items()
+                    if str(seed) in ceilings
+                ]
+    return out
+
+
 def summary(table: dict, curves: dict) -> dict:
     """What a person compares across experiments, few enough numbers for `dvc exp show`: per
     shift, ALGAE's mean over Table 1's columns and its mean gap to the ceiling, and ALGAE's
@@ -228,6 +261,8 @@ STATISTICS = {
     "demonstration",
     "oracle-optimum": "the distance in true-feature space between the optimized trajectory and "
     "the user's own best trajectory of the planner's set",
+    "demo-compare": "how far the optimized trajectory's hidden reward falls short of the median "
+    "demonstration's, the reward scaled to [0, 1] over the set (negative: the plan is better)",
 }
 
 
@@ -235,6 +270,8 @@ def validation_caption(check: dict) -> str:
     """A validation row in a few words, for a figure panel."""
     if check["mode"] == "demo-rank":
         return f"worst demo in top {100 * check['distance']:.1f}%"
+    if check["mode"] == "demo-compare":
+        return f"short of the demos by {check['distance']:.3f}"
     return f"{check['mode']} distance {check['distance']:.3f}"
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import yaml
-from scratch_run import ROOT, added_features, run_changed, workdir, write_result
+from scratch_run import ROOT, added_features, headline, run_changed, workdir, write_result
 
 from algae.results import per_seed
 
@@ -47,7 +47,9 @@ def per_seed_means(clone: Path, scenario: str) -> dict[tuple[str, str, int], dic
     scenes}}, by the report's own per-seed mean; the baselines have one iteration, -1."""
     rows = [
         r
-        for r in pq.read_table(clone / "data" / "all" / "evaluation.parquet").to_pylist()
+        for r in pq.read_table(
+            clone / "data" / "all" / headline(clone) / "evaluation.parquet"
+        ).to_pylist()
         if r["scenario"] == scenario and r["split"] != "train"
     ]
     out: dict[tuple[str, str, int], dict[int, float]] = {}

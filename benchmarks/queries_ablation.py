@@ -6,16 +6,16 @@ run with one change to params.yaml:
 With neither flag the clone turns queries off (the paper's protocol) and the findings go to
 benchmarks/results/queries_ablation.md; with --rounds it asks a second round (round 0 writes
 data/<group>/answered-0, round 1 reads it and writes training) and they go to
-benchmarks/results/query_rounds.md; with --paper-validation it validates as the paper does
-(`validate.mode: oracle`, the plan against a sampled demonstration) instead of by the user's
-own best trajectory, and they go to benchmarks/results/validation_ablation.md. It clones this
-checkout's last commit, runs `dvc repro` there with this Python's environment, and sets the
-two Table 1s side by side with, for every run that asked, its query (the tied candidates, the
+benchmarks/results/query_rounds.md; with --paper-validation it validates as the paper does (the
+headline protocol's `validate: oracle`, the plan against a sampled demonstration) instead of by
+the headline's judge, and they go to benchmarks/results/validation_ablation.md. It clones this
+checkout's last commit, runs `dvc repro` there with this Python's environment, and sets the two
+Table 1s side by side with, for every run that asked, its query (the tied candidates, the
 margin) and the features ALGAE added in each run. Run it from the repository root, inside the
 venv, while no other pipeline runs in this checkout (it reads this checkout's data/ and
-reports/). With --workdir the clone is kept there (and a finished one reused); with --write
-the findings replace the results file (the last run's, committed). Not a test: it takes as
-long as a pipeline run (about 6 minutes on 2 cores).
+reports/). With --workdir the clone is kept there (and a finished one reused); with --write the
+findings replace the results file (the last run's, committed). Not a test: it takes as long as
+a pipeline run (about 6 minutes on 2 cores).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def two_rounds(params: dict) -> None:
 
 
 def papers_validation(params: dict) -> None:
-    params["validate"]["mode"] = "oracle"
+    params["protocols"][0]["validate"] = "oracle"
 
 
 @dataclass(frozen=True)
@@ -72,7 +72,7 @@ class Comparison:
 COMPARISONS = {
     "--paper-validation": Comparison(
         papers_validation,
-        "validate.mode: oracle",
+        "protocols[0].validate: oracle",
         "validation by the user's own best trajectory against the paper's oracle",
         "paper's oracle",
         "validation_ablation.md",

@@ -21,11 +21,19 @@ def groups(checkout: Path) -> list[str]:
     return list(yaml.safe_load((checkout / "params.yaml").read_text())["groups"])
 
 
+def headline(checkout: Path) -> str:
+    """The protocol of the README's Table 1 (params.yaml's first): its outputs are under
+    data/<group>/<protocol>/."""
+    return str(yaml.safe_load((checkout / "params.yaml").read_text())["protocols"][0]["name"])
+
+
 def added_features(checkout: Path) -> dict[str, str]:
-    """{"Domain/Scenario seed S iteration K": feature name} of every accepted synthesis."""
+    """{"Domain/Scenario seed S iteration K": feature name} of every accepted synthesis under
+    the headline protocol."""
     out = {}
     for group in groups(checkout):
-        for path in sorted((checkout / "data" / group).glob("iter-*/synthesis.parquet")):
+        folder = checkout / "data" / group / headline(checkout)
+        for path in sorted(folder.glob("iter-*/synthesis.parquet")):
             for row in pq.read_table(path).to_pylist():
                 if row["status"] == "accepted":
                     where = f"{row['domain']}/{row['scenario']} seed {row['seed']}"

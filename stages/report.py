@@ -33,6 +33,7 @@ from algae.results import (
     iterative,
     lm_use,
     proposal_bases,
+    seed_by_seed,
     summary,
     table1,
     table1_markdown,
@@ -73,56 +74,72 @@ def report(
     """Write table1.md, metrics.json (every number), summary.json (the few that DVC compares
     across experiments), iterative.csv, figures/*.png and index.html (all of them on one page
     that opens offline) under --out, and the groups' sanity reports joined in sanity.json."""
-    keys = ("lm", "seeds", "domains", "groups", "loop.fits", "queries.rounds")
+    keys = ("lm", "seeds", "domains", "groups", "loop.fits", "queries.rounds", "protocols")
     params = load_params(params_file, *keys)
+    protocols = protocol_names(params["protocols"], params_file)
+    inputs = {protocols[0]: ProtocolInputs(evaluation, lm_records, optimized, sanity)}
     if data is not None:
-        rounds = len(params["queries.rounds"])
-        found = group_inputs(data, list(params["groups"]), len(params["loop.fits"]), rounds)
-        evaluation, lm_records = [*evaluation, *found.evaluation], [*lm_records, *found.records]
-        demos_dir, optimized = [*demos_dir, *found.demos], [*optimized, *found.optimized]
-        sanity, queries = [*sanity, *found.sanity], [*queries, *found.queries]
-    if not evaluation:
+        rounds, fits = len(params["queries.rounds"]), len(params["loop.fits"])
+        groups = list(params["groups"])
+        for name in protocols:
+            found = group_inputs(data, groups, fits, rounds, name)
+            given = inputs.get(name, ProtocolInputs([], [], [], []))
+            inputs[name] = ProtocolInputs(
+                [*given.evaluation, *found.evaluation],
+                [*given.records, *found.records],
+                [*given.optimized, *found.optimized],
+                [*given.sanity, *found.sanity],
+            )
+        demos_dir, queries = [*demos_dir, *found.demos], [*queries, *found.queries]
+    if not inputs[protocols[0]].evaluation:
         raise AlgaeError("report: give --data (the pipeline's data folder) or --evaluation files")
-    rows = [r for path in evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
-    records = [r for path in lm_records for r in read_artifact(path, LM_RECORDS).to_pylist()]
-    several_missing = {(r["domain"], r["scenario"]) for r in rows if r["iterative"]}
-    table = table1(rows, list(params["domains"]), several_missing)
-    curves = iterative(rows, several_missing)
+    made = {
+        name: _protocol_results(given, list(params["domains"]))
+        for name, given in inputs.items()
+        if given.evaluation
+    }
+    headline = made[protocols[0]]
+    rows, records, table, curves = headline.rows, headline.records, headline.table, headline.curves
     asked = queries_per_column(
         rows, [r for p in queries for r in read_artifact(p, QUERIES).to_pylist()]
     )
-    ceilings = _joined_sanity(sanity)
-    if ceilings:
-        table = with_ceiling(table, ceilings)
+    every_record = [r for result in made.values() for r in result.records]
+    described = {d["name"]: d for d in params["protocols"]}
     identity = json.loads(records[0]["backend"]) if records else {}
     backend = identity.get("backend", params["lm"]["backend"])
     prices = (params["lm"].get(backend) or {}).get("prices") if backend != "offline" else None
     run_facts = {
         "lm_backend": backend,
         "lm_model": identity.get("model") or identity.get("prior", ""),
-        "lm_calls": sum(r["n_exchanges"] for r in records),
+        "lm_calls": sum(r["n_exchanges"] for r in every_record),
         "seeds": len(params["seeds"]),
+        "protocol": _protocol_title(protocols[0], described.get(protocols[0], {})),
     }
-    use = lm_use(records, prices)
+    use = lm_use(every_record, prices)
+    others = {name: result for name, result in made.items() if name != protocols[0]}
     metrics = {
-        "table1": table,
+        **headline.metrics(),
+        "other_protocols": {name: result.metrics() for name, result in others.items()},
         "queries": asked,
-        "iterative": {
-            column: {method: [p["mean"] for p in points] for method, points in by_method.items()}
-            for column, by_method in curves.items()
-        },
         "run": run_facts,
         "lm_use": use,
     }
     # every output is made before any is written, so that a bad input replaces none of them
     outputs: dict[Path, str | bytes] = {
         out / "metrics.json": json_text(metrics),
-        out / "summary.json": json_text(summary(table, curves)),
-        out / "table1.md": _table_page(table, rows, asked),
+        out / "summary.json": json_text(
+            {
+                **summary(table, curves),
+                "other_protocols": {n: summary(r.table, r.curves) for n, r in others.items()},
+            }
+        ),
+        out / "table1.md": _table_page(
+            {name: (described.get(name, {}), result) for name, result in made.items()}, asked
+        ),
         out / "iterative.csv": _iterative_csv(curves),
     }
-    if ceilings:
-        outputs[out / "sanity.json"] = json_text(ceilings)
+    if headline.ceilings:
+        outputs[out / "sanity.json"] = json_text(headline.ceilings)
     # matplotlib loads here, not at import: it would add ~0.5 s to every other command's start
     from algae.figures import iterative_figure
 
@@ -133,7 +150,8 @@ def report(
         draw = partial(iterative_figure, column, by_method)
         drawings.append((out / "figures" / f"iterative_{name}.png", draw))
         figures.append(Figure(f"figures/iterative_{name}.png", column))
-    figures += _training_figures(demos_dir, optimized, rows, out / "figures", drawings)
+    optimized_headline = inputs[protocols[0]].optimized
+    figures += _training_figures(demos_dir, optimized_headline, rows, out / "figures", drawings)
     outputs.update(_drawn(drawings, workers_of(params_file)))
     page = html_report(
         table,
@@ -145,9 +163,81 @@ def report(
         proposal_bases(records),
         use,
         attempts_that_failed(records),
+        headline.per_seed,
+        {
+            _protocol_title(name, described.get(name, {})): (result.table, result.per_seed)
+            for name, result in others.items()
+        },
     )
     outputs[out / "index.html"] = page
     write_files(outputs)
+
+
+def protocol_names(protocols: object, params_file: Path) -> list[str]:
+    """params.yaml `protocols`: a list of {name, training, validate}; the first is the
+    headline (Table 1 of the README), the others are reported beside it."""
+    if (
+        not isinstance(protocols, list)
+        or not protocols
+        or not all(isinstance(p, dict) and isinstance(p.get("name"), str) for p in protocols)
+    ):
+        raise AlgaeError(
+            f"{params_file}: field 'protocols' should list protocols such as "
+            "{name: ours, training: training, validate: demo-compare}, got "
+            f"{protocols!r}"
+        )
+    names = [p["name"] for p in protocols]
+    if len(set(names)) != len(names):
+        raise AlgaeError(f"{params_file}: field 'protocols' names a protocol twice: {names}")
+    return names
+
+
+@dataclass(frozen=True)
+class ProtocolInputs:
+    """What the report reads of one protocol: its evaluation, language-model records, plans
+    per iteration and sanity reports (every group's)."""
+
+    evaluation: list[Path]
+    records: list[Path]
+    optimized: list[Path]
+    sanity: list[Path]
+
+
+@dataclass(frozen=True)
+class ProtocolResults:
+    """One protocol's Table 1 (with the ceiling where sanity reports were given), curves and
+    seed-by-seed view, and the rows and records they come from."""
+
+    rows: list[dict]
+    records: list[dict]
+    table: dict
+    curves: dict
+    per_seed: dict
+    ceilings: dict
+
+    def metrics(self) -> dict:
+        return {
+            "table1": self.table,
+            "per_seed": self.per_seed,
+            "iterative": {
+                column: {method: [p["mean"] for p in points] for method, points in curves.items()}
+                for column, curves in self.curves.items()
+            },
+        }
+
+
+def _protocol_results(given: ProtocolInputs, domain_order: list[str]) -> ProtocolResults:
+    rows = [r for path in given.evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
+    records = [r for path in given.records for r in read_artifact(path, LM_RECORDS).to_pylist()]
+    several_missing = {(r["domain"], r["scenario"]) for r in rows if r["iterative"]}
+    table = table1(rows, domain_order, several_missing)
+    ceilings = _joined_sanity(given.sanity)
+    per_seed = seed_by_seed(rows, ceilings, table.get("ALGAE", {}).keys())
+    if ceilings:
+        table = with_ceiling(table, ceilings)
+    return ProtocolResults(
+        rows, records, table, iterative(rows, several_missing), per_seed, ceilings
+    )
 
 
 @dataclass(frozen=True)
@@ -162,26 +252,30 @@ class GroupInputs:
     queries: list[Path]
 
 
-def group_inputs(data: Path, groups: list[str], fits: int, rounds: int) -> GroupInputs:
-    """The report's inputs for every group, ALGAE's iterations 0..fits-1 (propose and
-    synthesize run in all but the last) and the queries of its rounds of asking; a group whose
-    files are missing is named."""
+def group_inputs(
+    data: Path, groups: list[str], fits: int, rounds: int, protocol: str
+) -> GroupInputs:
+    """The report's inputs for every group under one protocol (data/<group>/<protocol>/):
+    ALGAE's iterations 0..fits-1 (propose and synthesize run in all but the last), and the
+    group's demonstrations and the queries of its rounds of asking; a group whose files are
+    missing is named."""
     found = GroupInputs([], [], [], [], [], [])
     for group in groups:
-        folder = data / group
+        folder = data / group / protocol
         if not (folder / "evaluation.parquet").exists():
             raise AlgaeError(
                 f"report: {folder / 'evaluation.parquet'} not found: group '{group}' of "
-                "params.yaml has not been evaluated (run the pipeline: dvc repro)"
+                f"params.yaml has not been evaluated under protocol '{protocol}' (run the "
+                "pipeline: dvc repro)"
             )
         found.evaluation.append(folder / "evaluation.parquet")
         for query in ("proposals", "synthesis"):
             found.records.extend(folder / f"iter-{k}" / f"{query}.parquet" for k in range(fits - 1))
         found.records.append(folder / "baselines" / "lm_records.parquet")
-        found.demos.append(folder / "demos")
+        found.demos.append(data / group / "demos")
         found.optimized.extend(folder / f"iter-{k}" / "optimized.parquet" for k in range(fits))
         found.sanity.append(folder / "sanity.json")
-        found.queries.extend(folder / f"queries-{r}.parquet" for r in range(rounds))
+        found.queries.extend(data / group / f"queries-{r}.parquet" for r in range(rounds))
     return found
 
 
@@ -217,20 +311,39 @@ def queries_per_column(rows: list[dict], queries: list[dict]) -> dict:
     }
 
 
-def _table_page(table: dict, rows: list[dict], asked: dict) -> str:
-    last = final_iteration(rows)
-    ceiling = (
-        f" {CEILING}: IRL on the hidden true features from the same demonstrations "
-        "(`reports/sanity.json`), the most any feature learner can reach with them; the last row "
-        "is ALGAE's mean minus it."
-        if CEILING in table
-        else ""
+def _protocol_title(name: str, protocol: dict) -> str:
+    """A protocol in words: the demonstrations every row is fitted on and the judge."""
+    training = protocol.get("training", "")
+    data = (
+        "the demonstrations given in the training scene"
+        if training == "demos"
+        else f"the `{training}` folder's demonstrations (those asked for included)"
     )
-    return (
-        "# Table 1: normalized true reward under test-time shifts\n\n"
-        f"{TABLE1_CAPTION} ALGAE after {last} iterations.{ceiling} Produced by `algae report` "
-        "from the evaluation.\n\n" + table1_markdown(table) + _queries_line(asked)
-    )
+    judge = protocol.get("validate", "")
+    return f"protocol `{name}`: every row fitted on {data}; validation `{judge}`"
+
+
+def _table_page(made: dict[str, tuple[dict, ProtocolResults]], asked: dict) -> str:
+    """Table 1 under each protocol, the headline (params.yaml's first) first."""
+    parts = ["# Table 1: normalized true reward under test-time shifts\n"]
+    for k, (name, (protocol, result)) in enumerate(made.items()):
+        last = final_iteration(result.rows)
+        ceiling = (
+            f" {CEILING}: IRL on the hidden true features from the same demonstrations "
+            "(`reports/sanity.json` for the headline), the most any feature learner can reach "
+            "with them; the last row is ALGAE's mean minus it."
+            if CEILING in result.table
+            else ""
+        )
+        title = _protocol_title(name, protocol)
+        heading = "The headline" if k == 0 else "Beside it"
+        parts.append(
+            f"## {heading}: {title}\n\n{TABLE1_CAPTION} ALGAE after {last} iterations.{ceiling} "
+            "Produced by `algae report` from the evaluation.\n\n" + table1_markdown(result.table)
+        )
+        if k == 0:
+            parts.append(_queries_line(asked))
+    return "\n".join(parts)
 
 
 def _queries_line(asked: dict) -> str:

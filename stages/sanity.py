@@ -4,7 +4,9 @@ This checks the learning machinery, not ALGAE: with the right features, the demo
 MaxEnt weights should make the optimized trajectory (near) the best under the true reward.
 The same weights scored under the Goal and Object shifts are the ceiling of any feature
 learner with these demonstrations: where ALGAE falls short of it, its features are to blame;
-where the ceiling itself is short, the weights from a few demonstrations are.
+where the ceiling itself is short, the weights from a few demonstrations are. It fits on the
+demonstrations ALGAE fitted on (the training folder: the asked ones too), so that the gap
+between the two is the features' alone.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from stages.common import (
     each_unit,
     load_params,
     number,
+    read_asked,
     read_demos,
     read_rewards,
     workers_of,
@@ -35,7 +38,12 @@ from stages.common import (
 
 @clear_errors
 def sanity(
-    demos_dirs: list[Path] = typer.Option(..., "--demos", help="collect-demos folders."),
+    demos_dirs: list[Path] = typer.Option(
+        ...,
+        "--demos",
+        help="Training folders (collect-demos', or answer's with the asked demonstrations): "
+        "the ceiling fits on every demonstration the learner had.",
+    ),
     hidden: list[Path] = typer.Option(..., help="The matching HIDDEN true-reward files."),
     test_scenes: list[Path] = typer.Option(..., help="The matching HIDDEN test-scene files."),
     out: Path = typer.Option(Path("reports/sanity.json"), help="Output JSON report."),
@@ -53,12 +61,13 @@ def sanity(
     report: dict[str, dict] = {}
     for demos_dir, hidden_file, tests_file in zip(demos_dirs, hidden, test_scenes, strict=True):
         scenes, demos = read_demos(demos_dir)
+        asked = read_asked(demos_dir, scenes)
         truth = read_rewards(hidden_file, TRUE_REWARD, scenes)
         tests = scenes_by_key(read_artifact(tests_file, SCENES), str(tests_file))
         require_keys(scenes, tests, str(tests_file), "test scenes")
         shifted: dict[tuple[str, str, str], dict[int, list[float]]] = {}
         runs = [
-            (key[2], by_id["train"], demos[key], truth[key], tests[key])
+            (key[2], by_id["train"], demos[key], asked[key], truth[key], tests[key])
             for key, by_id in scenes.items()
         ]
         ceilings = each_unit(runs, functools.partial(_ceiling, l2), "sanity", "run", workers)
@@ -72,9 +81,11 @@ def sanity(
                 per_seed = shifted.setdefault((domain, scenario, split), {})
                 per_seed.setdefault(seed, []).append(normalized)
         for (domain, scenario, split), per_seed in shifted.items():
-            means = [sum(v) / len(v) for _, v in sorted(per_seed.items())]
+            means = {seed: sum(v) / len(v) for seed, v in sorted(per_seed.items())}
             ceiling = report[domain].setdefault("under_shifts", {}).setdefault(scenario, {})
-            ceiling[split] = mean_se(means)
+            ceiling[split] = mean_se(list(means.values()))
+            seeds = report[domain].setdefault("per_seed_under_shifts", {}).setdefault(scenario, {})
+            seeds[split] = {str(seed): round(mean, 6) for seed, mean in means.items()}
     for entry in report.values():
         values = [v for by_seed in entry["by_scenario"].values() for v in by_seed.values()]
         entry["min_normalized_reward"] = min(values)
@@ -83,9 +94,9 @@ def sanity(
 
 def _ceiling(l2: float, run: tuple) -> tuple[float, list[tuple[str, float]]]:
     """One run's true-feature fit: its training-scene score and (split, score) per test scene."""
-    seed, train, demos, true, tests = run
+    seed, train, demos, asked, true, tests = run
     reward = true.terms
-    result = fit(train, demos, true.features, l2)
+    result = fit(train, demos, true.features, l2, asked)
     best = optimize(train, true.features, result.weights, demos=demos)
     fitted = [Reward("True-Features", 0, true.features, result.weights)]
     tested = []

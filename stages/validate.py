@@ -21,7 +21,7 @@ from algae.artifacts import (
     write_artifacts,
 )
 from algae.errors import AlgaeError
-from algae.oracle import validate_oracle, validate_oracle_optimum
+from algae.oracle import Judge
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,
@@ -50,31 +50,34 @@ def validate(
     iteration: int = typer.Option(
         0, min=0, help="ALGAE iteration; picks the contrast demonstration."
     ),
-    mode: str | None = typer.Option(
-        None,
-        help="oracle-optimum | oracle | demo-rank; default validate.mode in params (a "
-        "recording: demo-rank).",
+    mode: str = typer.Option(
+        ...,
+        help="demo-compare | oracle-optimum | oracle | demo-rank (the pipeline's protocols in "
+        "params.yaml name theirs; a recording: demo-rank).",
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Whether the optimized trajectory explains the demonstrations, by validate.mode:
+    """Whether the optimized trajectory explains the demonstrations, by --mode:
 
+    demo-compare: the plan's hidden reward falls short of the median demonstration's by at most
+    tolerance (the reward scaled to [0, 1] over the set);
     oracle-optimum: ‖φ*(τ_opt) − φ*(τ*)‖ < epsilon, τ* the best of the planner's set under the
     hidden reward, true features scaled to [0, 1] over the set;
     oracle (the paper's): ‖φ*(τ_opt) − φ*(τ_H)‖ < epsilon, τ_H a sampled demonstration;
     demo-rank: every demonstration lies within the top rank_fraction of the set under the
     learned reward (needs no hidden reward). A scenario that passed before stays passed.
     """
-    keys = ("validate.mode", "validate.epsilon", "validate.rank_fraction", "sandbox")
+    keys = ("validate.epsilon", "validate.rank_fraction", "sandbox")
     params = load_params(params_file, *keys)
     configure_sandbox(params["sandbox"])
-    source = "validate: --mode" if mode else f"{params_file}: validate.mode"
-    mode = mode or params["validate.mode"]
     params["validate.mode"] = mode  # the provenance's params hash records the mode that ran
     if mode not in MODES:
-        raise AlgaeError(f"{source} is '{mode}', expected one of {MODES}")
+        raise AlgaeError(f"validate: --mode is '{mode}', expected one of {MODES}")
     oracle = mode in ORACLE_MODES
-    if oracle:
+    if mode == "demo-compare":
+        params.update(load_params(params_file, "validate.tolerance"))
+        threshold = number(params, "validate.tolerance", params_file, at_least=0)
+    elif oracle:
         threshold = number(params, "validate.epsilon", params_file, at_least=0)
     else:
         threshold = number(params, "validate.rank_fraction", params_file, at_least=0, at_most=1)
@@ -93,20 +96,9 @@ def validate(
     rows = []
     for key, by_id in scenes.items():
         (states,) = plans[key].values()
-        if mode == "oracle-optimum":
-            result = validate_oracle_optimum(
-                by_id["train"], demos[key], states, truth[key].terms, threshold
-            )
-        elif mode == "oracle":
-            result = validate_oracle(
-                by_id["train"],
-                demos[key],
-                states,
-                truth[key].features,
-                threshold,
-                key[2],
-                iteration,
-            )
+        if oracle:
+            judge = Judge(mode, threshold)
+            result = judge(by_id["train"], demos[key], states, truth[key].terms, key[2], iteration)
         else:
             reward = learned[key]
             result = validate_demo_rank(

@@ -6,7 +6,7 @@ import yaml
 from algae.algorithm import run
 from algae.artifacts import FEATURES, TRUE_REWARD, VERDICTS, WEIGHTS, read_artifact
 from algae.lm.factory import make_session
-from algae.oracle import validate_oracle, validate_oracle_optimum
+from algae.oracle import Judge
 from stages.common import initial_features, load_params, read_demos, read_rewards
 from tests.stages.conftest import ROOT, collect_demos, small_params
 from tests.stages.conftest import run as stage
@@ -18,6 +18,7 @@ def staged(tmp_path, params, demos, hidden) -> dict:
     """fit-irl, optimize, validate, propose and synthesize per iteration, as dvc.yaml chains
     them, then the last fit, plan and verdict; returns the final artifacts' paths."""
     features = verdicts = None
+    mode = yaml.safe_load(params.read_text())["protocols"][0]["validate"]
     for k in range(ITERATIONS + 1):
         it = tmp_path / f"iter-{k}"
         it.mkdir()
@@ -29,7 +30,7 @@ def staged(tmp_path, params, demos, hidden) -> dict:
             ["optimize", "--demos", demos, "--weights", weights, "--out", plan],
             ["validate", "--demos", demos, "--optimized", plan, "--hidden", hidden,
              "--out", it / "validation.parquet", "--verdicts", it / "verdicts.parquet",
-             "--iteration", k, *previous],
+             "--iteration", k, "--mode", mode, *previous],
         ]  # fmt: skip
         if k < ITERATIONS:
             known = ["--features-in", features] if features else []
@@ -67,18 +68,14 @@ def test_run_gives_the_staged_pipelines_features_weights_and_verdicts(tmp_path):
     }
     session = make_session(data["lm"], "algorithm")
     added = 0
-    epsilon = data["validate"]["epsilon"]
+    mode = data["protocols"][0]["validate"]
+    judge = Judge(mode, data["validate"]["tolerance" if mode == "demo-compare" else "epsilon"])
     for key, by_id in scenes.items():
         seed, given = key[2], demonstrations[key]
-        true_features = truth[key].features
         true_reward = truth[key].terms
 
-        def oracle(
-            scene, plan, k, given=given, seed=seed, true_features=true_features, truth=true_reward
-        ):
-            if data["validate"]["mode"] == "oracle":
-                return validate_oracle(scene, given, plan.states, true_features, epsilon, seed, k)
-            return validate_oracle_optimum(scene, given, plan.states, truth, epsilon)
+        def oracle(scene, plan, k, given=given, seed=seed, truth=true_reward):
+            return judge(scene, given, plan.states, truth, seed, k)
 
         history = run(
             by_id["train"],

@@ -122,12 +122,13 @@ def test_every_group_of_params_runs_every_step_and_reaches_the_report():
     stages = resolved_stages(ROOT)
     names = {name for name, _, _ in stages}
     for group in params["groups"]:
-        assert {
-            f"collect-demos@{group}",
-            f"fit-irl@{group}-it0",
-            f"evaluate@{group}",
-            f"sanity@{group}",
-        } <= names
+        assert f"collect-demos@{group}" in names
+        for p in range(len(params["protocols"])):  # DVC names a list's items by index
+            assert {
+                f"fit-irl@{group}-protocol{p}-it0",
+                f"evaluate@{group}-protocol{p}",
+                f"sanity@{group}-protocol{p}",
+            } <= names
     report = next((cmd, deps) for name, cmd, deps in stages if name == "report")
     assert "--data data" in report[0] and "data" in report[1]
     assert "groups" not in yaml.safe_load((ROOT / "dvc.yaml").read_text()).get("vars", [])
@@ -145,7 +146,7 @@ def test_a_params_file_with_one_group_of_its_own_runs_that_group_alone(tmp_path)
     params["groups"] = {"mine": ["GridRobot"]}
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     groups = {
-        name.split("@")[1].split("-it")[0].split("-round")[0]
+        name.split("@")[1].split("-protocol")[0].split("-it")[0].split("-round")[0]
         for name, _, _ in resolved_stages(tmp_path)
         if "@" in name
     }
@@ -175,7 +176,7 @@ def test_the_hand_written_iteration_lists_match_the_loop_length():
 
     groups = [n.split("@")[1] for n in by_name if n.startswith("evaluate@")]
     for group in groups:
-        assert iterations(by_name[f"evaluate@{group}"], "--weights", group) == list(range(k + 1))
+        assert iterations(by_name[f"evaluate@{group}"], "--weights", "iter-") == list(range(k + 1))
     example = "examples/spot_kitchen/dvc.yaml:summarize"
     for flag in ("--weights", "--validation", "--optimized"):
         assert iterations(by_name[example], flag, "iter-") == list(range(k + 1))
@@ -269,3 +270,30 @@ def test_queued_experiments_run_side_by_side_with_dvc_queue(tmp_path):
         for run in runs
     }
     assert set(got) == {2, 4} and got[2] > 0 and got[4] == 2 * got[2]  # rows per demo alike
+
+
+def test_each_protocol_fits_every_row_on_its_own_demonstrations_and_judges_by_its_mode():
+    """Like for like: under a protocol, ALGAE's loop, the baselines and the ceiling (sanity)
+    read the same training folder, and validate runs the protocol's judge; the paper's
+    protocol never reads what asking added."""
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    protocols = params["protocols"]
+    assert [p["name"] for p in protocols][:2] == ["ours", "paper"]
+    assert protocols[1] == {"name": "paper", "training": "demos", "validate": "oracle"}
+    stages = resolved_stages(ROOT)
+    for group in params["groups"]:
+        for index, protocol in enumerate(protocols):
+            mine = [s for s in stages if f"@{group}-protocol{index}" in s[0]]
+            reading = {name.split("@")[0] for name, _, _ in mine}
+            assert {"fit-irl", "optimize", "validate", "propose", "baselines", "sanity"} <= reading
+            training = f"data/{group}/{protocol['training']}"
+            for name, cmd, deps in mine:
+                if name.startswith(("init-features", "evaluate")):
+                    continue  # the initial features and the test scenes: the same for all
+                assert training in deps, name
+                others = {f"data/{group}/{p['training']}" for p in protocols} - {training}
+                assert not others & set(deps), name
+                if name.startswith("validate"):
+                    assert f"--mode {protocol['validate']}" in cmd, name
+            outputs = [cmd.split("--out ")[1].split()[0] for _, cmd, _ in mine if "--out " in cmd]
+            assert all(o.startswith(f"data/{group}/{protocol['name']}/") for o in outputs)

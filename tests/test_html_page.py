@@ -98,3 +98,19 @@ def test_table1_scrolls_inside_its_own_box_not_the_page():
     start = html.index("<div class=wide><table>")
     assert "</table></div>" in html[start:]
     assert ".wide { overflow-x: auto" in html
+
+
+def test_the_seed_by_seed_table_marks_the_seeds_short_of_the_ceiling():
+    view = {
+        "D/Stove": {
+            "goal": [
+                {"seed": 0, "algae": 0.99, "ceiling": 1.0},
+                {"seed": 1, "algae": 0.90, "ceiling": 1.0},
+            ]
+        }
+    }
+    evaluation = rows()
+    html = html_report(table1(evaluation, (), SEVERAL), {}, RUN, {}, [], 2, per_seed=view)
+    assert "ALGAE against the ceiling, seed by seed" in html
+    assert "<td>0.99 / 1.00</td>" in html and "<td><b>0.90 / 1.00</b></td>" in html
+    assert "seed by seed" not in page()  # no sanity report, no such table

@@ -4,11 +4,19 @@ own judgement (against the best trajectory under the hidden reward)."""
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from algae.algorithm import planner_barred
 from algae.domains import domain_for, load_scenario
 from algae.domains.base import feature_matrix
-from algae.oracle import collect, validate_oracle, validate_oracle_optimum
+from algae.errors import AlgaeError
+from algae.oracle import (
+    Judge,
+    collect,
+    validate_demo_compare,
+    validate_oracle,
+    validate_oracle_optimum,
+)
 from algae.planning import best_index
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,3 +70,35 @@ def test_in_a_sampled_set_the_users_best_is_one_the_planner_could_choose():
     plan = trajectories.states[allowed]
     check = validate_oracle_optimum(scene, shown, plan, reward, 0.1)
     assert check.passed and check.distance == 0.0
+
+
+def test_the_person_like_judge_compares_the_plan_with_the_demonstrations_only():
+    """demo-compare: the plan passes when its hidden reward is within tolerance of the median
+    demonstration's; it fails the goal-only walk over the stove, passes the demonstration
+    itself at tolerance 0, and its bar moves with the demonstrations, not with the set's best."""
+    scene, demos, trajectories, phi, weights, reward = _stove(rationality=50.0)
+    goal_only = trajectories.states[best_index(phi[:, :1], weights[:1])]
+    assert not validate_demo_compare(scene, demos, goal_only, reward, 0.02).passed
+    values = phi[[trajectories.index_of(d) for d in demos]] @ weights
+    median = demos[int(np.argsort(values)[1])]
+    same = validate_demo_compare(scene, demos, median, reward, 0.0)
+    assert same.passed and abs(same.distance) < 1e-12 and same.demo_id == -1
+    best = trajectories.states[best_index(phi, weights)]
+    assert validate_demo_compare(scene, demos, best, reward, 0.0).distance <= 0.0
+    # a careless user's demonstrations set a lower bar: a plan they would accept that a
+    # careful user's demonstrations reject
+    noisy = collect(load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 3, 0.5, 0).demos
+    careful = validate_demo_compare(scene, demos, goal_only, reward, 0.02)
+    careless = validate_demo_compare(scene, noisy, goal_only, reward, 0.02)
+    assert careless.distance < careful.distance
+
+
+def test_the_judge_dispatches_every_oracle_mode():
+    scene, demos, trajectories, phi, weights, reward = _stove(rationality=50.0)
+    best = trajectories.states[best_index(phi, weights)]
+    assert Judge("demo-compare", 0.02)(scene, demos, best, reward, 0, 1).passed
+    assert Judge("oracle-optimum", 0.1)(scene, demos, best, reward, 0, 1).distance == 0.0
+    paper = Judge("oracle", 0.1)(scene, demos, best, reward, 0, 1)
+    assert paper.demo_id in range(len(demos))
+    with pytest.raises(AlgaeError, match="demo-rank"):
+        Judge("demo-rank", 0.02)(scene, demos, best, reward, 0, 1)

@@ -250,3 +250,34 @@ def test_attempts_that_failed_come_in_column_seed_and_iteration_order():
     ]
     order = [(a["column"], a["seed"], a["iteration"]) for a in attempts_that_failed(records)]
     assert order == sorted(order) and len(order) == 3
+
+
+def test_the_seed_by_seed_view_pairs_algae_with_the_ceiling_of_the_same_seed():
+    from algae.results import seed_by_seed
+
+    sanity = {
+        "D": {
+            "per_seed_under_shifts": {
+                "Stove": {"goal": {"0": 1.0, "1": 0.9}, "object": {"0": 1.0}},
+                "Water+Dinosaur": {"goal": {"0": 1.0}},
+            }
+        }
+    }
+    view = seed_by_seed(rows(), sanity, ["D/Stove"])
+    assert set(view) == {"D/Stove"}  # only Table 1's columns
+    # ALGAE's final iteration (k = 2): 0.4 + 0.6 (capped at 1) and, seed 1, 1.0 as well
+    assert view["D/Stove"]["goal"] == [
+        {"seed": 0, "algae": 1.0, "ceiling": 1.0},
+        {"seed": 1, "algae": 1.0, "ceiling": 0.9},
+    ]
+    assert view["D/Stove"]["object"] == [{"seed": 0, "algae": 1.0, "ceiling": 1.0}]
+
+
+def test_the_person_like_judges_statistic_is_said_in_words():
+    check = {"mode": "demo-compare", "distance": -0.01, "epsilon": 0.02, "passed": True}
+    assert validation_caption(check) == "short of the demos by -0.010"
+    reward = LearnedReward(
+        (FeatureSpec("distance", "goal"),), ("to the goal",), np.array([-1.5]), -3.0, True
+    )
+    page = learned_reward_markdown("Kitchen", 3, [reward], [check])
+    assert "demo-compare: how far the optimized trajectory's hidden reward falls short" in page

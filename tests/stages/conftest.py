@@ -58,6 +58,10 @@ def collect_demos(params: Path, demos: Path, hidden: Path, group: str = "kitchen
 
 
 def validate(params: Path, demos: Path, plan: Path, hidden: Path, out: Path, *more: str):
+    """validate with the headline protocol's judge unless `more` names a --mode."""
+    if "--mode" not in more:
+        headline = yaml.safe_load(Path(params).read_text())["protocols"][0]["validate"]
+        more = ("--mode", headline, *more)
     return run(
         "validate",
         "--demos",

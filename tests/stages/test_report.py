@@ -6,22 +6,37 @@ from stages.report import _joined_sanity, group_inputs
 
 def test_the_report_reads_each_group_of_params_where_the_pipeline_writes_it(tmp_path):
     for group in ("mine", "theirs"):
-        (tmp_path / group).mkdir()
-        (tmp_path / group / "evaluation.parquet").write_bytes(b"")
-    found = group_inputs(tmp_path, ["mine"], fits=3, rounds=2)  # iterations 0..2; propose 0..1
-    assert found.evaluation == [tmp_path / "mine" / "evaluation.parquet"]
+        (tmp_path / group / "ours").mkdir(parents=True)
+        (tmp_path / group / "ours" / "evaluation.parquet").write_bytes(b"")
+    # iterations 0..2; propose 0..1
+    found = group_inputs(tmp_path, ["mine"], fits=3, rounds=2, protocol="ours")
+    assert found.evaluation == [tmp_path / "mine" / "ours" / "evaluation.parquet"]
     assert [p.relative_to(tmp_path).as_posix() for p in found.records] == [
-        "mine/iter-0/proposals.parquet",
-        "mine/iter-1/proposals.parquet",
-        "mine/iter-0/synthesis.parquet",
-        "mine/iter-1/synthesis.parquet",
-        "mine/baselines/lm_records.parquet",
+        "mine/ours/iter-0/proposals.parquet",
+        "mine/ours/iter-1/proposals.parquet",
+        "mine/ours/iter-0/synthesis.parquet",
+        "mine/ours/iter-1/synthesis.parquet",
+        "mine/ours/baselines/lm_records.parquet",
     ]
     assert [p.parent.name for p in found.optimized] == ["iter-0", "iter-1", "iter-2"]
-    assert found.sanity == [tmp_path / "mine" / "sanity.json"]
+    assert found.sanity == [tmp_path / "mine" / "ours" / "sanity.json"]
+    assert found.demos == [tmp_path / "mine" / "demos"]  # one folder, whatever the protocol
     assert [p.name for p in found.queries] == ["queries-0.parquet", "queries-1.parquet"]
     with pytest.raises(AlgaeError, match=r"group 'absent' of params\.yaml has not been evaluated"):
-        group_inputs(tmp_path, ["mine", "absent"], fits=3, rounds=2)
+        group_inputs(tmp_path, ["mine", "absent"], fits=3, rounds=2, protocol="ours")
+    with pytest.raises(AlgaeError, match="under protocol 'paper'"):
+        group_inputs(tmp_path, ["mine"], fits=3, rounds=2, protocol="paper")
+
+
+def test_the_protocols_of_params_are_a_list_of_named_protocols(tmp_path):
+    from stages.report import protocol_names
+
+    given = [{"name": "ours", "training": "training"}, {"name": "paper", "training": "demos"}]
+    assert protocol_names(given, tmp_path / "p.yaml") == ["ours", "paper"]
+    with pytest.raises(AlgaeError, match="field 'protocols' names a protocol twice"):
+        protocol_names([given[0], given[0]], tmp_path / "p.yaml")
+    with pytest.raises(AlgaeError, match="field 'protocols' should list protocols"):
+        protocol_names({"ours": {}}, tmp_path / "p.yaml")
 
 
 def test_the_groups_sanity_reports_join_into_one(tmp_path):

@@ -74,14 +74,14 @@ def test_fit_optimize_validate_chain(tmp_path, collected):
     assert [r["feature"] for r in learned] == ["distance(goal)", "distance(goal)"]
     assert all(r["converged"] for r in learned)
     assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
-    # distance to goal alone walks over the stove: neither oracle may accept it.
-    for mode in ("oracle-optimum", "oracle"):
+    # distance to goal alone walks over the stove: no oracle mode may accept it.
+    for mode in ("demo-compare", "oracle-optimum", "oracle"):
         result = validate(params, demos, plan, hidden, check, "--mode", mode)
         assert result.exit_code == 0, result.output
         rows = pq.read_table(check).to_pylist()
         assert {r["mode"] for r in rows} == {mode}
         assert not any(r["passed"] for r in rows)
-        assert {r["demo_id"] == -1 for r in rows} == {mode == "oracle-optimum"}
+        assert {r["demo_id"] == -1 for r in rows} == {mode != "oracle"}
 
 
 def test_fit_irl_with_true_features_reaches_the_best_trajectory(tmp_path, collected):
@@ -204,11 +204,10 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
     tmp_path, collected
 ):
     params, demos, _ = collected
-    data = yaml.safe_load(params.read_text())
-    data["validate"]["mode"] = "demo-rank"
-    rank_params = tmp_path / "rank.yaml"
-    rank_params.write_text(yaml.safe_dump(data))
-    result, out, verdicts = fit_optimize_rank_validate(tmp_path, demos, rank_params)
+    rank_params = params
+    result, out, verdicts = fit_optimize_rank_validate(
+        tmp_path, demos, rank_params, "--mode", "demo-rank"
+    )
     assert result.exit_code == 0, result.output
     rows = pq.read_table(out).to_pylist()
     assert {r["mode"] for r in rows} == {"demo-rank"}
@@ -216,6 +215,8 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
     assert pq.read_table(verdicts).column_names == ["domain", "scenario", "seed", "passed"]
     missing = run(
         "validate",
+        "--mode",
+        "demo-rank",
         "--demos",
         demos,
         "--optimized",
@@ -233,7 +234,7 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
 def test_a_parameter_that_is_not_a_number_names_its_field(tmp_path, collected):
     params, demos, hidden = collected
     data = yaml.safe_load(params.read_text())
-    data["validate"]["epsilon"] = "small"
+    data["validate"]["tolerance"] = "small"
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(data))
     weights, plan = tmp_path / "w.parquet", tmp_path / "o.parquet"
@@ -241,7 +242,7 @@ def test_a_parameter_that_is_not_a_number_names_its_field(tmp_path, collected):
     assert run("optimize", "--demos", demos, "--weights", weights, "--out", plan).exit_code == 0
     result = validate(bad, demos, plan, hidden, tmp_path / "v.parquet")
     assert result.exit_code == 1
-    assert "field 'validate.epsilon' should be a finite number, got 'small'" in result.output
+    assert "field 'validate.tolerance' should be a finite number, got 'small'" in result.output
 
 
 def test_the_spec_flag_for_several_missing_features_reaches_the_hidden_reward(tmp_path):

@@ -21,6 +21,7 @@ from stages.common import (
     load_params,
     number,
     provenance,
+    read_asked,
     read_demos,
     report_lm_use,
     workers_of,
@@ -35,10 +36,12 @@ def baselines(
     prompts: Path = typer.Option(Path("prompts"), help="The prompt templates folder."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Fit or ask for each baseline's reward in every training scene, with ALGAE's backend."""
+    """Fit or ask for each baseline's reward in every training scene, with ALGAE's backend,
+    on the folder's demonstrations, those given where the learner asked included."""
     params = load_params(params_file, "lm", "sandbox", "irl.l2", "features.initial")
     configure_sandbox(params["sandbox"])
     scenes, demos = read_demos(demos_dir)
+    asked = read_asked(demos_dir, scenes)
     initial = initial_features(params, params_file)
     l2 = number(params, "irl.l2", params_file, at_least=0)
     session = make_session(params["lm"], "baselines")
@@ -48,9 +51,16 @@ def baselines(
         train = by_id["train"]
         describe = domain_for(train.kind).describe
         return {
-            "Full-State": full_state(train, demos[key], l2),
+            "Full-State": full_state(train, demos[key], l2, asked[key]),
             "LM-Feature": lm_feature(
-                session, prompts, train, demos[key], initial, [describe(s) for s in initial], l2
+                session,
+                prompts,
+                train,
+                demos[key],
+                initial,
+                [describe(s) for s in initial],
+                l2,
+                asked[key],
             ),
             "LM-Reward": lm_reward(session, prompts, train),
         }

@@ -90,8 +90,9 @@ def parameter_span(scene: Scene, states: np.ndarray, family: Family) -> tuple[fl
 
 
 def typical_parameter(scene: Scene, states: np.ndarray, family: Family) -> float:
-    """With no demonstration to fit it (the prompting-only baselines): the median of the span
-    kind's values over the scene's trajectory set, a size the scene itself suggests."""
+    """With no demonstration to fit it (a model shown only the task and the scene): the median
+    of the span kind's values over the scene's trajectory set, a size the scene itself
+    suggests. LM-Reward keeps it; LM-Feature refits it to the demonstrations (fit_parameter)."""
     return round_parameter(float(np.median(_span_values(scene, states, family))))
 
 
@@ -254,19 +255,28 @@ class Baseline:
         return fit_maxent_scenes(self.with_column(columns), self.l2).log_likelihood - self.in_sample
 
 
-def evaluate_family(training: Training, family: Family, base: Baseline) -> Evidence | None:
-    """The family's candidate with its parameter fitted, and its evidence; None where no value
-    of the parameter makes a feature that varies over the sets apart from the known ones."""
+@dataclass(frozen=True)
+class Profile:
+    """A family's parameter fitted by profile likelihood, and the grid it was searched on."""
+
+    value: float  # the fitted parameter: the grid's best, refined by the bounded search
+    grid: tuple[float, ...]  # the grid values that make an informative feature, in order
+    columns: dict[float, Scenes]  # the feature's columns at each grid value (and at `value`)
+
+
+def fit_parameter(training: Training, family: Family, base: Baseline) -> Profile | None:
+    """The parameter of a parametric family fitted to the training demonstrations by profile
+    likelihood with the known features of `base` in the reward: the IRL weights refitted at
+    each of PROFILE_POINTS values evenly over the span that the family's span kind takes over
+    the primary scene's set, then a bounded search between the best one's neighbours. None
+    where no value makes a feature that varies over the sets apart from the known ones.
+
+    The one fitter of a continuous parameter: ALGAE's candidate search (evaluate_family) and
+    the LM-Feature baseline (algae/baselines.py) both call it, so neither is fitted better."""
 
     def columns(r: float | None) -> Scenes:
         return training.columns(family.spec(r))
 
-    if not family.parametric:
-        made = columns(None)
-        if not _informative(stacked_sets(made), base.set_phi):
-            return None
-        held_out, fold_gains = base.held_out_gain([base.with_column(made)])
-        return Evidence(family.spec(), held_out, base.gain(made), fold_gains)
     lo, hi = parameter_span(training.primary, training.set_states[0], family)
     if not hi - lo > 1e-9:
         return None
@@ -282,8 +292,26 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
     chosen = by_value.get(r) or columns(r)
     if not _informative(stacked_sets(chosen), base.set_phi):
         return None
-    held_out, fold_gains = base.held_out_gain([base.with_column(by_value[v]) for v in usable])
-    return Evidence(family.spec(r), held_out, base.gain(chosen), fold_gains)
+    return Profile(r, tuple(usable), {**by_value, r: chosen})
+
+
+def evaluate_family(training: Training, family: Family, base: Baseline) -> Evidence | None:
+    """The family's candidate with its parameter fitted, and its evidence; None where no value
+    of the parameter makes a feature that varies over the sets apart from the known ones."""
+    if not family.parametric:
+        made = training.columns(family.spec())
+        if not _informative(stacked_sets(made), base.set_phi):
+            return None
+        held_out, fold_gains = base.held_out_gain([base.with_column(made)])
+        return Evidence(family.spec(), held_out, base.gain(made), fold_gains)
+    profile = fit_parameter(training, family, base)
+    if profile is None:
+        return None
+    held_out, fold_gains = base.held_out_gain(
+        [base.with_column(profile.columns[v]) for v in profile.grid]
+    )
+    chosen = profile.columns[profile.value]
+    return Evidence(family.spec(profile.value), held_out, base.gain(chosen), fold_gains)
 
 
 def _profile_maximum(usable, made, base: Baseline, lo: float, hi: float, columns) -> float:

@@ -8,7 +8,10 @@ predictive MaxEnt log-likelihood over the scene's trajectory set, and the prior 
 default or, opt-in, a small local language model's length-normalized log-likelihood of the
 candidate's description after the task and the contrast between demonstration and current
 plan stated in words (the words come from each domain's feature kinds). The offline backend
-(algae/lm/offline.py) turns the ranking into an answer."""
+(algae/lm/offline.py) turns the ranking into an answer.
+
+The prompting-only baselines' answers (`scene_only_features`) come from the prior alone, or,
+for LM-Reward where the prior cannot choose, from ZERO_SHOT_REWARD_RULE."""
 
 from __future__ import annotations
 
@@ -27,8 +30,10 @@ from algae.features.candidates import (
     known_matrices,
     rank_by_evidence,
     scene_only_candidates,
+    typical_parameter,
 )
 from algae.features.spec import CODE, FeatureSpec, parse_name
+from algae.features.vocabulary import AXES, AXIS, FeatureKind
 from algae.lm.contexts import ProposeContext, SceneOnlyContext
 
 #: The language prior scores only the candidates whose evidence is within this many nats of
@@ -147,15 +152,108 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     return [ranked[i] for i in by_posterior]
 
 
+#: LM-Reward's answer under the offline backend when its prior cannot tell the candidates
+#: apart (the default, uniform one): the zero-shot reward a generic model would write from the
+#: task and the scene's object names alone. `zero_shot_reward` is its one implementation; the
+#: README quotes it.
+ZERO_SHOT_REWARD_RULE = (
+    "Reach the goal: weight -1 on the distance to the goal. Keep away from the objects in "
+    "the scene: from their names alone nothing tells which could be harmed or spilled on, so "
+    "every object type in the scene is treated alike, with weight -1 on how close the robot "
+    "comes to it within a radius (shared among the domain's closeness kinds), the radius the "
+    "median of the distances to it over the scene's trajectory set. Keep the carried object "
+    "upright: weight -1 on the tilt of the axis of the robot's frame that points most upward "
+    "at the start pose (shared among the domain's per-axis kinds). Each weight is divided by "
+    "its feature's span (largest minus smallest trajectory value) over the scene's trajectory "
+    "set, so that each of these wishes can move the reward across the set as much as any "
+    "other, whatever its feature's units."
+)
+
+#: Every domain's vocabulary makes a kind with a radius closeness within it,
+#: max(0, r - distance): keeping away from an object is keeping that low.
+CLOSENESS_PARAMETER = "radius"
+#: The task's own points, which are no object to keep away from.
+TASK_POINTS = ("goal", "start")
+GOAL_DISTANCE = FeatureSpec("distance", "goal")
+
+
+def _span(scene: Scene, states: np.ndarray, spec: FeatureSpec) -> float:
+    """How much the feature's trajectory value (its sum over the states) varies over the set;
+    0 for a feature (nearly) constant there, which the checks would refuse."""
+    totals = domain_for(scene.kind).state_features(scene, states, spec).sum(axis=-1)
+    spread = float(np.ptp(totals))
+    return spread if spread > 1e-9 * max(1.0, float(np.abs(totals).max())) else 0.0
+
+
+def _upright_axis(scene: Scene, states: np.ndarray, kind: FeatureKind) -> str:
+    """The axis of the robot's frame that a per-axis kind scores lowest (points most upward,
+    for a tilt) at the start pose, the first state of the scene's trajectories: what the
+    carried object's "up" is, read from how the scene holds it, never named per scene."""
+    domain = domain_for(scene.kind)
+    at_start = [
+        float(domain.state_features(scene, states[:, :1], FeatureSpec(kind.name, a)).mean())
+        for a in AXES
+    ]
+    return AXES[int(np.argmin(at_start))]
+
+
+def _weighted(
+    scene: Scene, states: np.ndarray, wish: list[FeatureSpec], sign: float
+) -> list[dict[str, Any]]:
+    """One wish of a reward (reach the goal, keep away from one object, keep upright) as its
+    features with one unit of weight shared among them, each divided by its span over the set
+    so that features of any scale count alike; a feature constant over the set is left out."""
+    domain = domain_for(scene.kind)
+    live = [(spec, span) for spec in wish if (span := _span(scene, states, spec)) > 0]
+    return [
+        {
+            "name": spec.name,
+            "description": domain.describe(spec),
+            "weight": float(f"{sign / (len(live) * span):.4g}"),
+        }
+        for spec, span in live
+    ]
+
+
+def zero_shot_reward(scene: Scene) -> list[dict]:
+    """ZERO_SHOT_REWARD_RULE for the scene: every feature with its weight, as LM-Reward's
+    answer. It reads only what the scene states (its object types, the trajectory set, the
+    start pose) and each domain's vocabulary (which kinds are closeness, which per axis), so
+    that it holds for a scene or a domain it was never tried on."""
+    domain = domain_for(scene.kind)
+    states = domain.trajectory_set(scene).states
+    closeness: dict[str, list[FeatureSpec]] = {}
+    for family in families(scene):
+        if family.kind.parameter == CLOSENESS_PARAMETER and family.object not in TASK_POINTS:
+            r = typical_parameter(scene, states, family)
+            if r > 0:
+                closeness.setdefault(family.object, []).append(family.spec(r))
+    upright = [
+        FeatureSpec(kind.name, _upright_axis(scene, states, kind))
+        for kind in domain.kinds.values()
+        if kind.takes == AXIS
+    ]
+    wishes = [[GOAL_DISTANCE], *closeness.values(), *([upright] if upright else [])]
+    return [entry for wish in wishes for entry in _weighted(scene, states, wish, -1.0)]
+
+
 def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
-    """The prompting-only answer: the candidates the prior finds likelier than average.
+    """The prompting-only answer, from the task and the object types alone.
 
     With no demonstration to contrast, the only evidence is the language prior over the
-    candidates given the task and the object types; the answer keeps every candidate whose
-    prior probability exceeds 1/n. For LM-Reward each also gets a unit weight whose sign the
-    prior picks by comparing "keep this high" with "keep this low" (a model this small cannot
-    give magnitudes; both phrasings are scored for all chosen candidates at once), and the
-    task's own feature, distance to the goal, weight -1.
+    candidates (scene_only_candidates: one per family, a parameter at its typical value).
+    For LM-Feature the answer keeps every candidate whose prior probability exceeds 1/n, or
+    all of them where the prior likes them equally (the uniform one); the baseline then fits
+    their parameters to the demonstrations (algae/baselines.py).
+
+    For LM-Reward, a prior that cannot tell the candidates apart cannot pick a sign either (a
+    uniform one ties "keep this high" with "keep this low"), so the answer is the zero-shot
+    rule a generic model follows (ZERO_SHOT_REWARD_RULE). A prior that can (SmolLM2) keeps
+    the candidates it finds likelier than average, each with the sign it prefers between
+    "keep this high" and "keep this low" (both phrasings scored for all of them at once),
+    beside distance to the goal with a negative sign; a model that small gives no magnitudes,
+    so each weight is that sign divided by the feature's span over the set, as in the rule
+    (a unit weight on raw trajectory sums would let the feature of largest range decide).
     """
     scene = context.scene
     domain = domain_for(scene.kind)
@@ -163,24 +261,25 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     descriptions = [domain.describe(c) for c in options]
     types = ", ".join(scene.object_types())
     prompt = f"Task: {scene.task}\nObjects: {types}.\nA feature the person may care about:"
-    probabilities = softmax(prior.log_scores(prompt, descriptions))
+    scores = prior.log_scores(prompt, descriptions)
+    uninformed = len(options) == 0 or float(np.ptp(scores)) == 0.0
+    if context.with_weights and uninformed:
+        return zero_shot_reward(scene)
+    probabilities = softmax(scores)
     chosen = [i for i, p in enumerate(probabilities) if p > 1.0 / len(options) + 1e-12]
     if not chosen:  # a uniform prior likes everything equally: keep them all
         chosen = list(range(len(options)))
+    if not context.with_weights:
+        return [{"name": options[i].name, "description": descriptions[i]} for i in chosen]
     picked = [descriptions[i] for i in chosen]
-    if context.with_weights:
-        task = f"Task: {scene.task}\nObjects: {types}.\n"
-        high = prior.log_scores(task + "The person wants the robot to keep this high:", picked)
-        low = prior.log_scores(task + "The person wants the robot to keep this low:", picked)
-    out = []
+    task = f"Task: {scene.task}\nObjects: {types}.\n"
+    high = prior.log_scores(task + "The person wants the robot to keep this high:", picked)
+    low = prior.log_scores(task + "The person wants the robot to keep this low:", picked)
+    states = domain.trajectory_set(scene).states
+    out = _weighted(scene, states, [GOAL_DISTANCE], -1.0)
     for j, i in enumerate(chosen):
-        entry: dict[str, Any] = {"name": options[i].name, "description": descriptions[i]}
-        if context.with_weights:
-            entry["weight"] = 1.0 if float(high[j]) >= float(low[j]) else -1.0
-        out.append(entry)
-    if context.with_weights:
-        goal = FeatureSpec("distance", "goal")
-        out.insert(0, {"name": goal.name, "description": domain.describe(goal), "weight": -1.0})
+        sign = 1.0 if float(high[j]) >= float(low[j]) else -1.0
+        out += _weighted(scene, states, [options[i]], sign)
     return out
 
 

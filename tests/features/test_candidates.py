@@ -12,7 +12,9 @@ from algae.features.candidates import (
     Baseline,
     Training,
     candidate_code,
+    evaluate_family,
     families,
+    fit_parameter,
     held_out_folds,
     known_matrices,
     rank_by_evidence,
@@ -132,3 +134,26 @@ def test_a_held_out_demonstration_is_scored_by_every_parameter_value_not_the_bes
     assert both[0] > only_sharp[0]
     alone = held_out_folds([option(soft)], 0.1)
     assert min(only_sharp[0], alone[0]) < both[0] < max(only_sharp[0], alone[0])
+
+
+def test_the_parameter_fitter_is_the_one_the_candidate_search_uses():
+    """LM-Feature fits a named family's parameter with fit_parameter; ALGAE's search reports
+    the same value for it, so the baseline's parameters are fitted neither better nor worse."""
+    scenario = load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml")
+    got = collect(scenario, 0, 3, 50.0, 0)
+    training = Training.of([(got.scenes[0], got.demos)])
+    base = Baseline.of(known_matrices(training, GOAL), 0.1)
+    fitted = 0
+    for family in families(training.primary):
+        if not family.parametric:
+            continue
+        profile, evidence = (
+            fit_parameter(training, family, base),
+            evaluate_family(training, family, base),
+        )
+        assert (profile is None) == (evidence is None)
+        if profile is not None and evidence is not None:
+            assert evidence.spec == family.spec(profile.value)
+            assert profile.value in profile.columns and profile.grid
+            fitted += 1
+    assert fitted == len(training.primary.object_types())

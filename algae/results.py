@@ -373,3 +373,41 @@ def attempts_that_failed(records: Iterable[dict]) -> list[dict]:
             }
         )
     return sorted(out, key=lambda a: (a["column"], a["seed"], a["iteration"]))
+
+
+def _over_columns(table: dict, method: str, shift: str) -> float | None:
+    cells = [c[shift]["mean"] for c in table.get(method, {}).values() if shift in c]
+    return sum(cells) / len(cells) if cells else None
+
+
+def headline_markdown(metrics: dict) -> str:
+    """The README's results: per protocol and shift, each method's mean over Table 1's
+    columns, the ceiling, ALGAE's mean gap to it and how many columns fall 0.05 or more short,
+    from metrics.json alone (so the README says what the pipeline wrote)."""
+    protocols = {metrics.get("protocol", "headline"): metrics, **metrics.get("other_protocols", {})}
+    methods = [m for m in METHODS if m != "ALGAE"]
+    head = (
+        "| protocol | shift | ALGAE | ceiling | ALGAE − ceiling | columns 0.05+ short | "
+        + " | ".join(methods)
+        + " |\n"
+    )
+    lines = [head, "|" + "---|" * (6 + len(methods)) + "\n"]
+    for name, result in protocols.items():
+        table = result["table1"]
+        for shift in SHIFTS:
+            algae, ceiling = (
+                _over_columns(table, "ALGAE", shift),
+                _over_columns(table, CEILING, shift),
+            )
+            gaps = [c[shift]["mean"] for c in table.get(GAP, {}).values() if shift in c]
+            cells = [
+                f"{algae:.3f}" if algae is not None else "",
+                f"{ceiling:.3f}" if ceiling is not None else "",
+                f"{sum(gaps) / len(gaps):+.3f}" if gaps else "",
+                f"{sum(g <= -0.05 for g in gaps)} of {len(gaps)}" if gaps else "",
+            ]
+            for method in methods:
+                value = _over_columns(table, method, shift)
+                cells.append(f"{value:.3f}" if value is not None else "")
+            lines.append(f"| `{name}` | {shift} | " + " | ".join(cells) + " |\n")
+    return "".join(lines)

@@ -118,6 +118,7 @@ def report(
     use = lm_use(every_record, prices)
     others = {name: result for name, result in made.items() if name != protocols[0]}
     metrics = {
+        "protocol": protocols[0],
         **headline.metrics(),
         "other_protocols": {name: result.metrics() for name, result in others.items()},
         "queries": asked,

@@ -281,3 +281,31 @@ def test_the_person_like_judges_statistic_is_said_in_words():
     )
     page = learned_reward_markdown("Kitchen", 3, [reward], [check])
     assert "demo-compare: how far the optimized trajectory's hidden reward falls short" in page
+
+
+def test_the_readme_quotes_the_committed_results():
+    """The README's results come from reports/metrics.json (scripts/readme-results writes
+    them): typed-in numbers would drift from what the pipeline wrote."""
+    from algae.results import headline_markdown
+
+    metrics = json.loads((ROOT / "reports" / "metrics.json").read_text())
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("<!-- results:begin -->\n")[1].split("<!-- results:end -->")[0]
+    assert block == headline_markdown(metrics)
+
+
+def test_the_results_block_gives_every_protocol_each_shift_and_the_gap():
+    from algae.results import headline_markdown
+
+    table = {
+        "ALGAE": {"D/S": {"goal": {"mean": 0.9, "se": 0.0}, "object": {"mean": 1.0, "se": 0.0}}},
+        CEILING: {"D/S": {"goal": {"mean": 1.0, "se": 0.0}, "object": {"mean": 1.0, "se": 0.0}}},
+        GAP: {"D/S": {"goal": {"mean": -0.1}, "object": {"mean": 0.0}}},
+        "Random": {"D/S": {"goal": {"mean": 0.5, "se": 0.0}}},
+    }
+    text = headline_markdown(
+        {"protocol": "ours", "table1": table, "other_protocols": {"paper": {"table1": table}}}
+    )
+    assert "| `ours` | goal | 0.900 | 1.000 | -0.100 | 1 of 1 |" in text
+    assert "| `paper` | object | 1.000 | 1.000 | +0.000 | 0 of 1 |" in text
+    assert text.count("\n") == 2 + 4

@@ -99,7 +99,27 @@ def test_the_spec_flag_not_the_name_makes_a_scenario_iterative():
 
 def test_shipped_metrics_have_the_agreed_shape():
     metrics = json.loads((ROOT / "reports" / "metrics.json").read_text())
-    assert set(metrics) == {"table1", "iterative", "run", "queries", "lm_use"}
+    assert set(metrics) == {
+        "protocol",
+        "table1",
+        "per_seed",
+        "iterative",
+        "other_protocols",
+        "run",
+        "queries",
+        "lm_use",
+    }
+    protocols = yaml.safe_load((ROOT / "params.yaml").read_text())["protocols"]
+    assert metrics["protocol"] == protocols[0]["name"]
+    assert set(metrics["other_protocols"]) == {p["name"] for p in protocols[1:]}
+    for other in metrics["other_protocols"].values():
+        assert set(other) == {"table1", "per_seed", "iterative"}
+        assert set(other["table1"]) == set(metrics["table1"])
+    seeds = yaml.safe_load((ROOT / "params.yaml").read_text())["seeds"]
+    assert len(seeds) >= 10
+    for by_shift in metrics["per_seed"].values():  # every seed of every column, both shifts
+        assert set(by_shift) == {"goal", "object"}
+        assert all([p["seed"] for p in points] == seeds for points in by_shift.values())
     stages = {(use["stage"], use["iteration"]) for use in metrics["lm_use"]}
     assert {("propose", 0), ("synthesize", 0), ("LM-Feature:lm_feature", -1)} <= stages
     assert all(use["cost_usd"] is None for use in metrics["lm_use"])  # offline: no prices
@@ -134,7 +154,7 @@ def test_shipped_metrics_have_the_agreed_shape():
     for curves in metrics["iterative"].values():
         assert {"ALGAE", "LM-Feature", "LM-Reward"} <= set(curves)
         assert all(isinstance(v, float) for v in curves["ALGAE"])
-    assert set(metrics["run"]) == {"lm_backend", "lm_model", "lm_calls", "seeds"}
+    assert set(metrics["run"]) == {"lm_backend", "lm_model", "lm_calls", "seeds", "protocol"}
 
 
 def test_columns_follow_the_domains_order_then_the_evaluation_order():

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -174,14 +175,15 @@ def seed_table(per_seed: dict) -> list[str]:
     return lines
 
 
-def report(metrics: dict, domains: dict[str, list], seconds: float) -> str:
-    """The results file's text, from the clone's metrics.json."""
+def report(metrics: dict, domains: dict[str, list], seconds: float, commit: str) -> str:
+    """The results file's text, from the clone's metrics.json and the commit it ran."""
     headline = metrics.get("protocol", "headline")
     protocols = {headline: metrics, **metrics.get("other_protocols", {})}
     lines = [
         "# Held-out scenes and seeds",
         "",
-        "Written by `benchmarks/heldout.py --write` (issue #30): the pipeline of one commit on "
+        "Written by `benchmarks/heldout.py --write` (issue #30): the pipeline of commit "
+        f"{commit} on "
         f"the {sum(map(len, domains.values()))} scene specs of `benchmarks/heldout_scenes/` and "
         f"seeds {', '.join(map(str, SEEDS))}, which nothing in this project was tuned on; every "
         f"other parameter as committed (`dvc repro` there took {seconds:.0f} s). Each cell is "
@@ -242,7 +244,13 @@ def main(argv: list[str]) -> None:
         run_changed(clone, heldout_change(clone, domains), what)
         seconds = time.perf_counter() - began
         metrics = json.loads((clone / "reports" / "metrics.json").read_text())
-    text = report(metrics, domains, seconds)
+        commit = subprocess.run(
+            ["git", "-C", str(clone), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    text = report(metrics, domains, seconds, commit)
     print(text)
     if "--write" in argv:
         RESULT.write_text(text)

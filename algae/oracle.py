@@ -45,16 +45,14 @@ def collect(
     n_test: int,
     set_size: int = 1000,
 ) -> Collected:
-    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward,
-    from the user's own paths (Domain.demonstrator_set: where the planner's set is a sample,
-    another sample of the same sampler, so that no demonstration is a path the planner holds).
+    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward.
 
     set_size is the number of trajectories of a sampled set (the arm's); the grid's sets are
     every walk whatever it says.
     """
     scenes = scenario.sample_scenes(seed, n_test, set_size)
     train = scenes[0]
-    trajectories = domain_for(scenario.kind).demonstrator_set(train)
+    trajectories = domain_for(scenario.kind).trajectory_set(train)
     true_rewards = true_reward_of_set(train, trajectories, scenario.true_reward)
     rng = demo_stream(seed, scenario.domain, scenario.scenario)
     picks = sample_demonstrations(true_rewards, n_demos, rationality, rng)
@@ -68,9 +66,8 @@ def answer_query(
     rng: np.random.Generator,
 ) -> np.ndarray:
     """The simulated user's answer: one Boltzmann-rational demonstration in the query scene, as
-    collect-demos draws them, from the user's own paths (oracle code: it reads the hidden
-    reward)."""
-    trajectories = domain_for(scene.kind).demonstrator_set(scene)
+    collect-demos draws them (oracle code: it reads the hidden reward)."""
+    trajectories = domain_for(scene.kind).trajectory_set(scene)
     values = true_reward_of_set(scene, trajectories, true_reward)
     (pick,) = sample_demonstrations(values, 1, rationality, rng)
     return trajectories.states[pick][None]

@@ -102,23 +102,3 @@ def test_the_judge_dispatches_every_oracle_mode():
     assert paper.demo_id in range(len(demos))
     with pytest.raises(AlgaeError, match="demo-rank"):
         Judge("demo-rank", 0.02)(scene, demos, best, reward, 0, 1)
-
-
-def test_in_a_sampled_set_the_user_demonstrates_from_a_sample_of_its_own():
-    """The simulated user's paths are another sample of the same sampler: no demonstration
-    is a path the planner holds (and bars), so a plan is compared with demonstrations on
-    equal terms; on the grid, whose set is every walk, the two sets are one."""
-    for name in ("jaco_human.yaml", "spot_sleeping_cat.yaml"):
-        scenario = load_scenario(ROOT / "scenes" / name)
-        got = collect(scenario, 0, 3, 50.0, 0, 300)
-        scene = got.scenes[0]
-        domain = domain_for(scene.kind)
-        planner, user = domain.trajectory_set(scene), domain.demonstrator_set(scene)
-        assert planner.states.shape == user.states.shape
-        assert not np.array_equal(planner.states[1:], user.states[1:])
-        np.testing.assert_array_equal(user.states, domain.demonstrator_set(scene).states)
-        assert all(planner.index_of(d) < 0 for d in got.demos)
-        assert all(user.index_of(d) >= 0 for d in got.demos)
-    scene, _, trajectories, _, _, _ = _stove(rationality=50.0)
-    grid = domain_for(scene.kind)
-    np.testing.assert_array_equal(grid.demonstrator_set(scene).states, trajectories.states)

@@ -29,14 +29,11 @@ def test_a_sampled_set_never_plans_a_demonstration_and_the_grid_may(spec_file, m
     got = collect(load_scenario(ROOT / "scenes" / spec_file), 0, 3, 50.0, 0, 300)
     scene = got.scenes[0]
     trajectories = domain_for(scene.kind).trajectory_set(scene)
-    # the simulated user demonstrates from a sample of its own: a member of the grid's set
-    # (every walk), of a sampled set only by chance
-    assert (trajectories.index_of(got.demos[0]) >= 0) is trajectories.exact
-    demo = 7
-    shown = trajectories.states[[demo]]  # a demonstration the set does hold
+    demo = trajectories.index_of(got.demos[0])
+    assert demo >= 0  # the simulated user demonstrates from the set
     # a reward of "be this demonstration": minus the distance to its states at every step
-    phi = -np.linalg.norm(trajectories.states - shown[0], axis=-1).sum(axis=-1)
+    phi = -np.linalg.norm(trajectories.states - got.demos[0], axis=-1).sum(axis=-1)
     monkeypatch.setattr(algorithm, "feature_matrix", lambda *_: phi[:, None])
-    plan = optimize(scene, GOAL, np.ones(1), demos=shown).index
+    plan = optimize(scene, GOAL, np.ones(1), demos=got.demos).index
     assert (plan == demo) is trajectories.exact
     assert optimize(scene, GOAL, np.ones(1)).index == demo  # without demos nothing is barred

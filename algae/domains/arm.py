@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from algae.domains.base import (
-    DEMONSTRATOR_STREAM,
     Scene,
     SceneObject,
     TrajectorySet,
@@ -27,7 +26,6 @@ from algae.domains.base import (
     positive_field,
     region_box,
     scattered,
-    scene_rng,
 )
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
@@ -412,11 +410,11 @@ def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=24)
-def _trajectory_set(scene_json: str, stream: str = "") -> TrajectorySet:
+def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
     layout = scene.layout
     start, goal = np.array(layout["start_joints"]), np.array(layout["goal_joints"])
-    rng = scene_rng(scene_json, stream)
+    rng = np.random.default_rng(zlib.crc32(scene_json.encode()))
     wanted = int(layout["trajectories"])
     table_top = float(layout["table_top"])
     human, laptop = state_objects(scene)
@@ -468,9 +466,6 @@ class ArmDomain:
 
     def trajectory_set(self, scene: Scene) -> TrajectorySet:
         return _trajectory_set(scene.to_json())
-
-    def demonstrator_set(self, scene: Scene) -> TrajectorySet:
-        return _trajectory_set(scene.to_json(), DEMONSTRATOR_STREAM)
 
     def positions(self, states: np.ndarray) -> np.ndarray:
         """The end effector's xyz at every state."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -192,13 +191,6 @@ class Domain(Protocol):
         """The candidate trajectories from the scene's start to its goal."""
         ...
 
-    def demonstrator_set(self, scene: Scene) -> TrajectorySet:
-        """The paths the simulated user demonstrates from: where the planner's set is every
-        path (the grid), that set; where it is a sample, another sample of the same sampler,
-        so that the demonstrations are not members of the set the robot plans over (a person
-        moves their own way, and the robot's sampler does not hold their paths)."""
-        ...
-
     def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
         """A feature's value at every state: (..., horizon, state_dim) -> (..., horizon)."""
         ...
@@ -318,15 +310,3 @@ def demo_feature_matrix(
     if all(i >= 0 for i in members):
         return set_phi[members]
     return feature_matrix(domain, scene, demos, specs)
-
-
-#: The stream name of the simulated user's own sample of paths (Domain.demonstrator_set).
-DEMONSTRATOR_STREAM = "demonstrator"
-
-
-def scene_rng(scene_json: str, stream: str = "") -> np.random.Generator:
-    """The random stream a sampled trajectory set is drawn from: seeded by the scene alone for
-    the planner's set (every stage rebuilds the same one), by the scene and the stream's name
-    for another sample of it (the simulated user's)."""
-    seed = zlib.crc32(scene_json.encode())
-    return np.random.default_rng([seed, zlib.crc32(stream.encode())] if stream else seed)

@@ -372,10 +372,6 @@ class GridDomain:
         )
         return TrajectorySet(states=walks, exact=True)
 
-    def demonstrator_set(self, scene: Scene) -> TrajectorySet:
-        """Every walk: the user's paths are the planner's, since the set holds them all."""
-        return self.trajectory_set(scene)
-
     def query_scene(self, train: Scene, rng: np.random.Generator, scene_id: str) -> Scene:
         """A scene to ask the user for one more demonstration in: a new start and goal (free
         cells, the goal reachable in exactly `moves` moves and at least two cells away), and in

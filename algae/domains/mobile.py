@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from algae.domains.base import (
-    DEMONSTRATOR_STREAM,
     Box,
     Scene,
     SceneObject,
@@ -33,7 +32,6 @@ from algae.domains.base import (
     positive_field,
     region_box,
     scattered,
-    scene_rng,
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
@@ -435,10 +433,10 @@ def _feasible(states: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=24)
-def _trajectory_set(scene_json: str, stream: str = "") -> TrajectorySet:
+def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
     layout = scene.layout
-    rng = scene_rng(scene_json, stream)
+    rng = np.random.default_rng(zlib.crc32(scene_json.encode()))
     states = sample_trajectories(
         np.array(layout["start_pose"]),
         np.array(layout["goal_pose"]),
@@ -501,9 +499,6 @@ class MobileDomain:
 
     def trajectory_set(self, scene: Scene) -> TrajectorySet:
         return _trajectory_set(scene.to_json())
-
-    def demonstrator_set(self, scene: Scene) -> TrajectorySet:
-        return _trajectory_set(scene.to_json(), DEMONSTRATOR_STREAM)
 
     def positions(self, states: np.ndarray) -> np.ndarray:
         """The body's xyz at every state."""

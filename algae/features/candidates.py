@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, TrajectorySet, demo_feature_matrix, feature_matrix
+from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
@@ -130,28 +130,18 @@ class Training:
     """The demonstrations the evidence comes from: per training scene, the scene, its
     trajectory set's states and the demonstrations given in it. The first scene is the one the
     candidates and their parameters' spans come from; the others (scenes a user was asked to
-    demonstrate in) hold the same object types.
-
-    `unlisted` holds, per scene, the indices of the demonstrations the set does not hold (one
-    per distinct path): a person's paths, or the simulated user's drawn from its own sample,
-    are not the planner's samples. They join the set as support of the MaxEnt partition
-    function (with_unlisted), as importance sampling needs: without them a feature that sets
-    the demonstrations apart from the sampled paths by chance would gain likelihood without
-    bound, the demonstrations lying where the set puts no mass."""
+    demonstrate in) hold the same object types."""
 
     scenes: tuple[Scene, ...]
     set_states: tuple[np.ndarray, ...]
     demos: tuple[np.ndarray, ...]
-    unlisted: tuple[np.ndarray, ...] = ()
 
     @staticmethod
     def of(given: Sequence[tuple[Scene, np.ndarray]]) -> Training:
-        sets = [domain_for(scene.kind).trajectory_set(scene) for scene, _ in given]
         return Training(
             tuple(scene for scene, _ in given),
-            tuple(t.states for t in sets),
+            tuple(domain_for(scene.kind).trajectory_set(scene).states for scene, _ in given),
             tuple(demos for _, demos in given),
-            tuple(unlisted_demos(t, demos) for t, (_, demos) in zip(sets, given, strict=True)),
         )
 
     @property
@@ -159,49 +149,29 @@ class Training:
         return self.scenes[0]
 
     def columns(self, spec: FeatureSpec) -> Scenes:
-        """Per scene, the feature's sums over the set (the unlisted demonstrations included)
-        and over the demonstrations."""
+        """Per scene, the feature's sums over the set and over the demonstrations."""
         out = []
-        for s, (scene, states, demos) in enumerate(
-            zip(self.scenes, self.set_states, self.demos, strict=True)
-        ):
+        for scene, states, demos in zip(self.scenes, self.set_states, self.demos, strict=True):
             domain = domain_for(scene.kind)
-            demo_sums = domain.state_features(scene, demos, spec).sum(axis=-1)
-            set_sums = domain.state_features(scene, states, spec).sum(axis=-1)
-            out.append((self.with_unlisted(s, set_sums, demo_sums), demo_sums))
+            out.append(
+                (
+                    domain.state_features(scene, states, spec).sum(axis=-1),
+                    domain.state_features(scene, demos, spec).sum(axis=-1),
+                )
+            )
         return tuple(out)
-
-    def with_unlisted(self, s: int, set_phi: np.ndarray, demo_phi: np.ndarray) -> np.ndarray:
-        """Scene s's set rows, then the rows of its demonstrations the set does not hold."""
-        extra = self.unlisted[s] if self.unlisted else np.zeros(0, dtype=int)
-        return np.concatenate([set_phi, demo_phi[extra]]) if len(extra) else set_phi
-
-
-def unlisted_demos(trajectories: TrajectorySet, demos: np.ndarray) -> np.ndarray:
-    """Indices of the demonstrations that are no member of the set, the first of each distinct
-    path (an exhaustive set holds every one: none)."""
-    if trajectories.exact:
-        return np.zeros(0, dtype=int)
-    seen: set[bytes] = set()
-    out = []
-    for i, demo in enumerate(demos):
-        key = np.ascontiguousarray(demo, dtype=float).tobytes()
-        if key not in seen and trajectories.index_of(demo) < 0:
-            out.append(i)
-        seen.add(key)
-    return np.array(out, dtype=int)
 
 
 def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
-    """Per training scene, the known features over its set (the unlisted demonstrations
-    included) and over its demonstrations."""
+    """Per training scene, the known features over its set and over its demonstrations."""
     out = []
-    for s, (scene, demos) in enumerate(zip(training.scenes, training.demos, strict=True)):
+    for scene, demos in zip(training.scenes, training.demos, strict=True):
         domain = domain_for(scene.kind)
         trajectories = domain.trajectory_set(scene)
         set_phi = feature_matrix(domain, scene, trajectories.states, known)
-        demo_phi = demo_feature_matrix(domain, scene, trajectories, set_phi, demos, known)
-        out.append((training.with_unlisted(s, set_phi, demo_phi), demo_phi))
+        out.append(
+            (set_phi, demo_feature_matrix(domain, scene, trajectories, set_phi, demos, known))
+        )
     return tuple(out)
 
 

@@ -98,10 +98,9 @@ def test_an_arm_radius_round_a_new_object_type_is_fitted():
         },
         "vase.yaml",
     )
-    ranked = _ranked(scenario, 30, 400)
-    (vase,) = [e for e in ranked if (e.spec.kind, e.spec.object) == ("xy_proximity", "vase")]
-    assert vase.held_out > 0  # it explains the demonstrations better than the task alone
-    assert abs(vase.spec.radius - 0.15) <= 0.05  # 0.1 and 0.2 (the old list) are not
+    best = _ranked(scenario, 30, 400)[0]
+    assert (best.spec.kind, best.spec.object) == ("xy_proximity", "vase")
+    assert abs(best.spec.radius - 0.15) <= 0.05  # 0.1 and 0.2 (the old list) are not
 
 
 def test_held_out_evidence_does_not_reward_a_copy_of_a_known_feature():
@@ -158,21 +157,3 @@ def test_the_parameter_fitter_is_the_one_the_candidate_search_uses():
             assert profile.value in profile.columns and profile.grid
             fitted += 1
     assert fitted == len(training.primary.object_types())
-
-
-def test_demonstrations_the_set_does_not_hold_join_the_partition_functions_support():
-    """A demonstration outside a sampled set (a person's, or the simulated user's own sample)
-    is added once to the set's rows, so its predicted probability stays below one."""
-    from algae.irl import log_partition
-
-    scenario = load_scenario(Path(__file__).resolve().parents[2] / "scenes" / "jaco_human.yaml")
-    got = collect(scenario, 0, 3, 50.0, 0, 300)
-    scene = got.scenes[0]
-    twice = np.concatenate([got.demos, got.demos[:1]])  # one path demonstrated twice
-    training = Training.of([(scene, twice)])
-    assert list(training.unlisted[0]) == [0, 1, 2]  # distinct paths, each once
-    ((set_phi, demo_phi),) = known_matrices(training, GOAL)
-    assert len(set_phi) == 300 + 3 and len(demo_phi) == 4
-    for theta in (np.array([-50.0]), np.array([50.0])):
-        for row in demo_phi:
-            assert row @ theta - log_partition(set_phi, theta) <= 1e-9

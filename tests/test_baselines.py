@@ -9,7 +9,6 @@ from algae.baselines import (
     random_index,
 )
 from algae.domains import domain_for, load_scenario
-from algae.domains.grid import parse_scenario as parse_grid
 from algae.evaluation import Reward, evaluate_scene
 from algae.features.candidates import scene_only_candidates
 from algae.features.ranking import UniformPrior
@@ -19,6 +18,7 @@ from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend
 from algae.lm.session import Session
 from algae.oracle import collect
+from tests.features.test_candidates import hazard_scenario
 from tests.stages.conftest import ROOT
 
 GOAL = (FeatureSpec("distance", "goal"),)
@@ -58,30 +58,10 @@ def _offline(tmp_path) -> Session:
     return Session(OfflineBackend(UniformPrior()), ResponseCache(tmp_path))
 
 
-def _hazard(radius: float):
-    """A 5 x 5 grid with one hazard on the straight way, avoided within `radius` cells."""
-    return parse_grid(
-        {
-            "domain": "Test",
-            "scenario": "Hazard",
-            "task": "A robot walks to the goal.",
-            "map": ". . . . .\n. . . . .\nS . X . G\n. . . . .\n. . . . .\n",
-            "legend": {"S": "start", "G": "goal", "X": "hazard"},
-            "objects": {"hazard": {"color": "red"}},
-            "shift_object": "hazard",
-            "preference": [
-                {"feature": "distance", "object": "goal", "weight": -1.0},
-                {"feature": "proximity", "object": "hazard", "radius": radius, "weight": -4.0},
-            ],
-        },
-        "hazard.yaml",
-    )
-
-
 def test_lm_feature_fits_the_radius_to_the_demonstrations(tmp_path):
     """The model names "how close to the hazard"; how close, the demonstrations say: drawn
     keeping 3 cells away, the fitted radius lies near 3, far from the scene's typical 1.41."""
-    got = collect(_hazard(3.0), 0, 3, 50.0, 0)
+    got = collect(hazard_scenario(3.0), 0, 3, 50.0, 0)
     train = got.scenes[0]
     (typical,) = [c.radius for c in scene_only_candidates(train) if c.kind == "proximity"]
     reward = lm_feature(_offline(tmp_path), PROMPTS, train, got.demos, GOAL, ["to goal"], 0.1)

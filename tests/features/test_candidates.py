@@ -52,8 +52,9 @@ def _ranked(scenario, n_demos: int, set_size: int = 1000):
     return rank_by_evidence(training, Baseline.of(known_matrices(training, GOAL), 0.1))
 
 
-def test_a_grid_radius_off_any_list_is_fitted():
-    scenario = parse_grid(
+def hazard_scenario(radius: float):
+    """A 5 x 5 grid with one hazard on the straight way, avoided within `radius` cells."""
+    return parse_grid(
         {
             "domain": "Test",
             "scenario": "Hazard",
@@ -64,11 +65,15 @@ def test_a_grid_radius_off_any_list_is_fitted():
             "shift_object": "hazard",
             "preference": [
                 {"feature": "distance", "object": "goal", "weight": -1.0},
-                {"feature": "proximity", "object": "hazard", "radius": 2.0, "weight": -4.0},
+                {"feature": "proximity", "object": "hazard", "radius": radius, "weight": -4.0},
             ],
         },
         "hazard.yaml",
     )
+
+
+def test_a_grid_radius_off_any_list_is_fitted():
+    scenario = hazard_scenario(2.0)
     best = _ranked(scenario, 30)[0]
     assert (best.spec.kind, best.spec.object) == ("proximity", "hazard")
     assert abs(best.spec.radius - 2.0) <= 0.25  # 1.5 and 2.5 (the old list) are not close enough

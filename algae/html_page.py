@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from html import escape
 from urllib.parse import quote
 
-from algae.results import TABLE1_CAPTION, table1_layout
+from algae.results import SHORT_OF_CEILING, TABLE1_CAPTION, table1_layout
 
 _STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 90em; color: #222; }
@@ -65,7 +65,8 @@ def html_report(
         parts.append("<h2>ALGAE against the ceiling, seed by seed</h2>")
         parts.append(
             "<p>Each cell: ALGAE's mean over the seed's test scenes / the true-feature "
-            "ceiling's, from the same demonstrations; a gap of 0.05 or more is in bold.</p>"
+            f"ceiling's, from the same demonstrations; a gap of {SHORT_OF_CEILING:g} or more is "
+            "in bold.</p>"
         )
         parts.append(_per_seed(per_seed))
     for title, (other_table, other_seeds) in (other_protocols or {}).items():
@@ -138,7 +139,7 @@ def _per_seed(per_seed: dict) -> str:
                     cells.append("<td></td>")
                     continue
                 text = f"{p['algae']:.2f} / {p['ceiling']:.2f}"
-                short = p["ceiling"] - p["algae"] >= 0.05
+                short = p["ceiling"] - p["algae"] >= SHORT_OF_CEILING
                 cells.append(f"<td>{'<b>' + text + '</b>' if short else text}</td>")
             body.append(
                 f"<tr><td>{escape(column)}</td><td class=name>{escape(shift)}</td>"

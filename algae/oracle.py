@@ -77,9 +77,23 @@ def true_reward_of_set(
     scene: Scene, trajectories: TrajectorySet, reward: Sequence[tuple[FeatureSpec, float]]
 ) -> np.ndarray:
     """R*(τ) for every trajectory of the set. Only oracle code may call this."""
+    return true_rewards_of(scene, trajectories.states, reward)
+
+
+def true_rewards_of(
+    scene: Scene, paths: np.ndarray, reward: Sequence[tuple[FeatureSpec, float]]
+) -> np.ndarray:
+    """R*(τ) for every path of (n, horizon, state length). Only oracle code may call this."""
     domain = domain_for(scene.kind)
-    phi = feature_matrix(domain, scene, trajectories.states, [spec for spec, _ in reward])
+    phi = feature_matrix(domain, scene, paths, [spec for spec, _ in reward])
     return phi @ np.array([w for _, w in reward], dtype=float)
+
+
+def reward_range(true_rewards: np.ndarray) -> tuple[float, float | None]:
+    """The set's worst reward and its span to the best; span None where every trajectory
+    scores the same (nothing to scale by)."""
+    low, high = float(true_rewards.min()), float(true_rewards.max())
+    return low, (high - low if high - low > 1e-12 * max(1.0, abs(high)) else None)
 
 
 def normalized_reward(true_rewards: np.ndarray, index: int) -> float:
@@ -88,10 +102,10 @@ def normalized_reward(true_rewards: np.ndarray, index: int) -> float:
     0 is the worst trajectory in the set and 1 the best; a scene where every trajectory scores
     the same gives 1.
     """
-    low, high = float(true_rewards.min()), float(true_rewards.max())
-    if high - low <= 1e-12 * max(1.0, abs(high)):
+    low, span = reward_range(true_rewards)
+    if span is None:
         return 1.0
-    return float((true_rewards[index] - low) / (high - low))
+    return float((true_rewards[index] - low) / span)
 
 
 def score_missing_some(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]) -> float:
@@ -209,15 +223,10 @@ def validate_demo_compare(
     best or the worst demonstration, because one noisy demonstration should neither make the
     bar unreachable nor drop it to a plan that ignores the preference. distance is the
     shortfall (negative where the plan is better); demo_id is -1: no one demonstration."""
-    domain = domain_for(scene.kind)
-    values = true_reward_of_set(scene, domain.trajectory_set(scene), true_reward)
-    low, high = float(values.min()), float(values.max())
-    span = high - low if high - low > 1e-12 * max(1.0, abs(high)) else 1.0
-    paths = np.concatenate([demos, optimized[None]])
-    specs = [spec for spec, _ in true_reward]
-    weights = np.array([w for _, w in true_reward], dtype=float)
-    rewards = feature_matrix(domain, scene, paths, specs) @ weights
-    shortfall = float((np.median(rewards[:-1]) - rewards[-1]) / span)
+    trajectories = domain_for(scene.kind).trajectory_set(scene)
+    _, span = reward_range(true_reward_of_set(scene, trajectories, true_reward))
+    rewards = true_rewards_of(scene, np.concatenate([demos, optimized[None]]), true_reward)
+    shortfall = float((np.median(rewards[:-1]) - rewards[-1]) / (span or 1.0))
     return Validation(-1, shortfall, shortfall <= tolerance)
 
 

@@ -120,6 +120,8 @@ TABLE1_CAPTION = (
 #: Table 1's extra rows: the true-feature ceiling (`sanity` under shifts: IRL on the TRUE
 #: features from the same demonstrations) and ALGAE's gap to it, the part the features miss.
 CEILING, GAP = "Ceiling (true features)", "ALGAE − ceiling"
+#: How far under the ceiling a cell is called short (the README's count, index.html's bold).
+SHORT_OF_CEILING = 0.05
 
 
 def with_ceiling(table: dict, sanity: dict) -> dict:
@@ -183,12 +185,10 @@ def summary(table: dict, curves: dict) -> dict:
     last value on each iterative curve."""
     out: dict = {}
     for shift in SHIFTS:
-        cells = [c[shift]["mean"] for c in table.get("ALGAE", {}).values() if shift in c]
-        if cells:
-            out.setdefault("algae_mean", {})[shift] = round(sum(cells) / len(cells), 4)
-        gaps = [c[shift]["mean"] for c in table.get(GAP, {}).values() if shift in c]
-        if gaps:
-            out.setdefault("gap_to_ceiling", {})[shift] = round(sum(gaps) / len(gaps), 4)
+        for name, method in (("algae_mean", "ALGAE"), ("gap_to_ceiling", GAP)):
+            mean = over_columns(table, method, shift)
+            if mean is not None:
+                out.setdefault(name, {})[shift] = round(mean, 4)
     for column, by_method in curves.items():
         if by_method.get("ALGAE"):
             out.setdefault("iterative_last", {})[column] = by_method["ALGAE"][-1]["mean"]
@@ -375,39 +375,42 @@ def attempts_that_failed(records: Iterable[dict]) -> list[dict]:
     return sorted(out, key=lambda a: (a["column"], a["seed"], a["iteration"]))
 
 
-def _over_columns(table: dict, method: str, shift: str) -> float | None:
+def over_columns(table: dict, method: str, shift: str) -> float | None:
+    """A method's (or a Table 1 row's) mean over the columns that have the shift; None if
+    none has it."""
     cells = [c[shift]["mean"] for c in table.get(method, {}).values() if shift in c]
     return sum(cells) / len(cells) if cells else None
 
 
 def headline_markdown(metrics: dict) -> str:
     """The README's results: per protocol and shift, each method's mean over Table 1's
-    columns, the ceiling, ALGAE's mean gap to it and how many columns fall 0.05 or more short,
-    from metrics.json alone (so the README says what the pipeline wrote)."""
+    columns, the ceiling, ALGAE's mean gap to it and how many columns fall SHORT_OF_CEILING or
+    more under it, from metrics.json alone (so the README says what the pipeline wrote)."""
     protocols = {metrics.get("protocol", "headline"): metrics, **metrics.get("other_protocols", {})}
     methods = [m for m in METHODS if m != "ALGAE"]
     head = (
-        "| protocol | shift | ALGAE | ceiling | ALGAE − ceiling | columns 0.05+ short | "
-        + " | ".join(methods)
-        + " |\n"
+        f"| protocol | shift | ALGAE | ceiling | ALGAE − ceiling | columns {SHORT_OF_CEILING:g}+ "
+        "short | " + " | ".join(methods) + " |\n"
     )
     lines = [head, "|" + "---|" * (6 + len(methods)) + "\n"]
     for name, result in protocols.items():
         table = result["table1"]
         for shift in SHIFTS:
             algae, ceiling = (
-                _over_columns(table, "ALGAE", shift),
-                _over_columns(table, CEILING, shift),
+                over_columns(table, "ALGAE", shift),
+                over_columns(table, CEILING, shift),
             )
+            gap = over_columns(table, GAP, shift)
             gaps = [c[shift]["mean"] for c in table.get(GAP, {}).values() if shift in c]
+            short = sum(g <= -SHORT_OF_CEILING for g in gaps)
             cells = [
                 f"{algae:.3f}" if algae is not None else "",
                 f"{ceiling:.3f}" if ceiling is not None else "",
-                f"{sum(gaps) / len(gaps):+.3f}" if gaps else "",
-                f"{sum(g <= -0.05 for g in gaps)} of {len(gaps)}" if gaps else "",
+                f"{gap:+.3f}" if gap is not None else "",
+                f"{short} of {len(gaps)}" if gaps else "",
             ]
             for method in methods:
-                value = _over_columns(table, method, shift)
+                value = over_columns(table, method, shift)
                 cells.append(f"{value:.3f}" if value is not None else "")
             lines.append(f"| `{name}` | {shift} | " + " | ".join(cells) + " |\n")
     return "".join(lines)

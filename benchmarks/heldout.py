@@ -39,7 +39,7 @@ import yaml
 from scratch_run import ROOT, run_changed, workdir
 
 from algae.domains import load_scenario
-from algae.results import CEILING, GAP, SHIFTS, headline_markdown
+from algae.results import CEILING, GAP, SHIFTS, SHORT_OF_CEILING, headline_markdown
 
 SCENES = ROOT / "benchmarks" / "heldout_scenes"
 #: where the clone holds the held-out specs: under scenes/, which collect-demos depends on
@@ -48,7 +48,7 @@ SEEDS = [100, 101, 102, 103, 104]
 RESULT = ROOT / "benchmarks" / "results" / "heldout.md"
 #: the methods each column sets beside ALGAE, in the results file's order
 COLUMNS = ("ALGAE", CEILING, GAP, "LM-Feature", "LM-Reward")
-SHORT = 0.05  # a cell this far or farther under the ceiling is counted
+SHORT = SHORT_OF_CEILING  # a cell this far or farther under the ceiling is counted
 
 
 def scene_files(folder: Path = SCENES, shipped: Path = ROOT / "params.yaml") -> dict[str, list]:

@@ -93,11 +93,11 @@ def validate(
     elif weights is not None:
         learned = read_rewards(weights, WEIGHTS, scenes)
         prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
+    judge = Judge(mode, threshold) if oracle else None
     rows = []
     for key, by_id in scenes.items():
         (states,) = plans[key].values()
-        if oracle:
-            judge = Judge(mode, threshold)
+        if judge is not None:
             result = judge(by_id["train"], demos[key], states, truth[key].terms, key[2], iteration)
         else:
             reward = learned[key]

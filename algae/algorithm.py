@@ -18,13 +18,12 @@ answer); `run` takes those answers as `more`.
 stage per step and iteration, each reading the previous one's artifacts, so that a rerun
 recomputes only what changed and a user can swap one stage. tests/test_algorithm.py checks
 that both give the same features, weights and verdicts. Validation is passed in: the paper's
-oracle reads the hidden reward (algae/oracle.py), demo-rank validation (here) does not; the
+oracle reads the hidden reward (algae/user/oracle.py), demo-rank validation (here) does not; the
 loop itself never sees the hidden reward.
 """
 
 from __future__ import annotations
 
-import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -32,17 +31,19 @@ from pathlib import Path
 import numpy as np
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, TrajectorySet, feature_matrix
+from algae.domains.base import Scene
 from algae.features.candidates import Training, known_matrices
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
 from algae.irl import IrlFit, fit_maxent_scenes
 from algae.lm.queries import ACCEPTED, REJECTED, Outcome, propose_feature, synthesize_feature
 from algae.lm.session import Session
 from algae.planning import best_index
+from algae.protocol import Validation, contrast_demo, planner_barred
 from algae.refine import Refinement, refine
 
 #: Validation as the loop calls it: the plan of iteration k -> the verdict. The paper's oracle
-#: (algae.oracle.validate_oracle) closes over the hidden true features; demo-rank over nothing.
+#: (algae.user.oracle.validate_oracle) closes over the hidden true features; demo-rank over nothing.
 Validate = Callable[[Scene, "Plan", int], "Validation"]
 
 
@@ -131,27 +132,6 @@ def already_known(outcome: Outcome, features: Sequence[FeatureSpec]) -> Outcome:
 # The steps, one per stage.
 
 
-def run_stream(
-    seed: int, domain: str, scenario: str, purpose: int, round_: int = 0
-) -> np.random.Generator:
-    """A run's random stream for one purpose (1 the simulated user's demonstrations, 2 the
-    learner's candidate query scenes, 3 the user's answers) and, for the queries, one round of
-    asking (0 the first), apart from every other and from the one that samples the scenario's
-    scenes."""
-    entropy = [seed, purpose, zlib.crc32(f"{domain}/{scenario}".encode())]
-    return np.random.default_rng(entropy + ([round_] if round_ else []))
-
-
-def contrast_demo(n_demos: int, seed: int, iteration: int, scenario: str) -> int:
-    """The demonstration τ_H ~ D that this iteration contrasts against (Algorithm 1).
-
-    Drawn from its own seeded stream, so that validation and the language-model query of an
-    iteration look at the same demonstration and a rerun picks it again.
-    """
-    rng = np.random.default_rng([seed, iteration, zlib.crc32(scenario.encode())])
-    return int(rng.integers(n_demos))
-
-
 def fit(
     scene: Scene,
     demos: np.ndarray,
@@ -199,21 +179,6 @@ def optimize(
             value = float(feature_matrix(domain, scene, refined[None], features)[0] @ weights)
             return Plan(-1, refined, value)
     return Plan(index, best, float(set_phi[index] @ weights))
-
-
-def planner_barred(trajectories: TrajectorySet, demos: np.ndarray | None) -> np.ndarray:
-    """Indices of the set the planner may not return: the demonstrations' own, in a sampled set."""
-    if demos is None or trajectories.exact:
-        return np.zeros(0, dtype=int)
-    members = [trajectories.index_of(d) for d in demos]
-    return np.array(sorted({i for i in members if i >= 0}), dtype=int)
-
-
-@dataclass(frozen=True)
-class Validation:
-    demo_id: int
-    distance: float
-    passed: bool
 
 
 def validate_demo_rank(

@@ -11,7 +11,7 @@ the domain draws from what the learner sees (the training scene's objects, new s
 the one where the contenders' rewards predict the most different demonstrations (the mutual
 information between which contender is right and the demonstrated trajectory, under each one's
 MaxEnt distribution). Nothing here reads the hidden reward; the simulated user's answer
-(`algae.oracle.answer_query`) does, behind the same barrier as collect-demos.
+(`algae.user.oracle.answer_query`) does, behind the same barrier as collect-demos.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, feature_matrix
+from algae.domains.base import Scene
 from algae.errors import AlgaeError
 from algae.features.candidates import (
     Baseline,
@@ -32,6 +32,7 @@ from algae.features.candidates import (
     rank_by_evidence,
 )
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
 from algae.irl import fit_maxent_scenes, softmax
 
 

@@ -19,9 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae.domains import domain_for
-from algae.domains.base import Deformable, Scene, feature_matrix
+from algae.domains.base import Deformable, Scene
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
 
 #: What an infeasible candidate (one that hits the table) scores, in the minimized objective.
 _INFEASIBLE = 1e12

@@ -40,7 +40,7 @@ import numpy as np
 from algae.domains import domain_for, load_scenario
 from algae.features.spec import FeatureSpec
 from algae.irl import fit_maxent, log_likelihood
-from algae.oracle import collect
+from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULT = ROOT / "benchmarks" / "results" / "irl_peer.json"  # the last run's numbers, committed

@@ -21,12 +21,12 @@ import numpy as np
 import yaml
 
 from algae.arm_recording import JOINT_COLUMNS
-from algae.demos import sample_demonstrations
 from algae.domains import domain_for
 from algae.domains.arm import arm_scene, end_effector
-from algae.domains.base import feature_matrix
 from algae.domains.jaco_kinematics import BASE_POSITION, load_chain
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
+from algae.user.demos import sample_demonstrations
 
 OUT = Path(__file__).resolve().parent.parent / "examples" / "jaco_candle"
 TASK = "A robot arm carries a cup of coffee from its start pose to its goal pose."

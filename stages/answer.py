@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from algae.algorithm import run_stream
 from algae.artifact_rows import key_columns, trajectory_rows
 from algae.artifacts import (
     DEMOS,
@@ -20,7 +19,8 @@ from algae.artifacts import (
 )
 from algae.domains.base import Scene
 from algae.errors import AlgaeError
-from algae.oracle import answer_query
+from algae.protocol import run_stream
+from algae.user.oracle import answer_query
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

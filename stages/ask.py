@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from algae.algorithm import run_stream
 from algae.artifact_rows import key_columns
 from algae.artifacts import QUERIES, build_table, write_artifact
 from algae.asking import choose_query_scene, find_tie
 from algae.features.candidates import Training
+from algae.protocol import run_stream
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

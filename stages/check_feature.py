@@ -9,6 +9,7 @@ import typer
 from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.lm.queries import check_code_on_scene
+from algae.user.oracle import sample_scenes
 from stages.common import PARAMS_OPTION, clear_errors, configure_sandbox, load_params
 
 
@@ -30,7 +31,7 @@ def check_feature(
     specs = params[f"domains.{domain}"]
     if not isinstance(specs, list) or not specs:
         raise AlgaeError(f"{params_file}: field 'domains.{domain}' should list scene spec files")
-    scene = load_scenario(Path(specs[0])).sample_scenes(0, 0)[0]
+    scene = sample_scenes(load_scenario(Path(specs[0])), 0, 0)[0]
     reason = check_code_on_scene(code_file.read_text(), scene)
     if reason:
         typer.echo(f"rejected: {reason}")

@@ -11,7 +11,7 @@ from algae.artifact_rows import key_columns, reward_rows, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artifacts
 from algae.domains import load_scenario
 from algae.errors import AlgaeError
-from algae.oracle import Collected, collect
+from algae.user.oracle import Collected, collect
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -19,9 +19,9 @@ from algae.artifacts import (
     write_artifact,
 )
 from algae.errors import AlgaeError
-from algae.evaluation import Reward, evaluate_scene, prefetch_code_features
 from algae.features.spec import FeatureSpec
 from algae.refine import Refinement
+from algae.user.evaluation import Reward, evaluate_scene, prefetch_code_features
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import typer
 
-from algae.algorithm import contrast_demo
 from algae.artifact_rows import lm_record_row
 from algae.artifacts import (
     LM_RECORDS,
@@ -19,6 +18,7 @@ from algae.artifacts import (
 )
 from algae.lm.factory import make_session
 from algae.lm.queries import SKIPPED, Outcome, propose_feature
+from algae.protocol import contrast_demo
 from stages.common import (
     PARAMS_OPTION,
     asked_backend,

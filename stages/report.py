@@ -12,7 +12,6 @@ from pathlib import Path
 
 import typer
 
-from algae.algorithm import contrast_demo
 from algae.artifacts import (
     EVALUATION,
     LM_RECORDS,
@@ -24,6 +23,7 @@ from algae.artifacts import (
 from algae.domains import read_mapping
 from algae.errors import AlgaeError
 from algae.html_page import Figure, html_report
+from algae.protocol import contrast_demo
 from algae.results import (
     CEILING,
     TABLE1_CAPTION,

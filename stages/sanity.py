@@ -20,9 +20,9 @@ from algae.algorithm import fit, optimize
 from algae.artifact_rows import require_keys, scenes_by_key
 from algae.artifacts import SCENES, TRUE_REWARD, read_artifact, write_json
 from algae.errors import AlgaeError
-from algae.evaluation import Reward, evaluate_scene
-from algae.oracle import score
 from algae.results import mean_se
+from algae.user.evaluation import Reward, evaluate_scene
+from algae.user.oracle import score
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

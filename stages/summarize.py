@@ -6,10 +6,10 @@ from pathlib import Path
 
 import typer
 
-from algae.algorithm import contrast_demo
 from algae.artifact_rows import require_keys
 from algae.artifacts import VALIDATION, WEIGHTS, read_artifact, write_files
 from algae.errors import AlgaeError
+from algae.protocol import contrast_demo
 from algae.results import learned_reward_markdown, validation_caption
 from stages.common import clear_errors, read_demos, read_plans, read_rewards
 

@@ -21,7 +21,7 @@ from algae.artifacts import (
     write_artifacts,
 )
 from algae.errors import AlgaeError
-from algae.oracle import Judge
+from algae.user.oracle import Judge
 from stages.common import (
     PARAMS_OPTION,
     clear_errors,

@@ -10,7 +10,7 @@ from algae.domains import domain_for, load_scenario
 from algae.features.candidates import Evidence, Training
 from algae.features.spec import FeatureSpec
 from algae.irl import fit_maxent, fit_maxent_scenes
-from algae.oracle import answer_query, collect
+from algae.user.oracle import answer_query, collect
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = [FeatureSpec("distance", "goal")]

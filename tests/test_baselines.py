@@ -9,7 +9,6 @@ from algae.baselines import (
     random_index,
 )
 from algae.domains import domain_for, load_scenario
-from algae.evaluation import Reward, evaluate_scene
 from algae.features.candidates import scene_only_candidates
 from algae.features.ranking import UniformPrior
 from algae.features.spec import CODE, FeatureSpec, parse_name
@@ -17,7 +16,8 @@ from algae.lm.backends import ReplayBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend
 from algae.lm.session import Session
-from algae.oracle import collect
+from algae.user.evaluation import Reward, evaluate_scene
+from algae.user.oracle import collect, sample_scenes
 from tests.features.test_candidates import hazard_scenario
 from tests.stages.conftest import ROOT
 
@@ -78,7 +78,7 @@ def test_lm_feature_fits_the_radius_to_the_demonstrations(tmp_path):
 def test_lm_reward_offline_weights_no_avoidance_term_positively(tmp_path):
     """Through the session, the checks and the sandbox: distance to the goal and closeness to
     every object, each kept low (negative weights), none sought."""
-    scene = load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml").sample_scenes(5, 0)[0]
+    scene = sample_scenes(load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml"), 5, 0)[0]
     reward = lm_reward(_offline(tmp_path), PROMPTS, scene)
     specs = [parse_name(s.name, "test") for s in reward.features]
     assert specs[0] == GOAL[0] and reward.weights[0] < 0

@@ -6,6 +6,7 @@ import pytest
 
 from algae.domains import domain_for, load_scenario
 from algae.figures import png_bytes, training_scene_figure
+from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -16,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 )
 def test_training_figure_has_a_panel_per_iteration(tmp_path, spec, extra_panels):
     scenario = load_scenario(ROOT / "scenes" / spec)
-    train = scenario.sample_scenes(0, 0, set_size=40)[0]
+    train = sample_scenes(scenario, 0, 0, set_size=40)[0]
     states = domain_for(train.kind).trajectory_set(train).states
     figure = training_scene_figure(
         train, states[1], [states[0], states[2]], ["reward 0.30", "reward 1.00"]

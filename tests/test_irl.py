@@ -2,10 +2,12 @@ import numpy as np
 import pytest
 from scipy.special import logsumexp
 
-from algae.domains.base import Scene, SceneObject, feature_matrix
+from algae.domains.base import Scene, SceneObject
 from algae.domains.grid import GridDomain
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
 from algae.irl import fit_maxent, log_likelihood, log_partition
+from algae.user.oracle import sample_scenes
 
 
 def brute_force_walks(width, height, moves, start, goal):
@@ -140,7 +142,7 @@ def test_a_feature_that_is_not_finite_over_the_set_is_refused_by_name():
     from algae.errors import AlgaeError
 
     spec_file = Path(__file__).resolve().parents[1] / "scenes" / "gridrobot_stove.yaml"
-    scene = load_scenario(spec_file).sample_scenes(0, 0)[0]
+    scene = sample_scenes(load_scenario(spec_file), 0, 0)[0]
     domain = GridDomain()
     states = domain.trajectory_set(scene).states.copy()
     states[0, 0, 0] = np.inf

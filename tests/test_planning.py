@@ -9,8 +9,8 @@ from algae import algorithm
 from algae.algorithm import optimize
 from algae.domains import domain_for, load_scenario
 from algae.features.spec import FeatureSpec
-from algae.oracle import collect
 from algae.planning import best_index
+from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL = (FeatureSpec("distance", "goal"),)

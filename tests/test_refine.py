@@ -8,12 +8,13 @@ import pytest
 from algae.algorithm import optimize
 from algae.domains import domain_for, load_scenario
 from algae.domains.arm import clear_of_table
-from algae.domains.base import feature_matrix
 from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
-from algae.evaluation import Reward, evaluate_scene
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
 from algae.refine import Refinement, refine
+from algae.user.evaluation import Reward, evaluate_scene
+from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
 FEATURES = (FeatureSpec("distance", "goal"), FeatureSpec("tilt", "z"))
@@ -23,7 +24,7 @@ QUICK = Refinement(generations=6, population=3)
 
 @pytest.fixture(scope="module")
 def arm_scenes():
-    return load_scenario(ROOT / "scenes" / "jaco_orientation.yaml").sample_scenes(0, 1, 60)
+    return sample_scenes(load_scenario(ROOT / "scenes" / "jaco_orientation.yaml"), 0, 1, 60)
 
 
 def learned_value(scene, states):
@@ -56,7 +57,9 @@ def test_refinement_never_returns_a_worse_plan(arm_scenes):
 
 
 def test_a_refined_spot_plan_scores_higher_and_keeps_its_ends_and_reach():
-    scene = load_scenario(ROOT / "scenes" / "spot_get_watering_can.yaml").sample_scenes(0, 0, 40)[0]
+    scene = sample_scenes(load_scenario(ROOT / "scenes" / "spot_get_watering_can.yaml"), 0, 0, 40)[
+        0
+    ]
     features = (FeatureSpec("distance", "goal"), FeatureSpec("robot_xy_distance", "watering_can"))
     weights = np.array([-1.0, -2.0])
     plain = optimize(scene, features, weights)
@@ -68,7 +71,7 @@ def test_a_refined_spot_plan_scores_higher_and_keeps_its_ends_and_reach():
 
 
 def test_a_grid_plan_is_left_as_it_is():
-    scene = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml").sample_scenes(0, 0)[0]
+    scene = sample_scenes(load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 0)[0]
     base = domain_for(scene.kind).trajectory_set(scene).states[3]
     assert refine(scene, (FeatureSpec("distance", "goal"),), np.array([-1.0]), base, QUICK) is base
 

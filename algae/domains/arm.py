@@ -20,6 +20,7 @@ import numpy as np
 
 from algae.domains.base import (
     Scene,
+    SceneDraw,
     SceneObject,
     TrajectorySet,
     object_color,
@@ -162,40 +163,36 @@ class ArmScenario:
     #: several missing features, added one per iteration: the iterative figure, not Table 1
     iterative: bool = False
 
-    def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
+    def sample_scenes(self, seed: int, n_test: int, set_size: int, draw: SceneDraw) -> list[Scene]:
         """The training scene, then n_test Goal-shift and n_test Object-shift test scenes.
 
-        Every scene is drawn again until each hidden preference matters in it
-        (`score_missing_some` below `relevance`): the set's best trajectory for the true
-        reward without any of them, or without any one, must score low under the true reward
-        (else the scene could not tell a learner that knows the preference from one that
-        does not).
+        Every scene comes from `draw`: the simulated user's draws again until each hidden
+        preference matters in it (`score_missing_some` below `relevance`): the set's best
+        trajectory for the true reward without any of them, or without any one, must score
+        low under the true reward (else the scene could not tell a learner that knows the
+        preference from one that does not).
         """
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         objects = {o.type: o.position for o in self.objects}
 
-        def draw(scene_id: str, split: str, make: Callable[[], tuple[Any, Any, dict]]) -> Scene:
-            from algae.oracle import draw_relevant_scene
-
-            return draw_relevant_scene(
+        def one(scene_id: str, split: str, make: Callable[[], tuple[Any, Any, dict]]) -> Scene:
+            return draw(
                 lambda: self._scene(scene_id, split, *make(), set_size),
-                self.true_reward,
-                self.relevance,
                 f"{self.source} ({split} scene)",
-                skip=(TooFewClear,),  # poses so near the table that hardly any path clears it
+                (TooFewClear,),  # poses so near the table that hardly any path clears it
             )
 
-        train = draw("train", "train", lambda: (*self._start_goal(rng), objects))
+        train = one("train", "train", lambda: (*self._start_goal(rng), objects))
         start = tuple(train.layout["start_joints"])
         scenes = [train]
         for i in range(n_test):
             scenes.append(
-                draw(f"goal-{i}", "goal", lambda: (start, self._goal_from(rng, start), objects))
+                one(f"goal-{i}", "goal", lambda: (start, self._goal_from(rng, start), objects))
             )
         goal = tuple(train.layout["goal_joints"])
         for i in range(n_test):
             scenes.append(
-                draw(f"object-{i}", "object", lambda: (start, goal, self._moved(rng, objects)))
+                one(f"object-{i}", "object", lambda: (start, goal, self._moved(rng, objects)))
             )
         return scenes
 

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from algae.errors import AlgaeError
-from algae.features.spec import COORDINATE, FeatureSpec
+from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import FeatureKind
 
 #: How the figures draw the colour names the shipped scenes use; any other colour a scene spec
@@ -153,6 +153,14 @@ class Scene:
             raise AlgaeError(f"{where}: scene description is not valid ({exc!r})") from None
 
 
+#: How a scenario's scenes are drawn: given a maker of one candidate scene, where it is drawn
+#: (for an error's message) and the errors of a draw that count as a miss, one scene. The
+#: simulated user's (algae.user.oracle.relevant_draw) draws again until the hidden preference
+#: matters in the scene; the domains take it as an argument so that they import no side of the
+#: benchmark.
+SceneDraw = Callable[[Callable[[], "Scene"], str, tuple[type[Exception], ...]], "Scene"]
+
+
 @dataclass(frozen=True)
 class TrajectorySet:
     """Candidate trajectories of one scene, states stacked as (|T|, horizon, state_dim).
@@ -266,47 +274,3 @@ def scattered(
             rest = (round(float(rng.uniform(*heights)), 6),)
         moved.append(dataclasses.replace(o, position=(round(x, 6), round(y, 6), *rest)))
     return tuple(moved)
-
-
-def feature_matrix(
-    domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
-) -> np.ndarray:
-    """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
-    from algae.features.values import prefetch, state_values
-
-    prefetch(scene, states, specs)
-    columns = [
-        # a raw state number at one step (Full-State) sums to itself: no per-state array
-        states[..., s.step, s.index]
-        if s.kind == COORDINATE
-        else state_values(domain, scene, states, s).sum(axis=-1)
-        for s in specs
-    ]
-    if not columns:
-        return np.zeros((states.shape[0], 0))
-    phi = np.stack(columns, axis=-1)
-    finite = np.isfinite(phi).all(axis=tuple(range(phi.ndim - 1)))
-    if not finite.all():
-        bad = ", ".join(s.name for s, ok in zip(specs, finite, strict=True) if not ok)
-        raise AlgaeError(
-            f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: feature(s) {bad} are not "
-            "finite summed over the trajectories (nan or inf): IRL and planning cannot use them"
-        )
-    return phi
-
-
-def demo_feature_matrix(
-    domain: Domain,
-    scene: Scene,
-    trajectories: TrajectorySet,
-    set_phi: np.ndarray,
-    demos: np.ndarray,
-    specs: Sequence[FeatureSpec],
-) -> np.ndarray:
-    """Φ of the demonstrations: rows of the set's Φ where they are members of the set (the
-    grid's set holds every walk), else computed (sampled sets) — synthesized features cost a
-    sandbox run per new input."""
-    members = [trajectories.index_of(d) for d in demos]
-    if all(i >= 0 for i in members):
-        return set_phi[members]
-    return feature_matrix(domain, scene, demos, specs)

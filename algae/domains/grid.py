@@ -16,7 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from algae.domains.base import Scene, SceneObject, TrajectorySet, object_color, positive_field
+from algae.domains.base import (
+    Scene,
+    SceneDraw,
+    SceneObject,
+    TrajectorySet,
+    object_color,
+    positive_field,
+)
 from algae.errors import AlgaeError
 from algae.features.spec import (
     CODE,
@@ -101,9 +108,9 @@ class GridScenario:
     #: several missing features, added one per iteration: the iterative figure, not Table 1
     iterative: bool = False
 
-    def sample_scenes(self, seed: int, n_test: int, set_size: int = 0) -> list[Scene]:
-        """The training scene and n_test Goal-shift and n_test Object-shift test scenes (the
-        grid's set is every walk, so set_size does not apply)."""
+    def sample_scenes(self, seed: int, n_test: int, set_size: int, draw: SceneDraw) -> list[Scene]:
+        """The training scene and n_test Goal-shift and n_test Object-shift test scenes, each
+        from `draw` (the grid's set is every walk, so set_size does not apply)."""
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         occupied = {self.start, self.goal, *(cell for _, cell in self.fixed)}
         objects = list(self.fixed)
@@ -117,16 +124,17 @@ class GridScenario:
                 cell = free[int(rng.integers(len(free)))]
                 occupied.add(cell)
                 objects.append((object_type, cell))
-        scenes = [self._relevant("train", "train", lambda: (self.goal, objects))]
+        scenes = [self._relevant(draw, "train", "train", lambda: (self.goal, objects))]
         for i in range(n_test):
             scenes.append(
                 self._relevant(
-                    f"goal-{i}", "goal", lambda: (self._shifted_goal(rng, objects), objects)
+                    draw, f"goal-{i}", "goal", lambda: (self._shifted_goal(rng, objects), objects)
                 )
             )
         for i in range(n_test):
             scenes.append(
                 self._relevant(
+                    draw,
                     f"object-{i}",
                     "object",
                     lambda: (self.goal, self._shifted_objects(rng, objects)),
@@ -134,18 +142,15 @@ class GridScenario:
             )
         return scenes
 
-    def _relevant(self, scene_id: str, split: str, make) -> Scene:
-        """A scene from `make` (goal, objects), drawn again until each hidden preference
-        matters in it, as the arm's and Spot's are (`score_missing_some` below `relevance`):
-        a test scene where the task alone is already best cannot tell learners apart. The
-        training scene's map is fixed, so there only a bad spec fails, with the score."""
-        from algae.oracle import draw_relevant_scene
-
-        return draw_relevant_scene(
+    def _relevant(self, draw: SceneDraw, scene_id: str, split: str, make) -> Scene:
+        """A scene from `make` (goal, objects) as `draw` gives it: the simulated user's draws
+        again until each hidden preference matters in it, as the arm's and Spot's are: a test
+        scene where the task alone is already best cannot tell learners apart. The training
+        scene's map is fixed, so there only a bad spec fails, with the score."""
+        return draw(
             lambda: self._scene(scene_id, split, *make()),
-            self.true_reward,
-            self.relevance,
             f"{self.source} ({split} scene)",
+            (),
         )
 
     def _cells(self) -> list[tuple[int, int]]:

@@ -26,6 +26,7 @@ import numpy as np
 from algae.domains.base import (
     Box,
     Scene,
+    SceneDraw,
     SceneObject,
     TrajectorySet,
     object_color,
@@ -168,35 +169,33 @@ class MobileScenario:
     #: several missing features, added one per iteration: the iterative figure, not Table 1
     iterative: bool = False
 
-    def sample_scenes(self, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
+    def sample_scenes(self, seed: int, n_test: int, set_size: int, draw: SceneDraw) -> list[Scene]:
         """The training scene, then n_test Goal-shift (a new goal pose in the safe zone) and
         n_test Object-shift test scenes (each shift object moved in its region or given a new
-        height, the poses kept). Every scene is drawn again until the hidden preference
-        matters in it, as for the arm (`score_missing_some` below `relevance`; with Spot's one
-        preference: the set's best trajectory for the distance to the goal alone)."""
-        from algae.oracle import draw_relevant_scene
-
+        height, the poses kept). Every scene comes from `draw`: the simulated user's draws
+        again until the hidden preference matters in it, as for the arm
+        (`score_missing_some` below `relevance`; with Spot's one preference: the set's best
+        trajectory for the distance to the goal alone)."""
         rng = np.random.default_rng([seed, zlib.crc32(f"{self.domain}/{self.scenario}".encode())])
         placed = {o.type: o.position for o in self.objects}
 
-        def draw(scene_id: str, split: str, make: Callable[[], tuple[Any, Any, dict]]) -> Scene:
-            return draw_relevant_scene(
+        def one(scene_id: str, split: str, make: Callable[[], tuple[Any, Any, dict]]) -> Scene:
+            return draw(
                 lambda: self._scene(scene_id, split, *make(), set_size),
-                self.true_reward,
-                self.relevance,
                 f"{self.source} ({split} scene)",
+                (),
             )
 
-        train = draw("train", "train", lambda: (*self._start_goal(rng), placed))
+        train = one("train", "train", lambda: (*self._start_goal(rng), placed))
         start = np.array(train.layout["start_pose"])
         goal = np.array(train.layout["goal_pose"])
         scenes = [train]
         for i in range(n_test):
             scenes.append(
-                draw(f"goal-{i}", "goal", lambda: (start, self._goal_from(rng, start), placed))
+                one(f"goal-{i}", "goal", lambda: (start, self._goal_from(rng, start), placed))
             )
         for i in range(n_test):
-            scenes.append(draw(f"object-{i}", "object", lambda: (start, goal, self._moved(rng))))
+            scenes.append(one(f"object-{i}", "object", lambda: (start, goal, self._moved(rng))))
         return scenes
 
     def _start_goal(self, rng: np.random.Generator):

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae.domains import domain_for
-from algae.domains.base import Scene, demo_feature_matrix, feature_matrix
+from algae.domains.base import Scene
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.features.values import demo_feature_matrix, feature_matrix
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
 from algae.irl import Scenes, fit_maxent_scenes, log_partition, logsumexp, stacked_sets
 

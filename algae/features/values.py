@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from algae.domains.base import Domain, Scene
+from algae.domains.base import Domain, Scene, TrajectorySet
+from algae.errors import AlgaeError
 from algae.features.spec import CODE, COORDINATE, FeatureSpec
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
 
@@ -201,3 +202,45 @@ def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str
         digests[key] = (weakref.ref(states), value)
         weakref.finalize(states, digests.pop, key, None)
     return value
+
+
+def feature_matrix(
+    domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
+) -> np.ndarray:
+    """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
+    prefetch(scene, states, specs)
+    columns = [
+        # a raw state number at one step (Full-State) sums to itself: no per-state array
+        states[..., s.step, s.index]
+        if s.kind == COORDINATE
+        else state_values(domain, scene, states, s).sum(axis=-1)
+        for s in specs
+    ]
+    if not columns:
+        return np.zeros((states.shape[0], 0))
+    phi = np.stack(columns, axis=-1)
+    finite = np.isfinite(phi).all(axis=tuple(range(phi.ndim - 1)))
+    if not finite.all():
+        bad = ", ".join(s.name for s, ok in zip(specs, finite, strict=True) if not ok)
+        raise AlgaeError(
+            f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: feature(s) {bad} are not "
+            "finite summed over the trajectories (nan or inf): IRL and planning cannot use them"
+        )
+    return phi
+
+
+def demo_feature_matrix(
+    domain: Domain,
+    scene: Scene,
+    trajectories: TrajectorySet,
+    set_phi: np.ndarray,
+    demos: np.ndarray,
+    specs: Sequence[FeatureSpec],
+) -> np.ndarray:
+    """Φ of the demonstrations: rows of the set's Φ where they are members of the set (the
+    grid's set holds every walk), else computed (sampled sets) — synthesized features cost a
+    sandbox run per new input."""
+    members = [trajectories.index_of(d) for d in demos]
+    if all(i >= 0 for i in members):
+        return set_phi[members]
+    return feature_matrix(domain, scene, demos, specs)

@@ -11,7 +11,12 @@ from algae.domains.arm import CLEARANCE, end_effector, parse_scenario
 from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
-from algae.oracle import normalized_reward, score_missing_some, true_reward_of_set
+from algae.user.oracle import (
+    normalized_reward,
+    sample_scenes,
+    score_missing_some,
+    true_reward_of_set,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "scenes" / "jaco_laptop.yaml"
@@ -20,7 +25,7 @@ SIZE = 120  # a small set keeps the tests fast; the pipeline's size is in params
 
 @pytest.fixture(scope="module")
 def scenes():
-    return load_scenario(SPEC).sample_scenes(0, 2, SIZE)
+    return sample_scenes(load_scenario(SPEC), 0, 2, SIZE)
 
 
 def spec_data() -> dict:
@@ -47,9 +52,9 @@ def test_scenes_share_the_start_and_shift_only_what_they_should(scenes):
 
 
 def test_sampling_is_deterministic_per_seed(scenes):
-    again = load_scenario(SPEC).sample_scenes(0, 2, SIZE)
+    again = sample_scenes(load_scenario(SPEC), 0, 2, SIZE)
     assert [s.to_json() for s in again] == [s.to_json() for s in scenes]
-    other = load_scenario(SPEC).sample_scenes(1, 2, SIZE)
+    other = sample_scenes(load_scenario(SPEC), 1, 2, SIZE)
     assert other[0].to_json() != scenes[0].to_json()
 
 
@@ -71,7 +76,7 @@ def test_with_two_preferences_each_one_matters_on_its_own():
     domain = domain_for("arm")
     specs = [spec for spec, _ in scenario.true_reward]
     weights = np.array([w for _, w in scenario.true_reward])
-    for scene in scenario.sample_scenes(0, 1, SIZE):
+    for scene in sample_scenes(scenario, 0, 1, SIZE):
         phi = domain_feature_sums(domain, scene, specs)
         truth = phi @ weights
         # 0 is the distance to the goal; drop the laptop, the tilt, or both (the task alone)

@@ -11,6 +11,7 @@ from algae.domains.jaco_states import TABLE_TOP_Z
 
 pybullet = pytest.importorskip("pybullet")
 from algae.domains.jaco_world import jaco_world, link_positions, render, set_pose  # noqa: E402
+from algae.user.oracle import sample_scenes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -18,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def scene():
     scenario = load_scenario(ROOT / "scenes" / "jaco_human.yaml")
-    return scenario.sample_scenes(0, 1, set_size=60)[2]  # an Object shift: the person moved
+    return sample_scenes(scenario, 0, 1, set_size=60)[2]  # an Object shift: the person moved
 
 
 def test_the_table_top_and_the_objects_stand_where_the_state_says(scene):

@@ -10,7 +10,7 @@ from algae.domains import load_scenario
 from algae.domains.mobile import HAND_Z, REACH, MobileDomain, parse_scenario
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
-from algae.oracle import score_missing_some
+from algae.user.oracle import sample_scenes, score_missing_some
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ("spot_get_watering_can", "spot_water_plant", "spot_throw_away_rag")
@@ -20,7 +20,7 @@ SIZE = 200
 @pytest.fixture(scope="module", params=SPECS)
 def sampled(request):
     scenario = load_scenario(ROOT / "scenes" / f"{request.param}.yaml")
-    return scenario, scenario.sample_scenes(1, 3, set_size=SIZE)
+    return scenario, sample_scenes(scenario, 1, 3, set_size=SIZE)
 
 
 def test_shifts_change_only_what_they_should(sampled):
@@ -43,7 +43,7 @@ def test_shifts_change_only_what_they_should(sampled):
 
 def test_sampling_is_deterministic_and_the_preference_matters(sampled):
     scenario, scenes = sampled
-    again = scenario.sample_scenes(1, 3, set_size=SIZE)
+    again = sample_scenes(scenario, 1, 3, set_size=SIZE)
     assert [s.to_json() for s in again] == [s.to_json() for s in scenes]
     for scene in scenes:
         assert score_missing_some(scene, scenario.true_reward) < scenario.relevance

@@ -22,7 +22,7 @@ from algae.features.candidates import (
 )
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
-from algae.oracle import collect
+from algae.user.oracle import collect, sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
 GOAL = (FeatureSpec("distance", "goal"),)
@@ -32,7 +32,7 @@ GOAL = (FeatureSpec("distance", "goal"),)
     "spec_file", ["gridrobot_stove.yaml", "jaco_laptop.yaml", "spot_water_plant.yaml"]
 )
 def test_every_kind_over_every_object_and_axis_and_its_code_gives_its_values(spec_file):
-    scene = load_scenario(ROOT / "scenes" / spec_file).sample_scenes(0, 0, 60)[0]
+    scene = sample_scenes(load_scenario(ROOT / "scenes" / spec_file), 0, 0, 60)[0]
     domain = domain_for(scene.kind)
     found = {(f.kind.name, f.object) for f in families(scene)}
     for kind in domain.kinds.values():

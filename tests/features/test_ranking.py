@@ -13,7 +13,7 @@ from algae.features.candidates import families
 from algae.features.ranking import UniformPrior, rank_candidates, scene_only_features
 from algae.features.spec import FeatureSpec, parse_name
 from algae.lm.contexts import ProposeContext, SceneOnlyContext
-from algae.oracle import collect
+from algae.user.oracle import collect, sample_scenes
 from tests.lm.test_offline import ROOT, START, context
 
 
@@ -77,7 +77,7 @@ def test_proposals_follow_the_demonstrations_not_the_hidden_reward():
 
 
 def _scene(spec_file: str, seed: int = 0):
-    return load_scenario(ROOT / "scenes" / spec_file).sample_scenes(seed, 0, 200)[0]
+    return sample_scenes(load_scenario(ROOT / "scenes" / spec_file), seed, 0, 200)[0]
 
 
 def _lm_reward(scene, prior=None) -> list[tuple[FeatureSpec, float]]:

@@ -11,6 +11,7 @@ from algae.features import values
 from algae.features.candidates import candidate_code
 from algae.features.spec import FeatureSpec
 from algae.sandbox import CodeRejected, SandboxLimits
+from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
 STOVE = FeatureSpec("proximity", "stove", radius=1.5)
@@ -20,7 +21,7 @@ CRASH = "import numpy as np\n\ndef feature(states, scene):\n    return scene['no
 @pytest.fixture(scope="module")
 def inputs():
     scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
-    scenes = scenario.sample_scenes(0, 2)[:3]
+    scenes = sample_scenes(scenario, 0, 2)[:3]
     return [(scene, GridDomain().trajectory_set(scene).states) for scene in scenes]
 
 

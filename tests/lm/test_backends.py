@@ -144,7 +144,7 @@ def test_code_refused_by_the_sandbox_is_reasked_through_claude_and_the_second_is
 
     from algae.domains import load_scenario
     from algae.lm.queries import ACCEPTED, synthesize_feature
-    from algae.oracle import collect
+    from algae.user.oracle import collect
 
     root = Path(__file__).resolve().parents[2]
     scene = collect(load_scenario(root / "scenes" / "gridrobot_stove.yaml"), 0, 1, 50.0, 0).scenes[

@@ -18,7 +18,7 @@ from algae.lm.backends import OpenAIBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.queries import STATUSES, propose_feature, synthesize_feature
 from algae.lm.session import Session
-from algae.oracle import collect
+from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
 SERVER = os.environ.get("ALGAE_LOCAL_SERVER", "")

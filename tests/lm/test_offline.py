@@ -6,7 +6,7 @@ from algae.features.ranking import UniformPrior, rank_candidates
 from algae.features.spec import FeatureSpec
 from algae.lm.contexts import ProposeContext
 from algae.lm.offline import OfflineBackend
-from algae.oracle import collect
+from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
 START = (FeatureSpec("distance", "goal"),)

@@ -14,6 +14,7 @@ from algae.lm.prompts import (
     scene_fields,
     synthesize_prompt,
 )
+from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
 PROMPTS = ROOT / "prompts"
@@ -104,7 +105,7 @@ def test_nothing_the_model_or_its_code_sees_names_the_benchmark(spec):
     from algae.lm.prompts import QUERIES
 
     scenario = load_scenario(ROOT / "scenes" / spec)
-    for scene in scenario.sample_scenes(0, 1, set_size=30):
+    for scene in sample_scenes(scenario, 0, 1, set_size=30):
         states = domain_for(scene.kind).trajectory_set(scene).states
         texts = [json.dumps(scene_for_code(scene))]
         prompts = [

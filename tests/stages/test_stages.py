@@ -105,8 +105,8 @@ def test_validate_passes_when_the_plan_is_a_demonstration(tmp_path, collected):
     """Feed a demonstration back as the 'optimized' trajectory: distance 0 must pass."""
     params, demos, hidden = collected
     table = pq.read_table(demos / "demos.parquet")
-    from algae.algorithm import contrast_demo
     from algae.artifacts import TRAJECTORIES, Provenance, build_table, write_artifact
+    from algae.protocol import contrast_demo
 
     rows = []
     for seed in (0, 1):

@@ -18,9 +18,9 @@ from algae.domains.base import Scene, TrajectorySet
 from algae.errors import AlgaeError
 from algae.features.spec import CODE, FeatureSpec
 from algae.features.values import run_code_features
-from algae.oracle import normalized_reward, true_reward_of_set
 from algae.refine import Refinement
 from algae.sandbox import CodeRejected
+from algae.user.oracle import normalized_reward, true_reward_of_set
 
 
 @dataclass(frozen=True)

@@ -6,20 +6,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algae.algorithm import planner_barred
 from algae.domains import domain_for, load_scenario
-from algae.domains.base import feature_matrix
 from algae.errors import AlgaeError
-from algae.oracle import (
+from algae.features.values import feature_matrix
+from algae.planning import best_index
+from algae.protocol import planner_barred
+from algae.user.oracle import (
     Judge,
     collect,
     validate_demo_compare,
     validate_oracle,
     validate_oracle_optimum,
 )
-from algae.planning import best_index
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _stove(rationality: float, seed: int = 0):

@@ -1,10 +1,10 @@
 """The oracle side of the benchmark: everything that reads the hidden true reward.
 
-The simulated user (scenes, demonstrations, the answer to a query), the paper's oracle
-validation and the scoring of plans all live here, so that the information barrier of
-DESIGN.md is one module wide: no learning step (algae/algorithm.py, algae/features, algae/lm)
-imports it, and tests/test_dvc_pipeline.py checks that only the oracle stages reach the files
-it reads.
+The simulated user (scenes drawn where the preference matters, demonstrations, the answer to a
+query), the validation judges and the scoring of plans live here, in the simulated user's
+package, so that the information barrier of DESIGN.md is a package wide: no learning package
+imports it (import-linter's contracts in pyproject.toml, run by `make lint`), and
+tests/test_dvc_pipeline.py checks that only the oracle stages reach the files it reads.
 """
 
 from __future__ import annotations
@@ -15,13 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algae.algorithm import Validation, contrast_demo, planner_barred, run_stream
-from algae.demos import sample_demonstrations
 from algae.domains import Scenario, domain_for
-from algae.domains.base import Scene, TrajectorySet, feature_matrix
+from algae.domains.base import Scene, SceneDraw, TrajectorySet
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.features.values import feature_matrix
 from algae.planning import best_index
+from algae.protocol import Validation, contrast_demo, planner_barred, run_stream
+from algae.user.demos import sample_demonstrations
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,23 @@ def demo_stream(seed: int, domain: str, scenario: str) -> np.random.Generator:
     return run_stream(seed, domain, scenario, 1)
 
 
+def sample_scenes(scenario: Scenario, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
+    """The scenario's training scene, then n_test Goal-shift and n_test Object-shift test
+    scenes, each drawn again until every hidden preference matters in it (relevant_draw).
+    set_size is the number of trajectories of a sampled set; the grid's is every walk."""
+    return scenario.sample_scenes(seed, n_test, set_size, relevant_draw(scenario))
+
+
+def relevant_draw(scenario: Scenario) -> SceneDraw:
+    """The scenario's scene draw (domains.base.SceneDraw) that keeps only scenes where each
+    of its hidden preferences matters (draw_relevant_scene)."""
+
+    def draw(make: Callable[[], Scene], where: str, skip: tuple[type[Exception], ...]) -> Scene:
+        return draw_relevant_scene(make, scenario.true_reward, scenario.relevance, where, skip)
+
+    return draw
+
+
 def collect(
     scenario: Scenario,
     seed: int,
@@ -50,7 +68,7 @@ def collect(
     set_size is the number of trajectories of a sampled set (the arm's); the grid's sets are
     every walk whatever it says.
     """
-    scenes = scenario.sample_scenes(seed, n_test, set_size)
+    scenes = sample_scenes(scenario, seed, n_test, set_size)
     train = scenes[0]
     trajectories = domain_for(scenario.kind).trajectory_set(train)
     true_rewards = true_reward_of_set(train, trajectories, scenario.true_reward)

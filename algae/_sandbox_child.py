@@ -78,6 +78,9 @@ REFUSED_SYSCALLS = (
 _CLONE_THREAD = 0x00010000
 #: The exit status when the filter cannot be built: no code runs, and the caller says why.
 NO_FILTER_STATUS = 6
+#: The exit status when strings hash differently from run to run (PYTHONHASHSEED not 0): a
+#: feature's values would then depend on the run, not on its inputs alone.
+HASH_SEED_STATUS = 7
 
 
 def syscall_filter():
@@ -412,6 +415,9 @@ def main() -> int:
     # forks is re-parented to this process, which kills it after the job.
     _prctl(_PR_SET_DUMPABLE, 0)
     _prctl(_PR_SET_CHILD_SUBREAPER, 1)
+    if sys.flags.hash_randomization:
+        sys.stdout.write(json.dumps({"error": "string hashing is randomised (PYTHONHASHSEED)"}))
+        return HASH_SEED_STATUS
     try:
         stdin = sys.stdin.buffer  # a BufferedReader, though typed as any binary stream
         if not isinstance(stdin, io.BufferedIOBase):

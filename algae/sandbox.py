@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from algae._sandbox_child import (
+    HASH_SEED_STATUS,
     NO_FILTER_STATUS,
     PID_NAMESPACE_FLAG,
     input_frames,
@@ -81,12 +82,26 @@ _CHILD_ENV = {
     "OPENBLAS_NUM_THREADS": "1",
     "OMP_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
+    # a feature that iterates over a set of strings must give the same values every run
     "PYTHONHASHSEED": "0",
 }
+#: How the child's interpreter starts: no user site folder (-s), no script folder or working
+#: directory on the path (-P). Not -I: it implies -E, which ignores PYTHONHASHSEED, and the
+#: environment is ours in full anyway (cleared, then _child_env()).
+CHILD_FLAGS = ("-s", "-P")
+
+
+def _child_env() -> dict[str, str]:
+    """The child's whole environment: _CHILD_ENV, and the folder this algae package lies in,
+    so that the child runs the caller's own algae (a worktree's, not an installed copy)."""
+    import algae
+
+    root = os.path.dirname(os.path.dirname(os.path.realpath(algae.__file__)))
+    return {**_CHILD_ENV, "PYTHONPATH": root}
 
 
 def _command(isolation: str, workdir: str) -> list[str]:
-    child = [sys.executable, "-I", "-m", "algae._sandbox_child"]
+    child = [sys.executable, *CHILD_FLAGS, "-m", "algae._sandbox_child"]
     if isolation == "process":
         return child
     child.append(PID_NAMESPACE_FLAG)
@@ -98,7 +113,7 @@ def _command(isolation: str, workdir: str) -> list[str]:
             "bubblewrap) or, accepting weaker isolation (limits and a clean environment only), "
             "set sandbox.isolation: process in params.yaml."
         )
-    env = [arg for key, value in _CHILD_ENV.items() for arg in ("--setenv", key, value)]
+    env = [arg for key, value in _child_env().items() for arg in ("--setenv", key, value)]
     binds = [arg for path in _visible_paths() for arg in _mount(path)]
     # --cap-drop ALL: run as root, bubblewrap would otherwise keep the capabilities
     namespaces = ["--unshare-all", "--die-with-parent", "--new-session", "--cap-drop", "ALL"]
@@ -261,7 +276,7 @@ def _bounded_run(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         cwd=workdir,
-        env=dict(_CHILD_ENV),
+        env=_child_env(),
         preexec_fn=_set_limits(limits),
         start_new_session=True,
     ) as child:
@@ -343,6 +358,11 @@ def _filter_available() -> None:
 def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], limits):
     if done.returncode == NO_FILTER_STATUS:
         raise _no_filter_error(_report_error(done.stdout))
+    if done.returncode == HASH_SEED_STATUS:
+        raise AlgaeError(
+            "sandbox: a feature's values would differ from run to run: "
+            + _report_error(done.stdout)
+        )
     if done.returncode == 3:
         raise CodeRejected(f"the sandbox could not read its input: {_report_error(done.stdout)}")
     if done.returncode != 0:

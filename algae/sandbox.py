@@ -41,7 +41,7 @@ from algae._sandbox_child import (
 )
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
-from algae.text import printable
+from algae.text import verdict
 
 ISOLATIONS = ("bwrap", "process")
 #: The child's working directory: empty, in the sandbox's private /tmp.
@@ -59,11 +59,13 @@ class SandboxLimits:
 
 
 class CodeRejected(Exception):
-    """Feature code that failed a check or failed when run; the reason is for the record, and
-    printable: what the code made it say (an exception's text) cannot reach a terminal raw."""
+    """Feature code that failed a check or failed when run; the reason is for the record and
+    is quoted back to the model, so it is a verdict (algae.text): printable (what the code
+    made it say cannot reach a terminal raw), at most MAX_VERDICT_CHARACTERS long, and free of
+    addresses and paths of this machine."""
 
     def __init__(self, reason: object = "") -> None:
-        super().__init__(printable(str(reason)))
+        super().__init__(verdict(str(reason)))
 
 
 def _set_limits(limits: SandboxLimits):

@@ -10,11 +10,12 @@ runs the code is the second.
 from __future__ import annotations
 
 import ast
-from dataclasses import dataclass
+import types
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from algae.text import printable
+from algae.text import verdict
 
 FUNCTION_NAME = "feature"
 ARGUMENTS = ("states", "scene")
@@ -262,7 +263,7 @@ class CodeProblem:
     reason: str
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "reason", printable(self.reason))
+        object.__setattr__(self, "reason", verdict(self.reason, MAX_REASON_CHARACTERS))
 
     def __str__(self) -> str:
         return f"line {self.line}: {self.reason}" if self.line else self.reason
@@ -289,49 +290,227 @@ def check_feature_code(source: str) -> list[CodeProblem]:
         return [CodeProblem(0, f"the code cannot be parsed ({type(exc).__name__})")]
     problems: list[CodeProblem] = []
     aliases = _check_module_level(tree, problems)
-    as_type = _type_positions(tree, aliases)
     try:
+        places = _places(tree, aliases)
+        arrays = _array_names(tree, aliases)
         for node in ast.walk(tree):
-            if id(node) not in as_type:
-                problems += _check_node(node, aliases)
+            problems += _check_node(node, aliases, places, arrays)
         problems += _undefined_names(tree, _bound_names(tree) | set(aliases) | BUILTINS)
     except RecursionError:
         return [CodeProblem(0, "the code is nested too deeply")]
-    return problems
+    return _summarised(problems)
+
+
+#: The most problems one verdict lists, and the longest each reason may be: a re-ask quotes
+#: them, and code written to be refused (a chain of 19 kB) must not make a verdict of MBs.
+MAX_PROBLEMS = 10
+MAX_REASON_CHARACTERS = 300
+#: The most characters of the code a reason quotes.
+MAX_QUOTE_CHARACTERS = 60
+
+
+def _summarised(problems: list[CodeProblem]) -> list[CodeProblem]:
+    """Each distinct problem once, at most MAX_PROBLEMS of them, then how many more there are."""
+    distinct = list(dict.fromkeys(problems))
+    if len(distinct) <= MAX_PROBLEMS:
+        return distinct
+    more = len(distinct) - MAX_PROBLEMS
+    return [*distinct[:MAX_PROBLEMS], CodeProblem(0, f"and {more} more problems")]
+
+
+def _quoted(text: str) -> str:
+    """Code as a reason quotes it: at most MAX_QUOTE_CHARACTERS of it."""
+    if len(text) <= MAX_QUOTE_CHARACTERS:
+        return text
+    return text[: MAX_QUOTE_CHARACTERS - 3] + "..."
 
 
 #: numpy names a feature may use only as a type: in an annotation or isinstance's second
 #: argument. Called, np.ndarray builds an array over raw memory (an object array from any
 #: buffer reaches every Python object).
 NUMPY_TYPES = frozenset({"ndarray"})
+#: Properties of a value that are data, not methods: they may stand anywhere.
+VALUE_PROPERTIES = frozenset({"T", "ndim", "shape", "size"})
+#: Methods that may be handed over as a function (map's first argument, a key=): dict.get
+#: returns what the dict holds, whatever it is called with.
+PASSABLE_METHODS = frozenset({"get"})
+#: Dict views that support set operations (keys() | other is a set, ordered by hashes).
+SET_LIKE_VIEWS = frozenset({"keys", "items"})
+#: Builtins that take a function and call it: map's first argument, the key= of the others.
+FUNCTION_TAKERS = {"map": None, "sorted": "key", "min": "key", "max": "key"}
+#: Reductions: with where= they leave out entries of their input, not of their output (the
+#: ones without an identity refuse a where= without initial=).
+REDUCTIONS = frozenset(
+    {"all", "any", "amax", "amin", "max", "mean", "min", "nanmax", "nanmean", "nanmin"}
+    | {"prod", "std", "sum"}
+)
+#: Calls whose result is a new, filled array: what out= may be given when where= masks it.
+FILLED_ARRAYS = frozenset({"zeros", "zeros_like", "ones", "ones_like", "full", "full_like"})
+FILLED_COPIES = frozenset({"copy", "astype"})
+#: Where numpy reads a dtype from a positional argument: its index, for np.<name>(...) and,
+#: one less (no leading array), for the array method of the same name.
+POSITIONAL_DTYPES = {
+    "array": 1,
+    "asarray": 1,
+    "zeros": 1,
+    "ones": 1,
+    "zeros_like": 1,
+    "ones_like": 1,
+    "full": 2,
+    "full_like": 2,
+    "sum": 2,
+    "mean": 2,
+    "prod": 2,
+    "cumsum": 2,
+    "std": 2,
+    "nanmean": 2,
+    "arange": 3,
+    "eye": 3,
+    "trace": 4,
+    "linspace": 5,
+}
+METHOD_DTYPES = {"astype": 0, "sum": 1, "mean": 1, "prod": 1, "cumsum": 1, "std": 1}
+#: ufunc keywords that choose the loop a ufunc runs (an object loop among them).
+LOOP_KEYWORDS = frozenset({"signature", "sig", "extobj"})
 
 
-def _type_positions(tree: ast.Module, aliases: dict[str, str]) -> set[int]:
-    """ids of the `np.ndarray` nodes that stand where only a type is read: the whole of an
-    annotation, or isinstance's second argument (alone or in a tuple). Nothing nested counts:
-    an annotation is evaluated when the function is defined, so a call in it would run."""
-    places: list[ast.AST] = []
+@dataclass
+class _Places:
+    """Where in the code each node stands, by id: what the value checks read. A function, a
+    method or a module is only ever called or named, never handed on as a value: handed on
+    (map(arr.astype, ['U300']), np.full(1, np.linalg)) it escapes the checks of its call, and
+    in a set its place follows its heap address."""
+
+    #: the function of a call
+    callees: set[int] = field(default_factory=set)
+    #: an argument numpy reads as a dtype
+    dtypes: set[int] = field(default_factory=set)
+    #: an annotation, or isinstance's second argument (or an element of its tuple)
+    types: set[int] = field(default_factory=set)
+    #: a function handed to a builtin that calls it (map's first argument, key=)
+    functions: set[int] = field(default_factory=set)
+    #: the object of an attribute access (np in np.sum)
+    owners: set[int] = field(default_factory=set)
+    #: a value used up where it stands: iterated over, tested with `in`, given to a builtin
+    consumed: set[int] = field(default_factory=set)
+
+
+def _places(tree: ast.Module, aliases: dict[str, str]) -> _Places:
+    places = _Places()
     for node in ast.walk(tree):
-        if isinstance(node, ast.arg | ast.AnnAssign) and node.annotation is not None:
-            places.append(node.annotation)
+        if isinstance(node, ast.Attribute):
+            places.owners.add(id(node.value))
+        elif isinstance(node, ast.arg | ast.AnnAssign) and node.annotation is not None:
+            places.types |= _type_nodes(node.annotation)
         elif isinstance(node, ast.FunctionDef) and node.returns is not None:
-            places.append(node.returns)
-        elif (
-            isinstance(node, ast.Call)
-            and isinstance(node.func, ast.Name)
-            and node.func.id == "isinstance"
-            and len(node.args) == 2
-        ):
-            second = node.args[1]
-            places += second.elts if isinstance(second, ast.Tuple) else [second]
-    return {
-        id(place)
-        for place in places
-        if isinstance(place, ast.Attribute)
-        and place.attr in NUMPY_TYPES
-        and isinstance(place.value, ast.Name)
-        and aliases.get(place.value.id) == "np"
-    }
+            places.types |= _type_nodes(node.returns)
+        elif isinstance(node, ast.For | ast.comprehension):
+            places.consumed.add(id(node.iter))
+        elif isinstance(node, ast.Compare):
+            places.consumed |= {
+                id(c)
+                for op, c in zip(node.ops, node.comparators, strict=True)
+                if isinstance(op, ast.In | ast.NotIn)
+            }
+        elif isinstance(node, ast.Call):
+            _call_places(node, places, aliases)
+    return places
+
+
+def _call_places(call: ast.Call, places: _Places, aliases: dict[str, str]) -> None:
+    places.callees.add(id(call.func))
+    places.dtypes |= {id(value) for value in _dtype_arguments(call, aliases)}
+    if not isinstance(call.func, ast.Name) or call.func.id not in BUILTINS:
+        return
+    name = call.func.id
+    places.consumed |= {id(a) for a in call.args} | {id(k.value) for k in call.keywords}
+    if name == "isinstance" and len(call.args) == 2:
+        second = call.args[1]
+        places.types |= {
+            id(t) for t in (second.elts if isinstance(second, ast.Tuple) else [second])
+        }
+    if name in FUNCTION_TAKERS:
+        keyword = FUNCTION_TAKERS[name]
+        if keyword is None:
+            places.functions |= {id(a) for a in call.args[:1]}
+        else:
+            places.functions |= {id(k.value) for k in call.keywords if k.arg == keyword}
+
+
+def _type_nodes(annotation: ast.expr) -> set[int]:
+    """The names in an annotation: itself, or the parts of a subscripted one (list[float]);
+    never anything inside a call, since an annotation is evaluated where the function is
+    defined and a call in it would run."""
+    if isinstance(annotation, ast.Subscript):
+        return {id(annotation)} | _type_nodes(annotation.value) | _type_nodes(annotation.slice)
+    if isinstance(annotation, ast.Tuple):
+        return {n for e in annotation.elts for n in _type_nodes(e)}
+    if isinstance(annotation, ast.Name | ast.Attribute | ast.Constant):
+        return {id(annotation)}
+    return set()
+
+
+def _dtype_arguments(call: ast.Call, aliases: dict[str, str]) -> list[ast.expr]:
+    """The arguments of a call that numpy may read as a dtype: a dtype= keyword, and the
+    positional place numpy gives it (np.array(x, 'U300'), x.astype('U300'), x.sum(0, 'U'))."""
+    given = [kw.value for kw in call.keywords if kw.arg == "dtype"]
+    if isinstance(call.func, ast.Attribute):
+        chain = _attribute_chain(call.func)
+        module_call = len(chain) == 2 and aliases.get(chain[0]) == "np"
+        table = POSITIONAL_DTYPES if module_call else METHOD_DTYPES
+        index = table.get(call.func.attr)
+        if index is not None and index < len(call.args):
+            given.append(call.args[index])
+    return given
+
+
+def _array_names(tree: ast.Module, aliases: dict[str, str]) -> set[str]:
+    """Names that surely hold a new, filled array: every binding of them is `name = ` a call
+    of FILLED_ARRAYS or FILLED_COPIES (or an augmented assignment, which keeps an array one).
+    Such a name may be the out= of a masked call; any other (None among them) may not."""
+    made: dict[str, bool] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign) and len(node.targets) == 1:
+            target = node.targets[0]
+            if isinstance(target, ast.Name):
+                made[target.id] = made.get(target.id, True) and _filled_array(
+                    node.value, set(), aliases
+                )
+                continue
+        if isinstance(node, ast.AugAssign):
+            continue
+        for inner in _stored_names(node):
+            made[inner] = False
+    return {name for name, filled in made.items() if filled}
+
+
+def _stored_names(node: ast.AST) -> list[str]:
+    """Names a statement or an expression binds (not counting the plain `x = ...` handled by
+    _array_names): unpacking, loop and comprehension targets, annotated names, arguments."""
+    if isinstance(node, ast.Assign):
+        targets: list[ast.AST] = list(node.targets)
+    elif isinstance(node, ast.For | ast.comprehension | ast.AnnAssign):
+        targets = [node.target]
+    elif isinstance(node, ast.arguments):
+        return [a.arg for a in node.args]
+    else:
+        return []
+    return [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
+
+
+def _filled_array(node: ast.AST, arrays: set[str], aliases: dict[str, str]) -> bool:
+    """Whether the expression is surely a new, filled array (or a name of one, or a tuple of
+    them): np.zeros_like(x), x.copy(), np.full(n, 0.0), a name from _array_names."""
+    if isinstance(node, ast.Name):
+        return node.id in arrays
+    if isinstance(node, ast.Tuple):
+        return bool(node.elts) and all(_filled_array(e, arrays, aliases) for e in node.elts)
+    if not isinstance(node, ast.Call) or not isinstance(node.func, ast.Attribute):
+        return False
+    chain = _attribute_chain(node.func)
+    if len(chain) == 2 and aliases.get(chain[0]) == "np":
+        return chain[1] in FILLED_ARRAYS
+    return node.func.attr in FILLED_COPIES
 
 
 def _bound_names(tree: ast.Module) -> set[str]:
@@ -424,42 +603,116 @@ def _check_module_level(tree: ast.Module, problems: list[CodeProblem]) -> dict[s
     return {alias: MODULES[module] for alias, module in aliases.items()}
 
 
-def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
+def _check_node(
+    node: ast.AST, aliases: dict[str, str], places: _Places, arrays: set[str]
+) -> list[CodeProblem]:
     line = getattr(node, "lineno", 0)
     if isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store | ast.Del):
         # np.pi = 4 or np.sum = np.max would change every later feature in the process
-        return [CodeProblem(line, f"assigning to the attribute '.{node.attr}' is not allowed")]
+        return [
+            CodeProblem(line, f"assigning to the attribute '.{_quoted(node.attr)}' is not allowed")
+        ]
     if isinstance(node, _FORBIDDEN_NODES):
         return [CodeProblem(line, f"'{type(node).__name__}' is not allowed in a feature")]
     if isinstance(node, ast.Name | ast.arg):
-        name = node.id if isinstance(node, ast.Name) else node.arg
-        if name.startswith("__"):
-            return [CodeProblem(line, f"name '{name}' is not allowed")]
-        binds = isinstance(node, ast.arg) or isinstance(node.ctx, ast.Store | ast.Del)
-        if binds and (name in BUILTINS or name in aliases):
-            # `isinstance = {}.get` would make a call of a builtin's name call anything
-            return [CodeProblem(line, f"'{name}' names a builtin or a module; it may not be bound")]
-        return []
-    if (
-        isinstance(node, ast.BinOp)
-        and isinstance(node.op, ast.Mod)
-        and isinstance(node.left, ast.Constant)
-        and isinstance(node.left.value, str | bytes)
-    ):
-        return [CodeProblem(line, "formatting text with '%' is not allowed in a feature")]
-    if isinstance(node, ast.Call) and (problem := _text_dtype(node)):
-        return [CodeProblem(line, problem)]
+        return _check_name(node, aliases, places)
+    if isinstance(node, ast.BinOp | ast.AugAssign) and isinstance(node.op, ast.Mod):
+        return _check_modulo(node)
     if isinstance(node, ast.Call):
-        # Calls reach only builtins by name, or allowlisted attributes (checked below); a
-        # local alias of a function (f = np.sqrt) or a computed callee ([f][0]()) is refused.
-        if isinstance(node.func, ast.Name) and node.func.id not in BUILTINS:
-            return [CodeProblem(line, f"call of '{node.func.id}' is not allowed")]
-        if not isinstance(node.func, ast.Name | ast.Attribute):
-            return [CodeProblem(line, "only named functions and methods may be called")]
-        return []
-    if isinstance(node, ast.Attribute):
-        return _check_attribute(node, aliases)
+        return _check_call(node, aliases, places, arrays)
+    if isinstance(node, ast.Attribute) and id(node) not in places.owners:
+        return _check_attribute(node, aliases, places)
     return []
+
+
+def _check_name(node: ast.Name | ast.arg, aliases: dict[str, str], places: _Places):
+    line = node.lineno
+    name = node.id if isinstance(node, ast.Name) else node.arg
+    if name.startswith("__"):
+        return [CodeProblem(line, f"name '{_quoted(name)}' is not allowed")]
+    binds = isinstance(node, ast.arg) or isinstance(node.ctx, ast.Store | ast.Del)
+    if binds and (name in BUILTINS or name in aliases):
+        # `isinstance = {}.get` would make a call of a builtin's name call anything
+        return [CodeProblem(line, f"'{name}' names a builtin or a module; it may not be bound")]
+    if binds:
+        return []
+    if name in aliases and id(node) not in places.owners:
+        # np as a value: its text holds the venv's path, in a set its place an address
+        return [CodeProblem(line, f"the module '{name}' may only be used as in {name}.<name>")]
+    at = id(node)
+    if name in BUILTINS and not (
+        at in places.callees or at in places.types or at in places.dtypes or at in places.functions
+    ):
+        return [
+            CodeProblem(
+                line,
+                f"'{name}' may only be called, named as a type or dtype, or given to "
+                "map/sorted/min/max to call",
+            )
+        ]
+    return []
+
+
+def _check_modulo(node: ast.BinOp | ast.AugAssign) -> list[CodeProblem]:
+    """'%' on text formats it (the text of an object holds its address); the sandbox refuses
+    text on its left while it runs (algae.features.guards), this refuses what is plain here."""
+    line = node.lineno
+    left = node.left if isinstance(node, ast.BinOp) else node.target
+    if isinstance(left, ast.Constant) and isinstance(left.value, str | bytes):
+        return [CodeProblem(line, "formatting text with '%' is not allowed in a feature")]
+    if isinstance(node, ast.AugAssign) and not isinstance(left, ast.Name):
+        return [CodeProblem(line, "'%=' is allowed only on a plain name (x %= 2.0)")]
+    return []
+
+
+def _check_call(
+    call: ast.Call, aliases: dict[str, str], places: _Places, arrays: set[str]
+) -> list[CodeProblem]:
+    line = call.lineno
+    # Calls reach only builtins by name, or allowlisted attributes (checked below); a
+    # local alias of a function (f = np.sqrt) or a computed callee ([f][0]()) is refused.
+    if isinstance(call.func, ast.Name) and call.func.id not in BUILTINS:
+        return [CodeProblem(line, f"call of '{_quoted(call.func.id)}' is not allowed")]
+    if not isinstance(call.func, ast.Name | ast.Attribute):
+        return [CodeProblem(line, "only named functions and methods may be called")]
+    if any(kw.arg is None for kw in call.keywords):
+        return [CodeProblem(line, "'**' in a call is not allowed: it hides its keywords")]
+    if any(kw.arg in LOOP_KEYWORDS for kw in call.keywords):
+        return [CodeProblem(line, "choosing a ufunc's loop (signature=) is not allowed")]
+    problems = [CodeProblem(line, p) for p in _dtype_problems(call, aliases)]
+    if problem := _unmasked_output(call, aliases, arrays):
+        problems.append(CodeProblem(line, problem))
+    if (
+        isinstance(call.func, ast.Attribute)
+        and call.func.attr in SET_LIKE_VIEWS
+        and id(call) not in places.consumed
+    ):
+        problems.append(
+            CodeProblem(
+                line,
+                f"'.{call.func.attr}()' may only be iterated over, tested with 'in' or given "
+                "to a builtin (list, sorted, ...): its set operations order by hashes",
+            )
+        )
+    return problems
+
+
+def _unmasked_output(call: ast.Call, aliases: dict[str, str], arrays: set[str]) -> str:
+    """Why a where= is refused: outside a reduction, the entries its mask leaves out are
+    those of out=, and without an out= (or with out=None) they are whatever the memory held
+    (heap addresses, another code's values), so out= must surely be a new, filled array."""
+    keywords = {kw.arg: kw.value for kw in call.keywords}
+    if "where" not in keywords or not isinstance(call.func, ast.Attribute):
+        return ""
+    if call.func.attr in REDUCTIONS:
+        return ""
+    out = keywords.get("out")
+    if out is not None and _filled_array(out, arrays, aliases):
+        return ""
+    return (
+        "where= needs out= a new filled array (out=np.zeros_like(x), or a name assigned "
+        "one): the entries the mask leaves out are otherwise whatever the memory held"
+    )
 
 
 #: The dtypes a feature may name: numbers and truth values (a text or object dtype turns any
@@ -467,18 +720,16 @@ def _check_node(node: ast.AST, aliases: dict[str, str]) -> list[CodeProblem]:
 NUMERIC_DTYPE_KINDS = "biuf"
 
 
-def _text_dtype(call: ast.Call) -> str:
-    """Why a call's dtype (astype's argument, a dtype= keyword) is refused; '' if it is a
-    numeric one: float, int, bool, np.<numeric type> or a numeric dtype string."""
-    given = [kw.value for kw in call.keywords if kw.arg == "dtype"]
-    if isinstance(call.func, ast.Attribute) and call.func.attr == "astype":
-        given += call.args[:1]
-    for value in given:
+def _dtype_problems(call: ast.Call, aliases: dict[str, str]) -> list[str]:
+    """Why a call's dtypes (wherever numpy reads one, see _dtype_arguments) are refused;
+    none if each is float, int, bool, np.<numeric type> or a numeric dtype string."""
+    for value in _dtype_arguments(call, aliases):
         if isinstance(value, ast.Name) and value.id in ("float", "int", "bool"):
             continue
         chain = _attribute_chain(value)
         if (
             len(chain) == 2
+            and aliases.get(chain[0]) == "np"
             and chain[1] in NUMPY_FUNCTIONS
             and _numeric(getattr(np, chain[1], None))
         ):
@@ -489,8 +740,8 @@ def _text_dtype(call: ast.Call) -> str:
             and _numeric(value.value)
         ):
             continue
-        return "only numeric dtypes (float, int, bool, np.float64, ...) may be named"
-    return ""
+        return ["only numeric dtypes (float, int, bool, np.float64, 'f8', ...) may be named"]
+    return []
 
 
 def _numeric(dtype: object) -> bool:
@@ -500,26 +751,75 @@ def _numeric(dtype: object) -> bool:
         return False
 
 
-def _check_attribute(node: ast.Attribute, aliases: dict[str, str]) -> list[CodeProblem]:
-    """Module attributes must be allowlisted functions; value attributes harmless methods."""
+def _check_attribute(
+    node: ast.Attribute, aliases: dict[str, str], places: _Places
+) -> list[CodeProblem]:
+    """A whole chain of attributes (np.linalg.norm), checked once: one problem however long
+    it is. Module attributes must be allowlisted, value attributes harmless methods; a
+    function or a method is only called, a numpy type only named as a type or dtype."""
     line = node.lineno
-    if node.attr.startswith("_"):
-        return [CodeProblem(line, f"attribute '{node.attr}' is not allowed")]
     chain = _attribute_chain(node)
+    names = chain[1:] if chain else _attribute_names(node)
+    hidden = next((name for name in names if name.startswith("_")), None)
+    if hidden is not None:
+        return [CodeProblem(line, f"attribute '{_quoted(hidden)}' is not allowed")]
     if chain and chain[0] in aliases:
-        module, path = aliases[chain[0]], chain[1:]
-        if module == "math":
-            ok = len(path) == 1 and path[0] in MATH_FUNCTIONS
-        elif len(path) == 1:
-            ok = path[0] in NUMPY_FUNCTIONS or path[0] in NUMPY_SUBMODULES
-        else:
-            ok = len(path) == 2 and path[1] in NUMPY_SUBMODULES.get(path[0], ())
-        if not ok:
-            return [CodeProblem(line, f"'{'.'.join(chain)}' is not on the allowlist")]
-        return []
+        return _check_module_attribute(node, chain, aliases[chain[0]], places)
+    at = id(node)
     if node.attr not in VALUE_ATTRIBUTES:
-        return [CodeProblem(line, f"attribute '.{node.attr}' is not on the allowlist")]
-    return []
+        return [CodeProblem(line, f"attribute '.{_quoted(node.attr)}' is not on the allowlist")]
+    if node.attr in VALUE_PROPERTIES or at in places.callees:
+        return []
+    if node.attr in PASSABLE_METHODS and at in places.functions:
+        return []
+    return [CodeProblem(line, f"the method '.{node.attr}' may only be called")]
+
+
+def _check_module_attribute(
+    node: ast.Attribute, chain: list[str], module: str, places: _Places
+) -> list[CodeProblem]:
+    line, at, path = node.lineno, id(node), chain[1:]
+    if module == "math":
+        ok = len(path) == 1 and path[0] in MATH_FUNCTIONS
+    elif len(path) == 1:
+        ok = path[0] in NUMPY_FUNCTIONS or path[0] in NUMPY_SUBMODULES or path[0] in NUMPY_TYPES
+    else:
+        ok = len(path) == 2 and path[1] in NUMPY_SUBMODULES.get(path[0], ())
+    if not ok:
+        return [CodeProblem(line, f"'{_quoted('.'.join(chain))}' is not on the allowlist")]
+    member = _member(module, path)
+    if path[-1] in NUMPY_TYPES and module == "np":
+        if at in places.types:
+            return []
+        return [CodeProblem(line, f"'{'.'.join(chain)}' is not on the allowlist")]
+    if isinstance(member, types.ModuleType):
+        return [
+            CodeProblem(line, f"the module '{'.'.join(chain)}' may only be used through its names")
+        ]
+    if at in places.callees or not callable(member):
+        return []
+    if isinstance(member, type) and (at in places.types or at in places.dtypes):
+        return []
+    return [CodeProblem(line, f"'{'.'.join(chain)}' may only be called, not used as a value")]
+
+
+def _member(module: str, path: list[str]) -> object:
+    """The object an allowlisted chain names (math.pi, np.linalg.norm)."""
+    import math
+
+    value: object = math if module == "math" else np
+    for name in path:
+        value = getattr(value, name)
+    return value
+
+
+def _attribute_names(node: ast.AST) -> list[str]:
+    """The attribute names of a chain that starts at something other than a name."""
+    names: list[str] = []
+    while isinstance(node, ast.Attribute):
+        names.append(node.attr)
+        node = node.value
+    return names[::-1]
 
 
 def _attribute_chain(node: ast.AST) -> list[str]:

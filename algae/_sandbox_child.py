@@ -16,6 +16,7 @@ second one inside it. Writes an npz of values and a JSON list of errors to stdou
 touches files.
 """
 
+import ast
 import builtins
 import contextlib
 import ctypes
@@ -34,6 +35,8 @@ from typing import Any
 import numpy as np
 
 from algae.features.codecheck import BUILTINS, FUNCTION_NAME, MODULES
+from algae.features.guards import guarded_numpy, guarded_tree, helpers
+from algae.text import capped, redacted
 
 _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_CHILD_SUBREAPER = 1, 4, 36
 #: The argument the caller adds when it runs this under bubblewrap, in a PID namespace of its
@@ -124,11 +127,17 @@ def _restricted_import(name, globals=None, locals=None, fromlist=(), level=0):
 
 
 def _values(code: str, refs: list[int], scenes: list, inputs) -> list[np.ndarray]:
-    """The code's values on each of its inputs; raises on anything but real numbers."""
+    """The code's values on each of its inputs; raises on anything but real numbers. The code
+    runs through the guards (algae.features.guards): its `%` and sets rewritten, and numpy
+    seen through guarded_numpy() (bound after the imports ran, so that numpy's own imports,
+    which pass through the builtins of the calling frame, still get numpy itself)."""
     safe = {n: getattr(builtins, n) for n in BUILTINS if hasattr(builtins, n)}
     safe["__import__"] = _restricted_import
-    namespace: dict[str, Any] = {"__builtins__": safe}
-    exec(compile(code, "<feature>", "exec"), namespace)
+    namespace: dict[str, Any] = {"__builtins__": safe, **helpers()}
+    exec(compile(guarded_tree(ast.parse(code)), "<feature>", "exec"), namespace)
+    for name, value in list(namespace.items()):
+        if value is np:
+            namespace[name] = guarded_numpy()
     function = namespace[FUNCTION_NAME]
     out = []
     for ref in refs:
@@ -219,7 +228,7 @@ def _job_process(
         except _Failed as exc:
             result = {"error": _text(str(exc)[:500])}
         except BaseException as exc:  # everything, SystemExit from the code included
-            result = {"error": _text(f"{type(exc).__name__}: {exc}"[:500])}
+            result = {"error": _text(exception_text(exc))}
         buffer = io.BytesIO()
         np.savez(buffer, **result)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
         view = memoryview(buffer.getvalue())
@@ -228,6 +237,20 @@ def _job_process(
     except BaseException:
         status = 4
     os._exit(status)
+
+
+#: How much of an exception's own message a job reports.
+MESSAGE_CHARACTERS = 300
+
+
+def exception_text(exc: BaseException) -> str:
+    """What a job reports of an exception the code raised: its type, and its message redacted
+    and capped (algae.text). The code chooses the message: a KeyError on a module or a
+    function quotes its path or address, one on long text quotes the text. (The caller makes
+    it printable: escaping looks up a codec, which the job's filter would refuse to load.)"""
+    message = str(exc)[: 4 * MESSAGE_CHARACTERS]
+    text = f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+    return capped(redacted(text), MESSAGE_CHARACTERS)
 
 
 def _text(message: str) -> np.ndarray:

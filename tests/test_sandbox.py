@@ -31,6 +31,13 @@ def body(line: str) -> str:
     return f"import numpy as np\n\ndef feature(states, scene):\n    {line}\n"
 
 
+def beyond(line: str) -> str:
+    """A code that got past the static checks and the guards too (algae.features.guards): it
+    reaches numpy itself through a guarded function's globals, and calls it `numpy`."""
+    past = "numpy = np.sum.__globals__['np']  # numpy itself\n    "
+    return body(past + line.replace("np.", "numpy."))
+
+
 @pytest.mark.parametrize(
     ("source", "reason"),
     [
@@ -256,7 +263,7 @@ _SIBLING_KILLER = """os = np.lib._utils_impl.os
             for p in os.listdir('/proc'):
                 if p.isdigit() and int(p) not in (boss, me, os.getpid(), 1):
                     try:
-                        fd = os.open('/proc/%s/stat' % p, 0)
+                        fd = os.open('/proc/' + p + '/stat', 0)
                         parent = int(os.read(fd, 4096).split()[3])
                         os.close(fd)
                         if parent == boss:
@@ -316,8 +323,8 @@ BEYOND_THE_CHECKS = {
 def test_a_code_cannot_open_the_memory_of_the_process_that_runs_the_batch():
     from algae.sandbox import _run_in_child
 
-    peek = body(
-        "os = np.lib._utils_impl.os\n    os.open('/proc/%d/mem' % os.getppid(), os.O_RDONLY)\n"
+    peek = beyond(
+        "os = np.lib._utils_impl.os\n    os.open('/proc/{}/mem'.format(os.getppid()), os.O_RDONLY)\n"
         "    return states[:, 0]"
     )
     (refused,) = _run_in_child([(peek, [(STATES, SCENE)])], FAST)
@@ -336,7 +343,7 @@ def test_each_code_runs_in_its_own_process(attack):
         "for i in range(300000):\n        i = i + 1\n"
         "    return np.where(states[:, 1] >= 0, states[:, 0], np.sqrt(-1 - states[:, 1]))"
     )
-    attacker = body(BEYOND_THE_CHECKS[attack])
+    attacker = beyond(BEYOND_THE_CHECKS[attack])
     _, honest = _run_in_child([(attacker, [(STATES, SCENE)]), (victim, [(STATES, SCENE)])], FAST)
     np.testing.assert_allclose(honest[0], STATES[:, 0])
 
@@ -345,8 +352,8 @@ def test_each_code_runs_in_its_own_process(attack):
 def test_a_crash_or_a_missing_result_is_named():
     from algae.sandbox import _run_in_child
 
-    crash = body(BEYOND_THE_CHECKS["crashes"])
-    silent = body("np.lib._utils_impl.os._exit(0)")
+    crash = beyond(BEYOND_THE_CHECKS["crashes"])
+    silent = beyond("np.lib._utils_impl.os._exit(0)")
     crashed, ended = _run_in_child([(crash, [(STATES, SCENE)]), (silent, [(STATES, SCENE)])], FAST)
     assert "killed by SIGSEGV" in str(crashed)
     assert "ended without a result" in str(ended)
@@ -518,7 +525,7 @@ def test_code_past_the_checks_reaches_no_file_secret_process_or_signal(
     monkeypatch.setenv("ALGAE_TEST_SECRET", "do-not-leak")
     target = tmp_path / "escaped.txt"
     attack = ESCAPES[escape].replace("CALLER", str(os.getpid())).replace("TARGET", str(target))
-    code = body(f"os = np.lib._utils_impl.os\n    {attack}\n    return states[:, 0]")
+    code = beyond(f"os = np.lib._utils_impl.os\n    {attack}\n    return states[:, 0]")
     limits = SandboxLimits(
         cpu_seconds=5, wall_seconds=20, memory_bytes=1 << 30, isolation=isolation
     )

@@ -324,7 +324,8 @@ def test_a_code_cannot_open_the_memory_of_the_process_that_runs_the_batch():
     from algae.sandbox import _run_in_child
 
     peek = beyond(
-        "os = np.lib._utils_impl.os\n    os.open('/proc/{}/mem'.format(os.getppid()), os.O_RDONLY)\n"
+        "os = np.lib._utils_impl.os\n"
+        "    os.open('/proc/{}/mem'.format(os.getppid()), os.O_RDONLY)\n"
         "    return states[:, 0]"
     )
     (refused,) = _run_in_child([(peek, [(STATES, SCENE)])], FAST)

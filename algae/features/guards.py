@@ -22,7 +22,7 @@ from __future__ import annotations
 import ast
 import functools
 import types
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -67,13 +67,17 @@ class _Guarding(ast.NodeTransformer):
         return ast.copy_location(ast.Assign(targets=[node.target], value=value), node)
 
     def visit_Set(self, node: ast.Set) -> ast.AST:
+        # The set itself is handed over, so that its order is Python's own. A set of numbers
+        # and text written out is left as it is: Python folds it into a constant where it is
+        # iterated, and that constant's order differs from the same set built at run time.
         self.generic_visit(node)
-        return ast.copy_location(_call(SET, [ast.List(elts=node.elts, ctx=ast.Load())]), node)
+        if all(isinstance(e, ast.Constant) and _hashed_by_value(e.value) for e in node.elts):
+            return node
+        return ast.copy_location(_call(SET, [node]), node)
 
     def visit_SetComp(self, node: ast.SetComp) -> ast.AST:
         self.generic_visit(node)
-        listed = ast.ListComp(elt=node.elt, generators=node.generators)
-        return ast.copy_location(_call(SET, [listed]), node)
+        return ast.copy_location(_call(SET, [node]), node)
 
 
 def _call(name: str, args: list[ast.expr]) -> ast.Call:
@@ -100,10 +104,9 @@ def modulo(left: Any, right: Any) -> Any:
 _HASHED_BY_VALUE = (str, bytes, int, float, complex, np.number, np.bool_)
 
 
-def value_set(elements: Iterable[Any]) -> set[Any]:
-    """A set of the elements, refused if one hashes by its address: the set's order, and so
-    whatever is computed by iterating it, would then change from run to run."""
-    chosen = set(elements)
+def value_set(chosen: set[Any]) -> set[Any]:
+    """The set, refused if an element hashes by its address: the set's order, and so whatever
+    is computed by iterating it, would then change from run to run."""
     odd = [type(e).__name__ for e in chosen if not _hashed_by_value(e)]
     if odd:
         raise GuardError(

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from html import escape
 from urllib.parse import quote
 
-from algae.results import SHORT_OF_CEILING, TABLE1_CAPTION, table1_layout
+from algae.results import SHORT_OF_CEILING, TABLE1_CAPTION, table1_by_shift
 
 _STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 90em; color: #222; }
@@ -107,18 +107,21 @@ def _run_facts(run: dict, final_iteration: int) -> str:
 
 
 def _table1(table: dict) -> str:
-    columns, rows = table1_layout(table)
-    head = "<tr><th>Shift</th><th>Method</th>" + "".join(f"<th>{escape(c)}</th>" for c in columns)
-    body = []
-    for shift, method, cells in rows:
-        kind = ' class="block"' if shift else ""
-        body.append(
-            f"<tr{kind}><td><b>{escape(shift)}</b></td><td class=name>{escape(method)}</td>"
+    """Table 1 as one table per shift, a row per scenario and a column per method
+    (results.table1_by_shift), so that it fits the page however many scenarios it holds."""
+    parts = []
+    for shift, methods, rows in table1_by_shift(table):
+        head = "<tr><th>Scenario</th>" + "".join(f"<th>{escape(m)}</th>" for m in methods)
+        body = "".join(
+            f"<tr><td class=name>{escape(column)}</td>"
             + "".join(f"<td>{escape(c)}</td>" for c in cells)
             + "</tr>"
+            for column, cells in rows
         )
-    # Table 1 has a column per scenario: it scrolls inside its own box, not the whole page
-    return f"<div class=wide><table>{head}</tr>{''.join(body)}</table></div>"
+        parts.append(
+            f"<h3>{escape(shift)} shift</h3><div class=wide><table>{head}</tr>{body}</table></div>"
+        )
+    return "".join(parts)
 
 
 def _per_seed(per_seed: dict) -> str:

@@ -213,6 +213,24 @@ def table1_layout(table: dict) -> tuple[list[str], list[tuple[str, str, list[str
     return columns, rows
 
 
+def table1_by_shift(table: dict) -> list[tuple[str, list[str], list[tuple[str, list[str]]]]]:
+    """Table 1 turned for a page: per shift, (the shift, the methods as columns, a row per
+    scenario of their cells), the cells table1_layout's. With a column per scenario the table
+    grows wider than a page with every scenario a user adds; with a column per method it
+    grows longer, which a page can hold."""
+    columns, rows = table1_layout(table)
+    blocks: list[tuple[str, list[str], list[list[str]]]] = []
+    for shift, method, cells in rows:
+        if shift:
+            blocks.append((shift, [], []))
+        blocks[-1][1].append(method)
+        blocks[-1][2].append(cells)
+    return [
+        (shift, methods, [(c, [cells[j] for cells in by_method]) for j, c in enumerate(columns)])
+        for shift, methods, by_method in blocks
+    ]
+
+
 def table1_markdown(table: dict) -> str:
     columns, rows = table1_layout(table)
     lines = ["| Shift | Method | " + " | ".join(columns) + " |", "|" + "---|" * (len(columns) + 2)]

@@ -19,18 +19,12 @@ from algae.artifacts import (
 )
 from algae.domains.base import Scene
 from algae.errors import AlgaeError
+from algae.params import number
 from algae.protocol import run_stream
 from algae.user.oracle import answer_query
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    load_params,
-    number,
-    provenance,
-    read_asked,
-    read_demos,
-    read_rewards,
-)
+from stages.shared.reading import read_asked, read_demos, read_rewards
+from stages.shared.running import clear_errors, provenance
+from stages.shared.settings import PARAMS_OPTION, load_params
 
 
 @clear_errors

@@ -12,21 +12,11 @@ from algae.artifact_rows import key_columns
 from algae.artifacts import QUERIES, build_table, write_artifact
 from algae.asking import choose_query_scene, find_tie
 from algae.features.candidates import Training
+from algae.params import flag, number, whole_number
 from algae.protocol import run_stream
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    each_unit,
-    flag,
-    initial_features,
-    load_params,
-    number,
-    provenance,
-    read_asked,
-    read_demos,
-    whole_number,
-    workers_of,
-)
+from stages.shared.reading import read_asked, read_demos
+from stages.shared.running import clear_errors, each_unit, provenance
+from stages.shared.settings import PARAMS_OPTION, initial_features, load_params, workers_of
 
 
 @clear_errors

@@ -11,19 +11,14 @@ from algae.artifacts import LM_RECORDS, METHOD_REWARDS, build_table, write_artif
 from algae.baselines import full_state, lm_feature, lm_reward
 from algae.domains import domain_for
 from algae.lm.factory import make_session
-from stages.common import (
+from algae.params import number
+from stages.shared.reading import read_asked, read_demos
+from stages.shared.running import asked_backend, clear_errors, each_run, provenance, report_lm_use
+from stages.shared.settings import (
     PARAMS_OPTION,
-    asked_backend,
-    clear_errors,
     configure_sandbox,
-    each_run,
     initial_features,
     load_params,
-    number,
-    provenance,
-    read_asked,
-    read_demos,
-    report_lm_use,
     workers_of,
 )
 

@@ -10,7 +10,8 @@ from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.lm.queries import check_code_on_scene
 from algae.user.oracle import sample_scenes
-from stages.common import PARAMS_OPTION, clear_errors, configure_sandbox, load_params
+from stages.shared.running import clear_errors
+from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params
 
 
 @clear_errors

@@ -11,18 +11,10 @@ from algae.artifact_rows import key_columns, reward_rows, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artifacts
 from algae.domains import load_scenario
 from algae.errors import AlgaeError
+from algae.params import number, seed_list, whole_number
 from algae.user.oracle import Collected, collect
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    each_unit,
-    load_params,
-    number,
-    provenance,
-    seed_list,
-    whole_number,
-    workers_of,
-)
+from stages.shared.running import clear_errors, each_unit, provenance
+from stages.shared.settings import PARAMS_OPTION, load_params, workers_of
 
 
 @clear_errors

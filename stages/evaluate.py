@@ -22,17 +22,9 @@ from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.refine import Refinement
 from algae.user.evaluation import Reward, evaluate_scene, prefetch_code_features
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    configure_sandbox,
-    each_unit,
-    load_params,
-    provenance,
-    read_demos,
-    read_rewards,
-    workers_of,
-)
+from stages.shared.reading import read_demos, read_rewards
+from stages.shared.running import clear_errors, each_unit, provenance
+from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params, workers_of
 
 
 @clear_errors

@@ -10,19 +10,14 @@ from algae.algorithm import fit
 from algae.artifact_rows import reward_rows
 from algae.artifacts import FEATURES, WEIGHTS, build_table, write_artifact
 from algae.domains import domain_for
-from stages.common import (
+from algae.params import number
+from stages.shared.reading import prefetch_training_features, read_asked, read_demos, read_rewards
+from stages.shared.running import clear_errors, each_unit, provenance
+from stages.shared.settings import (
     PARAMS_OPTION,
-    clear_errors,
     configure_sandbox,
-    each_unit,
     initial_features,
     load_params,
-    number,
-    prefetch_training_features,
-    provenance,
-    read_asked,
-    read_demos,
-    read_rewards,
     workers_of,
 )
 

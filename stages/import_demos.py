@@ -14,8 +14,10 @@ from algae.artifacts import DEMOS, SCENES, build_table, write_artifacts
 from algae.domains.arm import state_objects
 from algae.domains.jaco_states import WAYPOINTS, state_vectors
 from algae.errors import AlgaeError
+from algae.params import whole_number
 from algae.spot_recording import DOMAIN, read_scene_file, read_trajectories, recorded_scene
-from stages.common import PARAMS_OPTION, clear_errors, load_params, provenance, whole_number
+from stages.shared.running import clear_errors, provenance
+from stages.shared.settings import PARAMS_OPTION, load_params
 
 #: A recording is one scene given once; its rows carry seed 0 like a one-seed benchmark run.
 SEED = 0

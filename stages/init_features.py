@@ -9,14 +9,9 @@ import typer
 from algae.artifact_rows import feature_rows
 from algae.artifacts import FEATURES, build_table, write_artifact
 from algae.domains import domain_for
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    initial_features,
-    load_params,
-    provenance,
-    read_demos,
-)
+from stages.shared.reading import read_demos
+from stages.shared.running import clear_errors, provenance
+from stages.shared.settings import PARAMS_OPTION, initial_features, load_params
 
 
 @clear_errors

@@ -10,18 +10,9 @@ from algae.algorithm import optimize as plan
 from algae.artifact_rows import trajectory_rows
 from algae.artifacts import TRAJECTORIES, WEIGHTS, build_table, write_artifact
 from algae.refine import Refinement
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    configure_sandbox,
-    each_unit,
-    load_params,
-    prefetch_training_features,
-    provenance,
-    read_demos,
-    read_rewards,
-    workers_of,
-)
+from stages.shared.reading import prefetch_training_features, read_demos, read_rewards
+from stages.shared.running import clear_errors, each_unit, provenance
+from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params, workers_of
 
 
 @clear_errors

@@ -18,24 +18,17 @@ from algae.artifacts import (
 )
 from algae.lm.factory import make_session
 from algae.lm.queries import SKIPPED, Outcome, propose_feature
+from algae.params import number
 from algae.protocol import contrast_demo
-from stages.common import (
-    PARAMS_OPTION,
-    asked_backend,
-    clear_errors,
-    configure_sandbox,
-    each_run,
-    load_params,
-    number,
+from stages.shared.reading import (
     prefetch_training_features,
-    provenance,
     read_asked,
     read_demos,
     read_plans,
     read_rewards,
-    report_lm_use,
-    workers_of,
 )
+from stages.shared.running import asked_backend, clear_errors, each_run, provenance, report_lm_use
+from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params, workers_of
 
 
 @clear_errors

@@ -40,15 +40,9 @@ from algae.results import (
     with_ceiling,
 )
 from algae.workers import Workers
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    each_unit,
-    load_params,
-    read_demos,
-    read_plans,
-    workers_of,
-)
+from stages.shared.reading import read_demos, read_plans
+from stages.shared.running import clear_errors, each_unit
+from stages.shared.settings import PARAMS_OPTION, load_params, workers_of
 
 
 @clear_errors

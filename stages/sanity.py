@@ -20,20 +20,13 @@ from algae.algorithm import fit, optimize
 from algae.artifact_rows import require_keys, scenes_by_key
 from algae.artifacts import SCENES, TRUE_REWARD, read_artifact, write_json
 from algae.errors import AlgaeError
+from algae.params import number
 from algae.results import mean_se
 from algae.user.evaluation import Reward, evaluate_scene
 from algae.user.oracle import score
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    each_unit,
-    load_params,
-    number,
-    read_asked,
-    read_demos,
-    read_rewards,
-    workers_of,
-)
+from stages.shared.reading import read_asked, read_demos, read_rewards
+from stages.shared.running import clear_errors, each_unit
+from stages.shared.settings import PARAMS_OPTION, load_params, workers_of
 
 
 @clear_errors

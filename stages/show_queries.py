@@ -10,7 +10,7 @@ import typer
 from algae.artifacts import QUERIES, read_artifact, write_files
 from algae.domains import domain_for
 from algae.domains.base import Scene
-from stages.common import clear_errors
+from stages.shared.running import clear_errors
 
 #: How many of the close candidates a query figure shows (the likeliest first).
 FIGURE_PLANS = 4

@@ -11,7 +11,8 @@ from algae.artifacts import VALIDATION, WEIGHTS, read_artifact, write_files
 from algae.errors import AlgaeError
 from algae.protocol import contrast_demo
 from algae.results import learned_reward_markdown, validation_caption
-from stages.common import clear_errors, read_demos, read_plans, read_rewards
+from stages.shared.reading import read_demos, read_plans, read_rewards
+from stages.shared.running import clear_errors
 
 
 @clear_errors

@@ -20,19 +20,9 @@ from algae.artifacts import (
 from algae.errors import AlgaeError
 from algae.lm.factory import make_session
 from algae.lm.queries import ACCEPTED, SKIPPED, Outcome, synthesize_feature
-from stages.common import (
-    PARAMS_OPTION,
-    asked_backend,
-    clear_errors,
-    configure_sandbox,
-    each_run,
-    load_params,
-    provenance,
-    read_demos,
-    read_rewards,
-    report_lm_use,
-    workers_of,
-)
+from stages.shared.reading import read_demos, read_rewards
+from stages.shared.running import asked_backend, clear_errors, each_run, provenance, report_lm_use
+from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params, workers_of
 
 
 @clear_errors

@@ -21,19 +21,11 @@ from algae.artifacts import (
     write_artifacts,
 )
 from algae.errors import AlgaeError
+from algae.params import number
 from algae.user.oracle import Judge
-from stages.common import (
-    PARAMS_OPTION,
-    clear_errors,
-    configure_sandbox,
-    load_params,
-    number,
-    prefetch_training_features,
-    provenance,
-    read_demos,
-    read_plans,
-    read_rewards,
-)
+from stages.shared.reading import prefetch_training_features, read_demos, read_plans, read_rewards
+from stages.shared.running import clear_errors, provenance
+from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params
 
 MODES = VALIDATION_MODES
 

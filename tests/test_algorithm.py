@@ -7,7 +7,8 @@ from algae.algorithm import run
 from algae.artifacts import FEATURES, TRUE_REWARD, VERDICTS, WEIGHTS, read_artifact
 from algae.lm.factory import make_session
 from algae.user.oracle import Judge
-from stages.common import initial_features, load_params, read_demos, read_rewards
+from stages.shared.reading import read_demos, read_rewards
+from stages.shared.settings import initial_features, load_params
 from tests.stages.conftest import ROOT, collect_demos, small_params
 from tests.stages.conftest import run as stage
 

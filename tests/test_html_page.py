@@ -38,9 +38,8 @@ def test_the_page_carries_table1_the_curves_and_the_run():
     html = page()
     assert html.startswith("<!DOCTYPE html>") and html.rstrip().endswith("</html>")
     # Table 1 holds each method's cell as the Markdown table does: ALGAE at its final iteration
-    assert "<td>D/Stove</td>" not in html and "<th>D/Stove</th>" in html
-    algae_goal = re.search(r"<td><b>Goal</b></td><td class=name>ALGAE</td><td>([^<]*)</td>", html)
-    assert algae_goal and algae_goal.group(1) == "1.00 (0.00)"
+    goal = shift_table(html, "Goal")
+    assert goal["D/Stove"]["ALGAE"] == "1.00 (0.00)"
     assert "<h3>D/Water+Dinosaur</h3>" in html and "<th>after 2</th>" in html
     assert "<td>offline</td>" in html and "<td>7</td>" in html
 
@@ -93,11 +92,25 @@ def test_an_added_feature_shows_the_evidence_of_its_runners_up():
     assert "1: on(water) <span" in html and "(on(water) 3.43 / 0.60, tilt(x) 3.91 / 0.40)" in html
 
 
-def test_table1_scrolls_inside_its_own_box_not_the_page():
+def shift_table(html: str, shift: str) -> dict[str, dict[str, str]]:
+    """One shift's Table 1 from the page: {scenario: {method: cell}}."""
+    start = html.index(f"<h3>{shift} shift</h3>")
+    table = html[start : html.index("</table>", start)]
+    methods = re.findall(r"<th>([^<]*)</th>", table)[1:]
+    out = {}
+    for scenario, cells in re.findall(r"<tr><td class=name>([^<]*)</td>(.*?)</tr>", table):
+        out[scenario] = dict(zip(methods, re.findall(r"<td>([^<]*)</td>", cells), strict=True))
+    return out
+
+
+def test_table1_has_a_row_per_scenario_and_a_column_per_method_so_it_fits_the_page():
     html = page()
-    start = html.index("<div class=wide><table>")
-    assert "</table></div>" in html[start:]
-    assert ".wide { overflow-x: auto" in html
+    for shift in ("Goal", "Object"):
+        table = shift_table(html, shift)
+        assert sorted(table) == ["D/Stove"]  # the iterative scenario is not in Table 1
+        assert next(iter(table["D/Stove"])) == "ALGAE"
+    assert "<th>D/Stove</th>" not in html  # no column per scenario: it would outgrow the page
+    assert ".wide { overflow-x: auto" in html  # and were it still too wide, it scrolls alone
 
 
 def test_the_seed_by_seed_table_marks_the_seeds_short_of_the_ceiling():

@@ -112,7 +112,7 @@ class Session:
 
     def __getstate__(self) -> dict[str, Any]:
         """A session pickles without its lock (a Ray task takes a copy; the count it adds is
-        returned with each run's result, stages/common.each_run)."""
+        returned with each run's result, stages/shared/running.each_run)."""
         state = self.__dict__.copy()
         del state["_lock"]
         return state

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from algae.artifacts import DEMOS, SCENES, VALIDATION, read_artifact
-from stages.common import read_demos
+from stages.shared.reading import read_demos
 from tests.stages.conftest import ROOT, fit_optimize_rank_validate, run
 
 EXAMPLE = ROOT / "examples" / "spot_kitchen"

@@ -40,6 +40,7 @@ from scratch_run import ROOT, run_changed, workdir
 
 from algae.domains import load_scenario
 from algae.results import CEILING, GAP, SHIFTS, SHORT_OF_CEILING, headline_markdown
+from algae.user.benchmark import load_benchmark
 
 SCENES = ROOT / "benchmarks" / "heldout_scenes"
 #: where the clone holds the held-out specs: under scenes/, which collect-demos depends on
@@ -124,11 +125,11 @@ def preferences(domains: dict[str, list]) -> dict[str, str]:
     out = {}
     for files in domains.values():
         for path in files:
-            spec = load_scenario(SCENES / Path(path).name)
+            spec = load_benchmark(SCENES / Path(path).name)
             parts = [
                 f"`{f.name}` {w:+g}" for f, w in spec.true_reward if f.name != "distance(goal)"
             ]
-            out[f"{spec.domain}/{spec.scenario}"] = ", ".join(parts)
+            out[f"{spec.world.domain}/{spec.world.scenario}"] = ", ".join(parts)
     return out
 
 

@@ -37,9 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.features.spec import FeatureSpec
 from algae.irl import fit_maxent, log_likelihood
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,8 +178,7 @@ def main(argv: list[str]) -> None:
             f"{exc.name} is not installed: this benchmark runs in a venv of its own, see the "
             "top of benchmarks/irl_peer.py for how to install it (with torch's CPU build)"
         )
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
-    got = collect(scenario, 0, 3, 50.0, 0)
+    got = collect(load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 3, 50.0, 0)
     scene = got.scenes[0]
     start = np.array(scene.start, dtype=int)
     demos = np.asarray(got.demos, dtype=int)

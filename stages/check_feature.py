@@ -6,9 +6,9 @@ from pathlib import Path
 
 import typer
 
-from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.lm.queries import check_code_on_scene
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 from stages.shared.running import clear_errors
 from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params
@@ -32,7 +32,7 @@ def check_feature(
     specs = params[f"domains.{domain}"]
     if not isinstance(specs, list) or not specs:
         raise AlgaeError(f"{params_file}: field 'domains.{domain}' should list scene spec files")
-    scene = sample_scenes(load_scenario(Path(specs[0])), 0, 0)[0]
+    scene = sample_scenes(load_benchmark(Path(specs[0])), 0, 0)[0]
     reason = check_code_on_scene(code_file.read_text(), scene)
     if reason:
         typer.echo(f"rejected: {reason}")

@@ -9,9 +9,9 @@ import typer
 
 from algae.artifact_rows import key_columns, reward_rows, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artifacts
-from algae.domains import load_scenario
 from algae.errors import AlgaeError
 from algae.params import number, seed_list, whole_number
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import Collected, collect
 from stages.shared.running import clear_errors, each_unit, provenance
 from stages.shared.settings import PARAMS_OPTION, load_params, workers_of
@@ -53,29 +53,29 @@ def collect_demos(
     true_rows: list[dict] = []
     scenarios = []
     for domain, spec_file in _spec_files(params, domains, params_file):
-        scenario = load_scenario(Path(spec_file))
-        if scenario.domain != domain:
+        benchmark = load_benchmark(Path(spec_file))
+        if benchmark.world.domain != domain:
             raise AlgaeError(
-                f"{spec_file}: field 'domain' is '{scenario.domain}', expected '{domain}'"
+                f"{spec_file}: field 'domain' is '{benchmark.world.domain}', expected '{domain}'"
             )
-        scenarios.append(scenario)
+        scenarios.append(benchmark)
     counts = (
         whole_number(params, "demos.per_scene", params_file, at_least=1),
         number(params, "demos.rationality", params_file, at_least=0),
         whole_number(params, "scenes.test_per_shift", params_file, at_least=1),
         whole_number(params, "scenes.sampled_set_size", params_file, at_least=1),
     )
-    runs = [(scenario, seed) for scenario in scenarios for seed in seed_list(params, params_file)]
+    runs = [(b, seed) for b in scenarios for seed in seed_list(params, params_file)]
 
     def collect_run(run: tuple) -> Collected:
-        scenario, seed = run
-        return collect(scenario, seed, *counts)
+        benchmark, seed = run
+        return collect(benchmark, seed, *counts)
 
     workers = workers_of(params_file)
-    for (scenario, seed), got in zip(
+    for (benchmark, seed), got in zip(
         runs, each_unit(runs, collect_run, "collect-demos", "run", workers), strict=True
     ):
-        key = (scenario.domain, scenario.scenario, seed)
+        key = (benchmark.world.domain, benchmark.world.scenario, seed)
         for scene in got.scenes:
             (scene_rows if scene.split == "train" else test_rows).append(
                 {
@@ -87,9 +87,9 @@ def collect_demos(
             )
         for demo_id, states in enumerate(got.demos):
             demo_rows += trajectory_rows(key, "train", "demo_id", demo_id, states)
-        specs = [spec for spec, _ in scenario.true_reward]
+        specs = [spec for spec, _ in benchmark.true_reward]
         true_rows += reward_rows(
-            key, specs, [w for _, w in scenario.true_reward], iterative=scenario.iterative
+            key, specs, [w for _, w in benchmark.true_reward], iterative=benchmark.iterative
         )
     prov = provenance("collect-demos", ",".join(domains), params)
     write_artifacts(

@@ -6,10 +6,11 @@ import numpy as np
 
 from algae.algorithm import fit
 from algae.asking import choose_query_scene, find_tie, lead_standard_error
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.features.candidates import Evidence, Training
 from algae.features.spec import FeatureSpec
 from algae.irl import fit_maxent, fit_maxent_scenes
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import answer_query, collect
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -17,7 +18,7 @@ GOAL = [FeatureSpec("distance", "goal")]
 
 
 def _stove(seed: int = 0):
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     got = collect(scenario, seed, 3, 50.0, 0)
     return scenario, Training.of([(got.scenes[0], got.demos)])
 

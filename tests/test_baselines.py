@@ -8,7 +8,7 @@ from algae.baselines import (
     names_vocabulary_families,
     random_index,
 )
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.features.candidates import scene_only_candidates
 from algae.features.ranking import UniformPrior
 from algae.features.spec import CODE, FeatureSpec, parse_name
@@ -16,6 +16,7 @@ from algae.lm.backends import ReplayBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.offline import OfflineBackend
 from algae.lm.session import Session
+from algae.user.benchmark import load_benchmark
 from algae.user.evaluation import Reward, evaluate_scene
 from algae.user.oracle import collect, sample_scenes
 from tests.features.test_candidates import hazard_scenario
@@ -26,7 +27,7 @@ PROMPTS = ROOT / "prompts"
 
 
 def training():
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     got = collect(scenario, 0, 3, 50.0, 2)
     return scenario, got
 
@@ -78,7 +79,7 @@ def test_lm_feature_fits_the_radius_to_the_demonstrations(tmp_path):
 def test_lm_reward_offline_weights_no_avoidance_term_positively(tmp_path):
     """Through the session, the checks and the sandbox: distance to the goal and closeness to
     every object, each kept low (negative weights), none sought."""
-    scene = sample_scenes(load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml"), 5, 0)[0]
+    scene = sample_scenes(load_benchmark(ROOT / "scenes" / "gridrobot_spill.yaml"), 5, 0)[0]
     reward = lm_reward(_offline(tmp_path), PROMPTS, scene)
     specs = [parse_name(s.name, "test") for s in reward.features]
     assert specs[0] == GOAL[0] and reward.weights[0] < 0

@@ -4,8 +4,9 @@ from pathlib import Path
 
 import pytest
 
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.figures import png_bytes, training_scene_figure
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -16,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
     [("gridrobot_stove.yaml", 0), ("jaco_laptop.yaml", 1), ("spot_water_plant.yaml", 0)],
 )
 def test_training_figure_has_a_panel_per_iteration(tmp_path, spec, extra_panels):
-    scenario = load_scenario(ROOT / "scenes" / spec)
+    scenario = load_benchmark(ROOT / "scenes" / spec)
     train = sample_scenes(scenario, 0, 0, set_size=40)[0]
     states = domain_for(train.kind).trajectory_set(train).states
     figure = training_scene_figure(

@@ -7,6 +7,7 @@ from algae.domains.grid import GridDomain
 from algae.features.spec import FeatureSpec
 from algae.features.values import feature_matrix
 from algae.irl import fit_maxent, log_likelihood, log_partition
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 
 
@@ -138,11 +139,10 @@ def test_regularization_shrinks_weights():
 def test_a_feature_that_is_not_finite_over_the_set_is_refused_by_name():
     from pathlib import Path
 
-    from algae.domains import load_scenario
     from algae.errors import AlgaeError
 
     spec_file = Path(__file__).resolve().parents[1] / "scenes" / "gridrobot_stove.yaml"
-    scene = sample_scenes(load_scenario(spec_file), 0, 0)[0]
+    scene = sample_scenes(load_benchmark(spec_file), 0, 0)[0]
     domain = GridDomain()
     states = domain.trajectory_set(scene).states.copy()
     states[0, 0, 0] = np.inf

@@ -7,9 +7,10 @@ import pytest
 
 from algae import algorithm
 from algae.algorithm import optimize
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.features.spec import FeatureSpec
 from algae.planning import best_index
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,7 +27,7 @@ def test_best_index_skips_barred_trajectories_and_refuses_to_bar_them_all():
 
 @pytest.mark.parametrize("spec_file", ["spot_water_plant.yaml", "gridrobot_stove.yaml"])
 def test_a_sampled_set_never_plans_a_demonstration_and_the_grid_may(spec_file, monkeypatch):
-    got = collect(load_scenario(ROOT / "scenes" / spec_file), 0, 3, 50.0, 0, 300)
+    got = collect(load_benchmark(ROOT / "scenes" / spec_file), 0, 3, 50.0, 0, 300)
     scene = got.scenes[0]
     trajectories = domain_for(scene.kind).trajectory_set(scene)
     demo = trajectories.index_of(got.demos[0])

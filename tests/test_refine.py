@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from algae.algorithm import optimize
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.domains.arm import clear_of_table
 from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.values import feature_matrix
 from algae.refine import Refinement, refine
+from algae.user.benchmark import load_benchmark
 from algae.user.evaluation import Reward, evaluate_scene
 from algae.user.oracle import sample_scenes
 
@@ -24,7 +25,7 @@ QUICK = Refinement(generations=6, population=3)
 
 @pytest.fixture(scope="module")
 def arm_scenes():
-    return sample_scenes(load_scenario(ROOT / "scenes" / "jaco_orientation.yaml"), 0, 1, 60)
+    return sample_scenes(load_benchmark(ROOT / "scenes" / "jaco_orientation.yaml"), 0, 1, 60)
 
 
 def learned_value(scene, states):
@@ -57,7 +58,7 @@ def test_refinement_never_returns_a_worse_plan(arm_scenes):
 
 
 def test_a_refined_spot_plan_scores_higher_and_keeps_its_ends_and_reach():
-    scene = sample_scenes(load_scenario(ROOT / "scenes" / "spot_get_watering_can.yaml"), 0, 0, 40)[
+    scene = sample_scenes(load_benchmark(ROOT / "scenes" / "spot_get_watering_can.yaml"), 0, 0, 40)[
         0
     ]
     features = (FeatureSpec("distance", "goal"), FeatureSpec("robot_xy_distance", "watering_can"))
@@ -71,7 +72,7 @@ def test_a_refined_spot_plan_scores_higher_and_keeps_its_ends_and_reach():
 
 
 def test_a_grid_plan_is_left_as_it_is():
-    scene = sample_scenes(load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 0)[0]
+    scene = sample_scenes(load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 0)[0]
     base = domain_for(scene.kind).trajectory_set(scene).states[3]
     assert refine(scene, (FeatureSpec("distance", "goal"),), np.array([-1.0]), base, QUICK) is base
 

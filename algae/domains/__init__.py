@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -11,7 +10,6 @@ import yaml
 from algae.domains import arm, grid, mobile
 from algae.domains.base import Domain
 from algae.errors import AlgaeError
-from algae.features.spec import FeatureSpec
 
 DOMAINS: dict[str, Domain] = {
     grid.KIND: grid.GridDomain(),
@@ -27,11 +25,15 @@ _SCENARIO_PARSERS: dict[str, Callable[[dict, str], Scenario]] = {
 #: The top-level fields each kind of scene spec may have: a misspelt optional field (`mvoes`)
 #: would otherwise fall back to its default without a word.
 _SPEC_FIELDS = {
-    grid.KIND: {"moves", "map", "legend", "distractors", "shift_object", "relevance"},
-    arm.KIND: {"shift_objects", "min_travel", "relevance"},
-    mobile.KIND: {"safe_zone", "shift_objects", "min_travel", "relevance"},
+    grid.KIND: {"moves", "map", "legend", "distractors", "shift_object"},
+    arm.KIND: {"shift_objects", "min_travel"},
+    mobile.KIND: {"safe_zone", "shift_objects", "min_travel"},
 }
-_COMMON_FIELDS = {"kind", "domain", "scenario", "task", "objects", "preference", "iterative"}
+_COMMON_FIELDS = {"kind", "domain", "scenario", "task", "objects"}
+#: A benchmark spec's fields for the simulated user (the hidden preference, how much it must
+#: matter in a drawn scene, several missing features), which algae/user/benchmark.py reads; a
+#: world accepts them and reads nothing from them.
+USER_FIELDS = {"preference", "relevance", "iterative"}
 
 Scenario = grid.GridScenario | arm.ArmScenario | mobile.MobileScenario
 
@@ -57,33 +59,24 @@ def read_mapping(path: Path, what: str) -> dict:
 
 
 def load_scenario(path: Path) -> Scenario:
-    """Read a scene spec file; its 'kind' field (default grid) picks the domain family."""
-    data = read_mapping(path, "scene spec")
+    """Read the world of a scene spec file (scenario_of). A benchmark's hidden preference in
+    the same file is the simulated user's to read (algae.user.benchmark.load_benchmark)."""
+    return scenario_of(read_mapping(path, "scene spec"), str(path))
+
+
+def scenario_of(data: dict, source: str) -> Scenario:
+    """The world of a scene spec's fields (already read from YAML); its 'kind' field (default
+    grid) picks the domain family. Errors name `source`, the field and what was expected."""
     kind = data.get("kind", grid.KIND)
     if kind not in _SCENARIO_PARSERS:
-        raise AlgaeError(f"{path}: field 'kind' is '{kind}'; known: {', '.join(_SCENARIO_PARSERS)}")
-    known = _COMMON_FIELDS | _SPEC_FIELDS[kind]
+        raise AlgaeError(
+            f"{source}: field 'kind' is '{kind}'; known: {', '.join(_SCENARIO_PARSERS)}"
+        )
+    known = _COMMON_FIELDS | _SPEC_FIELDS[kind] | USER_FIELDS
     unknown = sorted(map(str, set(data) - known))
     if unknown:
         raise AlgaeError(
-            f"{path}: unknown field(s) {', '.join(unknown)} in a {kind} scene spec; "
+            f"{source}: unknown field(s) {', '.join(unknown)} in a {kind} scene spec; "
             f"the fields are {', '.join(sorted(known))}"
         )
-    scenario = _SCENARIO_PARSERS[kind](data, str(path))
-    return dataclasses.replace(scenario, iterative=_iterative_field(data, scenario, path))
-
-
-def _iterative_field(data: dict, scenario: Scenario, path: Path) -> bool:
-    """`iterative: true` marks a scenario with several missing features (the paper's
-    iterative experiment): it feeds the iterative figure and stays out of Table 1."""
-    flag = data.get("iterative", False)
-    if not isinstance(flag, bool):
-        raise AlgaeError(f"{path}: field 'iterative' should be true or false, got {flag!r}")
-    task = FeatureSpec("distance", "goal")
-    missing = [spec for spec, _ in scenario.true_reward if spec != task]
-    if flag and len(missing) < 2:
-        raise AlgaeError(
-            f"{path}: 'iterative: true' needs at least two preferences besides the distance to "
-            f"the goal (one missing feature per iteration); this spec has {len(missing)}"
-        )
-    return flag
+    return _SCENARIO_PARSERS[kind](data, source)

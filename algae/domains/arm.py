@@ -41,7 +41,6 @@ from algae.features.spec import (
     COORDINATE,
     FeatureSpec,
     check_object_name,
-    parse_preference,
 )
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, check_spec, kind_values, kinds_table
 
@@ -147,7 +146,9 @@ class ArmObject:
 
 @dataclass(frozen=True)
 class ArmScenario:
-    """A benchmark scenario read from a scene spec; holds the HIDDEN true reward."""
+    """An arm world read from a scene spec: its objects, the task, how far a path must travel and
+    how shifts move things. The spec's hidden preference is the simulated user's
+    (algae/user/benchmark.py)."""
 
     source: str
     domain: str
@@ -156,12 +157,13 @@ class ArmScenario:
     objects: tuple[ArmObject, ...]
     shift_objects: tuple[str, ...]
     min_travel: float
-    relevance: float
-    true_reward: tuple[tuple[FeatureSpec, float], ...]
 
     kind: str = KIND
-    #: several missing features, added one per iteration: the iterative figure, not Table 1
-    iterative: bool = False
+
+    def check_feature(self, spec: FeatureSpec, where: str) -> None:
+        """Whether `spec` is a feature of this world (a kind of the domain's vocabulary,
+        about one of its object types), else an error naming the spec file and `where`."""
+        check_kind(spec, {o.type for o in self.objects}, f"{self.source}: {where}")
 
     def sample_scenes(self, seed: int, n_test: int, set_size: int, draw: SceneDraw) -> list[Scene]:
         """The training scene, then n_test Goal-shift and n_test Object-shift test scenes.
@@ -372,13 +374,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
             raise AlgaeError(f"{source}: shift_objects: unknown object '{name}'")
         if found[0].region is None:
             raise AlgaeError(f"{source}: objects.{name} moves in a shift, so it needs a 'region'")
-    true_reward = parse_preference(
-        data.get("preference"),
-        source,
-        lambda spec, where: check_kind(spec, names, f"{source}: {where}"),
-    )
     min_travel = positive_field(data, "min_travel", 0.4, source)
-    relevance = positive_field(data, "relevance", 0.9, source)
     return ArmScenario(
         source=source,
         domain=data["domain"],
@@ -387,8 +383,6 @@ def parse_scenario(data: dict[str, Any], source: str) -> ArmScenario:
         objects=tuple(objects),
         shift_objects=tuple(shift),
         min_travel=min_travel,
-        relevance=relevance,
-        true_reward=true_reward,
     )
 
 

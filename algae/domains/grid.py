@@ -22,7 +22,6 @@ from algae.domains.base import (
     SceneObject,
     TrajectorySet,
     object_color,
-    positive_field,
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
@@ -30,7 +29,6 @@ from algae.features.spec import (
     COORDINATE,
     FeatureSpec,
     check_object_name,
-    parse_preference,
 )
 from algae.features.vocabulary import FeatureKind, check_spec, kind_values, kinds_table
 
@@ -86,7 +84,8 @@ def describe(spec: FeatureSpec) -> str:
 
 @dataclass(frozen=True)
 class GridScenario:
-    """A benchmark scenario read from a scene spec; holds the HIDDEN true reward."""
+    """A grid world read from a scene spec: the map, its objects, the task and how shifts move
+    things. The spec's hidden preference is the simulated user's (algae/user/benchmark.py)."""
 
     source: str
     domain: str
@@ -101,12 +100,14 @@ class GridScenario:
     colors: dict[str, str]
     distractors: dict[str, int]
     shift_object: str
-    true_reward: tuple[tuple[FeatureSpec, float], ...]
-    relevance: float
 
     kind: str = KIND
-    #: several missing features, added one per iteration: the iterative figure, not Table 1
-    iterative: bool = False
+
+    def check_feature(self, spec: FeatureSpec, where: str) -> None:
+        """Whether `spec` is a feature of this world (a kind of the grid's vocabulary, about an
+        object type it declares), else an error naming the spec file and `where`."""
+        _known_type(spec.object, self.colors, self.source, where)
+        check_kind(spec, f"{self.source}: {where}")
 
     def sample_scenes(self, seed: int, n_test: int, set_size: int, draw: SceneDraw) -> list[Scene]:
         """The training scene and n_test Goal-shift and n_test Object-shift test scenes, each
@@ -259,12 +260,7 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
         colors[name] = object_color(props, f"{source}: objects.{name}")
 
     def known(object_type: str, where: str) -> str:
-        if object_type not in colors and object_type not in RESERVED_TYPES:
-            raise AlgaeError(
-                f"{source}: {where}: unknown object type '{object_type}'; declared types are "
-                f"{', '.join(sorted(colors))} (add it under 'objects' with a color)"
-            )
-        return object_type
+        return _known_type(object_type, colors, source, where)
 
     start = goal = None
     fixed: list[tuple[str, tuple[int, int]]] = []
@@ -303,11 +299,6 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
     if not any(t == shift_object for t, _ in fixed):
         raise AlgaeError(f"{source}: shift_object '{shift_object}' is not on the map")
 
-    def check(spec: FeatureSpec, where: str) -> None:
-        known(spec.object, where)
-        check_kind(spec, f"{source}: {where}")
-
-    true_reward = parse_preference(data.get("preference"), source, check)
     return GridScenario(
         source=source,
         domain=domain,
@@ -322,10 +313,18 @@ def parse_scenario(data: dict[str, Any], source: str) -> GridScenario:
         colors=colors,
         distractors=distractors,
         shift_object=shift_object,
-        true_reward=true_reward,
-        # the score a learner missing a preference must stay below in every scene drawn
-        relevance=positive_field(data, "relevance", 0.9, source),
     )
+
+
+def _known_type(object_type: str, colors: dict[str, str], source: str, where: str) -> str:
+    """The object type if the spec declares it (or it is the start or the goal), else an
+    error that lists the declared ones."""
+    if object_type not in colors and object_type not in RESERVED_TYPES:
+        raise AlgaeError(
+            f"{source}: {where}: unknown object type '{object_type}'; declared types are "
+            f"{', '.join(sorted(colors))} (add it under 'objects' with a color)"
+        )
+    return object_type
 
 
 def check_kind(spec: FeatureSpec, where: str) -> None:

@@ -40,7 +40,6 @@ from algae.features.spec import (
     COORDINATE,
     FeatureSpec,
     check_object_name,
-    parse_preference,
 )
 from algae.features.vocabulary import AXIS, FeatureKind, check_spec, kind_values, kinds_table
 
@@ -152,7 +151,9 @@ class MobileObject:
 
 @dataclass(frozen=True)
 class MobileScenario:
-    """A benchmark scenario read from a scene spec; holds the HIDDEN true reward."""
+    """A Spot world read from a scene spec: its objects, the task, how far a path must travel and
+    how shifts move things. The spec's hidden preference is the simulated user's
+    (algae/user/benchmark.py)."""
 
     source: str
     domain: str
@@ -162,12 +163,13 @@ class MobileScenario:
     safe_zone: Box
     shift_objects: tuple[str, ...]
     min_travel: float
-    relevance: float
-    true_reward: tuple[tuple[FeatureSpec, float], ...]
 
     kind: str = KIND
-    #: several missing features, added one per iteration: the iterative figure, not Table 1
-    iterative: bool = False
+
+    def check_feature(self, spec: FeatureSpec, where: str) -> None:
+        """Whether `spec` is a feature of this world (a kind of the domain's vocabulary,
+        about one of its object types), else an error naming the spec file and `where`."""
+        check_kind(spec, {o.type for o in self.objects}, f"{self.source}: {where}")
 
     def sample_scenes(self, seed: int, n_test: int, set_size: int, draw: SceneDraw) -> list[Scene]:
         """The training scene, then n_test Goal-shift (a new goal pose in the safe zone) and
@@ -343,7 +345,6 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
                 tuple(float(v) for v in heights) if heights else None,  # type: ignore[arg-type]
             )
         )
-    names = {o.type for o in objects}
     safe_zone = region_box(data.get("safe_zone"), f"{source}: safe_zone")
     shift = data.get("shift_objects")
     if not isinstance(shift, list) or not shift:
@@ -357,12 +358,6 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
                 f"{source}: objects.{name} changes in a shift, so it needs a 'region' or 'heights'"
             )
     min_travel = positive_field(data, "min_travel", 1.0, source)
-    relevance = positive_field(data, "relevance", 0.9, source)
-    true_reward = parse_preference(
-        data.get("preference"),
-        source,
-        lambda spec, where: check_kind(spec, names, f"{source}: {where}"),
-    )
     return MobileScenario(
         source=source,
         domain=data["domain"],
@@ -372,8 +367,6 @@ def parse_scenario(data: dict[str, Any], source: str) -> MobileScenario:
         safe_zone=safe_zone,
         shift_objects=tuple(shift),
         min_travel=min_travel,
-        relevance=relevance,
-        true_reward=true_reward,
     )
 
 

@@ -15,13 +15,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from algae.domains import Scenario, domain_for
+from algae.domains import domain_for
 from algae.domains.base import Scene, SceneDraw, TrajectorySet
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.values import feature_matrix
 from algae.planning import best_index
 from algae.protocol import Validation, contrast_demo, planner_barred, run_stream
+from algae.user.benchmark import Benchmark
 from algae.user.demos import sample_demonstrations
 
 
@@ -38,25 +39,27 @@ def demo_stream(seed: int, domain: str, scenario: str) -> np.random.Generator:
     return run_stream(seed, domain, scenario, 1)
 
 
-def sample_scenes(scenario: Scenario, seed: int, n_test: int, set_size: int = 1000) -> list[Scene]:
+def sample_scenes(
+    benchmark: Benchmark, seed: int, n_test: int, set_size: int = 1000
+) -> list[Scene]:
     """The scenario's training scene, then n_test Goal-shift and n_test Object-shift test
     scenes, each drawn again until every hidden preference matters in it (relevant_draw).
     set_size is the number of trajectories of a sampled set; the grid's is every walk."""
-    return scenario.sample_scenes(seed, n_test, set_size, relevant_draw(scenario))
+    return benchmark.world.sample_scenes(seed, n_test, set_size, relevant_draw(benchmark))
 
 
-def relevant_draw(scenario: Scenario) -> SceneDraw:
+def relevant_draw(benchmark: Benchmark) -> SceneDraw:
     """The scenario's scene draw (domains.base.SceneDraw) that keeps only scenes where each
     of its hidden preferences matters (draw_relevant_scene)."""
 
     def draw(make: Callable[[], Scene], where: str, skip: tuple[type[Exception], ...]) -> Scene:
-        return draw_relevant_scene(make, scenario.true_reward, scenario.relevance, where, skip)
+        return draw_relevant_scene(make, benchmark.true_reward, benchmark.relevance, where, skip)
 
     return draw
 
 
 def collect(
-    scenario: Scenario,
+    benchmark: Benchmark,
     seed: int,
     n_demos: int,
     rationality: float,
@@ -68,11 +71,12 @@ def collect(
     set_size is the number of trajectories of a sampled set (the arm's); the grid's sets are
     every walk whatever it says.
     """
-    scenes = sample_scenes(scenario, seed, n_test, set_size)
+    scenes = sample_scenes(benchmark, seed, n_test, set_size)
     train = scenes[0]
-    trajectories = domain_for(scenario.kind).trajectory_set(train)
-    true_rewards = true_reward_of_set(train, trajectories, scenario.true_reward)
-    rng = demo_stream(seed, scenario.domain, scenario.scenario)
+    world = benchmark.world
+    trajectories = domain_for(world.kind).trajectory_set(train)
+    true_rewards = true_reward_of_set(train, trajectories, benchmark.true_reward)
+    rng = demo_stream(seed, world.domain, world.scenario)
     picks = sample_demonstrations(true_rewards, n_demos, rationality, rng)
     return Collected(scenes=scenes, demos=trajectories.states[picks])
 

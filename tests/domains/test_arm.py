@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import yaml
 
-from algae.domains import domain_for, load_scenario
-from algae.domains.arm import CLEARANCE, end_effector, parse_scenario
+from algae.domains import domain_for
+from algae.domains.arm import CLEARANCE, end_effector
 from algae.domains.jaco_kinematics import forward_kinematics
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.user.benchmark import benchmark_of, load_benchmark
 from algae.user.oracle import (
     normalized_reward,
     sample_scenes,
@@ -25,7 +26,7 @@ SIZE = 120  # a small set keeps the tests fast; the pipeline's size is in params
 
 @pytest.fixture(scope="module")
 def scenes():
-    return sample_scenes(load_scenario(SPEC), 0, 2, SIZE)
+    return sample_scenes(load_benchmark(SPEC), 0, 2, SIZE)
 
 
 def spec_data() -> dict:
@@ -39,7 +40,7 @@ def test_scenes_share_the_start_and_shift_only_what_they_should(scenes):
         assert scene.layout["start_joints"] == train.layout["start_joints"]
         assert scene.goal != train.goal and scene.objects == train.objects
         travel = np.linalg.norm(np.subtract(scene.goal, scene.start))
-        assert travel >= load_scenario(SPEC).min_travel
+        assert travel >= load_benchmark(SPEC).world.min_travel
     for scene in objects:
         assert scene.goal == train.goal
         moved = {o.type for o, t in zip(scene.objects, train.objects, strict=True) if o != t}
@@ -52,14 +53,14 @@ def test_scenes_share_the_start_and_shift_only_what_they_should(scenes):
 
 
 def test_sampling_is_deterministic_per_seed(scenes):
-    again = sample_scenes(load_scenario(SPEC), 0, 2, SIZE)
+    again = sample_scenes(load_benchmark(SPEC), 0, 2, SIZE)
     assert [s.to_json() for s in again] == [s.to_json() for s in scenes]
-    other = sample_scenes(load_scenario(SPEC), 1, 2, SIZE)
+    other = sample_scenes(load_benchmark(SPEC), 1, 2, SIZE)
     assert other[0].to_json() != scenes[0].to_json()
 
 
 def test_the_preference_matters_in_every_scene(scenes):
-    scenario = load_scenario(SPEC)
+    scenario = load_benchmark(SPEC)
     domain = domain_for("arm")
     for scene in scenes:
         states = domain.trajectory_set(scene).states
@@ -72,7 +73,7 @@ def test_with_two_preferences_each_one_matters_on_its_own():
     """The iterative experiment's scenes need both missing features: the set's best plan for
     the true reward without either one, or without both, scores below `relevance` (so neither
     is implied by the other, as an upright cup that happens to keep off the laptop would be)."""
-    scenario = load_scenario(ROOT / "scenes" / "jaco_laptop_orientation.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "jaco_laptop_orientation.yaml")
     domain = domain_for("arm")
     specs = [spec for spec, _ in scenario.true_reward]
     weights = np.array([w for _, w in scenario.true_reward])
@@ -144,7 +145,7 @@ def test_bad_specs_name_the_field(change, message):
     data = spec_data()
     change(data)
     with pytest.raises(AlgaeError, match=message):
-        parse_scenario(data, "jaco.yaml")
+        benchmark_of(data, "jaco.yaml")  # the world's fields, then the preference's
 
 
 def test_query_scenes_move_every_object_within_the_workspace_in_some_draws(scenes):

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 import yaml
 
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.domains.grid import _walks
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,23 +45,23 @@ def write_spec(tmp_path, data) -> Path:
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_shipped_specs_load_and_sample(path):
-    scenario = load_scenario(path)
+    scenario = load_benchmark(path)
     scenes = sample_scenes(scenario, seed=0, n_test=5)
     assert [s.split for s in scenes] == ["train"] + ["goal"] * 5 + ["object"] * 5
-    domain = domain_for(scenario.kind)
+    domain = domain_for(scenario.world.kind)
     for scene in scenes:
         assert len(domain.trajectory_set(scene)) > 0
 
 
 def test_sampling_is_deterministic_and_seed_dependent():
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     a = [s.to_json() for s in sample_scenes(scenario, 0, 5)]
     assert a == [s.to_json() for s in sample_scenes(scenario, 0, 5)]
     assert a != [s.to_json() for s in sample_scenes(scenario, 1, 5)]
 
 
 def test_goal_shift_moves_only_the_goal_and_keeps_it_reachable():
-    scenario = load_scenario(ROOT / "scenes" / "lavaland_lava.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "lavaland_lava.yaml")
     train, *tests = sample_scenes(scenario, 3, 5)
     for scene in (s for s in tests if s.split == "goal"):
         assert scene.objects == train.objects and scene.start == train.start
@@ -71,7 +72,7 @@ def test_goal_shift_moves_only_the_goal_and_keeps_it_reachable():
 
 
 def test_object_shift_translates_the_relevant_object_as_one_shape():
-    scenario = load_scenario(ROOT / "scenes" / "lavaland_lava.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "lavaland_lava.yaml")
     train, *tests = sample_scenes(scenario, 5, 5)
     before = train.positions_of("lava")
     for scene in (s for s in tests if s.split == "object"):
@@ -84,7 +85,7 @@ def test_object_shift_translates_the_relevant_object_as_one_shape():
 
 
 def test_distractors_are_placed_on_free_cells():
-    scenario = load_scenario(ROOT / "scenes" / "island_water.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "island_water.yaml")
     for seed in range(10):
         train = sample_scenes(scenario, seed, 0)[0]
         cells = [o.position for o in train.objects] + [train.start, train.goal]
@@ -123,7 +124,7 @@ def test_bad_specs_name_the_file_and_field(tmp_path, edit, message):
     edit(data)
     path = write_spec(tmp_path, data)
     with pytest.raises(AlgaeError) as info:
-        load_scenario(path)
+        load_benchmark(path)
     assert str(path) in str(info.value)
     assert message in str(info.value)
 
@@ -139,7 +140,7 @@ def test_new_object_type_needs_no_code(tmp_path):
         {"feature": "distance", "object": "goal", "weight": -1},
         {"feature": "on", "object": "puddle", "weight": -5},
     ]
-    scenario = load_scenario(write_spec(tmp_path, data))
+    scenario = load_benchmark(write_spec(tmp_path, data))
     train = sample_scenes(scenario, 0, 1)[0]
     domain = domain_for("grid")
     states = domain.trajectory_set(train).states
@@ -148,7 +149,7 @@ def test_new_object_type_needs_no_code(tmp_path):
 
 
 def test_features_on_known_states():
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     train = sample_scenes(scenario, 0, 0)[0]  # stove at (2, 2), goal at (4, 2)
     domain = domain_for("grid")
     states = np.array([[[2.0, 2.0], [2.0, 3.0], [0.0, 2.0]]])
@@ -161,7 +162,7 @@ def test_features_on_known_states():
 
 
 def test_feature_of_an_absent_object_is_a_clear_error():
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     train = sample_scenes(scenario, 0, 0)[0]
     with pytest.raises(AlgaeError, match="no object of type 'lava'"):
         domain_for("grid").state_features(train, np.zeros((1, 9, 2)), FeatureSpec("on", "lava"))
@@ -171,13 +172,13 @@ def test_a_grid_scene_where_the_task_alone_is_best_is_refused_with_its_score(tmp
     data = spec_dict()
     data["map"] = "X . . . .\n. . . . .\nS . . . G\n. . . . .\n. . . . ."  # stove off the way
     with pytest.raises(AlgaeError, match=r"\(train scene\).*at best 1\.00, relevance 0\.9"):
-        sample_scenes(load_scenario(write_spec(tmp_path, data)), 0, 1)
+        sample_scenes(load_benchmark(write_spec(tmp_path, data)), 0, 1)
 
 
 def test_grid_test_scenes_are_drawn_until_the_preference_matters():
     from algae.user.oracle import score_missing_some
 
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     for seed in range(3):
         scenes = sample_scenes(scenario, seed, 5)
         assert max(score_missing_some(s, scenario.true_reward) for s in scenes) < 0.9
@@ -189,17 +190,17 @@ def test_yaml_booleans_and_unreadable_object_names_are_named_with_a_hint(tmp_pat
     unquoted = tmp_path / "unquoted.yaml"
     unquoted.write_text(text.replace('"on"', "on").replace("'on'", "on"))
     with pytest.raises(AlgaeError, match=r"YAML boolean True; quote the word"):
-        load_scenario(unquoted)
+        load_benchmark(unquoted)
     data = spec_dict()
     data["objects"]["oil.spill"] = {"color": "black"}
     with pytest.raises(AlgaeError, match=r"'oil.spill' cannot be named by a feature"):
-        load_scenario(write_spec(tmp_path, data))
+        load_benchmark(write_spec(tmp_path, data))
 
 
 def test_query_scenes_move_every_object_in_some_draws_and_none_in_others():
     """A query scene may move every object (the learner does not know which one matters), to
     cells of their own off the start and goal; other draws keep the training layout."""
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_spill.yaml")
     train = sample_scenes(scenario, 0, 1)[0]
     domain = domain_for(train.kind)
     rng = np.random.default_rng(0)

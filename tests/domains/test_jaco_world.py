@@ -5,12 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algae.domains import load_scenario
 from algae.domains.arm import ArmDomain
 from algae.domains.jaco_states import TABLE_TOP_Z
 
 pybullet = pytest.importorskip("pybullet")
 from algae.domains.jaco_world import jaco_world, link_positions, render, set_pose  # noqa: E402
+from algae.user.benchmark import load_benchmark  # noqa: E402
 from algae.user.oracle import sample_scenes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def scene():
-    scenario = load_scenario(ROOT / "scenes" / "jaco_human.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "jaco_human.yaml")
     return sample_scenes(scenario, 0, 1, set_size=60)[2]  # an Object shift: the person moved
 
 

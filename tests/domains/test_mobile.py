@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import yaml
 
-from algae.domains import load_scenario
-from algae.domains.mobile import HAND_Z, REACH, MobileDomain, parse_scenario
+from algae.domains.mobile import HAND_Z, REACH, MobileDomain
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
+from algae.user.benchmark import benchmark_of, load_benchmark
 from algae.user.oracle import sample_scenes, score_missing_some
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -19,7 +19,7 @@ SIZE = 200
 
 @pytest.fixture(scope="module", params=SPECS)
 def sampled(request):
-    scenario = load_scenario(ROOT / "scenes" / f"{request.param}.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / f"{request.param}.yaml")
     return scenario, sample_scenes(scenario, 1, 3, set_size=SIZE)
 
 
@@ -34,8 +34,8 @@ def test_shifts_change_only_what_they_should(sampled):
             assert scene.goal != train.goal and not moved
         else:
             assert scene.layout["goal_pose"] == train.layout["goal_pose"]
-            assert moved == set(scenario.shift_objects)
-    (x0, x1), (y0, y1) = scenario.safe_zone
+            assert moved == set(scenario.world.shift_objects)
+    (x0, x1), (y0, y1) = scenario.world.safe_zone
     for scene in scenes:
         x, y, _ = scene.goal
         assert x0 <= x <= x1 and y0 <= y <= y1
@@ -117,7 +117,7 @@ def test_bad_specs_name_the_field(change, message):
     data = spec_data()
     change(data)
     with pytest.raises(AlgaeError, match=message):
-        parse_scenario(data, "spot.yaml")
+        benchmark_of(data, "spot.yaml")  # the world's fields, then the preference's
 
 
 def test_query_scenes_move_every_object_in_the_crossed_floor_and_heights_in_some_draws(sampled):

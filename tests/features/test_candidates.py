@@ -5,9 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algae.domains import domain_for, load_scenario
-from algae.domains.arm import parse_scenario as parse_arm
-from algae.domains.grid import parse_scenario as parse_grid
+from algae.domains import domain_for
 from algae.features.candidates import (
     Baseline,
     Training,
@@ -22,6 +20,7 @@ from algae.features.candidates import (
 )
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
+from algae.user.benchmark import benchmark_of, load_benchmark
 from algae.user.oracle import collect, sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,7 +31,7 @@ GOAL = (FeatureSpec("distance", "goal"),)
     "spec_file", ["gridrobot_stove.yaml", "jaco_laptop.yaml", "spot_water_plant.yaml"]
 )
 def test_every_kind_over_every_object_and_axis_and_its_code_gives_its_values(spec_file):
-    scene = sample_scenes(load_scenario(ROOT / "scenes" / spec_file), 0, 0, 60)[0]
+    scene = sample_scenes(load_benchmark(ROOT / "scenes" / spec_file), 0, 0, 60)[0]
     domain = domain_for(scene.kind)
     found = {(f.kind.name, f.object) for f in families(scene)}
     for kind in domain.kinds.values():
@@ -54,7 +53,7 @@ def _ranked(scenario, n_demos: int, set_size: int = 1000):
 
 def hazard_scenario(radius: float):
     """A 5 x 5 grid with one hazard on the straight way, avoided within `radius` cells."""
-    return parse_grid(
+    return benchmark_of(
         {
             "domain": "Test",
             "scenario": "Hazard",
@@ -80,8 +79,9 @@ def test_a_grid_radius_off_any_list_is_fitted():
 
 
 def test_an_arm_radius_round_a_new_object_type_is_fitted():
-    scenario = parse_arm(
+    scenario = benchmark_of(
         {
+            "kind": "arm",
             "domain": "Test",
             "scenario": "Vase",
             "task": "A robot arm carries a cup from its start pose to its goal pose.",
@@ -109,7 +109,7 @@ def test_an_arm_radius_round_a_new_object_type_is_fitted():
 
 
 def test_held_out_evidence_does_not_reward_a_copy_of_a_known_feature():
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     names = [e.spec.name for e in _ranked(scenario, 3)]
     assert "distance(goal)" not in names  # the known feature itself is no candidate
     assert names[0].startswith("proximity(stove")
@@ -144,7 +144,7 @@ def test_a_held_out_demonstration_is_scored_by_every_parameter_value_not_the_bes
 def test_the_parameter_fitter_is_the_one_the_candidate_search_uses():
     """LM-Feature fits a named family's parameter with fit_parameter; ALGAE's search reports
     the same value for it, so the baseline's parameters are fitted neither better nor worse."""
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_spill.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_spill.yaml")
     got = collect(scenario, 0, 3, 50.0, 0)
     training = Training.of([(got.scenes[0], got.demos)])
     base = Baseline.of(known_matrices(training, GOAL), 0.1)

@@ -7,12 +7,12 @@ import pytest
 import yaml
 
 from algae.algorithm import fit, optimize
-from algae.domains import domain_for, load_scenario
-from algae.domains.grid import parse_scenario
+from algae.domains import domain_for
 from algae.features.candidates import families
 from algae.features.ranking import UniformPrior, rank_candidates, scene_only_features
 from algae.features.spec import FeatureSpec, parse_name
 from algae.lm.contexts import ProposeContext, SceneOnlyContext
+from algae.user.benchmark import benchmark_of, load_benchmark
 from algae.user.oracle import collect, sample_scenes
 from tests.lm.test_offline import ROOT, START, context
 
@@ -55,7 +55,7 @@ def test_proposals_follow_the_demonstrations_not_the_hidden_reward():
         {"feature": "distance", "object": "goal", "weight": -1.0},
         {"feature": "on", "object": "ball", "weight": 3.0},
     ]
-    other = parse_scenario(data, "other")
+    other = benchmark_of(data, "other")
     drawn = collect(other, 0, 3, 50.0, 0)
     scene = drawn.scenes[0]
     assert scene == ctx.scene  # the learner-visible scene is the same
@@ -77,7 +77,7 @@ def test_proposals_follow_the_demonstrations_not_the_hidden_reward():
 
 
 def _scene(spec_file: str, seed: int = 0):
-    return sample_scenes(load_scenario(ROOT / "scenes" / spec_file), seed, 0, 200)[0]
+    return sample_scenes(load_benchmark(ROOT / "scenes" / spec_file), seed, 0, 200)[0]
 
 
 def _lm_reward(scene, prior=None) -> list[tuple[FeatureSpec, float]]:

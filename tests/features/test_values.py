@@ -5,12 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algae.domains import load_scenario
 from algae.domains.grid import GridDomain
 from algae.features import values
 from algae.features.candidates import candidate_code
 from algae.features.spec import FeatureSpec
 from algae.sandbox import CodeRejected, SandboxLimits
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,7 +20,7 @@ CRASH = "import numpy as np\n\ndef feature(states, scene):\n    return scene['no
 
 @pytest.fixture(scope="module")
 def inputs():
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     scenes = sample_scenes(scenario, 0, 2)[:3]
     return [(scene, GridDomain().trajectory_set(scene).states) for scene in scenes]
 

@@ -8,6 +8,7 @@ from algae.lm.cache import ResponseCache
 from algae.lm.parsing import parse_proposal
 from algae.lm.prompts import Prompt
 from algae.lm.session import Session
+from algae.user.benchmark import load_benchmark
 from tests.lm.fake_messages_api import FakeMessagesAPI, error, message
 
 GOOD = '{"name": "stove_proximity", "description": "closeness to the stove", "confidence": 0.8}'
@@ -142,12 +143,11 @@ def test_code_refused_by_the_sandbox_is_reasked_through_claude_and_the_second_is
     the reason, and the second answer's code becomes the feature."""
     from pathlib import Path
 
-    from algae.domains import load_scenario
     from algae.lm.queries import ACCEPTED, synthesize_feature
     from algae.user.oracle import collect
 
     root = Path(__file__).resolve().parents[2]
-    scene = collect(load_scenario(root / "scenes" / "gridrobot_stove.yaml"), 0, 1, 50.0, 0).scenes[
+    scene = collect(load_benchmark(root / "scenes" / "gridrobot_stove.yaml"), 0, 1, 50.0, 0).scenes[
         0
     ]
     constant = "```python\ndef feature(states, scene):\n    return states[:, 0] * 0.0\n```"

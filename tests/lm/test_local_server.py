@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 
 from algae.algorithm import fit, optimize
-from algae.domains import load_scenario
 from algae.features.spec import FeatureSpec
 from algae.lm.backends import OpenAIBackend
 from algae.lm.cache import ResponseCache
 from algae.lm.queries import STATUSES, propose_feature, synthesize_feature
 from algae.lm.session import Session
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -34,7 +34,7 @@ pytestmark = [
 
 
 def test_propose_and_synthesize_against_the_local_server_end_in_recorded_outcomes(tmp_path):
-    scene_spec = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scene_spec = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     got = collect(scene_spec, 0, 3, 50.0, 0)
     train, known = got.scenes[0], (FeatureSpec("distance", "goal"),)
     best = optimize(train, known, fit(train, got.demos, known, 0.1).weights)

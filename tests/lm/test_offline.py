@@ -1,11 +1,11 @@
 from pathlib import Path
 
 from algae.algorithm import fit, optimize
-from algae.domains import load_scenario
 from algae.features.ranking import UniformPrior, rank_candidates
 from algae.features.spec import FeatureSpec
 from algae.lm.contexts import ProposeContext
 from algae.lm.offline import OfflineBackend
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import collect
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -13,7 +13,7 @@ START = (FeatureSpec("distance", "goal"),)
 
 
 def context(spec_file: str, seed: int = 0, known=START) -> ProposeContext:
-    scenario = load_scenario(ROOT / "scenes" / spec_file)
+    scenario = load_benchmark(ROOT / "scenes" / spec_file)
     got = collect(scenario, seed, 3, 50.0, 0)
     train = got.scenes[0]
     best = optimize(train, known, fit(train, got.demos, known, 0.1).weights)

@@ -14,6 +14,7 @@ from algae.lm.prompts import (
     scene_fields,
     synthesize_prompt,
 )
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -100,11 +101,11 @@ def test_nothing_the_model_or_its_code_sees_names_the_benchmark(spec):
     as JACO or Spot, is no secret: the prompts describe the robot.)"""
     import json
 
-    from algae.domains import domain_for, load_scenario
+    from algae.domains import domain_for
     from algae.features.values import scene_for_code
     from algae.lm.prompts import QUERIES
 
-    scenario = load_scenario(ROOT / "scenes" / spec)
+    scenario = load_benchmark(ROOT / "scenes" / spec)
     for scene in sample_scenes(scenario, 0, 1, set_size=30):
         states = domain_for(scene.kind).trajectory_set(scene).states
         texts = [json.dumps(scene_for_code(scene))]
@@ -115,5 +116,5 @@ def test_nothing_the_model_or_its_code_sees_names_the_benchmark(spec):
         ]
         texts += [p.system + p.user for p in prompts]
         for text in texts:
-            for name in {scenario.scenario, *scenario.scenario.split("+")}:
+            for name in {scenario.world.scenario, *scenario.world.scenario.split("+")}:
                 assert name not in text, f"'{name}' reaches the model or its code"

@@ -6,11 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algae.domains import domain_for, load_scenario
+from algae.domains import domain_for
 from algae.errors import AlgaeError
 from algae.features.values import feature_matrix
 from algae.planning import best_index
 from algae.protocol import planner_barred
+from algae.user.benchmark import load_benchmark
 from algae.user.oracle import (
     Judge,
     collect,
@@ -23,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _stove(rationality: float, seed: int = 0):
-    scenario = load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
     got = collect(scenario, seed, 3, rationality, 0)
     scene = got.scenes[0]
     domain = domain_for(scene.kind)
@@ -55,7 +56,7 @@ def test_a_plan_that_ignores_the_stove_fails():
 def test_in_a_sampled_set_the_users_best_is_one_the_planner_could_choose():
     """Where the set is a sample, the planner may not return a demonstration; nor is the
     user's best one, else a plan could fail for not being what the user already showed."""
-    scenario = load_scenario(ROOT / "scenes" / "jaco_human.yaml")
+    scenario = load_benchmark(ROOT / "scenes" / "jaco_human.yaml")
     got = collect(scenario, 0, 3, 50.0, 0, 300)
     scene = got.scenes[0]
     domain = domain_for(scene.kind)
@@ -87,7 +88,7 @@ def test_the_person_like_judge_compares_the_plan_with_the_demonstrations_only():
     assert validate_demo_compare(scene, demos, best, reward, 0.0).distance <= 0.0
     # a careless user's demonstrations set a lower bar: a plan they would accept that a
     # careful user's demonstrations reject
-    noisy = collect(load_scenario(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 3, 0.5, 0).demos
+    noisy = collect(load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml"), 0, 3, 0.5, 0).demos
     careful = validate_demo_compare(scene, demos, goal_only, reward, 0.02)
     careless = validate_demo_compare(scene, noisy, goal_only, reward, 0.02)
     assert careless.distance < careful.distance

@@ -1,0 +1,68 @@
+"""A benchmark scene spec as the simulated user reads it: the world (algae.domains reads that
+part), and the hidden preference beside it: the true reward, how much it must matter in every
+scene drawn, and whether it holds several missing features (the iterative experiment).
+
+The learner's side of the same file is the world alone; the preference fields are read only
+here, by the oracle stages (collect-demos; check-feature's scene)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from algae.domains import Scenario, read_mapping, scenario_of
+from algae.domains.base import positive_field
+from algae.errors import AlgaeError
+from algae.features.spec import FeatureSpec, parse_preference
+
+#: The task's own feature, which a scene's hidden preference always holds beside the rest.
+TASK = FeatureSpec("distance", "goal")
+
+
+@dataclass(frozen=True)
+class Benchmark:
+    """A scenario of the benchmark: its world and the simulated user's HIDDEN preference."""
+
+    world: Scenario
+    #: the hidden true reward: (feature, weight) pairs of the domain's vocabulary
+    true_reward: tuple[tuple[FeatureSpec, float], ...]
+    #: the score a learner missing a preference must stay below in every scene drawn
+    relevance: float
+    #: several missing features, added one per iteration: the iterative figure, not Table 1
+    iterative: bool = False
+
+
+def load_benchmark(path: Path) -> Benchmark:
+    """A scene spec file's world and its hidden preference (benchmark_of)."""
+    return benchmark_of(read_mapping(path, "scene spec"), str(path))
+
+
+def benchmark_of(data: dict, source: str) -> Benchmark:
+    """The world of a scene spec's fields (algae.domains.scenario_of) and its preference: the
+    fields 'preference' (a non-empty list of weighted features, each one of the world's),
+    'relevance' (optional, 0.9) and 'iterative' (optional, false), each checked."""
+    world = scenario_of(data, source)
+    true_reward = parse_preference(data.get("preference"), source, world.check_feature)
+    return Benchmark(
+        world=world,
+        true_reward=true_reward,
+        relevance=positive_field(data, "relevance", 0.9, source),
+        iterative=_iterative_field(data, true_reward, source),
+    )
+
+
+def _iterative_field(
+    data: dict, true_reward: tuple[tuple[FeatureSpec, float], ...], source: str
+) -> bool:
+    """`iterative: true` marks a scenario with several missing features (the paper's
+    iterative experiment): it feeds the iterative figure and stays out of Table 1."""
+    flag = data.get("iterative", False)
+    if not isinstance(flag, bool):
+        raise AlgaeError(f"{source}: field 'iterative' should be true or false, got {flag!r}")
+    missing = [spec for spec, _ in true_reward if spec != TASK]
+    if flag and len(missing) < 2:
+        raise AlgaeError(
+            f"{source}: 'iterative: true' needs at least two preferences besides the distance to "
+            f"the goal (one missing feature per iteration); this spec has {len(missing)}"
+        )
+    return flag

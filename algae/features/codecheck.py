@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from algae.text import verdict
+from algae.text import capped, verdict
 
 FUNCTION_NAME = "feature"
 ARGUMENTS = ("states", "scene")
@@ -320,9 +320,7 @@ def _summarised(problems: list[CodeProblem]) -> list[CodeProblem]:
 
 def _quoted(text: str) -> str:
     """Code as a reason quotes it: at most MAX_QUOTE_CHARACTERS of it."""
-    if len(text) <= MAX_QUOTE_CHARACTERS:
-        return text
-    return text[: MAX_QUOTE_CHARACTERS - 3] + "..."
+    return capped(text, MAX_QUOTE_CHARACTERS)
 
 
 #: numpy names a feature may use only as a type: in an annotation or isinstance's second
@@ -758,8 +756,7 @@ def _check_attribute(
     it is. Module attributes must be allowlisted, value attributes harmless methods; a
     function or a method is only called, a numpy type only named as a type or dtype."""
     line = node.lineno
-    chain = _attribute_chain(node)
-    names = chain[1:] if chain else _attribute_names(node)
+    chain, (_, names) = _attribute_chain(node), _attribute_walk(node)
     hidden = next((name for name in names if name.startswith("_")), None)
     if hidden is not None:
         return [CodeProblem(line, f"attribute '{_quoted(hidden)}' is not allowed")]
@@ -813,21 +810,17 @@ def _member(module: str, path: list[str]) -> object:
     return value
 
 
-def _attribute_names(node: ast.AST) -> list[str]:
-    """The attribute names of a chain that starts at something other than a name."""
+def _attribute_walk(node: ast.AST) -> tuple[ast.AST, list[str]]:
+    """What an attribute chain starts at, and its attribute names in order: (np, ['linalg',
+    'norm']) for np.linalg.norm, (the call, ['T']) for f().T."""
     names: list[str] = []
     while isinstance(node, ast.Attribute):
         names.append(node.attr)
         node = node.value
-    return names[::-1]
+    return node, names[::-1]
 
 
 def _attribute_chain(node: ast.AST) -> list[str]:
     """['np', 'linalg', 'norm'] for np.linalg.norm; [] when the chain does not start at a name."""
-    parts: list[str] = []
-    while isinstance(node, ast.Attribute):
-        parts.append(node.attr)
-        node = node.value
-    if not isinstance(node, ast.Name):
-        return []
-    return [node.id, *reversed(parts)]
+    base, names = _attribute_walk(node)
+    return [base.id, *names] if isinstance(base, ast.Name) else []

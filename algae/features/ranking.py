@@ -32,7 +32,7 @@ from algae.features.candidates import (
     scene_only_candidates,
     typical_parameter,
 )
-from algae.features.spec import CODE, FeatureSpec, parse_name
+from algae.features.spec import CODE, GOAL_DISTANCE, FeatureSpec, parse_name
 from algae.features.vocabulary import AXES, AXIS, FeatureKind
 from algae.lm.contexts import ProposeContext, SceneOnlyContext
 
@@ -174,7 +174,6 @@ ZERO_SHOT_REWARD_RULE = (
 CLOSENESS_PARAMETER = "radius"
 #: The task's own points, which are no object to keep away from.
 TASK_POINTS = ("goal", "start")
-GOAL_DISTANCE = FeatureSpec("distance", "goal")
 
 
 def _span(scene: Scene, states: np.ndarray, spec: FeatureSpec) -> float:

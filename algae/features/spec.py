@@ -58,6 +58,10 @@ class FeatureSpec:
         return from_mapping(json.loads(text), where="feature spec")
 
 
+#: Every task's own feature: the distance to the goal. It starts every reward, a scene's hidden
+#: preference always holds it, and the zero-shot reward leans on it.
+GOAL_DISTANCE = FeatureSpec("distance", "goal")
+
 _OBJECT_NAME = re.compile(r"^\w[\w\- ]*$")
 
 

@@ -13,10 +13,7 @@ from pathlib import Path
 from algae.domains import Scenario, read_mapping, scenario_of
 from algae.domains.base import positive_field
 from algae.errors import AlgaeError
-from algae.features.spec import FeatureSpec, parse_preference
-
-#: The task's own feature, which a scene's hidden preference always holds beside the rest.
-TASK = FeatureSpec("distance", "goal")
+from algae.features.spec import GOAL_DISTANCE, FeatureSpec, parse_preference
 
 
 @dataclass(frozen=True)
@@ -59,7 +56,7 @@ def _iterative_field(
     flag = data.get("iterative", False)
     if not isinstance(flag, bool):
         raise AlgaeError(f"{source}: field 'iterative' should be true or false, got {flag!r}")
-    missing = [spec for spec, _ in true_reward if spec != TASK]
+    missing = [spec for spec, _ in true_reward if spec != GOAL_DISTANCE]
     if flag and len(missing) < 2:
         raise AlgaeError(
             f"{source}: 'iterative: true' needs at least two preferences besides the distance to "

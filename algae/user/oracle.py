@@ -18,7 +18,7 @@ import numpy as np
 from algae.domains import domain_for
 from algae.domains.base import Scene, SceneDraw, TrajectorySet
 from algae.errors import AlgaeError
-from algae.features.spec import FeatureSpec
+from algae.features.spec import GOAL_DISTANCE, FeatureSpec
 from algae.features.values import feature_matrix
 from algae.planning import best_index
 from algae.protocol import Validation, contrast_demo, planner_barred, run_stream
@@ -148,7 +148,7 @@ def score_missing_some(scene: Scene, reward: Sequence[tuple[FeatureSpec, float]]
     weights = np.array([w for _, w in reward], dtype=float)
     phi = feature_matrix(domain, scene, trajectories.states, specs)
     truth = phi @ weights
-    preferences = [j for j, spec in enumerate(specs) if spec != FeatureSpec("distance", "goal")]
+    preferences = [j for j, spec in enumerate(specs) if spec != GOAL_DISTANCE]
     scores = []
     for size in range(1, len(preferences) + 1):
         for missing in itertools.combinations(preferences, size):

@@ -19,8 +19,6 @@ from algae.workers import Workers
 from stages.shared.settings import answers_as_asked
 
 T = TypeVar("T")
-
-
 R = TypeVar("R")
 
 

@@ -12,8 +12,8 @@ up to the size it expects. Before the code runs, the job process loads a system-
 (seccomp, through the system's libseccomp) that refuses what a feature never needs: opening or
 changing files, sockets, new processes, signals to other processes, and the kernel's privileged
 interfaces. That is the wall that holds where bubblewrap is absent (`process` isolation), and a
-second one inside it. Writes an npz of values and a JSON list of errors to stdout. It never
-touches files.
+second one inside it. Writes every job's values and a JSON list of errors to stdout
+(`results_frames`). It never touches files.
 """
 
 import ast
@@ -21,6 +21,7 @@ import builtins
 import contextlib
 import ctypes
 import errno
+import fcntl
 import io
 import json
 import os
@@ -29,7 +30,6 @@ import select
 import signal
 import sys
 import time
-import zipfile  # noqa: F401  # np.savez imports it on first use: a job could not, past its filter
 from typing import Any
 
 import numpy as np
@@ -105,8 +105,8 @@ def syscall_filter():
 
 
 def result_bytes(sizes: list[int]) -> int:
-    """The most a job's npz of values may take: 8 bytes a value, each array's npz entry, and
-    an error text. The caller bounds the whole answer by the sum of these."""
+    """The most a job's answer may take: 8 bytes a value and a header (or an error text).
+    The caller bounds the whole answer by the sum of these."""
     return sum(8 * n + 1024 for n in sizes) + (1 << 16)
 
 
@@ -160,6 +160,19 @@ LENGTH_BYTES = 8
 MANIFEST_BYTES = 64 << 20
 
 
+#: The buffer asked for on every pipe the values cross: Linux's limit for a user
+#: (/proc/sys/fs/pipe-max-size). With the default 64 KiB, 180 MB of trajectory sets took 0.6 s
+#: of context switches through a pipe; with 1 MiB, 0.09 s.
+PIPE_BYTES = 1 << 20
+
+
+def widen_pipe(fd: int) -> None:
+    """Ask for a PIPE_BYTES buffer on a pipe; where the system refuses (a lower limit, no
+    F_SETPIPE_SZ), the pipe keeps its own, only slower."""
+    with contextlib.suppress(OSError, AttributeError):
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+
+
 def input_frames(manifest: dict, arrays: list[np.ndarray]) -> list[memoryview]:
     """The input as buffers to write one after the other (the arrays are not copied)."""
     header = json.dumps({**manifest, "shapes": [list(a.shape) for a in arrays]}).encode()
@@ -187,6 +200,80 @@ def read_input(stream: io.BufferedIOBase) -> tuple[dict, list[np.ndarray]]:
     return manifest, arrays
 
 
+#: How a job answers this process (`job_frames`): an 8-byte header whose first byte says what
+#: follows, then every input's values as raw little-endian float64 in order, or the error text.
+#: How this process answers the caller (`results_frames`): an 8-byte length, that many bytes of
+#: JSON (each job's error or null), then the values of every job without an error, raw, in
+#: order. Raw bytes rather than an npz: writing and reading back an npz (zip entries, CRCs,
+#: copies) of a job's values on eleven trajectory sets took ~8 ms a job.
+JOB_VALUES, JOB_ERROR = 0, 1
+
+
+def job_frames(values: list[np.ndarray], error: str | None) -> list[memoryview]:
+    """A job's answer: its values, or (where error is not None) its error text."""
+    kind = JOB_VALUES if error is None else JOB_ERROR
+    header = memoryview(kind.to_bytes(1, "little") + bytes(LENGTH_BYTES - 1))
+    if error is not None:
+        return [header, memoryview(error.encode(errors="replace"))]
+    return [header, *(_bytes_of(np.ascontiguousarray(v, dtype="<f8")) for v in values)]
+
+
+def read_job_frames(data: bytes, sizes: list[int]) -> list[np.ndarray]:
+    """The values of a job's answer, one array per input size; raises _Failed with the job's
+    error, or when the answer is not what job_frames writes for these sizes (never this
+    process's failure)."""
+    kind = data[0] if len(data) >= LENGTH_BYTES else None
+    if kind == JOB_ERROR:
+        raise _Failed(data[LENGTH_BYTES:].decode(errors="replace")[:500])
+    wanted = 8 * sum(sizes)
+    if kind != JOB_VALUES or len(data) - LENGTH_BYTES != wanted:
+        raise _Failed(
+            f"the feature's process sent an unreadable result ({len(data)} bytes, expected "
+            f"{LENGTH_BYTES + wanted})"
+        )
+    return _split(np.frombuffer(data, dtype="<f8", offset=LENGTH_BYTES), sizes)
+
+
+def results_frames(errors: list[str | None], values: list[np.ndarray]) -> list[memoryview]:
+    """The answer to the caller: each job's error (None: it has values), then the values."""
+    header = json.dumps({"errors": errors}).encode()
+    return [
+        memoryview(len(header).to_bytes(LENGTH_BYTES, "little")),
+        memoryview(header),
+        *(_bytes_of(np.ascontiguousarray(v, dtype="<f8")) for v in values),
+    ]
+
+
+def read_results_frames(data: bytes, sizes: list[list[int]]) -> list[list[np.ndarray] | str]:
+    """Each job's values (one array per input size) or its error text, from what
+    results_frames wrote; raises ValueError when the data is not that for these sizes. The
+    values are a copy of their own, aligned and writable."""
+    if len(data) < LENGTH_BYTES:
+        raise ValueError(f"{len(data)} bytes, less than a header")
+    size = int.from_bytes(data[:LENGTH_BYTES], "little")
+    if size > len(data) - LENGTH_BYTES:
+        raise ValueError(f"a header of {size} bytes in {len(data)}")
+    header = json.loads(data[LENGTH_BYTES : LENGTH_BYTES + size])
+    errors = header.get("errors") if isinstance(header, dict) else None
+    if not isinstance(errors, list) or len(errors) != len(sizes):
+        raise ValueError("the error list does not match the jobs")
+    counts = [n for job_sizes, e in zip(sizes, errors, strict=True) if e is None for n in job_sizes]
+    start = LENGTH_BYTES + size
+    if len(data) - start != 8 * sum(counts):
+        raise ValueError(f"{len(data) - start} bytes of values, expected {8 * sum(counts)}")
+    flat = np.frombuffer(data, dtype="<f8", offset=start).astype(float) if counts else np.zeros(0)
+    values = iter(_split(flat, counts))
+    return [
+        str(error) if error is not None else [next(values) for _ in job_sizes]
+        for job_sizes, error in zip(sizes, errors, strict=True)
+    ]
+
+
+def _split(flat: np.ndarray, sizes: list[int]) -> list[np.ndarray]:
+    ends = np.cumsum(sizes, dtype=int)
+    return [flat[end - n : end] for n, end in zip(sizes, ends, strict=True)]
+
+
 def _bytes_of(array: np.ndarray) -> memoryview:
     """The bytes of a C-contiguous array, as a flat view (empty arrays too)."""
     return array.reshape(-1).view(np.uint8).data
@@ -212,7 +299,7 @@ def _fill(stream: io.BufferedIOBase, view: memoryview) -> None:
 def _job_process(
     code: str, refs: list[int], scenes: list, inputs, refused, pipe: int, parent: int
 ) -> None:
-    """In the forked process: run the job, write its npz (values or error) to `pipe`, exit."""
+    """In the forked process: run the job, write its values or its error to `pipe`, exit."""
     status = 0
     try:
         _prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)  # dies with the sandbox, in any isolation
@@ -224,16 +311,15 @@ def _job_process(
         os.close(null)
         refused.load()  # from here on: no files, sockets, processes or signals
         try:
-            result = {f"values_{i}": v for i, v in enumerate(_values(code, refs, scenes, inputs))}
+            frames = job_frames(_values(code, refs, scenes, inputs), None)
         except _Failed as exc:
-            result = {"error": _text(str(exc)[:500])}
+            frames = job_frames([], str(exc)[:500])
         except BaseException as exc:  # everything, SystemExit from the code included
-            result = {"error": _text(exception_text(exc))}
-        buffer = io.BytesIO()
-        np.savez(buffer, **result)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
-        view = memoryview(buffer.getvalue())
-        while view:
-            view = view[os.write(pipe, view) :]
+            frames = job_frames([], exception_text(exc))
+        for frame in frames:
+            view = frame
+            while view:
+                view = view[os.write(pipe, view) :]
     except BaseException:
         status = 4
     os._exit(status)
@@ -253,10 +339,6 @@ def exception_text(exc: BaseException) -> str:
     return capped(redacted(text), MESSAGE_CHARACTERS)
 
 
-def _text(message: str) -> np.ndarray:
-    return np.frombuffer(message.encode(), dtype=np.uint8)
-
-
 def _run_job(
     code: str, refs: list[int], scenes: list, inputs, seconds_per_input: float, refused
 ) -> list[np.ndarray]:
@@ -267,6 +349,7 @@ def _run_job(
     sizes = [inputs[ref].shape[0] for ref in refs]
     parent = os.getpid()
     read_end, write_end = os.pipe()
+    widen_pipe(read_end)
     pid = os.fork()
     if pid == 0:
         os.close(read_end)
@@ -286,7 +369,7 @@ def _run_job(
         raise _Failed(f"the feature's process {killed_reason(os.WTERMSIG(status), cpu)}")
     if not data:
         raise _Failed("the feature's process ended without a result")
-    values = _unpacked(data, sizes)
+    values = read_job_frames(data, sizes)
     budget = seconds_per_input * len(refs)
     if cpu > budget:
         raise _Failed(
@@ -294,32 +377,6 @@ def _run_job(
             f"{sum(sizes)} states, over its budget of {seconds_per_input:g} s per input "
             "(sandbox.feature_seconds)"
         )
-    return values
-
-
-def _unpacked(data: bytes, sizes: list[int]) -> list[np.ndarray]:
-    """The values in a job's npz, checked as the caller would check them: an answer that is
-    not what _job_process writes is the job's failure, never this process's."""
-    try:
-        result = np.load(io.BytesIO(data), allow_pickle=False)
-        if not isinstance(result, np.lib.npyio.NpzFile):
-            raise ValueError("not an npz archive")
-        with result:
-            # the size limit is on the bytes sent; a compressed entry could unpack to far more
-            archive = result.zip
-            if archive is None or sum(i.file_size for i in archive.infolist()) > len(data):
-                raise ValueError("compressed entries")
-            if "error" in result.files:
-                raise _Failed(bytes(result["error"]).decode(errors="replace")[:500])
-            values = [np.asarray(result[f"values_{i}"], dtype=float) for i in range(len(sizes))]
-    except _Failed:
-        raise
-    except Exception as exc:
-        raise _Failed(f"the feature's process sent an unreadable result ({exc})"[:500]) from None
-    for array, size in zip(values, sizes, strict=True):
-        problem = shape_problem(array, size)
-        if problem:
-            raise _Failed(problem)
     return values
 
 
@@ -456,20 +513,16 @@ def main() -> int:
     except (ImportError, OSError, RuntimeError) as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return NO_FILTER_STATUS
-    values: dict[str, np.ndarray] = {}
+    values: list[np.ndarray] = []
     errors: list[str | None] = []
-    for job, (code, refs) in enumerate(jobs):
+    for code, refs in jobs:
         try:
-            per_input = _run_job(code, refs, scenes, inputs, seconds_per_input, refused)
-            for i, job_values in enumerate(per_input):
-                values[f"values_{job}_{i}"] = job_values
+            values += _run_job(code, refs, scenes, inputs, seconds_per_input, refused)
             errors.append(None)
         except _Failed as exc:
             errors.append(str(exc))
-    values["errors"] = _text(json.dumps(errors))
-    buffer = io.BytesIO()
-    np.savez(buffer, **values)  # type: ignore[arg-type]  # numpy's stub: as if allow_pickle
-    sys.stdout.buffer.write(buffer.getvalue())
+    for frame in results_frames(errors, values):
+        sys.stdout.buffer.write(frame)
     return 0
 
 

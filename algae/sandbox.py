@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
-import io
 import json
 import os
 import resource
@@ -35,9 +34,11 @@ from algae._sandbox_child import (
     PID_NAMESPACE_FLAG,
     input_frames,
     killed_reason,
+    read_results_frames,
     result_bytes,
     shape_problem,
     syscall_filter,
+    widen_pipe,
 )
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
@@ -250,7 +251,7 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
             file=sys.stderr,
         )
     sizes = [[s.shape[0] for s, _ in inputs] for _, inputs in jobs]
-    # what the values of every job take, plus the npz and error texts around them
+    # what the values of every job take, plus the headers and error texts around them
     expected = sum(result_bytes(job_sizes) for job_sizes in sizes) + (1 << 16)
     with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
         done = _bounded_run(_command(limits.isolation, workdir), frames, workdir, limits, expected)
@@ -282,6 +283,9 @@ def _bounded_run(
         preexec_fn=_set_limits(limits),
         start_new_session=True,
     ) as child:
+        assert child.stdin is not None and child.stdout is not None  # opened as pipes
+        widen_pipe(child.stdin.fileno())
+        widen_pipe(child.stdout.fileno())
         try:
             return _exchange(child, command, stdin, limits, stdout_bytes)
         finally:
@@ -375,23 +379,18 @@ def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], lim
         tail = done.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
         raise CodeRejected(f"sandbox exited with status {done.returncode}: {tail[0][:300]}")
     try:
-        loaded = np.load(io.BytesIO(done.stdout), allow_pickle=False)
-        errors = json.loads(bytes(loaded["errors"]).decode())
-        if not isinstance(errors, list) or len(errors) != len(sizes):
-            raise ValueError("the error list does not match the jobs")
-        results: list = []
-        for j, job_sizes in enumerate(sizes):
-            if errors[j] is not None:
-                results.append(CodeRejected(str(errors[j])[:500]))
-                continue
-            try:
-                results.append(
-                    [_checked(loaded[f"values_{j}_{i}"], n) for i, n in enumerate(job_sizes)]
-                )
-            except CodeRejected as exc:
-                results.append(exc)
-    except (OSError, ValueError, KeyError, TypeError, EOFError) as exc:
+        answers = read_results_frames(done.stdout, sizes)
+    except (ValueError, TypeError) as exc:
         raise CodeRejected(f"the sandbox's output was unreadable ({exc})"[:500]) from None
+    results: list = []
+    for answer, job_sizes in zip(answers, sizes, strict=True):
+        if isinstance(answer, str):
+            results.append(CodeRejected(answer[:500]))
+            continue
+        try:
+            results.append([_checked(v, n) for v, n in zip(answer, job_sizes, strict=True)])
+        except CodeRejected as exc:
+            results.append(exc)
     return results
 
 

@@ -372,11 +372,44 @@ def test_a_child_that_writes_too_much_is_stopped():
 
 
 def test_unreadable_sandbox_output_is_a_rejection():
+    from algae._sandbox_child import results_frames
     from algae.sandbox import _read_results
 
-    garbage = subprocess.CompletedProcess([], 0, b"not an npz", b"")
-    with pytest.raises(CodeRejected, match="output was unreadable"):
-        _read_results(garbage, [[3]], FAST)
+    good = b"".join(results_frames([None], [np.ones(3)]))
+    for garbage in (b"not a frame", good[:-8], good + bytes(8), b"\x01" + good[1:]):
+        done = subprocess.CompletedProcess([], 0, garbage, b"")
+        with pytest.raises(CodeRejected, match="output was unreadable"):
+            _read_results(done, [[3]], FAST)
+    with pytest.raises(CodeRejected, match="output was unreadable"):  # answers for 2 jobs of 1
+        _read_results(subprocess.CompletedProcess([], 0, good, b""), [[3], [3]], FAST)
+
+
+def test_the_answers_read_back_as_they_were_written():
+    """Each job's values (one array per input) or its error, in the jobs' order; the caller's
+    arrays are its own (writable, aligned) whatever the error texts' lengths."""
+    from algae._sandbox_child import read_results_frames, results_frames
+
+    sizes = [[2, 3], [4], [1]]
+    values = [np.array([1.0, 2.0]), np.arange(3.0), np.array([-0.5])]
+    data = b"".join(results_frames([None, "the feature failed: é", None], values))
+    first, failed, last = read_results_frames(data, sizes)
+    assert [a.tolist() for a in first] == [[1.0, 2.0], [0.0, 1.0, 2.0]]
+    assert failed == "the feature failed: é" and last[0].tolist() == [-0.5]
+    assert first[0].flags.writeable and first[0].flags.aligned
+    assert read_results_frames(b"".join(results_frames(["x"], [])), [[5]]) == ["x"]
+
+
+def test_a_job_answer_that_is_not_its_values_is_the_jobs_failure():
+    from algae._sandbox_child import _Failed, job_frames, read_job_frames
+
+    answer = b"".join(job_frames([np.array([1.0, 2.0]), np.array([3.0])], None))
+    assert [a.tolist() for a in read_job_frames(answer, [2, 1])] == [[1.0, 2.0], [3.0]]
+    with pytest.raises(_Failed, match="unreadable result"):
+        read_job_frames(answer, [2, 2])  # fewer values than the inputs' states
+    with pytest.raises(_Failed, match="unreadable result"):
+        read_job_frames(b"\x07" + answer[1:], [2, 1])  # neither values nor an error
+    with pytest.raises(_Failed, match="ZeroDivisionError: no"):
+        read_job_frames(b"".join(job_frames([], "ZeroDivisionError: no")), [2, 1])
 
 
 def test_a_job_with_many_inputs_fits_its_answer():

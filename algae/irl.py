@@ -63,13 +63,32 @@ def stacked_sets(scenes: Scenes) -> np.ndarray:
 def scenes_log_likelihood(theta: np.ndarray, scenes: Scenes, l2: float = 0.0):
     """Σ over scenes of the demonstrations' log-likelihood in their own scene's set, penalized,
     and its gradient in θ."""
+    value, grad, _ = _likelihood_terms(theta, scenes, l2)
+    return value, grad
+
+
+def _likelihood_terms(
+    theta: np.ndarray, scenes: Scenes, l2: float
+) -> tuple[float, np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+    """scenes_log_likelihood, and per scene p(τ | θ) over its set with the features' mean
+    under it, which Newton's Hessian at θ is made of. Each scene's scores are exponentiated
+    once for both the partition function and p: the same operations as logsumexp and
+    softmax, so the same numbers, at half the cost (a candidate search calls this ~10⁶ times)."""
     value, grad = 0.0, 0.0
+    under_theta = []
     for set_features, demo_features in scenes:
         scores = set_features @ theta
+        top = float(scores.max())
+        weights = np.exp(scores - top)
+        total = weights.sum()
+        p = weights / total
+        mean = p @ set_features
         n = demo_features.shape[0]
-        value = value + (demo_features.sum(0) @ theta - n * logsumexp(scores))
-        grad = grad + (demo_features.sum(0) - n * (softmax(scores) @ set_features))
-    return float(value - 0.5 * l2 * theta @ theta), grad - l2 * theta
+        demo_total = demo_features.sum(0)
+        value = value + (demo_total @ theta - n * (top + float(np.log(total))))
+        grad = grad + (demo_total - n * mean)
+        under_theta.append((p, mean))
+    return float(value - 0.5 * l2 * theta @ theta), grad - l2 * theta, under_theta
 
 
 def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -> IrlFit:
@@ -103,14 +122,14 @@ def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
         for set_features, demo_features in scenes
     ]
 
-    theta, iterations = None, 0
-    if int(varying.sum()) <= NEWTON_FEATURES:
-        theta, iterations = _newton(z_scenes, l2)
-    if theta is None:
+    found = _newton(z_scenes, l2) if int(varying.sum()) <= NEWTON_FEATURES else None
+    if found is None:
         theta, iterations = _lbfgs(z_scenes, l2)
+        _, grad = scenes_log_likelihood(theta, z_scenes, l2)
+    else:
+        theta, iterations, grad = found
     weights[varying] = theta / scale[varying]
     value, _ = scenes_log_likelihood(weights, scenes)
-    _, grad = scenes_log_likelihood(theta, z_scenes, l2)
     # judge convergence by the penalized gradient (per demonstration, standardized units)
     converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, n))
     return IrlFit(weights, value, converged, iterations)
@@ -120,41 +139,39 @@ def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
 NEWTON_FEATURES = 32
 
 
-def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray | None, int]:
+def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int, np.ndarray] | None:
     """Damped Newton on the concave penalized log-likelihood: the Hessian is minus the sum over
     scenes of the demonstrations' count times the features' covariance under p(τ | θ) in that
     scene, minus l2. A candidate search fits thousands of small models, where this is several
-    times faster than L-BFGS. None where it does not converge (a flat direction with l2 = 0):
-    L-BFGS takes over."""
+    times faster than L-BFGS. Returns θ, the iterations and the gradient at θ; None where it
+    does not converge (a flat direction with l2 = 0): L-BFGS takes over."""
     n = sum(z_demo.shape[0] for _, z_demo in z_scenes)
     k = z_scenes[0][0].shape[1]
     theta = np.zeros(k)
-    value, grad = scenes_log_likelihood(theta, z_scenes, l2)
+    value, grad, under_theta = _likelihood_terms(theta, z_scenes, l2)
     for iteration in range(1, 101):
         hessian = np.zeros((k, k))
-        for z_set, z_demo in z_scenes:
-            p = softmax(z_set @ theta)
-            mean = p @ z_set
+        for (z_set, z_demo), (p, mean) in zip(z_scenes, under_theta, strict=True):
             covariance = (z_set * p[:, None]).T @ z_set - np.outer(mean, mean)
             hessian = hessian + z_demo.shape[0] * covariance
         hessian = hessian + (l2 + 1e-12) * np.eye(k)
         try:
             step = np.linalg.solve(hessian, grad)
         except np.linalg.LinAlgError:
-            return None, iteration
+            return None
         size = 1.0
         while size > 1e-10:
             trial = theta + size * step
-            trial_value, trial_grad = scenes_log_likelihood(trial, z_scenes, l2)
+            trial_value, trial_grad, trial_terms = _likelihood_terms(trial, z_scenes, l2)
             if trial_value >= value - 1e-12:
                 break
             size *= 0.5
         else:
-            return None, iteration
-        theta, value, grad = trial, trial_value, trial_grad
+            return None
+        theta, value, grad, under_theta = trial, trial_value, trial_grad, trial_terms
         if np.linalg.norm(grad) <= 1e-9 * max(1, n):
-            return theta, iteration
-    return None, 100
+            return theta, iteration, grad
+    return None
 
 
 def _lbfgs(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int]:

@@ -148,3 +148,23 @@ def test_a_feature_that_is_not_finite_over_the_set_is_refused_by_name():
     states[0, 0, 0] = np.inf
     with pytest.raises(AlgaeError, match=r"distance\(goal\) are not finite"):
         feature_matrix(domain, scene, states, [FeatureSpec("distance", "goal")])
+
+
+def test_the_likelihood_is_its_definition_to_the_last_bit():
+    """scenes_log_likelihood exponentiates each set's scores once for both the partition
+    function and p(τ | θ): the numbers must be those of logsumexp and softmax exactly (a fit
+    is compared between runs byte for byte)."""
+    from algae.irl import logsumexp, scenes_log_likelihood, softmax
+
+    rng = np.random.default_rng(7)
+    scenes = [(rng.normal(size=(200, 3)) * 5, rng.normal(size=(3, 3))) for _ in range(2)]
+    theta = rng.normal(size=3)
+    value, grad = scenes_log_likelihood(theta, scenes, 0.1)
+    want_value, want_grad = 0.0, 0.0
+    for set_phi, demo_phi in scenes:
+        scores = set_phi @ theta
+        n = demo_phi.shape[0]
+        want_value = want_value + (demo_phi.sum(0) @ theta - n * logsumexp(scores))
+        want_grad = want_grad + (demo_phi.sum(0) - n * (softmax(scores) @ set_phi))
+    assert value == float(want_value - 0.5 * 0.1 * theta @ theta)
+    np.testing.assert_array_equal(grad, want_grad - 0.1 * theta)

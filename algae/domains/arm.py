@@ -23,6 +23,7 @@ from algae.domains.base import (
     SceneDraw,
     SceneObject,
     TrajectorySet,
+    kept_sets,
     object_color,
     positive_field,
     region_box,
@@ -400,7 +401,7 @@ def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
     return positions[..., 1:, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
 
 
-@lru_cache(maxsize=24)
+@kept_sets
 def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
     layout = scene.layout

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+import cachetools
 import numpy as np
 
 from algae.errors import AlgaeError
@@ -274,3 +276,19 @@ def scattered(
             rest = (round(float(rng.uniform(*heights)), 6),)
         moved.append(dataclasses.replace(o, position=(round(x, 6), round(y, 6), *rest)))
     return tuple(moved)
+
+
+#: The most bytes of trajectory sets a process keeps, per domain that samples them. A stage
+#: builds every run's training set before its workers fork (to send them to the sandbox in a
+#: few batches), and the workers find those sets ready only if they were kept: an arm's set
+#: is ~16 MB and takes ~60 ms to sample, and the shipped scenes give a stage 60 of them.
+SET_CACHE_BYTES = 1536 << 20
+
+
+def kept_sets(build: Callable[[str], TrajectorySet]) -> Callable[[str], TrajectorySet]:
+    """`build` (a scene's JSON -> its trajectory set) with its sets kept, the least recently
+    used going first once they pass SET_CACHE_BYTES."""
+    cache: cachetools.LRUCache = cachetools.LRUCache(
+        maxsize=SET_CACHE_BYTES, getsizeof=lambda kept: kept.states.nbytes
+    )
+    return cachetools.cached(cache, lock=threading.Lock())(build)

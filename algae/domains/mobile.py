@@ -18,7 +18,6 @@ from __future__ import annotations
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -29,6 +28,7 @@ from algae.domains.base import (
     SceneDraw,
     SceneObject,
     TrajectorySet,
+    kept_sets,
     object_color,
     positive_field,
     region_box,
@@ -424,7 +424,7 @@ def _feasible(states: np.ndarray) -> np.ndarray:
     return out
 
 
-@lru_cache(maxsize=24)
+@kept_sets
 def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
     layout = scene.layout

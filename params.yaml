@@ -133,3 +133,5 @@ sandbox:
   wall_seconds: 30
   memory_mb: 2048
   feature_seconds: 1.0  # CPU a feature may take per trajectory set (or batch of plans) it is run on
+  cache: data/feature-cache  # synthesized features' counts per trajectory set, kept for the next
+                     # stage (each would run the sandbox again for them); empty: none (README)

@@ -8,16 +8,26 @@ sandbox start costs ~0.2 s. A stage puts its runner in charge (`run_code_with`, 
 limits with nothing memoized beyond the call. No state lives in this module: each runner
 holds its own, and the one in charge is held by the context (a ContextVar, which threads
 started through `contextvars.copy_context` see too).
+
+A runner may also keep a `ColumnStore`: each code feature's counts over a set of trajectories
+(one number a trajectory, its sum over the states), on disk, so that the next stage finds
+them. The loop's stages fit, plan, validate and propose on the same training sets one after
+the other, each in a process of its own; without the store each would start the sandbox again
+to compute what the stage before it computed.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
 import weakref
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -27,11 +37,59 @@ from algae.features.spec import CODE, COORDINATE, FeatureSpec
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
 
 
+@dataclass(frozen=True)
+class ColumnStore:
+    """Code features' counts over trajectory sets, one .npy file each under `folder`, named
+    by a digest of everything the counts depend on: the code, the scene, the states, the
+    sandbox's limits and the code that runs it (`implementation_digest`). A
+    file is written whole under a temporary name and then renamed, so that processes sharing
+    the folder never read half of one; a file that does not hold one float per trajectory is
+    not used. Only values are kept, never a refusal: code that failed runs again (and fails
+    with its reason)."""
+
+    folder: Path
+
+    def get(self, key: str, rows: int) -> np.ndarray | None:
+        try:
+            column = np.load(self._path(key), allow_pickle=False)
+        except (OSError, ValueError):
+            return None
+        if not isinstance(column, np.ndarray) or column.dtype != np.float64:
+            return None
+        return column if column.shape == (rows,) else None
+
+    def put(self, key: str, column: np.ndarray) -> None:
+        path = self._path(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+        with open(partial, "wb") as out:
+            np.save(out, np.ascontiguousarray(column, dtype=np.float64))
+        os.replace(partial, path)
+
+    def _path(self, key: str) -> Path:
+        return self.folder / key[:2] / f"{key}.npy"
+
+
+@lru_cache(maxsize=1)
+def implementation_digest() -> str:
+    """A digest of what runs a code feature beside the code and its inputs: every module of
+    algae (the sandbox, its guards and checks, the scene as the code sees it), Python's and
+    numpy's versions. Any change to them, however small, and no stored count is used: a
+    store is a stage's speed, never a second source of truth."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256(f"{sys.version}\0numpy {np.__version__}\0".encode())
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
 @dataclass
 class CodeFeatureRunner:
     """The limits synthesized features run under, and what they returned so far."""
 
     limits: SandboxLimits = field(default_factory=SandboxLimits)
+    #: counts kept between stages (None: within this process only, in `memo`)
+    store: ColumnStore | None = None
     #: values by (code digest + input key)
     memo: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     #: digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once
@@ -94,12 +152,15 @@ def run_code_features(
 ) -> dict[str, list[np.ndarray] | CodeRejected]:
     """Every code feature of every (scene, states, features) use, in as few sandbox processes
     as the batch size allows (each costs ~0.2 s to start): a stage that asks for its scenes
-    one by one afterwards finds the values memoized. Returns each code's result."""
+    one by one afterwards finds the values memoized. Uses whose counts are in the runner's
+    store are left out (feature_matrix reads them there). Returns each code's result."""
     inputs: dict[str, list[tuple[Scene, np.ndarray]]] = {}
     for scene, states, specs in uses:
-        for spec in specs:
-            if spec.kind == CODE and spec.code:
-                inputs.setdefault(spec.code, []).append((scene, states))
+        codes = [spec.code for spec in specs if spec.kind == CODE and spec.code]
+        stored = stored_columns(scene, states, codes)
+        for code in codes:
+            if code not in stored:
+                inputs.setdefault(code, []).append((scene, states))
     codes = sorted(inputs)
     results = code_values_many([(code, inputs[code]) for code in codes])
     return dict(zip(codes, results, strict=True))
@@ -204,18 +265,63 @@ def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str
     return value
 
 
+def stored_columns(scene: Scene, states: np.ndarray, codes: Iterable[str]) -> dict[str, np.ndarray]:
+    """The counts over `states` (..., horizon, state_dim) of those codes that the runner's
+    store holds, shaped states.shape[:-2]."""
+    runner = runner_in_charge()
+    if runner.store is None:
+        return {}
+    shape = states.shape[:-2]
+    rows = int(np.prod(shape))
+    found = {}
+    for code in dict.fromkeys(codes):
+        column = runner.store.get(_column_key(runner, code, scene, states), rows)
+        if column is not None:
+            found[code] = column.reshape(shape)
+    return found
+
+
+def remember_columns(scene: Scene, states: np.ndarray, columns: dict[str, np.ndarray]) -> None:
+    """Keep code features' counts over `states` in the runner's store, if it has one."""
+    runner = runner_in_charge()
+    if runner.store is None:
+        return
+    for code, column in columns.items():
+        runner.store.put(_column_key(runner, code, scene, states), column.reshape(-1))
+
+
+def _column_key(runner: CodeFeatureRunner, code: str, scene: Scene, states: np.ndarray) -> str:
+    digest = hashlib.sha256(implementation_digest().encode())
+    digest.update(repr(runner.limits).encode())
+    digest.update(_code_key(code, _input_key(scene, states, runner.array_digests)).encode())
+    return digest.hexdigest()
+
+
 def feature_matrix(
     domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> np.ndarray:
     """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
-    prefetch(scene, states, specs)
+    codes = [s.code for s in specs if s.kind == CODE and s.code]
+    stored = stored_columns(scene, states, codes)
+    prefetch(scene, states, [s for s in specs if s.kind != CODE or s.code not in stored])
     columns = [
         # a raw state number at one step (Full-State) sums to itself: no per-state array
         states[..., s.step, s.index]
         if s.kind == COORDINATE
+        else stored[s.code]
+        if s.kind == CODE and s.code in stored
         else state_values(domain, scene, states, s).sum(axis=-1)
         for s in specs
     ]
+    remember_columns(
+        scene,
+        states,
+        {
+            s.code: c
+            for s, c in zip(specs, columns, strict=True)
+            if s.kind == CODE and s.code and s.code not in stored
+        },
+    )
     if not columns:
         return np.zeros((states.shape[0], 0))
     phi = np.stack(columns, axis=-1)

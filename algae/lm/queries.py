@@ -18,7 +18,7 @@ from algae.artifacts import STATUSES
 from algae.domains import domain_for
 from algae.domains.base import Scene
 from algae.features.spec import CODE, FeatureSpec
-from algae.features.values import code_values_many
+from algae.features.values import code_values_many, remember_columns, stored_columns
 from algae.lm.contexts import ProposeContext, SynthesizeContext
 from algae.lm.parsing import parse_function, parse_proposal
 from algae.lm.prompts import propose_prompt, synthesize_prompt
@@ -140,12 +140,23 @@ def check_codes_on_scene(codes: Sequence[str], scene: Scene) -> list[str]:
     if not codes:
         return []
     states = domain_for(scene.kind).trajectory_set(scene).states
+    totals_of: dict[str, np.ndarray | CodeRejected] = dict(stored_columns(scene, states, codes))
+    wanted = [code for code in dict.fromkeys(codes) if code not in totals_of]
+    for code, result in zip(
+        wanted, code_values_many([(code, [(scene, states)]) for code in wanted]), strict=True
+    ):
+        totals_of[code] = result if isinstance(result, CodeRejected) else result[0].sum(axis=-1)
+    remember_columns(
+        scene,
+        states,
+        {code: t for code in wanted if not isinstance(t := totals_of[code], CodeRejected)},
+    )
     reasons = []
-    for result in code_values_many([(code, [(scene, states)]) for code in codes]):
-        if isinstance(result, CodeRejected):
-            reasons.append(str(result))
+    for code in codes:
+        totals = totals_of[code]
+        if isinstance(totals, CodeRejected):
+            reasons.append(str(totals))
             continue
-        totals = result[0].sum(axis=-1)
         if np.ptp(totals) <= 1e-9 * max(1.0, float(np.abs(totals).max())):
             reasons.append(
                 "the feature is constant over the trajectory set, so it cannot change any choice"

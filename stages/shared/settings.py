@@ -65,8 +65,9 @@ def answers_as_asked(params: dict[str, Any]) -> dict[str, Any]:
 
 def configure_sandbox(section: dict) -> None:
     """Put a runner with params.yaml's `sandbox` limits in charge of the stage's synthesized
-    features (algae/features/values.py)."""
-    from algae.features.values import CodeFeatureRunner, put_in_charge
+    features (algae/features/values.py), keeping their counts in the folder `cache` names (if
+    it names one) for the stages after it."""
+    from algae.features.values import CodeFeatureRunner, ColumnStore, put_in_charge
     from algae.sandbox import ISOLATIONS, SandboxLimits
 
     where = Path("params: sandbox")
@@ -88,7 +89,12 @@ def configure_sandbox(section: dict) -> None:
         if "feature_seconds" in section
         else SandboxLimits.feature_seconds,
     )
-    put_in_charge(CodeFeatureRunner(limits))
+    store = None
+    if section.get("cache"):
+        if not isinstance(section["cache"], str):
+            raise AlgaeError(f"{where}: field 'cache' is {section['cache']!r}, expected a folder")
+        store = ColumnStore(Path(section["cache"]))
+    put_in_charge(CodeFeatureRunner(limits, store))
 
 
 def workers_of(params_file: Path) -> Workers:

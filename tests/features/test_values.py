@@ -60,3 +60,74 @@ def test_each_runner_keeps_its_own_values_and_limits(inputs, monkeypatch):
         assert values.runner_in_charge() is tight
     assert [lim.wall_seconds for lim in seen] == [29.0, SandboxLimits().wall_seconds]
     assert len(tight.memo) == 1
+
+
+def _refusing_sandbox(*_):
+    raise AssertionError("the sandbox was started")
+
+
+def test_the_next_stage_reads_the_counts_from_the_store(inputs, tmp_path, monkeypatch):
+    """A runner with a store keeps each code feature's counts on disk: a runner of a later
+    stage (a new process, an empty memo) gets the same Φ without starting the sandbox, and a
+    vocabulary feature beside the code one is computed as ever."""
+    scene, states = inputs[0]
+    code = candidate_code(scene, STOVE, "closeness to the stove")
+    specs = [FeatureSpec("distance", "goal"), FeatureSpec("code", label="stove", code=code)]
+    domain = GridDomain()
+    with values.run_code_with(values.CodeFeatureRunner(store=values.ColumnStore(tmp_path))):
+        first = values.feature_matrix(domain, scene, states, specs)
+    assert len(list(tmp_path.rglob("*.npy"))) == 1
+    monkeypatch.setattr(values, "run_feature_jobs", _refusing_sandbox)
+    with values.run_code_with(values.CodeFeatureRunner(store=values.ColumnStore(tmp_path))):
+        again = values.feature_matrix(domain, scene, states, specs)
+        values.run_code_features([(scene, states, specs)])  # a prefetch finds nothing to run
+    np.testing.assert_array_equal(again, first)
+    np.testing.assert_array_equal(
+        first[:, 1], domain.state_features(scene, states, STOVE).sum(axis=-1)
+    )
+
+
+def test_stored_counts_are_keyed_by_everything_they_depend_on(inputs, tmp_path, monkeypatch):
+    """Other states, another scene, other limits or another implementation: no stored value."""
+    (scene, states), (other_scene, other_states) = inputs[0], inputs[1]
+    code = candidate_code(scene, STOVE, "closeness to the stove")
+    store = values.ColumnStore(tmp_path)
+    runner = values.CodeFeatureRunner(store=store)
+    with values.run_code_with(runner):
+        values.remember_columns(scene, states, {code: np.arange(states.shape[0], dtype=float)})
+        assert set(values.stored_columns(scene, states, [code, CRASH])) == {code}
+        assert values.stored_columns(other_scene, other_states, [code]) == {}
+        assert values.stored_columns(scene, states[:-1], [code]) == {}
+    with values.run_code_with(values.CodeFeatureRunner(SandboxLimits(cpu_seconds=3), store)):
+        assert values.stored_columns(scene, states, [code]) == {}
+    values.implementation_digest.cache_clear()
+    try:
+        with values.run_code_with(values.CodeFeatureRunner(store=store)):
+            monkeypatch.setattr(values.np, "__version__", "0.0.0")  # another numpy
+            assert values.stored_columns(scene, states, [code]) == {}
+    finally:
+        monkeypatch.undo()
+        values.implementation_digest.cache_clear()
+
+
+def test_a_stored_file_that_is_not_one_count_per_trajectory_is_not_used(tmp_path):
+    store = values.ColumnStore(tmp_path)
+    store.put("ab" + "0" * 62, np.ones(4))
+    assert store.get("ab" + "0" * 62, 4) is not None
+    assert store.get("ab" + "0" * 62, 5) is None  # another number of trajectories
+    path = next(tmp_path.rglob("*.npy"))
+    np.save(path, np.ones(4, dtype=np.float32))
+    assert store.get("ab" + "0" * 62, 4) is None  # not float64
+    path.write_bytes(b"half a file")
+    assert store.get("ab" + "0" * 62, 4) is None
+    assert store.get("cd" + "0" * 62, 4) is None  # never stored
+    assert not list(tmp_path.rglob("*.partial"))
+
+
+def test_a_refused_code_is_not_stored(inputs, tmp_path):
+    scene, states = inputs[0]
+    spec = FeatureSpec("code", label="crash", code=CRASH)
+    runner = values.CodeFeatureRunner(store=values.ColumnStore(tmp_path))
+    with values.run_code_with(runner), pytest.raises(CodeRejected, match="KeyError"):
+        values.feature_matrix(GridDomain(), scene, states, [spec])
+    assert not list(tmp_path.rglob("*.npy"))

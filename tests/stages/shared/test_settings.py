@@ -18,6 +18,19 @@ def test_bad_sandbox_limits_are_named():
         configure_sandbox({**section, "cpu_seconds": 10, "isolation": "docker"})
     with pytest.raises(AlgaeError, match="field 'memory_mb' is 64, expected at least 256"):
         configure_sandbox({**section, "cpu_seconds": 10, "memory_mb": 64})
+    with pytest.raises(AlgaeError, match="field 'cache' is 3, expected a folder"):
+        configure_sandbox({**section, "cpu_seconds": 10, "cache": 3})
+
+
+def test_the_sandbox_cache_names_the_store_of_the_stage(tmp_path):
+    from algae.features.values import ColumnStore, run_code_with, runner_in_charge
+
+    section = {"cpu_seconds": 10, "wall_seconds": 30, "memory_mb": 2048, "isolation": "bwrap"}
+    with run_code_with(runner_in_charge()):  # what the stage puts in charge ends with the test
+        configure_sandbox({**section, "cache": str(tmp_path)})
+        assert runner_in_charge().store == ColumnStore(tmp_path)
+        configure_sandbox({**section, "cache": ""})  # empty: counts kept in the process only
+        assert runner_in_charge().store is None
 
 
 @pytest.mark.parametrize("initial", [None, [], [3], "distance(goal)"])

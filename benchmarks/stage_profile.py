@@ -62,8 +62,11 @@ def main(argv: list[str]) -> None:
         env = venv_env()
         timings = []
         stages = ordered_stages(clone)
+        store = yaml.safe_load((clone / "params.yaml").read_text())["sandbox"].get("cache")
+        kept: dict[str, frozenset[str]] = {}
         for i, (name, cmd, wdir) in enumerate(stages, 1):
             print(f"[{i}/{len(stages)}] {name}", file=sys.stderr)
+            kept[name] = stored_counts(clone / store) if store else frozenset()
             began = time.perf_counter()
             subprocess.run(
                 cmd, shell=True, cwd=wdir, env=env, check=True, stdout=subprocess.DEVNULL,
@@ -71,11 +74,21 @@ def main(argv: list[str]) -> None:
             )  # fmt: skip
             timings.append((name, time.perf_counter() - began))
         slowest = sorted(zip(timings, stages, strict=True), key=lambda ts: -ts[0][1])[:3]
-        inside = [(name, profile(clone, cmd, wdir, env)) for (name, _), (_, cmd, wdir) in slowest]
+        inside = [
+            (name, profile(clone, cmd, wdir, env, kept[name]))
+            for (name, _), (_, cmd, wdir) in slowest
+        ]
     text = report(timings) + "".join(within(name, stats, ROOT) for name, stats in inside)
     print(text)
     if "--write" in argv:
         RESULT.write_text(text)
+
+
+def stored_counts(folder: Path) -> frozenset[str]:
+    """The files of a store of counts (params' sandbox.cache), relative to it."""
+    if not folder.is_dir():
+        return frozenset()
+    return frozenset(p.relative_to(folder).as_posix() for p in folder.rglob("*.npy"))
 
 
 #: The stage's command in this process under cProfile, as the console script runs it. -P keeps
@@ -98,16 +111,32 @@ finally:
 """
 
 
-def profile(clone: Path, cmd: str, wdir: Path, env: dict) -> pstats.Stats:
-    """One stage's command again, in one process, under cProfile, with nothing cached (it
-    rewrites the clone's outputs; its own LM cache is thrown away with the clone)."""
+def profile(
+    clone: Path, cmd: str, wdir: Path, env: dict, kept_before: frozenset[str]
+) -> pstats.Stats:
+    """One stage's command again, in one process, under cProfile, with no language-model
+    answer cached and the counts kept before the stage first ran (`kept_before`, paths in
+    params' sandbox.cache) as its store (it rewrites the clone's outputs; its caches are
+    thrown away with the clone)."""
     params = clone / "params.yaml"
     data = yaml.safe_load(params.read_text())
-    # one process, and an empty language-model cache, so that propose and synthesize compute
-    # their answers as in a fresh run instead of replaying the run's
+    # one process, and empty caches: a language-model cache, so that propose and synthesize
+    # compute their answers as in a fresh run instead of replaying the run's, and a store of
+    # counts holding only what the stages before this one kept (the run's own store holds
+    # this stage's counts too)
     cache = clone / "profile-lm-cache"
     shutil.rmtree(cache, ignore_errors=True)
-    serial = {**data, "workers": 1, "lm": {**data["lm"], "cache": str(cache)}}
+    counts = clone / "profile-feature-cache"
+    shutil.rmtree(counts, ignore_errors=True)
+    for kept in kept_before:
+        (counts / kept).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(clone / data["sandbox"]["cache"] / kept, counts / kept)
+    serial = {
+        **data,
+        "workers": 1,
+        "lm": {**data["lm"], "cache": str(cache)},
+        "sandbox": {**data["sandbox"], "cache": str(counts)},
+    }
     params.write_text(yaml.safe_dump(serial, sort_keys=False))
     out = clone / "stage.prof"
     assert cmd.startswith("algae "), cmd

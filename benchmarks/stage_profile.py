@@ -12,7 +12,8 @@ machine:
 
     python benchmarks/stage_profile.py [--workdir DIR] [--write]
 
-Not a test: it takes a little longer than a fresh pipeline run (about 9 minutes on 2 cores).
+Not a test: it takes a fresh pipeline run and then the three slowest stages again, one process
+each under the profiler (about 45 minutes on 2 cores with the shipped ten seeds).
 """
 
 from __future__ import annotations

@@ -14,16 +14,24 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def _normalizer(scores: np.ndarray) -> tuple[float, np.ndarray, float]:
+    """The largest score, exp(scores - it) and their sum: what logsumexp, softmax and the
+    likelihood's terms are made of, exponentiated once."""
+    top = float(scores.max())
+    weights = np.exp(scores - top)
+    return top, weights, weights.sum()
+
+
 def logsumexp(scores: np.ndarray) -> float:
     """log Σ exp(scores) of a vector, stably (scipy's general one costs ~30x more per call,
     and a candidate search makes tens of thousands of calls)."""
-    top = float(scores.max())
-    return top + float(np.log(np.exp(scores - top).sum()))
+    top, _, total = _normalizer(scores)
+    return top + float(np.log(total))
 
 
 def softmax(scores: np.ndarray) -> np.ndarray:
-    weights = np.exp(scores - scores.max())
-    return weights / weights.sum()
+    _, weights, total = _normalizer(scores)
+    return weights / total
 
 
 @dataclass(frozen=True)
@@ -72,15 +80,12 @@ def _likelihood_terms(
 ) -> tuple[float, np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
     """scenes_log_likelihood, and per scene p(τ | θ) over its set with the features' mean
     under it, which Newton's Hessian at θ is made of. Each scene's scores are exponentiated
-    once for both the partition function and p: the same operations as logsumexp and
-    softmax, so the same numbers, at half the cost (a candidate search calls this ~10⁶ times)."""
+    once for both the partition function and p (_normalizer, as logsumexp and softmax: the
+    same numbers), at half the cost (a candidate search calls this ~10⁶ times)."""
     value, grad = 0.0, 0.0
     under_theta = []
     for set_features, demo_features in scenes:
-        scores = set_features @ theta
-        top = float(scores.max())
-        weights = np.exp(scores - top)
-        total = weights.sum()
+        top, weights, total = _normalizer(set_features @ theta)
         p = weights / total
         mean = p @ set_features
         n = demo_features.shape[0]

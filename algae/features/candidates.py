@@ -12,6 +12,10 @@ log-likelihood gained over the known features, the weights refitted without the 
 demonstration at every value of the parameter and the values' predictions averaged by how well
 each fits the rest. A feature (or a parameter) that only fits the demonstrations it was fitted
 to gains nothing held out, which a raw likelihood gain cannot tell.
+
+A plan the user has judged worse than their demonstrations is held-out evidence too: the
+user's verdict is a choice between what they demonstrated and the plan, which a reward fitted
+to the demonstrations alone predicts as MaxEnt predicts any choice (verdict_folds).
 """
 
 from __future__ import annotations
@@ -118,11 +122,13 @@ class Evidence:
     """A candidate with its parameter fitted, and what the demonstrations say of it (nats)."""
 
     spec: FeatureSpec
-    held_out: float  # leave-one-out predictive log-likelihood gained over the known features
+    #: leave-one-out predictive log-likelihood gained over the known features, and that of the
+    #: user's verdicts on rejected plans
+    held_out: float
     in_sample: float  # log-likelihood gained by the fit on every demonstration
-    #: per held-out demonstration (every scene's, in order), its predictive log-likelihood
-    #: gained over the known features': what the held-out sum is made of, so that the lead of
-    #: one candidate over another has a standard error (algae/asking.py)
+    #: per held-out demonstration (every scene's, in order), then per verdict, its predictive
+    #: log-likelihood gained over the known features': what the held-out sum is made of, so
+    #: that the lead of one candidate over another has a standard error (algae/asking.py)
     fold_gains: tuple[float, ...] = ()
 
 
@@ -136,13 +142,19 @@ class Training:
     scenes: tuple[Scene, ...]
     set_states: tuple[np.ndarray, ...]
     demos: tuple[np.ndarray, ...]
+    #: plans in the primary scene that the user judged worse than their demonstrations there
+    #: (a failed validation), (plans, horizon, state length); none before the loop
+    rejected: np.ndarray | None = None
 
     @staticmethod
-    def of(given: Sequence[tuple[Scene, np.ndarray]]) -> Training:
+    def of(
+        given: Sequence[tuple[Scene, np.ndarray]], rejected: np.ndarray | None = None
+    ) -> Training:
         return Training(
             tuple(scene for scene, _ in given),
             tuple(domain_for(scene.kind).trajectory_set(scene).states for scene, _ in given),
             tuple(demos for _, demos in given),
+            rejected,
         )
 
     @property
@@ -162,6 +174,13 @@ class Training:
             )
         return tuple(out)
 
+    def rejected_column(self, spec: FeatureSpec) -> np.ndarray:
+        """The feature's sums over each rejected plan (none: an empty column)."""
+        if self.rejected is None:
+            return np.zeros(0)
+        domain = domain_for(self.primary.kind)
+        return domain.state_features(self.primary, self.rejected, spec).sum(axis=-1)
+
 
 def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
     """Per training scene, the known features over its set and over its demonstrations."""
@@ -174,6 +193,46 @@ def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
             (set_phi, demo_feature_matrix(domain, scene, trajectories, set_phi, demos, known))
         )
     return tuple(out)
+
+
+def known_rejected(training: Training, known: Sequence[FeatureSpec]) -> np.ndarray:
+    """Φ of the known features over the rejected plans, (plans, features)."""
+    if training.rejected is None:
+        return np.zeros((0, len(known)))
+    scene = training.primary
+    domain = domain_for(scene.kind)
+    trajectories = domain.trajectory_set(scene)
+    set_phi = feature_matrix(domain, scene, trajectories.states, known)
+    return demo_feature_matrix(domain, scene, trajectories, set_phi, training.rejected, known)
+
+
+def verdict_folds(
+    options: Sequence[Scenes], rejected: Sequence[np.ndarray], l2: float
+) -> tuple[float, ...]:
+    """Per rejected plan, the log-probability that the user prefers what they demonstrated
+    in the primary scene to it, as the reward fitted to every demonstration predicts that
+    choice: MaxEnt's choice between the demonstrations' mean features and the plan's (a
+    linear reward's value of the mean is the demonstrations' mean value). `rejected` holds,
+    per option (a value of a parameter, as in held_out_folds), the plans' Φ; the options'
+    predictions are averaged by how well each fits the demonstrations. The verdict was not
+    fitted to, so it is held out as a left-out demonstration is: a feature that tells the
+    plan from the demonstrations, in the direction the user chose, gains."""
+    if not len(rejected[0]):
+        return ()
+    fits = [fit_maxent_scenes(option, l2) for option in options]
+    fitted = np.array([fit.log_likelihood for fit in fits])
+    scores = []
+    for j in range(len(rejected[0])):
+        predicted = []
+        for option, plans_phi, fit in zip(options, rejected, fits, strict=True):
+            demonstrated = option[0][1].mean(axis=0)
+            choice = np.stack([demonstrated, plans_phi[j]])
+            predicted.append(float(demonstrated @ fit.weights) - log_partition(choice, fit.weights))
+        if len(options) == 1:
+            scores.append(predicted[0])
+        else:
+            scores.append(logsumexp(np.add(fitted, predicted)) - logsumexp(fitted))
+    return tuple(scores)
 
 
 def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
@@ -216,25 +275,33 @@ class Baseline:
     scenes: Scenes
     l2: float
     in_sample: float
-    folds: tuple[float, ...]  # held_out_folds of the known features alone
+    #: held_out_folds of the known features alone, then their verdict_folds
+    folds: tuple[float, ...]
+    #: Φ of the known features over the rejected plans, (plans, features)
+    rejected: np.ndarray
 
     @staticmethod
-    def of(scenes: Scenes, l2: float) -> Baseline:
+    def of(scenes: Scenes, l2: float, rejected: np.ndarray | None = None) -> Baseline:
+        known = stacked_sets(scenes).shape[1]
+        rejected = np.zeros((0, known)) if rejected is None else rejected
+        folds = held_out_folds([scenes], l2) + verdict_folds([scenes], [rejected], l2)
         return Baseline(
-            tuple(scenes),
-            l2,
-            fit_maxent_scenes(scenes, l2).log_likelihood,
-            held_out_folds([scenes], l2),
+            tuple(scenes), l2, fit_maxent_scenes(scenes, l2).log_likelihood, folds, rejected
         )
 
     @property
     def held_out(self) -> float:
         return sum(self.folds)
 
-    def held_out_gain(self, options: Sequence[Scenes]) -> tuple[float, tuple[float, ...]]:
+    def held_out_gain(
+        self, options: Sequence[Scenes], rejected: Sequence[np.ndarray]
+    ) -> tuple[float, tuple[float, ...]]:
         """The held-out log-likelihood that the options (each with the candidate's column)
-        gain over the known features, in all and per demonstration."""
-        folds = held_out_folds(options, self.l2)
+        gain over the known features, in all and per held-out datum (each demonstration,
+        then each verdict); `rejected` holds per option the candidate's column over the
+        rejected plans."""
+        plans = [np.hstack([self.rejected, column[:, None]]) for column in rejected]
+        folds = held_out_folds(options, self.l2) + verdict_folds(options, plans, self.l2)
         return sum(folds) - self.held_out, tuple(
             f - b for f, b in zip(folds, self.folds, strict=True)
         )
@@ -300,16 +367,20 @@ def evaluate_family(training: Training, family: Family, base: Baseline) -> Evide
     """The family's candidate with its parameter fitted, and its evidence; None where no value
     of the parameter makes a feature that varies over the sets apart from the known ones."""
     if not family.parametric:
-        made = training.columns(family.spec())
+        spec = family.spec()
+        made = training.columns(spec)
         if not _informative(stacked_sets(made), base.set_phi):
             return None
-        held_out, fold_gains = base.held_out_gain([base.with_column(made)])
-        return Evidence(family.spec(), held_out, base.gain(made), fold_gains)
+        held_out, fold_gains = base.held_out_gain(
+            [base.with_column(made)], [training.rejected_column(spec)]
+        )
+        return Evidence(spec, held_out, base.gain(made), fold_gains)
     profile = fit_parameter(training, family, base)
     if profile is None:
         return None
     held_out, fold_gains = base.held_out_gain(
-        [base.with_column(profile.columns[v]) for v in profile.grid]
+        [base.with_column(profile.columns[v]) for v in profile.grid],
+        [training.rejected_column(family.spec(v)) for v in profile.grid],
     )
     chosen = profile.columns[profile.value]
     return Evidence(family.spec(profile.value), held_out, base.gain(chosen), fold_gains)

@@ -28,6 +28,7 @@ from algae.features.candidates import (
     Baseline,
     families,
     known_matrices,
+    known_rejected,
     rank_by_evidence,
     scene_only_candidates,
     typical_parameter,
@@ -65,7 +66,8 @@ class UniformPrior:
 class Ranked:
     spec: FeatureSpec
     description: str
-    evidence: float  # held-out: leave-one-demonstration-out log-likelihood gained (nats)
+    #: held-out: leave-one-demonstration-out log-likelihood gained, and the verdict's (nats)
+    evidence: float
     prior: float
     posterior: float
     in_sample: float = 0.0  # the log-likelihood gained fitting on every demonstration
@@ -124,7 +126,8 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     scene = context.scene
     domain = domain_for(scene.kind)
     training = context.training
-    base = Baseline.of(known_matrices(training, context.known), context.l2)
+    known = known_matrices(training, context.known)
+    base = Baseline.of(known, context.l2, known_rejected(training, context.known))
     skip = [_relation(s) for s in context.known]
     found = rank_by_evidence(training, base, skip)
     if not found:

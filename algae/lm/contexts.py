@@ -55,7 +55,9 @@ class ProposeContext:
 
     @property
     def training(self) -> Training:
-        return Training.of([(self.scene, self.demos), *self.more])
+        """The demonstrations, and the plan as one the user rejected: propose is asked only
+        after the user judged the plan worse than their demonstrations."""
+        return Training.of([(self.scene, self.demos), *self.more], rejected=self.best[None])
 
 
 @dataclass(frozen=True)

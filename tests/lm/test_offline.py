@@ -159,3 +159,16 @@ def test_a_prior_favoured_candidate_is_named_while_any_candidate_has_positive_ev
     monkeypatch.setattr(offline, "rank_candidates", lambda c, p: _ranked((-0.1, 0.3), (0.4, 0.2)))
     reply = OfflineBackend(UniformPrior()).complete("", [], ctx)
     assert json.loads(reply.text)["name"] == "distance(object_0)"
+
+
+def test_the_proposal_counts_the_plan_the_user_rejected():
+    """propose is asked only after the user judged the plan worse than their demonstrations:
+    the evidence holds that verdict beside the demonstrations."""
+    import numpy as np
+
+    ctx = context("gridrobot_stove.yaml")
+    training = ctx.training
+    assert training.rejected is not None
+    np.testing.assert_array_equal(training.rejected, ctx.best[None])
+    (ranked, *_) = rank_candidates(ctx, UniformPrior())
+    assert ranked.evidence > 0

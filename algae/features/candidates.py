@@ -14,8 +14,8 @@ each fits the rest. A feature (or a parameter) that only fits the demonstrations
 to gains nothing held out, which a raw likelihood gain cannot tell.
 
 A plan the user has judged worse than their demonstrations is held-out evidence too: the
-user's verdict is a choice between what they demonstrated and the plan, which a reward fitted
-to the demonstrations alone predicts as MaxEnt predicts any choice (verdict_folds).
+user's verdict is a choice between what they demonstrated and the plan, which the reward
+fitted without that demonstration predicts as MaxEnt predicts any choice (held_out_folds).
 """
 
 from __future__ import annotations
@@ -206,36 +206,22 @@ def known_rejected(training: Training, known: Sequence[FeatureSpec]) -> np.ndarr
     return demo_feature_matrix(domain, scene, trajectories, set_phi, training.rejected, known)
 
 
-def verdict_folds(
-    options: Sequence[Scenes], rejected: Sequence[np.ndarray], l2: float
+def _choice(chosen: np.ndarray, other: np.ndarray, weights: np.ndarray) -> float:
+    """log p(chosen over other) under MaxEnt's choice between the two."""
+    return float(chosen @ weights) - log_partition(np.stack([chosen, other]), weights)
+
+
+def _averaged(fitted: Sequence[float], predicted: Sequence[float]) -> float:
+    """A prediction averaged over a parameter's values, each weighted by how well it fits
+    the demonstrations it was fitted to (the posterior over the values, uniform before)."""
+    if len(predicted) == 1:
+        return predicted[0]
+    return logsumexp(np.add(fitted, predicted)) - logsumexp(np.array(fitted))
+
+
+def held_out_folds(
+    options: Sequence[Scenes], l2: float, rejected: Sequence[np.ndarray] | None = None
 ) -> tuple[float, ...]:
-    """Per rejected plan, the log-probability that the user prefers what they demonstrated
-    in the primary scene to it, as the reward fitted to every demonstration predicts that
-    choice: MaxEnt's choice between the demonstrations' mean features and the plan's (a
-    linear reward's value of the mean is the demonstrations' mean value). `rejected` holds,
-    per option (a value of a parameter, as in held_out_folds), the plans' Φ; the options'
-    predictions are averaged by how well each fits the demonstrations. The verdict was not
-    fitted to, so it is held out as a left-out demonstration is: a feature that tells the
-    plan from the demonstrations, in the direction the user chose, gains."""
-    if not len(rejected[0]):
-        return ()
-    fits = [fit_maxent_scenes(option, l2) for option in options]
-    fitted = np.array([fit.log_likelihood for fit in fits])
-    scores = []
-    for j in range(len(rejected[0])):
-        predicted = []
-        for option, plans_phi, fit in zip(options, rejected, fits, strict=True):
-            demonstrated = option[0][1].mean(axis=0)
-            choice = np.stack([demonstrated, plans_phi[j]])
-            predicted.append(float(demonstrated @ fit.weights) - log_partition(choice, fit.weights))
-        if len(options) == 1:
-            scores.append(predicted[0])
-        else:
-            scores.append(logsumexp(np.add(fitted, predicted)) - logsumexp(fitted))
-    return tuple(scores)
-
-
-def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
     """Per demonstration of every scene, log p(τ_i | the others), where `options` are the
     values of a parameter (per value, the (set Φ, demonstrations' Φ) of each scene; one option
     where there is none). Each fold fits every option to the remaining demonstrations and
@@ -244,14 +230,36 @@ def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
     would score a held-out demonstration as if that value were certain: a radius fitted to a
     few demonstrations sits at the edge of their closest approach, and one that comes closer
     would lose everything. With one demonstration nothing can be held out: one entry, the
-    best option's in-sample log-likelihood."""
+    best option's in-sample log-likelihood.
+
+    Then, per plan the user rejected in the primary scene (`rejected`: per option, the plans'
+    Φ), the user's verdict: log p(a demonstration is chosen over the plan), MaxEnt's choice
+    between the two, under the fit that did not see that demonstration, averaged over the
+    primary scene's folds. A reward fitted to a demonstration prefers it to almost anything,
+    so the verdict is scored held out as the demonstration is; a feature that tells the plan
+    from the demonstrations, in the direction the user chose, gains."""
+    plans = 0 if rejected is None else len(rejected[0])
     folds = [(s, i) for s, (_, demo_phi) in enumerate(options[0]) for i in range(len(demo_phi))]
     if len(folds) < 2:
-        return (max(fit_maxent_scenes(option, l2).log_likelihood for option in options),)
+        fits = [fit_maxent_scenes(option, l2) for option in options]
+        fitted = [fit.log_likelihood for fit in fits]
+        verdicts = [
+            _averaged(
+                fitted,
+                [
+                    _choice(option[0][1][0], plans_phi[j], fit.weights)
+                    for option, plans_phi, fit in zip(options, rejected, fits, strict=True)
+                ],
+            )
+            for j in range(plans)
+        ]
+        return (max(fitted), *verdicts)
     scores = []
+    judged: list[list[float]] = [[] for _ in range(plans)]
     for s, i in folds:
         fitted, predicted = [], []
-        for option in options:
+        choices: list[list[float]] = [[] for _ in range(plans)]
+        for o, option in enumerate(options):
             kept = [
                 (set_phi, np.delete(demo_phi, i, axis=0) if t == s else demo_phi)
                 for t, (set_phi, demo_phi) in enumerate(option)
@@ -260,11 +268,13 @@ def held_out_folds(options: Sequence[Scenes], l2: float) -> tuple[float, ...]:
             set_phi, demo_phi = option[s]
             fitted.append(fit.log_likelihood)
             predicted.append(float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights))
-        if len(options) == 1:
-            scores.append(predicted[0])
-        else:
-            scores.append(logsumexp(np.add(fitted, predicted)) - logsumexp(np.array(fitted)))
-    return tuple(scores)
+            if s == 0:
+                for j in range(plans):
+                    choices[j].append(_choice(demo_phi[i], rejected[o][j], fit.weights))
+        scores.append(_averaged(fitted, predicted))
+        for j in range(plans if s == 0 else 0):
+            judged[j].append(_averaged(fitted, choices[j]))
+    return (*scores, *(float(np.mean(v)) for v in judged))
 
 
 @dataclass(frozen=True)
@@ -275,7 +285,7 @@ class Baseline:
     scenes: Scenes
     l2: float
     in_sample: float
-    #: held_out_folds of the known features alone, then their verdict_folds
+    #: held_out_folds of the known features alone: the demonstrations', then the verdicts'
     folds: tuple[float, ...]
     #: Φ of the known features over the rejected plans, (plans, features)
     rejected: np.ndarray
@@ -284,7 +294,7 @@ class Baseline:
     def of(scenes: Scenes, l2: float, rejected: np.ndarray | None = None) -> Baseline:
         known = stacked_sets(scenes).shape[1]
         rejected = np.zeros((0, known)) if rejected is None else rejected
-        folds = held_out_folds([scenes], l2) + verdict_folds([scenes], [rejected], l2)
+        folds = held_out_folds([scenes], l2, [rejected])
         return Baseline(
             tuple(scenes), l2, fit_maxent_scenes(scenes, l2).log_likelihood, folds, rejected
         )
@@ -301,7 +311,7 @@ class Baseline:
         then each verdict); `rejected` holds per option the candidate's column over the
         rejected plans."""
         plans = [np.hstack([self.rejected, column[:, None]]) for column in rejected]
-        folds = held_out_folds(options, self.l2) + verdict_folds(options, plans, self.l2)
+        folds = held_out_folds(options, self.l2, plans)
         return sum(folds) - self.held_out, tuple(
             f - b for f, b in zip(folds, self.folds, strict=True)
         )

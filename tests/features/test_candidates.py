@@ -18,7 +18,6 @@ from algae.features.candidates import (
     known_rejected,
     rank_by_evidence,
     scene_only_candidates,
-    verdict_folds,
 )
 from algae.features.spec import FeatureSpec
 from algae.features.values import code_values
@@ -167,31 +166,31 @@ def test_the_parameter_fitter_is_the_one_the_candidate_search_uses():
 
 
 def test_a_rejected_plan_is_evidence_for_a_feature_that_tells_it_from_the_demonstrations():
-    # one known feature, two demonstrations (rows 0, 1) and a plan (row 2) that the user
+    # one known feature, three demonstrations (rows 0-2) and a plan (row 3) that the user
     # rejected; `tells` is higher on the demonstrations than on the plan, `blind` is the same
-    # on all three
+    # on all four
     rng = np.random.default_rng(5)
     known = rng.normal(size=(60, 1))
     tells, blind = rng.normal(size=60), rng.normal(size=60)
-    tells[[0, 1]], tells[2] = 1.0, -1.0
-    blind[[0, 1, 2]] = 0.3
+    tells[[0, 1, 2]], tells[3] = 1.0, -1.0
+    blind[[0, 1, 2, 3]] = 0.3
 
-    def verdict(column: np.ndarray) -> float:
+    def folds(column: np.ndarray) -> tuple[float, ...]:
         set_phi = np.hstack([known, column[:, None]])
-        (score,) = verdict_folds([((set_phi, set_phi[[0, 1]]),)], [set_phi[[2]]], 0.1)
-        return score
+        return held_out_folds([((set_phi, set_phi[[0, 1, 2]]),)], 0.1, [set_phi[[3]]])
 
-    told, saw_nothing = verdict(tells), verdict(blind)
-    assert 0 < np.exp(told) <= 1
-    assert told > saw_nothing  # only a feature that separates the plan can explain the verdict
-    # the verdict is a choice between the demonstrations and the plan: with equal features on
-    # both (a feature blind to the plan and no known difference) it is a coin flip
-    same = np.zeros((60, 1))
-    same[:, 0] = rng.normal(size=60)
-    same[[0, 1, 2]] = 0.0
-    (coin,) = verdict_folds([((same, same[[0, 1]]),)], [same[[2]]], 0.1)
-    assert coin == pytest.approx(np.log(0.5))
-    assert verdict_folds([((known, known[[0, 1]]),)], [known[:0]], 0.1) == ()
+    told, saw_nothing = folds(tells), folds(blind)
+    assert len(told) == 4  # three demonstrations, then the one verdict
+    assert 0 < np.exp(told[-1]) <= 1
+    assert told[-1] > saw_nothing[-1]  # only a feature that tells the plan apart explains it
+    # a feature equal on the plan and the demonstrations, and no known difference: the
+    # verdict is a coin flip whatever the fit
+    same = rng.normal(size=(60, 1))
+    same[[0, 1, 2, 3]] = 0.0
+    options = [((same, same[[0, 1, 2]]),)]
+    assert held_out_folds(options, 0.1, [same[[3]]])[-1] == pytest.approx(np.log(0.5))
+    # no rejected plan: the demonstrations' folds alone, as before
+    assert held_out_folds(options, 0.1, [same[:0]]) == held_out_folds(options, 0.1)
 
 
 def test_the_rejected_plan_counts_in_the_evidence_as_one_more_held_out_datum():
@@ -204,9 +203,7 @@ def test_the_rejected_plan_counts_in_the_evidence_as_one_more_held_out_datum():
     without = Training.of([(scene, got.demos)])
     with_plan = Training.of([(scene, got.demos)], rejected=plan[None])
     plain = rank_by_evidence(without, Baseline.of(known_matrices(without, GOAL), 0.1))
-    base = Baseline.of(
-        known_matrices(with_plan, GOAL), 0.1, known_rejected(with_plan, GOAL)
-    )
+    base = Baseline.of(known_matrices(with_plan, GOAL), 0.1, known_rejected(with_plan, GOAL))
     judged = rank_by_evidence(with_plan, base)
     assert len(base.folds) == len(got.demos) + 1
     assert all(len(e.fold_gains) == len(got.demos) + 1 for e in judged)

@@ -56,8 +56,8 @@ def differing(ours: dict, theirs: dict) -> list[str]:
 
 
 def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
-    """Clone the last commit to `clone` (a finished clone is reused: `dvc repro` is then a
-    no-op), apply `change` to its params.yaml and run `dvc repro` there with this Python's
+    """Clone the last commit to `clone` (a clone there is reused, brought to the last commit:
+    `dvc repro` then reruns only what changed), apply `change` to its params.yaml and run `dvc repro` there with this Python's
     environment, whose algae is this checkout's (installed editable), so algae/ and stages/
     must be as committed."""
     _changed_clone(clone, change)
@@ -92,6 +92,9 @@ def _changed_clone(clone: Path, change: Callable[[dict], None] | None) -> None:
         sys.exit(f"algae/ or stages/ differ from the last commit; commit them first:\n{dirty}")
     if not (clone / ".git").exists():
         subprocess.run(["git", "clone", "--quiet", str(ROOT), str(clone)], check=True)
+    else:  # a reused clone is brought to the last commit: its outputs stay, DVC reruns the rest
+        subprocess.run(["git", "fetch", "--quiet", str(ROOT), "HEAD"], cwd=clone, check=True)
+        subprocess.run(["git", "reset", "--quiet", "--hard", "FETCH_HEAD"], cwd=clone, check=True)
     if change is not None:
         params = yaml.safe_load((clone / "params.yaml").read_text())
         change(params)

@@ -12,8 +12,13 @@ path length in joint space. Angles of any winding up to four turns are accepted:
 continuous joint may be wound past 2π or wrap at ±π between rows; each demonstration is
 unwound to a continuous path, its continuous joints start within [-π, π) as the domain's own
 poses do (the first demonstration's turn, to which the others are brought), and its limited
-joints are brought within their limits by whole turns. Start and goal are the
-demonstrations' mean first and last poses.
+joints are brought within their limits by whole turns. Start and goal are checked in task
+space: every demonstration's first (last) end-effector position lies within POSE_TOLERANCE of
+the start (goal), so demonstrations may hold the arm in different configurations (an elbow
+or a wrist flipped); the start and the goal are the recorded first and last poses whose end
+effectors lie nearest the demonstrations' median ones (a pose a person held, where a mean of
+joint angles across configurations would be none). Every number in an error is in the
+scene file's frame and units.
 
 Scene file (YAML or JSON): `task` (one sentence), `table_top` (the table top's height, m),
 `objects` (a list of `{name, xyz}`, optional `color`; any names, which the features use as
@@ -31,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from algae.domains.arm import arm_scene, end_effector
+from algae.domains.arm import arm_scene
 from algae.domains.base import Scene
 from algae.domains.jaco_kinematics import BASE_POSITION, forward_kinematics, load_chain
 from algae.domains.jaco_states import WAYPOINTS
@@ -58,7 +63,7 @@ LARGEST_STEP = np.pi / 2
 #: Angles beyond this many turns are not a winding but another unit.
 LARGEST_TURNS = 4
 #: How far (m) one demonstration's first or last end-effector position may be from that of
-#: the mean start or goal pose: the demonstrations of one scene share a start and a goal.
+#: the start or goal pose: the demonstrations of one scene share a start and a goal.
 POSE_TOLERANCE = 0.1
 #: How far (rad) past a joint's limit a recorded angle may lie (encoder noise at a limit): it
 #: is taken as the limit.
@@ -85,6 +90,8 @@ class ArmRecordedScene:
     task: str
     table_top: float
     objects: tuple[tuple[str, str, tuple[float, float, float]], ...]
+    #: what to add to a height in the domain's frame to give it in the scene file's
+    height_offset: float = 0.0
 
 
 def read_arm_trajectories(path: Path) -> ArmRecording:
@@ -202,7 +209,13 @@ def read_arm_scene_file(path: Path) -> ArmRecordedScene:
         objects.insert(
             0, ("table", KNOWN_COLORS["table"], (BASE_POSITION[0], BASE_POSITION[1], top))
         )
-    return ArmRecordedScene(scenario_label(data, path), data["task"].strip(), top, tuple(objects))
+    return ArmRecordedScene(
+        scenario_label(data, path),
+        data["task"].strip(),
+        top,
+        tuple(objects),
+        round(float(base_xyz[2] - BASE_POSITION[2]), 6),
+    )
 
 
 def _base(raw, path: Path) -> tuple[np.ndarray, float]:
@@ -227,31 +240,31 @@ def _base(raw, path: Path) -> tuple[np.ndarray, float]:
 def recorded_arm_scene(
     recorded: ArmRecordedScene, recording: ArmRecording, set_size: int, where: str
 ) -> Scene:
-    """The training scene of a recording: its objects, the mean first and last poses as the
-    start and goal the trajectory set joins; every recorded waypoint's end effector above the
-    table top, and every demonstration starting and ending near the others."""
+    """The training scene of a recording: its objects, a recorded first and last pose as the
+    start and goal the trajectory set joins (held_pose); every recorded waypoint's end
+    effector above the table top, and every demonstration starting and ending near the
+    others in task space, whatever its arm configuration."""
     for demo_id, (q, rows) in zip(recording.ids, recording.recorded, strict=True):
         hand = forward_kinematics(q)[0][:, 6]
         low = int(np.argmin(hand[:, 2]))
         if hand[low, 2] < recorded.table_top:
             raise AlgaeError(
                 f"{where}: demo_id {demo_id} at {row_label(Path(where), int(rows[low]))}: the end "
-                f"effector is at z {hand[low, 2]:.3f} m, below the table top "
-                f"({recorded.table_top:.3f} m in the arm's frame); check the scene file's "
-                "table_top and base"
+                f"effector is at z {hand[low, 2] + recorded.height_offset:.3f} m, below the table "
+                f"top ({recorded.table_top + recorded.height_offset:.3f} m in the scene file's "
+                "frame); check the scene file's table_top and base"
             )
-    start, goal = recording.q[:, 0].mean(axis=0), recording.q[:, -1].mean(axis=0)
-    for label, pose, ends in (
-        ("starts", start, recording.q[:, 0]),
-        ("ends", goal, recording.q[:, -1]),
-    ):
-        off = np.linalg.norm(forward_kinematics(ends)[0][:, 6] - end_effector(tuple(pose)), axis=1)
+    poses = []
+    for label, ends in (("starts", recording.q[:, 0]), ("ends", recording.q[:, -1])):
+        pose, off = held_pose(ends)
         if off.max() > POSE_TOLERANCE:
             raise AlgaeError(
                 f"{where}: demo_id {recording.ids[int(np.argmax(off))]} {label} with its end "
-                f"effector {off.max():.2f} m from the demonstrations' mean pose; the "
+                f"effector {off.max():.2f} m from where the other demonstrations' do; the "
                 f"demonstrations of one scene share a start and a goal (within {POSE_TOLERANCE} m)"
             )
+        poses.append(pose)
+    start, goal = poses
     return arm_scene(
         (DOMAIN, recorded.scenario, recorded.task, "train", "train"),
         start,
@@ -260,3 +273,14 @@ def recorded_arm_scene(
         set_size,
         recorded.table_top,
     )
+
+
+def held_pose(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of the demonstrations' first (or last) poses, (n, 7), the one whose end effector lies
+    nearest the median of theirs, and each demonstration's end-effector distance from it (m).
+    Task space, not joint space: two demonstrations may reach one point with the elbow up and
+    down, and the mean of their joint angles reaches neither."""
+    hands = forward_kinematics(poses)[0][:, 6]
+    centre = np.median(hands, axis=0)
+    chosen = int(np.argmin(np.linalg.norm(hands - centre, axis=1)))
+    return poses[chosen], np.linalg.norm(hands - hands[chosen], axis=1)

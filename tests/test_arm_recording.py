@@ -42,7 +42,9 @@ def test_the_shipped_recording_imports_resampled_by_its_clock(example):
     assert np.abs(got.q[:, 0] - got.q[0, 0]).max() < 0.1
     scene = recorded_arm_scene(read_arm_scene_file(EXAMPLE / "scene.yaml"), got, 50, str(path))
     assert {o.type for o in scene.objects} == {"table", "candle", "fruit_bowl", "notebook"}
-    np.testing.assert_allclose(scene.layout["start_joints"], got.q[:, 0].mean(axis=0), atol=1e-6)
+    # the start is a recorded first pose (the one nearest the others' end effectors)
+    start = np.array(scene.layout["start_joints"])
+    assert np.abs(got.q[:, 0] - start).max(axis=1).min() < 1e-6
 
 
 def test_any_winding_and_wraps_at_pi_give_the_same_demonstrations(example):
@@ -165,3 +167,62 @@ def test_an_object_named_like_the_scenes_own_start_or_goal_is_refused(tmp_path, 
     (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
     with pytest.raises(AlgaeError, match=rf"'{name.lower()}' names the scene's own"):
         read_arm_scene_file(tmp_path / "scene.yaml")
+
+
+def _same_hand_other_arm(q: np.ndarray, turn: float = 3.0) -> np.ndarray:
+    """A pose whose end effector is where q's is, with the base joint turned by `turn` and
+    the others moved to bring the end effector back over it (a numerical inverse
+    kinematics): the arm reaching over its own base."""
+    from scipy.optimize import least_squares
+
+    from algae.domains.jaco_kinematics import forward_kinematics
+
+    target = forward_kinematics(q[None])[0][0, 6]
+    fixed = q[0] + turn
+    others = [1, 2, 3, 4, 5, 6]
+
+    def miss(free: np.ndarray) -> np.ndarray:
+        pose = q.copy()
+        pose[others], pose[0] = free, fixed
+        return forward_kinematics(pose[None])[0][0, 6] - target
+
+    found = least_squares(miss, q[others])
+    pose = q.copy()
+    pose[others], pose[0] = found.x, fixed
+    return pose
+
+
+def test_a_start_held_in_another_arm_configuration_is_judged_by_the_end_effector(example):
+    from algae.arm_recording import POSE_TOLERANCE, held_pose
+    from algae.domains.jaco_kinematics import forward_kinematics
+
+    table, path = example
+    recording = imported(table, path)
+    starts = recording.q[:, 0].copy()
+    flipped = _same_hand_other_arm(starts[0])
+    hands = forward_kinematics(np.stack([starts[0], flipped]))[0][:, 6]
+    assert np.linalg.norm(hands[0] - hands[1]) < 0.01  # the same hand position, another arm
+    assert np.abs(flipped - starts[0]).max() > 2.0
+    starts[0] = flipped
+    pose, off = held_pose(starts)
+    assert off.max() <= POSE_TOLERANCE  # accepted: the end effectors agree
+    assert any(np.array_equal(pose, s) for s in starts)  # a pose a person held
+    # the mean of the joint angles, as the importer took before, reaches none of them
+    mean_hand = forward_kinematics(starts.mean(axis=0)[None])[0][0, 6]
+    assert np.linalg.norm(forward_kinematics(starts)[0][:, 6] - mean_hand, axis=1).max() > 0.1
+
+
+def test_a_height_in_an_error_is_in_the_scene_files_frame(example, tmp_path):
+    table, path = example
+    scene = yaml.safe_load((EXAMPLE / "scene.yaml").read_text())
+    base_z = 0.8  # the base stands 0.8 m up in the frame of the file's objects and table top
+    scene["base"] = {"xyz": [0.0, 0.0, base_z], "yaw": 0.0}
+    scene["table_top"] = 0.4 + base_z
+    for o in scene["objects"]:
+        o["xyz"][2] += base_z
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
+    recorded = read_arm_scene_file(tmp_path / "scene.yaml")
+    with pytest.raises(AlgaeError, match=r"below the table top \(1\.200 m in the scene file") as e:
+        recorded_arm_scene(recorded, imported(table, path), 50, str(path))
+    z = float(str(e.value).split("at z ")[1].split(" m")[0])
+    assert base_z < z < 0.4 + base_z  # the end effector's height in the file's frame

@@ -204,9 +204,7 @@ def test_the_rejected_plan_counts_in_the_evidence_as_one_more_held_out_datum():
     without = Training.of([(scene, got.demos)])
     with_plan = Training.of([(scene, got.demos)], rejected=plan[None])
     plain = rank_by_evidence(without, Baseline.of(known_matrices(without, GOAL), 0.1))
-    base = Baseline.of(
-        known_matrices(with_plan, GOAL), 0.1, known_rejected(with_plan, GOAL)
-    )
+    base = Baseline.of(known_matrices(with_plan, GOAL), 0.1, known_rejected(with_plan, GOAL))
     judged = rank_by_evidence(with_plan, base)
     assert len(base.folds) == len(got.demos) + 1
     assert all(len(e.fold_gains) == len(got.demos) + 1 for e in judged)

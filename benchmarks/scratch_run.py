@@ -57,9 +57,9 @@ def differing(ours: dict, theirs: dict) -> list[str]:
 
 def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
     """Clone the last commit to `clone` (a clone there is reused, brought to the last commit:
-    `dvc repro` then reruns only what changed), apply `change` to its params.yaml and run `dvc repro` there with this Python's
-    environment, whose algae is this checkout's (installed editable), so algae/ and stages/
-    must be as committed."""
+    `dvc repro` then reruns only what changed), apply `change` to its params.yaml and run
+    `dvc repro` there with this Python's environment, whose algae is this checkout's
+    (installed editable), so algae/ and stages/ must be as committed."""
     _changed_clone(clone, change)
     print(f"running the pipeline with {what} in a scratch clone ({clone})", file=sys.stderr)
     subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=venv_env(), check=True)

@@ -238,7 +238,8 @@ def held_out_folds(
     primary scene's folds. A reward fitted to a demonstration prefers it to almost anything,
     so the verdict is scored held out as the demonstration is; a feature that tells the plan
     from the demonstrations, in the direction the user chose, gains."""
-    plans = 0 if rejected is None else len(rejected[0])
+    judged_plans = [np.zeros((0, 0))] * len(options) if rejected is None else list(rejected)
+    plans = len(judged_plans[0])
     folds = [(s, i) for s, (_, demo_phi) in enumerate(options[0]) for i in range(len(demo_phi))]
     if len(folds) < 2:
         fits = [fit_maxent_scenes(option, l2) for option in options]
@@ -248,7 +249,7 @@ def held_out_folds(
                 fitted,
                 [
                     _choice(option[0][1][0], plans_phi[j], fit.weights)
-                    for option, plans_phi, fit in zip(options, rejected, fits, strict=True)
+                    for option, plans_phi, fit in zip(options, judged_plans, fits, strict=True)
                 ],
             )
             for j in range(plans)
@@ -270,7 +271,7 @@ def held_out_folds(
             predicted.append(float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights))
             if s == 0:
                 for j in range(plans):
-                    choices[j].append(_choice(demo_phi[i], rejected[o][j], fit.weights))
+                    choices[j].append(_choice(demo_phi[i], judged_plans[o][j], fit.weights))
         scores.append(_averaged(fitted, predicted))
         for j in range(plans if s == 0 else 0):
             judged[j].append(_averaged(fitted, choices[j]))

@@ -207,7 +207,7 @@ def test_a_start_held_in_another_arm_configuration_is_judged_by_the_end_effector
     pose, off = held_pose(starts)
     assert off.max() <= POSE_TOLERANCE  # accepted: the end effectors agree
     assert any(np.array_equal(pose, s) for s in starts)  # a pose a person held
-    # the mean of the joint angles, as the importer took before, reaches none of them
+    # the mean of the joint angles, as the importer took before, lands far from a start
     mean_hand = forward_kinematics(starts.mean(axis=0)[None])[0][0, 6]
     assert np.linalg.norm(forward_kinematics(starts)[0][:, 6] - mean_hand, axis=1).max() > 0.1
 

@@ -198,11 +198,11 @@ def test_the_rejected_plan_counts_in_the_evidence_as_one_more_held_out_datum():
     got = collect(scenario, 0, 3, 50.0, 0)
     scene = got.scenes[0]
     states = domain_for(scene.kind).trajectory_set(scene).states
-    goal_only = Baseline.of(known_matrices(Training.of([(scene, got.demos)]), GOAL), 0.1)
-    plan = states[int(np.argmax(goal_only.scenes[0][0] @ np.array([-1.0])))]
     without = Training.of([(scene, got.demos)])
+    goal_only = Baseline.of(known_matrices(without, GOAL), 0.1)
+    plan = states[int(np.argmax(goal_only.scenes[0][0] @ np.array([-1.0])))]
     with_plan = Training.of([(scene, got.demos)], rejected=plan[None])
-    plain = rank_by_evidence(without, Baseline.of(known_matrices(without, GOAL), 0.1))
+    plain = rank_by_evidence(without, goal_only)
     base = Baseline.of(known_matrices(with_plan, GOAL), 0.1, known_rejected(with_plan, GOAL))
     judged = rank_by_evidence(with_plan, base)
     assert len(base.folds) == len(got.demos) + 1

@@ -35,6 +35,7 @@ COMMANDS = {
     "report": ("stages.report", "report"),
     "sanity": ("stages.sanity", "sanity"),
     "summarize": ("stages.summarize", "summarize"),
+    "check-intended": ("stages.check_intended", "check_intended"),
     "check-feature": ("stages.check_feature", "check_feature"),
     "show-queries": ("stages.show_queries", "show_queries"),
 }

@@ -19,19 +19,17 @@ from algae.spot_recording import DOMAIN, read_scene_file, read_trajectories, rec
 from stages.shared.running import clear_errors, provenance
 from stages.shared.settings import PARAMS_OPTION, load_params
 
-#: A recording is one scene given once; its rows carry seed 0 like a one-seed benchmark run.
-SEED = 0
-
-
 #: The robots a recording may come from.
 ROBOTS = ("spot", "jaco")
 
 
 @clear_errors
 def import_demos(
-    trajectories: Path = typer.Option(..., help="Recorded states: CSV or Parquet (see README)."),
-    scene: Path = typer.Option(
-        ..., help="The scene file: task and objects with xyz (YAML or JSON)."
+    trajectories: list[Path] = typer.Option(
+        ..., help="Recorded states: CSV or Parquet (see README); once per recorded scene."
+    ),
+    scene: list[Path] = typer.Option(
+        ..., help="The scene file of each --trajectories, in the same order (YAML or JSON)."
     ),
     demos_dir: Path = typer.Option(..., "--demos", help="Output folder: scenes and demos."),
     robot: str = typer.Option(
@@ -39,37 +37,46 @@ def import_demos(
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Check a recording and write it where collect-demos would write its output.
+    """Check recordings and write them where collect-demos would write its output.
 
-    No hidden reward comes out: a recording has none, so the loop that reads this folder
-    validates with validate.mode demo-rank, and there is nothing to evaluate against.
+    Each --trajectories file with its --scene file is one recorded scene. Recordings of the
+    same scenario (say, three sessions of one task) become its seeds 0, 1, ... in the order
+    given, as a benchmark's repeated runs are. No hidden reward comes out: a recording has
+    none, so the loop that reads this folder validates with validate.mode demo-rank, and there
+    is nothing to evaluate against.
     """
     if robot not in ROBOTS:
         raise AlgaeError(f"import-demos: --robot is '{robot}', expected one of {', '.join(ROBOTS)}")
+    if len(trajectories) != len(scene):
+        raise AlgaeError(
+            f"import-demos: give one --scene per --trajectories (got {len(scene)} scene files "
+            f"for {len(trajectories)} trajectory files)"
+        )
     params = load_params(params_file, "scenes.sampled_set_size")
     size = whole_number(params, "scenes.sampled_set_size", params_file, at_least=1)
-    if robot == "spot":
-        recording = read_trajectories(trajectories)  # first: its columns say which robot
-        recorded = read_scene_file(scene)
-        train = recorded_scene(recorded, recording, size, str(trajectories))
-        domain, scenario, states = DOMAIN, recorded.scenario, recording.demos
-        how = ""
-    else:
-        arm_recording = read_arm_trajectories(trajectories)
-        arm_recorded = read_arm_scene_file(scene)
-        train = recorded_arm_scene(arm_recorded, arm_recording, size, str(trajectories))
-        domain, scenario = ARM_DOMAIN, arm_recorded.scenario
-        states = state_vectors(arm_recording.q, *state_objects(train))
-        how = f", resampled to {WAYPOINTS} waypoints by {arm_recording.resampled_by}"
-    key = (domain, scenario, SEED)
-    scene_rows = [
-        {**key_columns(key), "scene_id": "train", "split": "train", "description": train.to_json()}
-    ]
-    demo_rows = [
-        row
-        for demo_id, demo in enumerate(states)
-        for row in trajectory_rows(key, "train", "demo_id", demo_id, demo)
-    ]
+    scene_rows, demo_rows, said = [], [], []
+    seeds: dict[str, int] = {}
+    for trajectory_file, scene_file in zip(trajectories, scene, strict=True):
+        domain, scenario, train, states, how = _recorded(robot, trajectory_file, scene_file, size)
+        seed = seeds[scenario] = seeds.get(scenario, -1) + 1
+        key = (domain, scenario, seed)
+        scene_rows.append(
+            {
+                **key_columns(key),
+                "scene_id": "train",
+                "split": "train",
+                "description": train.to_json(),
+            }
+        )
+        demo_rows += [
+            row
+            for demo_id, demo in enumerate(states)
+            for row in trajectory_rows(key, "train", "demo_id", demo_id, demo)
+        ]
+        said.append(
+            f"import-demos: {len(states)} demonstrations of {scenario} (seed {seed}) in a scene "
+            f"of {len(train.objects)} objects{how}"
+        )
     prov = provenance("import-demos", domain, params)
     write_artifacts(
         [
@@ -77,8 +84,22 @@ def import_demos(
             (demos_dir / "demos.parquet", DEMOS, build_table(DEMOS, demo_rows), prov),
         ]
     )
-    typer.echo(
-        f"import-demos: {len(states)} demonstrations of {scenario} in a scene of "
-        f"{len(train.objects)} objects{how} -> {demos_dir}",
-        err=True,
-    )
+    for line in said:
+        typer.echo(line, err=True)
+    typer.echo(f"import-demos: -> {demos_dir}", err=True)
+
+
+def _recorded(robot: str, trajectories: Path, scene: Path, size: int):
+    """One recording's domain, scenario, training scene, demonstration states and a word on
+    how they were resampled."""
+    if robot == "spot":
+        recording = read_trajectories(trajectories)  # first: its columns say which robot
+        recorded = read_scene_file(scene)
+        train = recorded_scene(recorded, recording, size, str(trajectories))
+        return DOMAIN, recorded.scenario, train, recording.demos, ""
+    arm_recording = read_arm_trajectories(trajectories)
+    arm_recorded = read_arm_scene_file(scene)
+    train = recorded_arm_scene(arm_recorded, arm_recording, size, str(trajectories))
+    states = state_vectors(arm_recording.q, *state_objects(train))
+    how = f", resampled to {WAYPOINTS} waypoints by {arm_recording.resampled_by}"
+    return ARM_DOMAIN, arm_recorded.scenario, train, states, how

@@ -54,11 +54,12 @@ pipeline: $(STAMP)
 	DVC=$(BIN)/dvc scripts/offline-plots-template
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro
 
-# ALGAE on the shipped recordings (a Spot's, a JACO's): import-demos, the loop (demo-rank
-# validation), a summary each.
+# ALGAE on the shipped recordings (a Spot's, two JACO's): import-demos, the loop (demo-rank
+# validation), a summary each; jaco_people also checks what each run found.
 example: $(STAMP)
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro examples/spot_kitchen/dvc.yaml
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro examples/jaco_candle/dvc.yaml
+	PATH="$(BIN):$$PATH" $(BIN)/dvc repro examples/jaco_people/dvc.yaml
 
 # reports/index.html in headless Chromium (Debian's chromium): broken images, sideways scroll.
 check-report:

@@ -257,11 +257,13 @@ def recorded_arm_scene(
     poses = []
     for label, ends in (("starts", recording.q[:, 0]), ("ends", recording.q[:, -1])):
         pose, off = held_pose(ends)
+        chosen = int(np.argmin(off))  # the held pose's own demonstration, 0 m from itself
         if off.max() > POSE_TOLERANCE:
             raise AlgaeError(
                 f"{where}: demo_id {recording.ids[int(np.argmax(off))]} {label} with its end "
-                f"effector {off.max():.2f} m from where the other demonstrations' do; the "
-                f"demonstrations of one scene share a start and a goal (within {POSE_TOLERANCE} m)"
+                f"effector {off.max():.2f} m from that of demo_id {recording.ids[chosen]}, the "
+                f"demonstration nearest the others there; the demonstrations of one scene share "
+                f"a start and a goal (within {POSE_TOLERANCE} m)"
             )
         poses.append(pose)
     start, goal = poses

@@ -111,7 +111,7 @@ def main() -> None:
     _, held = (f[0, HAND] for f in forward_kinematics(HOLD_FROM[None]))
     intended = {}
     for name, spec in SCENES.items():
-        start_q, off = pose_for(BASE + np.asarray(spec["start"]), held, HOLD_FROM)
+        start_q, off = pose_for(BASE + np.asarray(spec["start"]), held, HOLD_FROM, stay=0.0)
         assert off < 1e-3, f"{name}: start out of reach ({off:.3f} m)"
         goal = BASE + np.asarray(spec["goal"])
         folder = OUT / name.lower()

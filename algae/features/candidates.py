@@ -195,14 +195,17 @@ def known_matrices(training: Training, known: Sequence[FeatureSpec]) -> Scenes:
     return tuple(out)
 
 
-def known_rejected(training: Training, known: Sequence[FeatureSpec]) -> np.ndarray:
-    """Φ of the known features over the rejected plans, (plans, features)."""
+def known_rejected(
+    training: Training, known: Sequence[FeatureSpec], set_phi: np.ndarray
+) -> np.ndarray:
+    """Φ of the known features over the rejected plans, (plans, features); `set_phi` is theirs
+    over the primary scene's set (known_matrices made it), from which a plan that is a member
+    of the set takes its row."""
     if training.rejected is None:
         return np.zeros((0, len(known)))
     scene = training.primary
     domain = domain_for(scene.kind)
     trajectories = domain.trajectory_set(scene)
-    set_phi = feature_matrix(domain, scene, trajectories.states, known)
     return demo_feature_matrix(domain, scene, trajectories, set_phi, training.rejected, known)
 
 

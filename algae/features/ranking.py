@@ -127,7 +127,7 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
     domain = domain_for(scene.kind)
     training = context.training
     known = known_matrices(training, context.known)
-    base = Baseline.of(known, context.l2, known_rejected(training, context.known))
+    base = Baseline.of(known, context.l2, known_rejected(training, context.known, known[0][0]))
     skip = [_relation(s) for s in context.known]
     found = rank_by_evidence(training, base, skip)
     if not found:

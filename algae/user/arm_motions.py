@@ -86,10 +86,14 @@ class Workspace:
 def smooth_path(points: np.ndarray, samples: int) -> np.ndarray:
     """A smooth curve through `points` (k, 3) in order, at `samples` places spaced along it by
     minimum-jerk timing (s = 10t^3 - 15t^4 + 6t^5: at rest at both ends, fastest midway)."""
-    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    points = points[np.concatenate([[True], steps > 1e-9])]  # a point twice is one point
+    chord = np.concatenate([[0.0], np.cumsum(steps[steps > 1e-9])])
     along = chord / chord[-1]
     t = np.linspace(0.0, 1.0, samples)
     s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    if len(points) < 2:
+        return np.repeat(points, samples, axis=0)
     if len(points) == 2:
         return points[0] + (points[1] - points[0]) * s[:, None]
     return CubicSpline(along, points, axis=0, bc_type="natural")(s)
@@ -134,11 +138,17 @@ def chosen_hand_path(
 
 
 def pose_for(
-    target: np.ndarray, rotation: np.ndarray, seed: np.ndarray, turn_weight: float = 0.3
+    target: np.ndarray,
+    rotation: np.ndarray,
+    seed: np.ndarray,
+    turn_weight: float = 0.3,
+    stay: float = 0.01,
 ) -> tuple[np.ndarray, float]:
     """Joint angles near `seed` putting the hand at `target` (world, m) and its frame near
     `rotation` (a teleoperation controller's inverse kinematics, holding the cup as it was
-    held); returns them and the position miss (m)."""
+    held), each radian of joint motion costing as much as `stay` metres of miss, so that the
+    arm moves no more than it must and keeps its configuration; returns them and the
+    position miss (m)."""
     chain = load_chain()
     low = np.where(np.isfinite(chain.lower), chain.lower, -np.inf)
     high = np.where(np.isfinite(chain.upper), chain.upper, np.inf)
@@ -147,10 +157,14 @@ def pose_for(
     def miss(q: np.ndarray) -> np.ndarray:
         positions, rotations = forward_kinematics(q[None])
         return np.concatenate(
-            [positions[0, HAND] - target, turn_weight * (rotations[0, HAND] - rotation).ravel()]
+            [
+                positions[0, HAND] - target,
+                turn_weight * (rotations[0, HAND] - rotation).ravel(),
+                stay * (q - start),
+            ]
         )
 
-    found = least_squares(miss, start, bounds=(low, high), xtol=1e-10, ftol=1e-10)
+    found = least_squares(miss, start, bounds=(low, high), xtol=1e-10, ftol=1e-10, max_nfev=400)
     positions, _ = forward_kinematics(found.x[None])
     return found.x, float(np.linalg.norm(positions[0, HAND] - target))
 
@@ -163,6 +177,13 @@ class RecordedMotion:
     q: np.ndarray
 
 
+#: What the arm may do between two ticks of the recorder and still be following the person's
+#: hand (rad): more is the controller jumping to another configuration, not a person's motion.
+LARGEST_TICK_TURN = 0.5
+#: How far (m) the hand may miss the path the person steers it along.
+LARGEST_MISS = 0.01
+
+
 def teleoperated(
     start_q: np.ndarray,
     goal: np.ndarray,
@@ -171,27 +192,41 @@ def teleoperated(
     rng: np.random.Generator,
     duration: float = 6.0,
     rate: float = 10.0,
+    attempts: int = 20,
 ) -> RecordedMotion:
     """A person's demonstration from the pose `start_q` to the hand position `goal`: a chosen
     hand path, walked in `duration` seconds (half the time with a pause midway, `paused`),
     logged about `rate` times a second by a clock that does not tick evenly, the joints found by
     inverse kinematics along the path from `start_q` (so each demonstration keeps the arm
-    configuration it started in) and read with a little encoder noise."""
+    configuration it started in) and read with a little encoder noise. A route the arm cannot
+    follow (out of reach, or only by jumping to another configuration) is not one the person
+    could steer, and they choose again."""
     positions, rotations = forward_kinematics(start_q[None])
     start, held = positions[0, HAND], rotations[0, HAND]
-    path = chosen_hand_path(start, goal, preference, workspace, rng)
-    ticks = np.cumsum(rng.uniform(0.6, 1.4, int(duration * rate))) / rate
-    clock = np.concatenate([[0.0], ticks])
-    progress = paused(clock / clock[-1], rng) if rng.random() < 0.5 else clock / clock[-1]
-    along = np.linspace(0.0, 1.0, len(path))
-    hand = np.stack([np.interp(progress, along, path[:, i]) for i in range(3)], axis=1)
+    for _ in range(attempts):
+        path = chosen_hand_path(start, goal, preference, workspace, rng)
+        ticks = np.cumsum(rng.uniform(0.6, 1.4, int(duration * rate))) / rate
+        clock = np.concatenate([[0.0], ticks])
+        progress = paused(clock / clock[-1], rng) if rng.random() < 0.5 else clock / clock[-1]
+        along = np.linspace(0.0, 1.0, len(path))
+        hand = np.stack([np.interp(progress, along, path[:, i]) for i in range(3)], axis=1)
+        angles = _followed(start_q, hand[1:], held)
+        if angles is not None:
+            angles[1:] += rng.normal(0.0, 0.002, angles[1:].shape)
+            return RecordedMotion(clock, angles)
+    raise ValueError(f"no route the arm can follow in {attempts} attempts")
+
+
+def _followed(start_q: np.ndarray, targets: np.ndarray, held: np.ndarray) -> np.ndarray | None:
+    """The joint path from `start_q` through hand positions `targets`, or None where the arm
+    misses one by more than LARGEST_MISS or turns a joint by more than LARGEST_TICK_TURN."""
     q = [start_q]
-    for target in hand[1:]:
-        pose, _ = pose_for(target, held, q[-1])
+    for target in targets:
+        pose, off = pose_for(target, held, q[-1])
+        if off > LARGEST_MISS or np.abs(pose - q[-1]).max() > LARGEST_TICK_TURN:
+            return None
         q.append(pose)
-    angles = np.array(q)
-    angles[1:] += rng.normal(0.0, 0.002, angles[1:].shape)
-    return RecordedMotion(clock, angles)
+    return np.array(q)
 
 
 def paused(u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -218,7 +253,7 @@ def other_configuration(
     free = ~np.isfinite(load_chain().lower)
     for _ in range(tries):
         seed = q + rng.normal(0.0, 1.2, q.shape)
-        pose, off = pose_for(positions[0, HAND], rotations[0, HAND], seed)
+        pose, off = pose_for(positions[0, HAND], rotations[0, HAND], seed, stay=0.0)
         apart = pose - q
         apart[free] = (apart[free] + np.pi) % (2 * np.pi) - np.pi  # whole turns are no change
         if off < tolerance and np.abs(apart).max() > 1.0:

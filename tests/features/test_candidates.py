@@ -203,7 +203,8 @@ def test_the_rejected_plan_counts_in_the_evidence_as_one_more_held_out_datum():
     plan = states[int(np.argmax(goal_only.scenes[0][0] @ np.array([-1.0])))]
     with_plan = Training.of([(scene, got.demos)], rejected=plan[None])
     plain = rank_by_evidence(without, goal_only)
-    base = Baseline.of(known_matrices(with_plan, GOAL), 0.1, known_rejected(with_plan, GOAL))
+    known = known_matrices(with_plan, GOAL)
+    base = Baseline.of(known, 0.1, known_rejected(with_plan, GOAL, known[0][0]))
     judged = rank_by_evidence(with_plan, base)
     assert len(base.folds) == len(got.demos) + 1
     assert all(len(e.fold_gains) == len(got.demos) + 1 for e in judged)

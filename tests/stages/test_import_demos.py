@@ -1,6 +1,7 @@
 """import-demos on the shipped Spot and JACO recordings and on broken copies of them, and the
 loop's reward-free steps on what it writes."""
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -128,3 +129,128 @@ def test_the_arm_recording_imports_and_the_loop_validates_it(tmp_path):
     assert not (tmp_path / "spot").exists()
     unknown = import_demos(params, *given[:2], tmp_path / "x", "--robot", "ur5")
     assert unknown.exit_code == 1 and "--robot is 'ur5'" in unknown.output
+
+
+PEOPLE = ROOT / "examples" / "jaco_people"
+
+
+def import_sessions(params, demos, *sessions):
+    """import-demos of examples/jaco_people/<folder>/session-<i>.csv for each (folder, i)."""
+    given = [
+        item
+        for folder, i in sessions
+        for item in (
+            "--trajectories",
+            PEOPLE / folder / f"session-{i}.csv",
+            "--scene",
+            PEOPLE / folder / "scene.yaml",
+        )
+    ]
+    return run("import-demos", "--robot", "jaco", *given, "--demos", demos, "--params", params)
+
+
+def test_sessions_of_one_scenario_become_its_seeds_in_the_order_given(tmp_path):
+    params = small_params(tmp_path)
+    together = tmp_path / "together"
+    result = import_sessions(params, together, ("laptop", 2), ("table", 0), ("laptop", 0))
+    assert result.exit_code == 0, result.output
+    said = " ".join(result.output.split())
+    assert "3 demonstrations of Laptop (seed 0)" in said
+    assert "3 demonstrations of Table (seed 0)" in said
+    assert "3 demonstrations of Laptop (seed 1)" in said
+    scenes, stacked = read_demos(together)
+    assert sorted(stacked) == [("JACO", "Laptop", 0), ("JACO", "Laptop", 1), ("JACO", "Table", 0)]
+    objects = {key: by_id["train"].objects for key, by_id in scenes.items()}
+    assert objects[("JACO", "Laptop", 0)] == objects[("JACO", "Laptop", 1)]
+    assert objects[("JACO", "Laptop", 0)] != objects[("JACO", "Table", 0)]
+    # each seed holds its own session's demonstrations, as that session imported alone does
+    for seed, session in enumerate((2, 0)):
+        alone = tmp_path / f"alone-{session}"
+        assert import_sessions(params, alone, ("laptop", session)).exit_code == 0
+        _, by_itself = read_demos(alone)
+        assert list(by_itself) == [("JACO", "Laptop", 0)]
+        np.testing.assert_array_equal(
+            stacked[("JACO", "Laptop", seed)], by_itself[("JACO", "Laptop", 0)]
+        )
+    assert not np.array_equal(stacked[("JACO", "Laptop", 0)], stacked[("JACO", "Laptop", 1)])
+
+
+def test_recordings_of_different_scenarios_each_start_at_seed_0(tmp_path):
+    params, demos = small_params(tmp_path), tmp_path / "demos"
+    given = ("--trajectories", ARM_EXAMPLE / "demos.csv", "--scene", ARM_EXAMPLE / "scene.yaml")
+    result = run(
+        "import-demos",
+        "--robot",
+        "jaco",
+        *given,
+        "--trajectories",
+        PEOPLE / "person" / "session-1.csv",
+        "--scene",
+        PEOPLE / "person" / "scene.yaml",
+        "--demos",
+        demos,
+        "--params",
+        params,
+    )
+    assert result.exit_code == 0, result.output
+    _, stacked = read_demos(demos)
+    assert {key: value.shape for key, value in stacked.items()} == {
+        ("JACO", "Candle", 0): (12, 21, 97),
+        ("JACO", "Person", 0): (3, 21, 97),
+    }
+
+
+def test_one_scene_file_too_few_is_refused_and_writes_nothing(tmp_path):
+    out = tmp_path / "demos"
+    result = run(
+        "import-demos",
+        "--robot",
+        "jaco",
+        "--trajectories",
+        PEOPLE / "laptop" / "session-0.csv",
+        "--trajectories",
+        PEOPLE / "laptop" / "session-1.csv",
+        "--scene",
+        PEOPLE / "laptop" / "scene.yaml",
+        "--demos",
+        out,
+        "--params",
+        small_params(tmp_path),
+    )
+    assert result.exit_code == 1
+    assert (
+        "give one --scene per --trajectories (got 1 scene files for 2 trajectory files)"
+        in " ".join(result.output.split())
+    )
+    assert not out.exists()
+
+
+def test_a_broken_later_recording_refuses_the_whole_import(tmp_path):
+    """The first session is fine and the second lacks a joint: nothing is written, and the
+    message names the broken file."""
+    broken = tmp_path / "session-1.csv"
+    pd.read_csv(PEOPLE / "laptop" / "session-1.csv").drop(columns=["joint_4"]).to_csv(
+        broken, index=False
+    )
+    out = tmp_path / "demos"
+    result = run(
+        "import-demos",
+        "--robot",
+        "jaco",
+        "--trajectories",
+        PEOPLE / "laptop" / "session-0.csv",
+        "--scene",
+        PEOPLE / "laptop" / "scene.yaml",
+        "--trajectories",
+        broken,
+        "--scene",
+        PEOPLE / "laptop" / "scene.yaml",
+        "--demos",
+        out,
+        "--params",
+        small_params(tmp_path),
+    )
+    assert result.exit_code == 1
+    said = " ".join(result.output.split())
+    assert "session-1.csv" in said and "joint_4" in said
+    assert not out.exists()

@@ -22,12 +22,13 @@ optionally `scenario` (a label for the artifacts; default the file's name).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from algae.domains.base import Scene
+from algae.domains.base import RECORDED, Scene
 from algae.domains.mobile import QUATERNION, STATES, mobile_scene
 from algae.errors import AlgaeError
 from algae.recordings import (
@@ -139,7 +140,7 @@ def recorded_scene(
                     f"demonstrations of one scene share a start and a goal (body and hand "
                     f"within {POSE_TOLERANCE} m)"
                 )
-    return mobile_scene(
+    scene = mobile_scene(
         DOMAIN,
         recorded.scenario,
         recorded.task,
@@ -150,6 +151,8 @@ def recorded_scene(
         list(recorded.objects),
         set_size,
     )
+    # the demonstrations join the set they are scored against (algae.domains.base.with_recorded)
+    return dataclasses.replace(scene, layout={**scene.layout, RECORDED: demos.tolist()})
 
 
 def _unit_quaternions(states: np.ndarray, demo_id: int, path: Path, rows: np.ndarray) -> np.ndarray:

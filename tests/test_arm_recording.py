@@ -226,3 +226,20 @@ def test_a_height_in_an_error_is_in_the_scene_files_frame(example, tmp_path):
         recorded_arm_scene(recorded, imported(table, path), 50, str(path))
     z = float(str(e.value).split("at z ")[1].split(" m")[0])
     assert base_z < z < 0.4 + base_z  # the end effector's height in the file's frame
+
+
+def test_the_recorded_demonstrations_are_members_of_the_set_they_are_scored_against(example):
+    """Over a set that lacks them a feature telling recorded from sampled has no bound; as
+    members they are scored as the benchmark's demonstrations are, and barred from plans."""
+    from algae.domains import domain_for
+    from algae.domains.arm import state_objects
+    from algae.domains.jaco_states import state_vectors
+
+    table, path = example
+    recording = imported(table, path)
+    scene = recorded_arm_scene(read_arm_scene_file(EXAMPLE / "scene.yaml"), recording, 40, "x")
+    trajectories = domain_for(scene.kind).trajectory_set(scene)
+    demos = state_vectors(recording.q, *state_objects(scene))
+    assert len(trajectories) == 40 + len(demos)
+    assert [trajectories.index_of(d) for d in demos] == [40 + i for i in range(len(demos))]
+    assert "recorded" not in scene.public_dict()["layout"]

@@ -172,9 +172,12 @@ def test_the_scene_joins_the_demonstrations_mean_start_and_goal():
     demos = recording.demos
     assert np.allclose(scene.start, demos[:, 0, :3].mean(0), atol=1e-6)
     assert np.allclose(scene.goal, demos[:, -1, :3].mean(0), atol=1e-6)
-    states = domain_for(scene.kind).trajectory_set(scene).states
-    assert states.shape == (50, 5, 10)
-    assert np.allclose(states[:, 0, :3], scene.start, atol=1e-6)
+    trajectories = domain_for(scene.kind).trajectory_set(scene)
+    states = trajectories.states
+    assert states.shape == (50 + len(demos), 5, 10)  # the sampled set, then the demonstrations
+    assert np.allclose(states[:50, 0, :3], scene.start, atol=1e-6)
+    assert [trajectories.index_of(d) for d in demos] == [50 + i for i in range(len(demos))]
+    assert "recorded" not in scene.public_dict()["layout"]  # no feature code reads them
 
 
 @pytest.mark.parametrize(("columns", "part"), [(slice(0, 2), "body"), (slice(3, 5), "hand")])

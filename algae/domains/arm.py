@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from algae.domains.base import (
+    RECORDED,
     Scene,
     SceneDraw,
     SceneObject,
@@ -28,6 +29,7 @@ from algae.domains.base import (
     positive_field,
     region_box,
     scattered,
+    with_recorded,
 )
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
@@ -436,6 +438,8 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     q = np.concatenate(kept_q)[:wanted]
     frames = tuple(np.concatenate([f[i] for f in kept_frames])[:wanted] for i in range(2))
     states = state_vectors(q, human, laptop, frames)
+    if RECORDED in layout:
+        return with_recorded(states, state_vectors(np.array(layout[RECORDED]), human, laptop))
     states.setflags(write=False)
     return TrajectorySet(states=states, exact=False)
 

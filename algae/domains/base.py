@@ -112,6 +112,7 @@ class Scene:
         record = json.loads(self.to_json())
         for name in ("domain", "scenario", "scene_id", "split"):
             record.pop(name)
+        record["layout"].pop(RECORDED, None)  # the set's business: long, and no feature's input
         return record
 
     def to_json(self) -> str:
@@ -163,6 +164,12 @@ class Scene:
 SceneDraw = Callable[[Callable[[], "Scene"], str, tuple[type[Exception], ...]], "Scene"]
 
 
+#: The layout key under which a recording's scene keeps its demonstrations (in the domain's
+#: own coordinates: the arm's joint angles, the Spot's states), so that its trajectory set holds
+#: them (`with_recorded`).
+RECORDED = "recorded"
+
+
 @dataclass(frozen=True)
 class TrajectorySet:
     """Candidate trajectories of one scene, states stacked as (|T|, horizon, state_dim).
@@ -184,6 +191,21 @@ class TrajectorySet:
             return -1
         hits = np.flatnonzero(np.all(np.isclose(self.states, trajectory[None]), axis=(1, 2)))
         return int(hits[0]) if hits.size else -1
+
+
+def with_recorded(states: np.ndarray, recorded: np.ndarray) -> TrajectorySet:
+    """A sampled set (|T|, horizon, d) with a recording's demonstrations (n, horizon, d) added
+    as members, read-only.
+
+    MaxEnt IRL scores a demonstration against a partition function over the trajectories it
+    was chosen from, so the set must hold it. The benchmark's simulated demonstrations are
+    drawn from the set and always are members; a recording's are not, and over a set that
+    lacks them a feature that tells "recorded" from "sampled" (any trait of how the person
+    moved that the sampler never makes) gives them a likelihood above one and an unbounded
+    weight (we saw +5e9). As members they are also what the planner is barred from."""
+    out = np.concatenate([states, recorded])
+    out.setflags(write=False)
+    return TrajectorySet(states=out, exact=False)
 
 
 class Domain(Protocol):

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from algae.domains.base import (
+    RECORDED,
     Box,
     Scene,
     SceneDraw,
@@ -33,6 +34,7 @@ from algae.domains.base import (
     positive_field,
     region_box,
     scattered,
+    with_recorded,
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
@@ -435,6 +437,8 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
         int(layout["trajectories"]),
         rng,
     )
+    if RECORDED in layout:
+        return with_recorded(states, np.array(layout[RECORDED]))
     states.setflags(write=False)
     return TrajectorySet(states=states, exact=False)
 

@@ -1,14 +1,16 @@
-"""A simulated person teleoperating the JACO, for recordings that move as people do and not as
-the learner's sampler does.
+"""A simulated person guiding (or teleoperating) the JACO, for recordings that move as people
+do and not as the learner's sampler does.
 
 The learner samples joint-space paths (straight lines in joint space bent by half-sine bumps,
 algae/domains/jaco_states.py) and, in the benchmark, its simulated user picks among those very
-paths. A person at a teleoperation interface does neither. They steer the hand in task space,
+paths. A person moving the arm by hand or at a teleoperation interface does neither. They
+steer the hand in task space,
 along a smooth path through a few places they choose on the way (via points), speeding up and
-slowing down as hands do (minimum-jerk timing), sometimes stopping for a moment, holding the cup
-the way they picked it up, and with whatever arm configuration the controller's inverse
-kinematics lands in. What they care about decides the via points, and nothing else: this module
-holds that preference as its own cost over the hand's path, written here in metres and never in
+slowing down as hands do (minimum-jerk timing), sometimes stopping for a moment, and with
+whatever arm configuration the inverse kinematics lands in (guiding the arm by the hand, the
+wrist follows the joints; a teleoperator may instead hold the cup's orientation: `hold`).
+What they care about decides the via points, and nothing else: this module holds that
+preference as its own cost over the hand's path, written here in metres and never in
 the learner's feature vocabulary, and no file it writes says what it is.
 
 Everything is in the world frame of algae.domains (the base at BASE_POSITION); the recording's
@@ -193,12 +195,16 @@ def teleoperated(
     duration: float = 6.0,
     rate: float = 10.0,
     attempts: int = 20,
+    hold: float = 0.0,
 ) -> RecordedMotion:
     """A person's demonstration from the pose `start_q` to the hand position `goal`: a chosen
     hand path, walked in `duration` seconds (half the time with a pause midway, `paused`),
     logged about `rate` times a second by a clock that does not tick evenly, the joints found by
     inverse kinematics along the path from `start_q` (so each demonstration keeps the arm
-    configuration it started in) and read with a little encoder noise. A route the arm cannot
+    configuration it started in) and read with a little encoder noise. `hold` is how firmly
+    the person keeps the hand's orientation as it was at the start (pose_for's turn_weight):
+    0, the default, is a person guiding the arm by the hand (kinesthetic teaching), whose wrist
+    goes where the joints take it; more is a teleoperator holding the cup. A route the arm cannot
     follow (out of reach, or only by jumping to another configuration) is not one the person
     could steer, and they choose again."""
     positions, rotations = forward_kinematics(start_q[None])
@@ -210,19 +216,21 @@ def teleoperated(
         progress = paused(clock / clock[-1], rng) if rng.random() < 0.5 else clock / clock[-1]
         along = np.linspace(0.0, 1.0, len(path))
         hand = np.stack([np.interp(progress, along, path[:, i]) for i in range(3)], axis=1)
-        angles = _followed(start_q, hand[1:], held)
+        angles = _followed(start_q, hand[1:], held, hold)
         if angles is not None:
             angles[1:] += rng.normal(0.0, 0.002, angles[1:].shape)
             return RecordedMotion(clock, angles)
     raise ValueError(f"no route the arm can follow in {attempts} attempts")
 
 
-def _followed(start_q: np.ndarray, targets: np.ndarray, held: np.ndarray) -> np.ndarray | None:
+def _followed(
+    start_q: np.ndarray, targets: np.ndarray, held: np.ndarray, hold: float
+) -> np.ndarray | None:
     """The joint path from `start_q` through hand positions `targets`, or None where the arm
     misses one by more than LARGEST_MISS or turns a joint by more than LARGEST_TICK_TURN."""
     q = [start_q]
     for target in targets:
-        pose, off = pose_for(target, held, q[-1])
+        pose, off = pose_for(target, held, q[-1], turn_weight=hold)
         if off > LARGEST_MISS or np.abs(pose - q[-1]).max() > LARGEST_TICK_TURN:
             return None
         q.append(pose)

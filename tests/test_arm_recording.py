@@ -240,6 +240,17 @@ def test_the_recorded_demonstrations_are_members_of_the_set_they_are_scored_agai
     scene = recorded_arm_scene(read_arm_scene_file(EXAMPLE / "scene.yaml"), recording, 40, "x")
     trajectories = domain_for(scene.kind).trajectory_set(scene)
     demos = state_vectors(recording.q, *state_objects(scene))
-    assert len(trajectories) == 40 + len(demos)
-    assert [trajectories.index_of(d) for d in demos] == [40 + i for i in range(len(demos))]
+    last = len(trajectories) - len(demos)
+    assert [trajectories.index_of(d) for d in demos] == [last + i for i in range(len(demos))]
     assert "recorded" not in scene.public_dict()["layout"]
+    # beside the sampler's 40, paths bent around each demonstration: they start where it does
+    # and lie nearer to it than the sampler's own draws do
+    around = trajectories.states[40:last]
+    assert 0 < len(around) <= -(-40 // len(demos)) * len(demos)
+    joints = trajectories.states[..., :7]
+
+    def gap(paths):  # each path's mean joint distance from the nearest demonstration
+        apart = np.abs(paths[:, None] - demos[None, ..., :7]).max(axis=-1)
+        return apart.mean(axis=-1).min(axis=1)
+
+    assert np.median(gap(joints[40:last])) < np.median(gap(joints[:40]))

@@ -174,9 +174,15 @@ def test_the_scene_joins_the_demonstrations_mean_start_and_goal():
     assert np.allclose(scene.goal, demos[:, -1, :3].mean(0), atol=1e-6)
     trajectories = domain_for(scene.kind).trajectory_set(scene)
     states = trajectories.states
-    assert states.shape == (50 + len(demos), 5, 10)  # the sampled set, then the demonstrations
+    # the sampled set, as many drawn around the demonstrations, then the demonstrations
+    around = -(-50 // len(demos)) * len(demos)
+    assert states.shape == (50 + around + len(demos), 5, 10)
     assert np.allclose(states[:50, 0, :3], scene.start, atol=1e-6)
-    assert [trajectories.index_of(d) for d in demos] == [50 + i for i in range(len(demos))]
+    # bent around a demonstration, a path starts where it does
+    starts = np.repeat(demos[:, 0, :3], around // len(demos), axis=0)
+    assert np.allclose(states[50 : 50 + around, 0, :3], starts, atol=1e-6)
+    last = len(states) - len(demos)
+    assert [trajectories.index_of(d) for d in demos] == [last + i for i in range(len(demos))]
     assert "recorded" not in scene.public_dict()["layout"]  # no feature code reads them
 
 

@@ -35,6 +35,7 @@ from algae.domains.jaco_kinematics import forward_kinematics, load_chain
 from algae.domains.jaco_states import (
     EE_POSITION,
     WAYPOINTS,
+    joint_paths_around,
     sample_joint_trajectories,
     state_vectors,
 )
@@ -439,7 +440,12 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     frames = tuple(np.concatenate([f[i] for f in kept_frames])[:wanted] for i in range(2))
     states = state_vectors(q, human, laptop, frames)
     if RECORDED in layout:
-        return with_recorded(states, state_vectors(np.array(layout[RECORDED]), human, laptop))
+        demos = np.array(layout[RECORDED])
+        near = joint_paths_around(demos, wanted, rng)
+        near_frames = forward_kinematics(near)
+        clear = clear_of_table(near_frames[0], table_top)
+        around = state_vectors(near[clear], human, laptop, tuple(f[clear] for f in near_frames))
+        return with_recorded(states, around, state_vectors(demos, human, laptop))
     states.setflags(write=False)
     return TrajectorySet(states=states, exact=False)
 

@@ -193,17 +193,24 @@ class TrajectorySet:
         return int(hits[0]) if hits.size else -1
 
 
-def with_recorded(states: np.ndarray, recorded: np.ndarray) -> TrajectorySet:
-    """A sampled set (|T|, horizon, d) with a recording's demonstrations (n, horizon, d) added
-    as members, read-only.
+def with_recorded(sampled: np.ndarray, around: np.ndarray, recorded: np.ndarray) -> TrajectorySet:
+    """The set of a recorded scene: the sampler's own draws (|T|, horizon, d), as many drawn
+    around the recording's demonstrations, and the demonstrations (n, horizon, d) themselves
+    as members; read-only.
 
     MaxEnt IRL scores a demonstration against a partition function over the trajectories it
-    was chosen from, so the set must hold it. The benchmark's simulated demonstrations are
-    drawn from the set and always are members; a recording's are not, and over a set that
-    lacks them a feature that tells "recorded" from "sampled" (any trait of how the person
-    moved that the sampler never makes) gives them a likelihood above one and an unbounded
-    weight (we saw +5e9). As members they are also what the planner is barred from."""
-    out = np.concatenate([states, recorded])
+    was chosen from, so the set must hold it and the motions like it. The benchmark's
+    simulated demonstrations are drawn from the set: they are members, and the set is where
+    they come from. A recording's are neither. Over a set that lacks them, a feature that
+    tells "recorded" from "sampled" gives them a likelihood above one and an unbounded weight
+    (we saw +5e9); over a set that holds them but nothing like them, any trait of how the
+    person moved that the sampler never makes (how far the hand swings out, a wrist held
+    still) explains them as well as what they cared about. Draws of the sampler's own
+    deformations bent around each demonstration, instead of around the straight line, cover
+    that part of the space with motions of the person's style that differ in everything
+    else, so what is left to explain a demonstration against its neighbours is what the
+    person chose. As members the demonstrations are also what the planner is barred from."""
+    out = np.concatenate([sampled, around, recorded])
     out.setflags(write=False)
     return TrajectorySet(states=out, exact=False)
 

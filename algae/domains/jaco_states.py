@@ -41,12 +41,27 @@ def sample_joint_trajectories(
     amplitude: float = 0.5,
 ) -> np.ndarray:
     """The straight line in joint space from start to goal, then `count - 1` smooth random
-    deformations of it: sums of 1 to max_bends half-sine bumps per joint, zero at both ends,
-    clipped to the joint limits. Returns (count, waypoints, 7)."""
+    deformations of it (`joint_deformations`), clipped to the joint limits. Returns (count,
+    waypoints, 7)."""
     chain = load_chain()
     t = np.linspace(0.0, 1.0, waypoints)
     line = start + (goal - start) * t[:, None]
-    n, joints = count - 1, len(start)
+    deformation = joint_deformations(count - 1, len(start), rng, waypoints, max_bends, amplitude)
+    out = np.concatenate([line[None], line + deformation], axis=0)
+    return np.clip(out, chain.lower, chain.upper)
+
+
+def joint_deformations(
+    n: int,
+    joints: int,
+    rng: np.random.Generator,
+    waypoints: int = WAYPOINTS,
+    max_bends: int = 3,
+    amplitude: float = 0.5,
+) -> np.ndarray:
+    """n smooth random deformations of a joint path, (n, waypoints, joints): sums of 1 to
+    max_bends half-sine bumps per joint, zero at both ends."""
+    t = np.linspace(0.0, 1.0, waypoints)
     bends = rng.integers(1, max_bends + 1, size=n)
     waves = rng.integers(1, 4, size=(n, max_bends))  # 1, 2 or 3 half waves per bump
     scale = rng.normal(0.0, 1.0, size=(n, max_bends, joints)) * (amplitude / bends)[:, None, None]
@@ -54,8 +69,20 @@ def sample_joint_trajectories(
     shapes = np.sin(np.pi * waves[..., None] * t)  # (n, bumps, waypoints)
     deformation = np.einsum("nbw,nbj->nwj", shapes, scale)
     deformation[:, [0, -1]] = 0.0  # sin(pi k) is not exactly 0 in floating point
-    out = np.concatenate([line[None], line + deformation], axis=0)
-    return np.clip(out, chain.lower, chain.upper)
+    return deformation
+
+
+def joint_paths_around(demos: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """`count` paths (rounded up to a whole number per demonstration) drawn as the sampler
+    draws its own, but bent around each demonstration's joint path (demos (n, waypoints, 7))
+    instead of the straight line, clipped to the joint limits."""
+    chain = load_chain()
+    n, waypoints, joints = demos.shape
+    each = -(-count // n)
+    bends = joint_deformations(n * each, joints, rng, waypoints).reshape(n, each, waypoints, joints)
+    return np.clip(
+        (demos[:, None] + bends).reshape(-1, waypoints, joints), chain.lower, chain.upper
+    )
 
 
 #: Where the state keeps the end effector's (link 7's) position and rotation, and the objects.

@@ -393,20 +393,37 @@ def sample_trajectories(
     ) * t
     q_goal = goal[QUATERNION] * (1.0 if start[QUATERNION] @ goal[QUATERNION] >= 0 else -1.0)
     quaternion = start[QUATERNION] + (q_goal - start[QUATERNION]) * t
-    n = count - 1
+    line = np.concatenate([body, body + offset, quaternion], axis=-1)
+    bent = _bent(body, offset, quaternion, count - 1, rng)
+    return _feasible(np.concatenate([line[None], bent]))
+
+
+def _bent(
+    body: np.ndarray, offset: np.ndarray, quaternion: np.ndarray, n: int, rng: np.random.Generator
+) -> np.ndarray:
+    """n smooth deformations of one path, given as the body's positions, the hand's offsets
+    from them and the hand's quaternions (STATES, 3 or 4 each): 1-2 half-sine bumps on each,
+    zero at both ends."""
+    t = np.linspace(0.0, 1.0, STATES)[:, None]
     waves = rng.integers(1, 3, size=(n, 1, 1))
     bump = np.sin(np.pi * waves * t[None])  # (n, STATES, 1), zero at both ends
     body_path = body[None] + bump * rng.normal(0.0, 0.6, size=(n, 1, 3)) * [1.0, 1.0, 0.0]
     offsets = offset[None] + bump * rng.normal(0.0, 0.25, size=(n, 1, 3))
     turn = bump * rng.normal(0.0, 0.25, size=(n, 1, 3))  # small rotation vectors, rad
     rotated = _quaternion_product(_from_rotation_vector(turn), quaternion[None])
-    out = np.concatenate(
-        [
-            np.concatenate([body, body + offset, quaternion], axis=-1)[None],
-            np.concatenate([body_path, body_path + offsets, rotated], axis=-1),
-        ]
+    return np.concatenate([body_path, body_path + offsets, rotated], axis=-1)
+
+
+def paths_around(demos: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """`count` paths (rounded up to a whole number per demonstration) drawn as the sampler
+    draws its own, but bent around each demonstration (demos (n, STATES, 10)) instead of the
+    straight interpolation; within reach and above the floor."""
+    each = -(-count // len(demos))
+    return _feasible(
+        np.concatenate(
+            [_bent(d[:, BODY], d[:, HAND] - d[:, BODY], d[:, QUATERNION], each, rng) for d in demos]
+        )
     )
-    return _feasible(out)
 
 
 def _from_rotation_vector(v: np.ndarray) -> np.ndarray:
@@ -438,7 +455,8 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
         rng,
     )
     if RECORDED in layout:
-        return with_recorded(states, np.array(layout[RECORDED]))
+        demos = np.array(layout[RECORDED])
+        return with_recorded(states, paths_around(demos, int(layout["trajectories"]), rng), demos)
     states.setflags(write=False)
     return TrajectorySet(states=states, exact=False)
 

@@ -26,6 +26,7 @@ from algae.user.arm_motions import (
     HAND,
     PersonPreference,
     Workspace,
+    clear_of,
     keep_away,
     keep_horizontally_clear,
     keep_low,
@@ -42,7 +43,9 @@ HOLD_FROM = np.array([-0.154, 1.494, -2.878, 3.559, 0.788, 2.552, -3.07])
 SESSIONS, PER_SESSION = 3, 3
 #: where a person steers the hand, base frame (m): in front of the arm, above the table
 WORKSPACE = Workspace(
-    BASE + np.array([0.1, -0.65, TABLE_TOP + 0.07]), BASE + np.array([0.9, 0.65, 0.5])
+    BASE + np.array([0.1, -0.65, TABLE_TOP + 0.07]),
+    BASE + np.array([0.9, 0.65, 0.5]),
+    floor=BASE[2] + TABLE_TOP + 0.03,  # no link within 3 cm of the table top
 )
 
 SCENES = {
@@ -95,7 +98,7 @@ def preference(name: str, spec: dict) -> PersonPreference:
 def recording_lines(rng: np.random.Generator, start_q, goal, pref, first_id: int) -> list[str]:
     free = ~np.isfinite(load_chain().lower)
     lines = []
-    flipped = other_configuration(start_q, rng)
+    flipped = other_configuration(start_q, rng, floor=WORKSPACE.floor)
     for d in range(PER_SESSION):
         motion = teleoperated(flipped if d == 1 else start_q, goal, pref, WORKSPACE, rng)
         q = motion.q.copy()
@@ -113,6 +116,7 @@ def main() -> None:
     for name, spec in SCENES.items():
         start_q, off = pose_for(BASE + np.asarray(spec["start"]), held, HOLD_FROM, stay=0.0)
         assert off < 1e-3, f"{name}: start out of reach ({off:.3f} m)"
+        assert clear_of(start_q, WORKSPACE.floor), f"{name}: the start pose touches the table"
         goal = BASE + np.asarray(spec["goal"])
         folder = OUT / name.lower()
         folder.mkdir(parents=True, exist_ok=True)

@@ -79,10 +79,18 @@ def keep_away(centre: np.ndarray, radius: float) -> PathCost:
 
 @dataclass(frozen=True)
 class Workspace:
-    """Where the person may steer the hand: a box (world frame) and the lowest height."""
+    """Where the person may steer the hand: a box (world frame); and the height no part of
+    the arm may go below (the table top, with a margin): the arm cannot pass through it."""
 
     low: np.ndarray  # (3,)
     high: np.ndarray  # (3,)
+    floor: float = -np.inf
+
+
+def clear_of(q: np.ndarray, floor: float) -> bool:
+    """Whether every link from the second on, and the hand, stays above `floor` at pose q."""
+    positions, _ = forward_kinematics(q[None])
+    return bool(positions[0, 1:, 2].min() >= floor)
 
 
 def smooth_path(points: np.ndarray, samples: int) -> np.ndarray:
@@ -216,7 +224,7 @@ def teleoperated(
         progress = paused(clock / clock[-1], rng) if rng.random() < 0.5 else clock / clock[-1]
         along = np.linspace(0.0, 1.0, len(path))
         hand = np.stack([np.interp(progress, along, path[:, i]) for i in range(3)], axis=1)
-        angles = _followed(start_q, hand[1:], held, hold)
+        angles = _followed(start_q, hand[1:], held, hold, workspace.floor)
         if angles is not None:
             angles[1:] += rng.normal(0.0, 0.002, angles[1:].shape)
             return RecordedMotion(clock, angles)
@@ -224,14 +232,19 @@ def teleoperated(
 
 
 def _followed(
-    start_q: np.ndarray, targets: np.ndarray, held: np.ndarray, hold: float
+    start_q: np.ndarray, targets: np.ndarray, held: np.ndarray, hold: float, floor: float
 ) -> np.ndarray | None:
     """The joint path from `start_q` through hand positions `targets`, or None where the arm
-    misses one by more than LARGEST_MISS or turns a joint by more than LARGEST_TICK_TURN."""
+    misses one by more than LARGEST_MISS, turns a joint by more than LARGEST_TICK_TURN, or
+    puts a link below `floor`."""
     q = [start_q]
     for target in targets:
         pose, off = pose_for(target, held, q[-1], turn_weight=hold)
-        if off > LARGEST_MISS or np.abs(pose - q[-1]).max() > LARGEST_TICK_TURN:
+        if (
+            off > LARGEST_MISS
+            or np.abs(pose - q[-1]).max() > LARGEST_TICK_TURN
+            or not clear_of(pose, floor)
+        ):
             return None
         q.append(pose)
     return np.array(q)
@@ -252,11 +265,15 @@ def paused(u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def other_configuration(
-    q: np.ndarray, rng: np.random.Generator, tries: int = 40, tolerance: float = 0.01
+    q: np.ndarray,
+    rng: np.random.Generator,
+    tries: int = 40,
+    tolerance: float = 0.01,
+    floor: float = -np.inf,
 ) -> np.ndarray:
     """A pose holding the hand where and as `q` does, in another arm configuration (some
-    joint differing by over a radian), as a controller's inverse kinematics started elsewhere
-    lands in; `q` itself when none is found."""
+    joint differing by over a radian) with every link above `floor`, as a controller's
+    inverse kinematics started elsewhere lands in; `q` itself when none is found."""
     positions, rotations = forward_kinematics(q[None])
     free = ~np.isfinite(load_chain().lower)
     for _ in range(tries):
@@ -264,6 +281,6 @@ def other_configuration(
         pose, off = pose_for(positions[0, HAND], rotations[0, HAND], seed, stay=0.0)
         apart = pose - q
         apart[free] = (apart[free] + np.pi) % (2 * np.pi) - np.pi  # whole turns are no change
-        if off < tolerance and np.abs(apart).max() > 1.0:
+        if off < tolerance and np.abs(apart).max() > 1.0 and clear_of(q + apart, floor):
             return q + apart  # its continuous joints wound as q's are
     return q

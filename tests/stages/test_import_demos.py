@@ -134,19 +134,20 @@ def test_the_arm_recording_imports_and_the_loop_validates_it(tmp_path):
 PEOPLE = ROOT / "examples" / "jaco_people"
 
 
-def import_sessions(params, demos, *sessions):
-    """import-demos of examples/jaco_people/<folder>/session-<i>.csv for each (folder, i)."""
+def import_pairs(params, demos, *pairs):
+    """import-demos of each (trajectory file, scene file), in order."""
     given = [
         item
-        for folder, i in sessions
-        for item in (
-            "--trajectories",
-            PEOPLE / folder / f"session-{i}.csv",
-            "--scene",
-            PEOPLE / folder / "scene.yaml",
-        )
+        for trajectories, scene in pairs
+        for item in ("--trajectories", trajectories, "--scene", scene)
     ]
     return run("import-demos", "--robot", "jaco", *given, "--demos", demos, "--params", params)
+
+
+def import_sessions(params, demos, *sessions):
+    """import-demos of examples/jaco_people/<folder>/session-<i>.csv for each (folder, i)."""
+    pairs = [(PEOPLE / f / f"session-{i}.csv", PEOPLE / f / "scene.yaml") for f, i in sessions]
+    return import_pairs(params, demos, *pairs)
 
 
 def test_sessions_of_one_scenario_become_its_seeds_in_the_order_given(tmp_path):
@@ -233,23 +234,9 @@ def test_a_broken_later_recording_refuses_the_whole_import(tmp_path):
         broken, index=False
     )
     out = tmp_path / "demos"
-    result = run(
-        "import-demos",
-        "--robot",
-        "jaco",
-        "--trajectories",
-        PEOPLE / "laptop" / "session-0.csv",
-        "--scene",
-        PEOPLE / "laptop" / "scene.yaml",
-        "--trajectories",
-        broken,
-        "--scene",
-        PEOPLE / "laptop" / "scene.yaml",
-        "--demos",
-        out,
-        "--params",
-        small_params(tmp_path),
-    )
+    scene = PEOPLE / "laptop" / "scene.yaml"
+    first = PEOPLE / "laptop" / "session-0.csv"
+    result = import_pairs(small_params(tmp_path), out, (first, scene), (broken, scene))
     assert result.exit_code == 1
     said = " ".join(result.output.split())
     assert "session-1.csv" in said and "joint_4" in said

@@ -27,6 +27,7 @@ from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
 from algae.domains.jaco_kinematics import forward_kinematics, load_chain
+from algae.recordings import path_length
 
 #: A person's cost of a hand path (n, 3), world frame, metres: what their choices minimise
 #: beside the effort of a longer path.
@@ -98,19 +99,14 @@ def smooth_path(points: np.ndarray, samples: int) -> np.ndarray:
     minimum-jerk timing (s = 10t^3 - 15t^4 + 6t^5: at rest at both ends, fastest midway)."""
     steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
     points = points[np.concatenate([[True], steps > 1e-9])]  # a point twice is one point
-    chord = np.concatenate([[0.0], np.cumsum(steps[steps > 1e-9])])
-    along = chord / chord[-1]
-    t = np.linspace(0.0, 1.0, samples)
-    s = 10 * t**3 - 15 * t**4 + 6 * t**5
     if len(points) < 2:
         return np.repeat(points, samples, axis=0)
+    t = np.linspace(0.0, 1.0, samples)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
     if len(points) == 2:
         return points[0] + (points[1] - points[0]) * s[:, None]
-    return CubicSpline(along, points, axis=0, bc_type="natural")(s)
-
-
-def path_length(path: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    chord = path_length(points)
+    return CubicSpline(chord / chord[-1], points, axis=0, bc_type="natural")(s)
 
 
 def chosen_hand_path(
@@ -139,7 +135,7 @@ def chosen_hand_path(
         if np.any(path < workspace.low - 1e-9) or np.any(path > workspace.high + 1e-9):
             continue
         routes.append(path)
-        scores.append(path_length(path) + care * preference.cost(path))
+        scores.append(path_length(path)[-1] + care * preference.cost(path))
     if not routes:
         raise ValueError("no route stays within the workspace")
     score = np.array(scores)
@@ -160,8 +156,7 @@ def pose_for(
     arm moves no more than it must and keeps its configuration; returns them and the
     position miss (m)."""
     chain = load_chain()
-    low = np.where(np.isfinite(chain.lower), chain.lower, -np.inf)
-    high = np.where(np.isfinite(chain.upper), chain.upper, np.inf)
+    low, high = chain.lower, chain.upper  # ±inf for the continuous joints
     start = np.clip(seed, low + 1e-6, high - 1e-6)
 
     def miss(q: np.ndarray) -> np.ndarray:
@@ -175,8 +170,7 @@ def pose_for(
         )
 
     found = least_squares(miss, start, bounds=(low, high), xtol=1e-10, ftol=1e-10, max_nfev=400)
-    positions, _ = forward_kinematics(found.x[None])
-    return found.x, float(np.linalg.norm(positions[0, HAND] - target))
+    return found.x, float(np.linalg.norm(found.fun[:3]))  # the position part of the residuals
 
 
 @dataclass(frozen=True)

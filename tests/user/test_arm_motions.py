@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from algae.domains.jaco_kinematics import BASE_POSITION, forward_kinematics, load_chain
+from algae.recordings import path_length
 from algae.user.arm_motions import (
     HAND,
     LARGEST_TICK_TURN,
@@ -15,7 +16,6 @@ from algae.user.arm_motions import (
     keep_horizontally_clear,
     keep_low,
     other_configuration,
-    path_length,
     paused,
     pose_for,
     smooth_path,
@@ -107,7 +107,7 @@ def test_smooth_path_between_two_points_is_the_straight_line():
     a, b = np.array([0.1, 0.2, 0.3]), np.array([0.7, -0.1, 0.5])
     path = smooth_path(np.stack([a, b]), 30)
     assert distance_to_polyline(path, np.stack([a, b])).max() < 1e-12
-    assert path_length(path) == pytest.approx(np.linalg.norm(b - a))
+    assert path_length(path)[-1] == pytest.approx(np.linalg.norm(b - a))
 
 
 def test_paused_stops_for_a_while_midway_without_jumping():

@@ -30,7 +30,6 @@ too (at the table top, below the base, unless the file places it).
 
 from __future__ import annotations
 
-import dataclasses
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from algae.domains.arm import arm_scene
-from algae.domains.base import RECORDED, Scene
+from algae.domains.base import Scene, recording_scene
 from algae.domains.jaco_kinematics import BASE_POSITION, forward_kinematics, load_chain
 from algae.domains.jaco_states import WAYPOINTS
 from algae.errors import AlgaeError
@@ -268,16 +267,17 @@ def recorded_arm_scene(
             )
         poses.append(pose)
     start, goal = poses
-    scene = arm_scene(
-        (DOMAIN, recorded.scenario, recorded.task, "train", "train"),
-        start,
-        goal,
-        list(recorded.objects),
-        set_size,
-        recorded.table_top,
+    return recording_scene(
+        arm_scene(
+            (DOMAIN, recorded.scenario, recorded.task, "train", "train"),
+            start,
+            goal,
+            list(recorded.objects),
+            set_size,
+            recorded.table_top,
+        ),
+        recording.q,
     )
-    # the demonstrations join the set they are scored against (algae.domains.base.with_recorded)
-    return dataclasses.replace(scene, layout={**scene.layout, RECORDED: recording.q.tolist()})
 
 
 def held_pose(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -22,13 +22,12 @@ optionally `scenario` (a label for the artifacts; default the file's name).
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from algae.domains.base import RECORDED, Scene
+from algae.domains.base import Scene, recording_scene
 from algae.domains.mobile import QUATERNION, STATES, mobile_scene
 from algae.errors import AlgaeError
 from algae.recordings import (
@@ -140,19 +139,20 @@ def recorded_scene(
                     f"demonstrations of one scene share a start and a goal (body and hand "
                     f"within {POSE_TOLERANCE} m)"
                 )
-    scene = mobile_scene(
-        DOMAIN,
-        recorded.scenario,
-        recorded.task,
-        "train",
-        "train",
-        start,
-        goal,
-        list(recorded.objects),
-        set_size,
+    return recording_scene(
+        mobile_scene(
+            DOMAIN,
+            recorded.scenario,
+            recorded.task,
+            "train",
+            "train",
+            start,
+            goal,
+            list(recorded.objects),
+            set_size,
+        ),
+        demos,
     )
-    # the demonstrations join the set they are scored against (algae.domains.base.with_recorded)
-    return dataclasses.replace(scene, layout={**scene.layout, RECORDED: demos.tolist()})
 
 
 def _unit_quaternions(states: np.ndarray, demo_id: int, path: Path, rows: np.ndarray) -> np.ndarray:

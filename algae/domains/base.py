@@ -170,6 +170,12 @@ SceneDraw = Callable[[Callable[[], "Scene"], str, tuple[type[Exception], ...]], 
 RECORDED = "recorded"
 
 
+def recording_scene(scene: Scene, demos: np.ndarray) -> Scene:
+    """The scene with a recording's demonstrations kept in its layout (RECORDED), so that its
+    trajectory set holds them and draws around them (`with_recorded`)."""
+    return dataclasses.replace(scene, layout={**scene.layout, RECORDED: demos.tolist()})
+
+
 @dataclass(frozen=True)
 class TrajectorySet:
     """Candidate trajectories of one scene, states stacked as (|T|, horizon, state_dim).

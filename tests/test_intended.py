@@ -12,13 +12,18 @@ from algae.artifact_rows import LearnedReward
 from algae.errors import AlgaeError
 from algae.features.spec import CODE, GOAL_DISTANCE, FeatureSpec
 from algae.intended import (
+    SAME_MEANING,
+    Finding,
     Intended,
+    StandIn,
+    closest_parameter,
     expresses,
     found_at,
     found_markdown,
     named_as,
     read_intended,
     require_intended,
+    same_meaning,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -138,10 +143,59 @@ def test_a_code_feature_counts_by_a_vocabulary_style_label_and_not_by_free_words
 
 def test_found_at_is_the_first_iteration_that_expresses_the_preference():
     wrong, right = reward((NEAR_LAPTOP, 3.0)), reward((NEAR_LAPTOP, -3.0))
-    assert found_at([reward(), wrong, right, reward(), right], CLEAR) == 2
-    assert found_at([right, reward()], CLEAR) == 0
-    assert found_at([reward(), wrong, reward()], CLEAR) is None
-    assert found_at([], CLEAR) is None
+    assert found_at([reward(), wrong, right, reward(), right], CLEAR) == Finding(2)
+    assert found_at([right, reward()], CLEAR) == Finding(0)
+    assert found_at([reward(), wrong, reward()], CLEAR) == Finding(None)
+    assert found_at([], CLEAR) == Finding(None)
+
+
+# --- stand-ins ------------------------------------------------------------------------------
+
+#: the height above the bowl: on the scene of these tests, 0.07 m above the table
+ABOVE_BOWL = FeatureSpec("z_distance", "fruit_bowl")
+NEAR_TABLE_TOP = StandIn(FeatureSpec("height_above", "table", 0.07), 1)
+LOW = Intended("keep the cup low over the table", (("height_above", "table", -1),))
+
+
+def test_same_meaning_is_equality_up_to_scale_and_a_constant_and_gives_the_direction():
+    accepted = np.random.default_rng(0).normal(size=500)
+    assert same_meaning(3.0 * accepted - 2.0, accepted) == 1
+    assert same_meaning(-0.5 * accepted + 7.0, accepted) == -1
+    nearly = accepted.copy()
+    nearly[0] += 0.05  # one trajectory of 500 differs
+    assert same_meaning(nearly, accepted) == 0
+    assert same_meaning(np.ones(500), accepted) == 0  # a constant means nothing
+    assert 0 < SAME_MEANING < 1e-6
+
+
+def test_closest_parameter_finds_the_height_at_which_two_features_coincide():
+    heights = np.random.default_rng(1).uniform(0.0, 0.6, size=(300, 21))  # above a table top
+
+    def above(r: float) -> np.ndarray:
+        return np.abs(heights - r).sum(axis=1)
+
+    found = closest_parameter(above(0.07), above, 0.0, 0.6)
+    assert abs(found - 0.07) < 1e-6
+    assert same_meaning(above(0.07), above(found)) == 1
+
+
+def test_a_stand_in_expresses_the_preference_with_its_direction_and_is_said_apart():
+    stand_ins = {ABOVE_BOWL.name: NEAR_TABLE_TOP}
+    low = reward((ABOVE_BOWL, -2.0))
+    assert found_at([reward(), low], LOW, stand_ins) == Finding(1, ABOVE_BOWL.name, NEAR_TABLE_TOP)
+    assert found_at([reward((ABOVE_BOWL, 2.0))], LOW, stand_ins) == Finding(None)  # the opposite
+    flipped = {ABOVE_BOWL.name: StandIn(NEAR_TABLE_TOP.accepted, -1)}
+    assert found_at([reward((ABOVE_BOWL, 2.0))], LOW, flipped).iteration == 0
+    assert found_at([low], LOW) == Finding(None)  # no stand-in known: names alone
+    assert not expresses(low, LOW)  # by name, never
+    page = found_markdown(
+        {("JACO", "Table", 0): [reward(), low]},
+        {"Table": LOW},
+        1,
+        {("JACO", "Table", 0): stand_ins},
+    )
+    assert "through `z_distance(fruit_bowl)`: on this scene `height_above(table, r=0.07)`" in page
+    assert "- Table: 0 of 1 runs, and 1 more through a stand-in" in page
 
 
 def test_require_intended_names_a_scenario_nobody_stated(tmp_path):

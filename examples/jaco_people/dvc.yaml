@@ -224,6 +224,8 @@ stages:
       - ${run}/iter-1/weights.parquet
       - ${run}/iter-2/weights.parquet
       - ${run}/iter-3/weights.parquet
+    params:
+      - sandbox
     outs:
       - ${run}/found.md:
           cache: false

@@ -11,6 +11,8 @@ from algae.arm_recording import DOMAIN as ARM_DOMAIN
 from algae.arm_recording import read_arm_scene_file, read_arm_trajectories, recorded_arm_scene
 from algae.artifact_rows import key_columns, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, build_table, write_artifacts
+from algae.domains import domain_for
+from algae.domains.base import Scene
 from algae.domains.arm import state_objects
 from algae.domains.jaco_states import WAYPOINTS, state_vectors
 from algae.errors import AlgaeError
@@ -58,6 +60,7 @@ def import_demos(
     seeds: dict[str, int] = {}
     for trajectory_file, scene_file in zip(trajectories, scene, strict=True):
         domain, scenario, train, states, how = _recorded(robot, trajectory_file, scene_file, size)
+        _require_trajectory_set(train, trajectory_file, scene_file)
         seed = seeds[scenario] = seeds.get(scenario, -1) + 1
         key = (domain, scenario, seed)
         scene_rows.append(
@@ -103,3 +106,17 @@ def _recorded(robot: str, trajectories: Path, scene: Path, size: int):
     states = state_vectors(arm_recording.q, *state_objects(train))
     how = f", resampled to {WAYPOINTS} waypoints by {arm_recording.resampled_by}"
     return ARM_DOMAIN, arm_recorded.scenario, train, states, how
+
+
+def _require_trajectory_set(train: Scene, trajectories: Path, scene: Path) -> None:
+    """Sample the recorded scene's trajectory set now (a second or less), so that a scene whose
+    set cannot be drawn (start and goal poses so near the table that hardly any path between
+    them clears it) is refused here, naming its files, and not stages later in fit-irl."""
+    try:
+        domain_for(train.kind).trajectory_set(train)
+    except AlgaeError as exc:
+        raise AlgaeError(
+            f"import-demos: {trajectories} with {scene}: the loop cannot sample trajectories "
+            f"between this recording's start and goal ({exc}); every stage after this one "
+            "needs them"
+        ) from None

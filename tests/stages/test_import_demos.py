@@ -241,3 +241,26 @@ def test_a_broken_later_recording_refuses_the_whole_import(tmp_path):
     said = " ".join(result.output.split())
     assert "session-1.csv" in said and "joint_4" in said
     assert not out.exists()
+
+
+def test_a_recording_whose_trajectories_cannot_be_sampled_is_refused_at_import(
+    tmp_path, monkeypatch
+):
+    """Where no sampled path between the recording's start and goal clears the table (here
+    every one is made to touch it), the import is refused, naming the recording's files and
+    why, and writes nothing: fit-irl is not where a user should learn it."""
+    import algae.domains.arm as arm
+
+    monkeypatch.setattr(
+        arm, "clear_of_table", lambda positions, top: np.zeros(len(positions), bool)
+    )
+    scene = tmp_path / "scene.yaml"  # a scene of its own: no set of it is kept from other tests
+    scene.write_text((PEOPLE / "laptop" / "scene.yaml").read_text().replace("-0.05", "-0.051"))
+    out = tmp_path / "demos"
+    first = PEOPLE / "laptop" / "session-0.csv"
+    result = import_pairs(small_params(tmp_path), out, (first, scene))
+    assert result.exit_code == 1
+    said = " ".join(result.output.split())
+    assert f"{first} with {scene}: the loop cannot sample trajectories" in said
+    assert "only 0 of 200 sampled trajectories stay above the table" in said
+    assert not out.exists()

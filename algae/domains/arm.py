@@ -41,8 +41,8 @@ from algae.domains.jaco_states import (
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
-    CODE,
     COORDINATE,
+    WRITTEN,
     FeatureSpec,
     check_object_name,
 )
@@ -129,7 +129,7 @@ class TooFewClear(AlgaeError):
 
 def describe(spec: FeatureSpec) -> str:
     """A feature in words, as a user or a language model would read it."""
-    if spec.kind == CODE:
+    if spec.kind in WRITTEN:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
         return f"state number {spec.index} of the arm at waypoint {spec.step}"

@@ -25,8 +25,8 @@ from algae.domains.base import (
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
-    CODE,
     COORDINATE,
+    WRITTEN,
     FeatureSpec,
     check_object_name,
 )
@@ -71,7 +71,7 @@ KINDS = kinds_table(
 
 def describe(spec: FeatureSpec) -> str:
     """A feature in words, as a user or a language model would read it."""
-    if spec.kind == CODE:
+    if spec.kind in WRITTEN:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
         return f"coordinate {'xy'[spec.index or 0]} of the robot at step {spec.step}"

@@ -38,8 +38,8 @@ from algae.domains.base import (
 )
 from algae.errors import AlgaeError
 from algae.features.spec import (
-    CODE,
     COORDINATE,
+    WRITTEN,
     FeatureSpec,
     check_object_name,
 )
@@ -131,7 +131,7 @@ KINDS = kinds_table(
 
 def describe(spec: FeatureSpec) -> str:
     """A feature in words, as a user or a language model would read it."""
-    if spec.kind == CODE:
+    if spec.kind in WRITTEN:
         return spec.description or spec.name
     if spec.kind == COORDINATE:
         return f"state number {spec.index} of the robot at state {spec.step}"

@@ -20,6 +20,12 @@ _NAME = re.compile(r"^\s*(\w+)\s*\(\s*([\w\- ]+?)\s*(?:,\s*r\s*=\s*([0-9.]+)\s*)
 
 CODE = "code"
 COORDINATE = "coordinate"
+#: A benchmark author's own hidden preference term, written as `feature(states, scene)` in a
+#: scene spec: run in-process by the oracle stages like the vocabulary's code (it is ours, not
+#: a model's), never shown to the learner, and no kind of the learner's vocabulary.
+AUTHORED = "authored"
+#: The kinds whose values come from source code with a label and a description.
+WRITTEN = (CODE, AUTHORED)
 
 
 @dataclass(frozen=True)
@@ -42,7 +48,7 @@ class FeatureSpec:
 
     @property
     def name(self) -> str:
-        if self.kind == CODE:
+        if self.kind in WRITTEN:
             return self.label or "unnamed"
         if self.kind == COORDINATE:
             return f"state[{self.step}][{self.index}]"
@@ -100,11 +106,14 @@ def from_mapping(entry: Any, where: str) -> FeatureSpec:
         if not isinstance(step, int) or not isinstance(index, int):
             raise AlgaeError(f"{where}: a coordinate feature needs integer step and index")
         return FeatureSpec(kind=COORDINATE, step=step, index=index)
-    if isinstance(entry, dict) and entry.get("kind") == CODE:
+    if isinstance(entry, dict) and entry.get("kind") in WRITTEN:
+        kind = entry["kind"]
         label, description, code = (entry.get(k) for k in ("label", "description", "code"))
         if not (isinstance(label, str) and isinstance(description, str) and isinstance(code, str)):
-            raise AlgaeError(f"{where}: a code feature needs string label, description and code")
-        return FeatureSpec(kind=CODE, label=label, description=description, code=code)
+            raise AlgaeError(
+                f"{where}: a feature of kind {kind} needs string fields label, description and code"
+            )
+        return FeatureSpec(kind=kind, label=label, description=description, code=code)
     if not isinstance(entry, dict):
         raise AlgaeError(f"{where}: expected a mapping with 'feature' and 'object', got {entry!r}")
     kind = entry.get("feature", entry.get("kind"))
@@ -135,7 +144,12 @@ def parse_preference(
     for i, entry in enumerate(entries):
         where = f"preference[{i}]"
         spec = from_mapping(entry, f"{source}: {where}")
-        check(spec, where)
+        if spec.kind == AUTHORED:
+            from algae.features.vocabulary import check_authored_code
+
+            check_authored_code(spec.code or "", f"{source}: {where}")
+        else:
+            check(spec, where)
         weight = entry.get("weight")
         if isinstance(weight, bool) or not isinstance(weight, int | float):
             raise AlgaeError(f"{source}: {where} needs a numeric 'weight'")

@@ -33,7 +33,8 @@ import numpy as np
 
 from algae.domains.base import Domain, Scene, TrajectorySet
 from algae.errors import AlgaeError
-from algae.features.spec import CODE, COORDINATE, FeatureSpec
+from algae.features.spec import AUTHORED, CODE, COORDINATE, FeatureSpec
+from algae.features.vocabulary import our_code_values
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
 
 
@@ -136,6 +137,8 @@ def state_values(domain: Domain, scene: Scene, states: np.ndarray, spec: Feature
         values = np.zeros(states.shape[:-1])
         values[..., spec.step] = states[..., spec.step, spec.index]
         return values
+    if spec.kind == AUTHORED:  # a benchmark author's term: the oracle's own code
+        return our_code_values(spec.code or "", scene.public_dict(), states)
     if spec.kind != CODE:
         return domain.state_features(scene, states, spec)
     return code_values(spec.code or "", [(scene, states)])[0]

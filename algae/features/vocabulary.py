@@ -89,7 +89,9 @@ def _docstring(text: str) -> str:
 @lru_cache(maxsize=512)
 def _compiled(code: str):
     namespace: dict[str, Any] = {}
-    exec(compile(code, "<feature kind>", "exec"), namespace)  # our own template, not a model's
+    # our own code only: a kind's template, or a benchmark author's preference term, never a
+    # model's (that runs in the sandbox)
+    exec(compile(code, "<feature kind>", "exec"), namespace)
     return namespace["feature"]
 
 
@@ -97,9 +99,34 @@ def kind_values(
     kind: FeatureKind, scene_dict: Mapping[str, Any], states: np.ndarray, spec: FeatureSpec
 ) -> np.ndarray:
     """The kind's value at every state: (..., state_dim) -> (...), from its own code."""
-    function = _compiled(feature_code(kind, spec, kind.name))
+    return our_code_values(feature_code(kind, spec, kind.name), scene_dict, states)
+
+
+def our_code_values(code: str, scene_dict: Mapping[str, Any], states: np.ndarray) -> np.ndarray:
+    """`feature(states, scene)` of our own source (a kind's template, an authored preference
+    term), run in this process at every state: (..., state_dim) -> (...)."""
     flat = np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
-    return np.asarray(function(flat, scene_dict), dtype=float).reshape(states.shape[:-1])
+    return np.asarray(_compiled(code)(flat, scene_dict), dtype=float).reshape(states.shape[:-1])
+
+
+def check_authored_code(code: str, where: str) -> None:
+    """A benchmark author's preference term must define `feature(states, scene)` at the top
+    level of source that compiles; what it computes is the author's (collect-demos reports a
+    term that fails or is not finite on a scene, naming it)."""
+    import ast
+
+    try:
+        tree = ast.parse(code)
+    except SyntaxError as exc:
+        problem = f"line {exc.lineno}: {exc.msg}"
+        raise AlgaeError(f"{where}: the code does not parse: {problem}") from None
+    functions = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef)}
+    feature = functions.get("feature")
+    if feature is None or [a.arg for a in feature.args.args] != ["states", "scene"]:
+        raise AlgaeError(
+            f"{where}: the code should define feature(states, scene) at its top level: states "
+            "(n, state length), scene the public scene dict; it returns n numbers"
+        )
 
 
 def check_spec(

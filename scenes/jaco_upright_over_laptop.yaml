@@ -1,0 +1,29 @@
+# A preference written as code (no kind of the vocabulary expresses it): the cup may tilt on
+# its way, but not while it is above the laptop, where a spill would land on the keyboard. The
+# tilt of the cup's up axis counts only within 0.3 m (horizontally) of the laptop.
+kind: arm
+domain: JACO
+scenario: UprightOverLaptop
+task: A robot arm carries a cup of coffee from its start pose to its goal pose.
+objects:
+  table: {color: brown, position: [0.0, 0.0, 0.625]}
+  laptop: {color: gray, position: [-0.1, 0.0, 0.635], region: [[-0.4, 0.25], [-0.4, 0.4]]}
+  human: {color: tan, position: [-0.4, 0.7, 0.9], region: [[-0.6, 0.2], [0.6, 0.8]]}
+shift_objects: [laptop]
+preference:
+  - {feature: distance, object: goal, weight: -1.0}
+  - kind: authored
+    label: tilt over the laptop
+    description: how far the cup tilts from upright while it is above the laptop
+    weight: -10.0
+    code: |
+      import numpy as np
+
+
+      def feature(states, scene):
+          """1 - (the cup's up axis . world up) within 0.3 m of the laptop, else 0."""
+          laptop = [o["position"] for o in scene["objects"] if o["type"] == "laptop"][0]
+          cup = states[:, 88:91]
+          over = np.linalg.norm(cup[:, :2] - np.asarray(laptop)[:2], axis=1) < 0.3
+          rotation = states[:, 61:70].reshape(-1, 3, 3)
+          return over * (1.0 - rotation[:, 2, 2])

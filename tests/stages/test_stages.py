@@ -30,6 +30,27 @@ def test_collect_demos_writes_visible_and_hidden_artifacts(collected):
     assert not any(r["iterative"] for r in truth)  # one missing feature: a Table 1 scenario
 
 
+def test_a_term_written_as_code_goes_to_the_hidden_reward_alone(tmp_path):
+    """The TV scene's preference is its author's code: collect-demos keeps it in the hidden
+    true reward, whole, and nothing the learner reads holds a word or a line of it."""
+    params = small_params(
+        tmp_path,
+        seeds=[0],
+        domains={"GridRobot": [str(ROOT / "scenes" / "gridrobot_tv.yaml")]},
+        groups={"home": ["GridRobot"]},
+    )
+    demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
+    result = collect_demos(params, demos, hidden, group="home")
+    assert result.exit_code == 0, result.output
+    truth = read_artifact(hidden, TRUE_REWARD).to_pylist()
+    assert [r["feature"] for r in truth] == ["distance(goal)", "between the sofa and the TV"]
+    assert "def feature(states, scene):" in truth[1]["spec"]
+    for path in demos.iterdir():
+        visible = path.read_bytes()
+        for secret in (b"def feature", b"sofa and the TV", b"line of sight", b"authored"):
+            assert secret not in visible, (path.name, secret)
+
+
 def test_same_seed_gives_byte_identical_parquet(tmp_path, collected):
     params, demos, hidden = collected
     again = tmp_path / "again"

@@ -23,6 +23,7 @@ domains:             # scene spec files per domain (see README, "Scene specs")
   GridRobot:
   - scenes/gridrobot_stove.yaml
   - scenes/gridrobot_spill.yaml      # a scene of our own
+  - scenes/gridrobot_tv.yaml         # a preference written as code (README, Scene specs)
   Lavaland:
   - scenes/lavaland_lava.yaml
   Island:
@@ -35,11 +36,14 @@ domains:             # scene spec files per domain (see README, "Scene specs")
   - scenes/jaco_human.yaml
   - scenes/jaco_laptop_orientation.yaml
   - scenes/jaco_vase.yaml            # a scene of our own
+  - scenes/jaco_upright_over_laptop.yaml        # written as code
+  - scenes/jaco_upright_over_laptop_human.yaml  # written as code, and a second missing term
   Spot:
   - scenes/spot_get_watering_can.yaml
   - scenes/spot_water_plant.yaml
   - scenes/spot_throw_away_rag.yaml
   - scenes/spot_sleeping_cat.yaml    # a scene of our own
+  - scenes/spot_tuck_near_person.yaml  # written as code
 demos:
   per_scene: 3       # demonstrations in each training scene
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)

@@ -266,6 +266,12 @@ EVALUATION = ArtifactKind(
         Column("traj_index", pa.int64(), "the chosen trajectory in the scene's set"),
         Column("normalized_reward", pa.float64(), "0 = worst trajectory of the set, 1 = best"),
         Column("iterative", pa.bool_(), _ITERATIVE),
+        Column(
+            "authored",
+            pa.bool_(),
+            "the hidden preference holds a term its author wrote as code, which no kind of the "
+            "vocabulary is: a table of its own beside Table 1",
+        ),
     ),
     key=(*_KEY_NAMES, "method", "iteration", "scene_id"),
 )

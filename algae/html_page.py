@@ -12,7 +12,13 @@ from dataclasses import dataclass
 from html import escape
 from urllib.parse import quote
 
-from algae.results import SHORT_OF_CEILING, TABLE1_CAPTION, table1_by_shift
+from algae.results import (
+    BEYOND_CAPTION,
+    BEYOND_TITLE,
+    SHORT_OF_CEILING,
+    TABLE1_CAPTION,
+    table1_by_shift,
+)
 
 _STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 90em; color: #222; }
@@ -48,6 +54,7 @@ def html_report(
     attempts: Sequence[dict] = (),
     per_seed: dict | None = None,
     other_protocols: dict[str, tuple[dict, dict]] | None = None,
+    beyond: dict | None = None,
 ) -> str:
     """The page, from what `report` computes anyway (metrics' table and curves, run facts),
     with each added feature's runners-up where the backend said what it based them on."""
@@ -61,6 +68,9 @@ def html_report(
         f"<p>{escape(TABLE1_CAPTION)} ALGAE after {final_iteration} iterations.</p>",
         _table1(table),
     ]
+    if beyond:
+        parts.append(f"<h2>{escape(BEYOND_TITLE)}</h2>")
+        parts.append(f"<p>{escape(BEYOND_CAPTION)}</p>" + _table1(beyond))
     if per_seed:
         parts.append("<h2>ALGAE against the ceiling, seed by seed</h2>")
         parts.append(

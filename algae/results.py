@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Collection, Iterable, Sequence
 
 import numpy as np
@@ -29,6 +30,20 @@ def per_seed(rows: Iterable[dict], **match) -> dict[int, float]:
         if all(r[k] == v for k, v in match.items()):
             by_seed.setdefault(r["seed"], []).append(r["normalized_reward"])
     return {seed: float(np.mean(v)) for seed, v in sorted(by_seed.items())}
+
+
+def split_tables(rows: Sequence[dict], domain_order: Sequence[str] = ()) -> tuple[dict, dict]:
+    """Table 1 of the scenarios whose preference the vocabulary can write, and the same layout
+    for those whose preference holds an authored term (rows' `authored`), the iterative ones
+    (rows' `iterative`) in neither: those feed the curves. The second is {} when there are
+    none."""
+    several_missing = {(r["domain"], r["scenario"]) for r in rows if r["iterative"]}
+    authored = {(r["domain"], r["scenario"]) for r in rows if r["authored"]}
+    table = table1(rows, domain_order, several_missing | authored)
+    if not authored - several_missing:
+        return table, {}
+    beyond = [r for r in rows if (r["domain"], r["scenario"]) in authored]
+    return table, table1(beyond, domain_order, several_missing)
 
 
 def final_iteration(rows: Sequence[dict]) -> int:
@@ -114,6 +129,15 @@ def _column_order(pairs: Sequence[tuple[str, str]], domain_order: Sequence[str])
 TABLE1_CAPTION = (
     "Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is the "
     "worst trajectory of a scene's set and 1 the best, under the hidden true reward."
+)
+#: The table beside Table 1 for scenarios whose hidden preference holds a term its author
+#: wrote as code (a scene spec's `kind: authored`), which no kind of the vocabulary is.
+BEYOND_TITLE = "Preferences written as code, beyond the vocabulary"
+BEYOND_CAPTION = (
+    "Scenarios whose hidden preference holds a term the scene's author wrote as code "
+    "(`kind: authored` in its spec): no feature the learner can name is it, so a learner can "
+    "only approximate it. Laid out as Table 1; the ceiling is IRL on the true terms, the "
+    "authored code among them, from the same demonstrations."
 )
 
 
@@ -403,7 +427,8 @@ def over_columns(table: dict, method: str, shift: str) -> float | None:
 def headline_markdown(metrics: dict) -> str:
     """The README's results: per protocol and shift, each method's mean over Table 1's
     columns, the ceiling, ALGAE's mean gap to it and how many columns fall SHORT_OF_CEILING or
-    more under it, from metrics.json alone (so the README says what the pipeline wrote)."""
+    more under it, from metrics.json alone (so the README says what the pipeline wrote); then
+    the same over the columns of preferences written as code, where there are any."""
     protocols = {metrics.get("protocol", "headline"): metrics, **metrics.get("other_protocols", {})}
     methods = [m for m in METHODS if m != "ALGAE"]
     head = (
@@ -411,8 +436,12 @@ def headline_markdown(metrics: dict) -> str:
         "short | " + " | ".join(methods) + " |\n"
     )
     lines = [head, "|" + "---|" * (6 + len(methods)) + "\n"]
-    for name, result in protocols.items():
-        table = result["table1"]
+    for (name, result), (which, label) in itertools.product(
+        protocols.items(), (("table1", ""), ("beyond_vocabulary", ", written as code"))
+    ):
+        table = result.get(which) or {}
+        if not table:
+            continue
         for shift in SHIFTS:
             algae, ceiling = (
                 over_columns(table, "ALGAE", shift),
@@ -430,5 +459,5 @@ def headline_markdown(metrics: dict) -> str:
             for method in methods:
                 value = over_columns(table, method, shift)
                 cells.append(f"{value:.3f}" if value is not None else "")
-            lines.append(f"| `{name}` | {shift} | " + " | ".join(cells) + " |\n")
+            lines.append(f"| `{name}`{label} | {shift} | " + " | ".join(cells) + " |\n")
     return "".join(lines)

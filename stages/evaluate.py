@@ -19,7 +19,7 @@ from algae.artifacts import (
     write_artifact,
 )
 from algae.errors import AlgaeError
-from algae.features.spec import FeatureSpec
+from algae.features.spec import AUTHORED, FeatureSpec
 from algae.refine import Refinement
 from algae.user.evaluation import Reward, evaluate_scene, prefetch_code_features
 from stages.shared.reading import read_demos, read_rewards
@@ -86,7 +86,12 @@ def evaluate(
         prefetch_code_features([(label, rewards_of[key], list(by_id.values()))])
         true = truth[key].terms
         return [
-            {**key_columns(key), **score.__dict__, "iterative": key in iterative}
+            {
+                **key_columns(key),
+                **score.__dict__,
+                "iterative": key in iterative,
+                "authored": any(spec.kind == AUTHORED for spec in truth[key].features),
+            }
             for scene in by_id.values()
             if scene.split != "query"
             for score in evaluate_scene(scene, true, rewards_of[key], key[2], refinement)

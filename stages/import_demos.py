@@ -12,8 +12,8 @@ from algae.arm_recording import read_arm_scene_file, read_arm_trajectories, reco
 from algae.artifact_rows import key_columns, trajectory_rows
 from algae.artifacts import DEMOS, SCENES, build_table, write_artifacts
 from algae.domains import domain_for
-from algae.domains.base import Scene
 from algae.domains.arm import state_objects
+from algae.domains.base import Scene
 from algae.domains.jaco_states import WAYPOINTS, state_vectors
 from algae.errors import AlgaeError
 from algae.params import whole_number

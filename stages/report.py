@@ -25,6 +25,8 @@ from algae.errors import AlgaeError
 from algae.html_page import Figure, html_report
 from algae.protocol import contrast_demo
 from algae.results import (
+    BEYOND_CAPTION,
+    BEYOND_TITLE,
     CEILING,
     TABLE1_CAPTION,
     added_features,
@@ -34,8 +36,8 @@ from algae.results import (
     lm_use,
     proposal_bases,
     seed_by_seed,
+    split_tables,
     summary,
-    table1,
     table1_markdown,
     with_ceiling,
 )
@@ -163,6 +165,7 @@ def report(
             _protocol_title(name, described.get(name, {})): (result.table, result.per_seed)
             for name, result in others.items()
         },
+        headline.beyond,
     )
     outputs[out / "index.html"] = page
     write_files(outputs)
@@ -209,10 +212,13 @@ class ProtocolResults:
     curves: dict
     per_seed: dict
     ceilings: dict
+    #: Table 1's layout for the scenarios whose preference holds a term written as code
+    beyond: dict
 
     def metrics(self) -> dict:
         return {
             "table1": self.table,
+            "beyond_vocabulary": self.beyond,
             "per_seed": self.per_seed,
             "iterative": {
                 column: {method: [p["mean"] for p in points] for method, points in curves.items()}
@@ -225,13 +231,14 @@ def _protocol_results(given: ProtocolInputs, domain_order: list[str]) -> Protoco
     rows = [r for path in given.evaluation for r in read_artifact(path, EVALUATION).to_pylist()]
     records = [r for path in given.records for r in read_artifact(path, LM_RECORDS).to_pylist()]
     several_missing = {(r["domain"], r["scenario"]) for r in rows if r["iterative"]}
-    table = table1(rows, domain_order, several_missing)
+    table, beyond = split_tables(rows, domain_order)
     ceilings = _joined_sanity(given.sanity)
     per_seed = seed_by_seed(rows, ceilings, table.get("ALGAE", {}).keys())
     if ceilings:
         table = with_ceiling(table, ceilings)
+        beyond = with_ceiling(beyond, ceilings) if beyond else beyond
     return ProtocolResults(
-        rows, records, table, iterative(rows, several_missing), per_seed, ceilings
+        rows, records, table, iterative(rows, several_missing), per_seed, ceilings, beyond
     )
 
 
@@ -334,10 +341,16 @@ def _table_page(made: dict[str, tuple[dict, ProtocolResults]], asked: dict) -> s
         heading = "The headline" if k == 0 else "Beside it"
         parts.append(
             f"## {heading}: {title}\n\n{TABLE1_CAPTION} ALGAE after {last} iterations.{ceiling} "
-            "Produced by `algae report` from the evaluation.\n\n" + table1_markdown(result.table)
+            "Produced by `algae report` from the evaluation.\n\n"
+            + (table1_markdown(result.table) if result.table else "")
         )
         if k == 0:
             parts.append(_queries_line(asked))
+        if result.beyond:
+            parts.append(
+                f"### {BEYOND_TITLE}, {title}\n\n{BEYOND_CAPTION}\n\n"
+                + table1_markdown(result.beyond)
+            )
     return "\n".join(parts)
 
 

@@ -16,6 +16,7 @@ from algae.results import (
     iterative,
     learned_reward_markdown,
     mean_se,
+    split_tables,
     table1,
     table1_markdown,
     validation_caption,
@@ -62,6 +63,29 @@ def rows():
                             }
                         )
     return out
+
+
+def flagged(rows: list[dict], authored: set[tuple[str, str]]) -> list[dict]:
+    """rows() with the spec flags evaluate writes: iterative (SEVERAL) and authored."""
+    return [
+        {
+            **r,
+            "iterative": (r["domain"], r["scenario"]) in SEVERAL,
+            "authored": (r["domain"], r["scenario"]) in authored,
+        }
+        for r in rows
+    ]
+
+
+def test_a_scenario_with_an_authored_term_leaves_table1_for_the_table_beside_it():
+    moved = [{**r, "scenario": "TV"} for r in rows() if r["scenario"] == "Stove"]
+    every = flagged(rows() + moved, {("D", "TV"), ("D", "Water+Dinosaur")})
+    table, beyond = split_tables(every)
+    assert set(table["ALGAE"]) == {"D/Stove"}
+    assert set(beyond["ALGAE"]) == {"D/TV"}  # the iterative one feeds the curves alone
+    assert beyond["ALGAE"]["D/TV"] == table["ALGAE"]["D/Stove"]  # the same rows, moved
+    alone, none = split_tables(flagged(rows(), set()))
+    assert alone == table and none == {}
 
 
 def test_mean_and_standard_error_across_seeds():

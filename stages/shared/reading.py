@@ -112,21 +112,31 @@ def read_rewards(path: Path, kind, needed):
 
     rewards = rewards_by_key(read_artifact(path, kind), str(path))
     require_keys(needed, rewards, str(path), "reward")
+    from algae.artifacts import TRUE_REWARD
+
     for key, reward in rewards.items():
         if key in needed:
-            _require_vocabulary(needed[key]["train"], reward.features, path, key)
+            hidden = kind is TRUE_REWARD
+            _require_vocabulary(needed[key]["train"], reward.features, path, key, hidden)
     return rewards
 
 
-def _require_vocabulary(scene, specs, path: Path, key) -> None:
+def _require_vocabulary(scene, specs, path: Path, key, hidden: bool = False) -> None:
     """A named feature the scene's domain does not have (or whose object the scene lacks)
-    would fail later, in the middle of fitting, without saying which file it came from."""
+    would fail later, in the middle of fitting, without saying which file it came from. A
+    term its author wrote as code belongs to a hidden true reward alone: in a learned one it
+    would be the hidden preference handed over."""
     from algae.domains import domain_for
-    from algae.features.spec import CODE, COORDINATE
+    from algae.features.spec import AUTHORED, CODE, COORDINATE
 
     domain = domain_for(scene.kind)
     for spec in specs:
-        if spec.kind in (CODE, COORDINATE):
+        if spec.kind == AUTHORED and not hidden:
+            raise AlgaeError(
+                f"{path}: column 'spec' of {key[1]}/seed {key[2]}: feature {spec.name} is of "
+                "kind authored, which only a hidden true reward may hold"
+            )
+        if spec.kind in (CODE, COORDINATE, AUTHORED):
             continue
         try:
             domain.check_feature(scene, spec)

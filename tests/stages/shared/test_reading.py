@@ -49,3 +49,22 @@ def test_a_feature_the_scene_does_not_have_names_the_file(tmp_path, collected):
     write_artifact(path, FEATURES, build_table(FEATURES, rows), Provenance("x", "GridRobot", "x"))
     with pytest.raises(AlgaeError, match=rf"{path}: column 'spec' of .*unicorn"):
         read_rewards(path, FEATURES, scenes)
+
+
+def test_an_authored_term_is_refused_in_every_reward_but_the_hidden_one(tmp_path, collected):
+    """A benchmark author's term in a learned reward would be the hidden preference handed
+    over: only the true reward collect-demos writes may hold one."""
+    from algae.artifact_rows import feature_rows
+    from algae.artifacts import TRUE_REWARD, build_table
+    from algae.features.spec import AUTHORED, FeatureSpec
+    from stages.shared.reading import read_demos, read_rewards
+
+    _, demos, hidden = collected
+    scenes, _ = read_demos(demos)
+    read_rewards(hidden, TRUE_REWARD, scenes)  # the hidden reward reads (vocabulary terms here)
+    term = FeatureSpec(AUTHORED, label="near it", description="near it", code="def feature(s, c):")
+    rows = [row for key in scenes for row in feature_rows(key, [term], ["near it"], [-1])]
+    path = tmp_path / "f.parquet"
+    write_artifact(path, FEATURES, build_table(FEATURES, rows), Provenance("x", "GridRobot", "x"))
+    with pytest.raises(AlgaeError, match=rf"{path}: .*near it is of kind authored, which only"):
+        read_rewards(path, FEATURES, scenes)

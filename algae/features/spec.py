@@ -144,12 +144,7 @@ def parse_preference(
     for i, entry in enumerate(entries):
         where = f"preference[{i}]"
         spec = from_mapping(entry, f"{source}: {where}")
-        if spec.kind == AUTHORED:
-            from algae.features.vocabulary import check_authored_code
-
-            check_authored_code(spec.code or "", f"{source}: {where}")
-        else:
-            check(spec, where)
+        check(spec, where)
         weight = entry.get("weight")
         if isinstance(weight, bool) or not isinstance(weight, int | float):
             raise AlgaeError(f"{source}: {where} needs a numeric 'weight'")

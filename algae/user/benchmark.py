@@ -13,7 +13,8 @@ from pathlib import Path
 from algae.domains import Scenario, read_mapping, scenario_of
 from algae.domains.base import positive_field
 from algae.errors import AlgaeError
-from algae.features.spec import GOAL_DISTANCE, FeatureSpec, parse_preference
+from algae.features.spec import AUTHORED, GOAL_DISTANCE, FeatureSpec, parse_preference
+from algae.features.vocabulary import check_authored_code
 
 
 @dataclass(frozen=True)
@@ -36,10 +37,19 @@ def load_benchmark(path: Path) -> Benchmark:
 
 def benchmark_of(data: dict, source: str) -> Benchmark:
     """The world of a scene spec's fields (algae.domains.scenario_of) and its preference: the
-    fields 'preference' (a non-empty list of weighted features, each one of the world's),
+    fields 'preference' (a non-empty list of weighted features, each one of the world's or
+    one its author wrote as code: `kind: authored`),
     'relevance' (optional, 0.9) and 'iterative' (optional, false), each checked."""
     world = scenario_of(data, source)
-    true_reward = parse_preference(data.get("preference"), source, world.check_feature)
+
+    def check(spec: FeatureSpec, where: str) -> None:
+        """A term of the world's vocabulary, or one the author wrote as code."""
+        if spec.kind == AUTHORED:
+            check_authored_code(spec.code or "", f"{source}: {where}")
+        else:
+            world.check_feature(spec, where)
+
+    true_reward = parse_preference(data.get("preference"), source, check)
     return Benchmark(
         world=world,
         true_reward=true_reward,

@@ -88,6 +88,7 @@ stages:
       - hidden/${item.group}/true_reward.parquet
     params:
       - demos.rationality
+      - demos.demonstrator
     outs:
       - data/${item.group}/${item.round.out}
 

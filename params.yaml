@@ -47,6 +47,8 @@ domains:             # scene spec files per domain (see README, "Scene specs")
 demos:
   per_scene: 3       # demonstrations in each training scene
   rationality: 50.0  # β: p(τ) ∝ exp(β · true reward min-max normalized over the set)
+  demonstrator: set  # set: a Boltzmann draw from the learner's own trajectory set | planner:
+                     # a user who plans with an optimizer of their own (README, Demonstrators)
 scenes:
   test_per_shift: 5  # test scenes per shift (Goal, Object)
   sampled_set_size: 1000  # trajectories in a sampled set (JACO, Spot); the grid's is every walk

@@ -21,6 +21,7 @@ from algae.domains.base import Scene
 from algae.errors import AlgaeError
 from algae.params import number
 from algae.protocol import run_stream
+from algae.user.demonstrators import demonstrator_of
 from algae.user.oracle import answer_query
 from stages.shared.reading import read_asked, read_demos, read_rewards
 from stages.shared.running import clear_errors, provenance
@@ -38,8 +39,9 @@ def answer(
     """Copy the demos folder to --out with, for each query, its scene (split 'query') and one
     Boltzmann-rational demonstration in it, drawn as collect-demos draws them. An oracle stage:
     it reads the hidden reward. A real user answers with import-demos instead."""
-    params = load_params(params_file, "demos.rationality")
+    params = load_params(params_file, "demos.rationality", "demos.demonstrator")
     rationality = number(params, "demos.rationality", params_file, at_least=0)
+    demonstrator = demonstrator_of(params, params_file)
     scenes_table = read_artifact(demos_dir / "scenes.parquet", SCENES)
     demos_table = read_artifact(demos_dir / "demos.parquet", DEMOS)
     scenes, _ = read_demos(demos_dir)  # checks the folder as every stage does
@@ -59,7 +61,7 @@ def answer(
             )
         true = truth[key].terms
         stream = answer_stream(key, len(asked_before[key]))
-        (states,) = answer_query(scene, true, rationality, stream)
+        (states,) = answer_query(scene, true, rationality, stream, demonstrator)
         scene_rows.append(
             {
                 **key_columns(key),

@@ -12,6 +12,7 @@ from algae.artifacts import DEMOS, SCENES, TRUE_REWARD, build_table, write_artif
 from algae.errors import AlgaeError
 from algae.params import number, seed_list, whole_number
 from algae.user.benchmark import load_benchmark
+from algae.user.demonstrators import demonstrator_of
 from algae.user.oracle import Collected, collect
 from stages.shared.running import clear_errors, each_unit, provenance
 from stages.shared.settings import PARAMS_OPTION, load_params, workers_of
@@ -41,6 +42,7 @@ def collect_demos(
         "seeds",
         "demos.per_scene",
         "demos.rationality",
+        "demos.demonstrator",
         "scenes.test_per_shift",
         "scenes.sampled_set_size",
     )
@@ -64,6 +66,7 @@ def collect_demos(
         number(params, "demos.rationality", params_file, at_least=0),
         whole_number(params, "scenes.test_per_shift", params_file, at_least=1),
         whole_number(params, "scenes.sampled_set_size", params_file, at_least=1),
+        demonstrator_of(params, params_file),
     )
     runs = [(b, seed) for b in scenarios for seed in seed_list(params, params_file)]
 

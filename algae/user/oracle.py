@@ -23,7 +23,7 @@ from algae.features.values import feature_matrix
 from algae.planning import best_index
 from algae.protocol import Validation, contrast_demo, planner_barred, run_stream
 from algae.user.benchmark import Benchmark
-from algae.user.demos import sample_demonstrations
+from algae.user.demonstrators import demonstrations
 
 
 @dataclass(frozen=True)
@@ -65,8 +65,10 @@ def collect(
     rationality: float,
     n_test: int,
     set_size: int = 1000,
+    demonstrator: str = "set",
 ) -> Collected:
-    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward.
+    """Sample the scenes and draw Boltzmann-rational demonstrations under the true reward, by
+    the chosen demonstrator (algae/user/demonstrators.py).
 
     set_size is the number of trajectories of a sampled set (the arm's); the grid's sets are
     every walk whatever it says.
@@ -74,11 +76,9 @@ def collect(
     scenes = sample_scenes(benchmark, seed, n_test, set_size)
     train = scenes[0]
     world = benchmark.world
-    trajectories = domain_for(world.kind).trajectory_set(train)
-    true_rewards = true_reward_of_set(train, trajectories, benchmark.true_reward)
     rng = demo_stream(seed, world.domain, world.scenario)
-    picks = sample_demonstrations(true_rewards, n_demos, rationality, rng)
-    return Collected(scenes=scenes, demos=trajectories.states[picks])
+    demos = _demonstrated(demonstrator, train, benchmark.true_reward, n_demos, rationality, rng)
+    return Collected(scenes=scenes, demos=demos)
 
 
 def answer_query(
@@ -86,13 +86,19 @@ def answer_query(
     true_reward: Sequence[tuple[FeatureSpec, float]],
     rationality: float,
     rng: np.random.Generator,
+    demonstrator: str = "set",
 ) -> np.ndarray:
-    """The simulated user's answer: one Boltzmann-rational demonstration in the query scene, as
-    collect-demos draws them (oracle code: it reads the hidden reward)."""
+    """The simulated user's answer: one demonstration in the query scene, as collect-demos
+    draws them (oracle code: it reads the hidden reward)."""
+    return _demonstrated(demonstrator, scene, true_reward, 1, rationality, rng)
+
+
+def _demonstrated(demonstrator, scene: Scene, true_reward, n: int, rationality: float, rng):
     trajectories = domain_for(scene.kind).trajectory_set(scene)
     values = true_reward_of_set(scene, trajectories, true_reward)
-    (pick,) = sample_demonstrations(values, 1, rationality, rng)
-    return trajectories.states[pick][None]
+    return demonstrations(
+        demonstrator, scene, trajectories, values, true_reward, n, rationality, rng
+    )
 
 
 def true_reward_of_set(

@@ -178,6 +178,34 @@ def test_missing_column_is_refused(tmp_path, collected):
     assert not out.exists()
 
 
+def test_the_planner_demonstrator_walks_its_own_way_and_an_unknown_one_is_refused(
+    tmp_path, collected
+):
+    """demos.demonstrator: planner draws other demonstrations in the same scenes; a name that
+    is no demonstrator is refused before anything is written."""
+    _, drawn, _ = collected
+    data = yaml.safe_load(small_params(tmp_path).read_text())
+    data["demos"]["demonstrator"] = "planner"
+    planner = tmp_path / "planner.yaml"
+    planner.write_text(yaml.safe_dump(data))
+    demos, hidden = tmp_path / "planned", tmp_path / "hidden" / "planned.parquet"
+    result = collect_demos(planner, demos, hidden)
+    assert result.exit_code == 0, result.output
+    scenes = read_artifact(demos / "scenes.parquet", SCENES)
+    assert scenes.equals(read_artifact(drawn / "scenes.parquet", SCENES))  # the same scenes
+    states = read_artifact(demos / "demos.parquet", DEMOS).column("state").to_pylist()
+    assert states != read_artifact(drawn / "demos.parquet", DEMOS).column("state").to_pylist()
+    data["demos"]["demonstrator"] = "me"
+    planner.write_text(yaml.safe_dump(data))
+    out = tmp_path / "never"
+    result = collect_demos(planner, out, tmp_path / "never.parquet")
+    assert result.exit_code == 1
+    assert "field 'demos.demonstrator' is 'me', expected one of set, planner" in " ".join(
+        result.output.split()
+    )
+    assert not out.exists()
+
+
 def test_unknown_object_type_in_spec_is_refused(tmp_path):
     data = yaml.safe_load((ROOT / "scenes" / "gridrobot_stove.yaml").read_text())
     data["legend"]["X"] = "toaster"

@@ -126,6 +126,7 @@ def test_shipped_metrics_have_the_agreed_shape():
     assert set(metrics) == {
         "protocol",
         "table1",
+        "beyond_vocabulary",
         "per_seed",
         "iterative",
         "other_protocols",
@@ -137,8 +138,15 @@ def test_shipped_metrics_have_the_agreed_shape():
     assert metrics["protocol"] == protocols[0]["name"]
     assert set(metrics["other_protocols"]) == {p["name"] for p in protocols[1:]}
     for other in metrics["other_protocols"].values():
-        assert set(other) == {"table1", "per_seed", "iterative"}
+        assert set(other) == {"table1", "beyond_vocabulary", "per_seed", "iterative"}
         assert set(other["table1"]) == set(metrics["table1"])
+        assert set(other["beyond_vocabulary"]["ALGAE"]) == set(
+            metrics["beyond_vocabulary"]["ALGAE"]
+        )
+    # the scenes whose preference is written as code have a table of their own, not Table 1's
+    beyond = set(metrics["beyond_vocabulary"]["ALGAE"])
+    assert beyond == {"GridRobot/TV", "JACO/UprightOverLaptop", "Spot/TuckNearPerson"}
+    assert not beyond & set(metrics["table1"]["ALGAE"])
     seeds = yaml.safe_load((ROOT / "params.yaml").read_text())["seeds"]
     assert len(seeds) >= 10
     for by_shift in metrics["per_seed"].values():  # every seed of every column, both shifts
@@ -174,7 +182,11 @@ def test_shipped_metrics_have_the_agreed_shape():
             assert set(cell) == {"goal", "object"}
             fields = {"mean"} if method == GAP else {"mean", "se"}
             assert all(set(v) == fields for v in cell.values())
-    assert set(metrics["iterative"]) == {"Island/Water+Dinosaur", "JACO/Laptop+Orientation"}
+    assert set(metrics["iterative"]) == {
+        "Island/Water+Dinosaur",
+        "JACO/Laptop+Orientation",
+        "JACO/UprightOverLaptop+Human",  # an authored term and a vocabulary one
+    }
     for curves in metrics["iterative"].values():
         assert {"ALGAE", "LM-Feature", "LM-Reward"} <= set(curves)
         assert all(isinstance(v, float) for v in curves["ALGAE"])

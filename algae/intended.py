@@ -145,8 +145,9 @@ def closest_parameter(
 
 def stand_ins_of(
     scene: Scene, specs: Sequence[FeatureSpec], intended: Intended
-) -> dict[str, StandIn]:
-    """Those of a run's features (by name) that mean an accepted feature on its scene, judged
+) -> dict[str, tuple[StandIn, ...]]:
+    """Those of a run's features (by name) that mean accepted features on its scene (every
+    one they mean, each with its direction, so that the weight's sign can pick), judged
     by their counts over the scene's whole trajectory set (synthesized ones run in the
     sandbox, as in every stage)."""
     domain = domain_for(scene.kind)
@@ -164,17 +165,21 @@ def stand_ins_of(
         )
         if _offered(scene, family)
     ]
-    out: dict[str, StandIn] = {}
+    out: dict[str, tuple[StandIn, ...]] = {}
     for spec in dict.fromkeys(specs):
         mine = counts(spec)
+        if np.ptp(mine) == 0:
+            continue  # the same on every trajectory: it means nothing here
+        found = []
         for family in accepted:
             if named_as(spec) == (family.kind.name, family.object):
                 continue
             target = _matching_spec(scene, states, family, mine, counts)
             direction = 0 if target is None else same_meaning(mine, counts(target))
             if target is not None and direction:
-                out[spec.name] = StandIn(target, direction)
-                break
+                found.append(StandIn(target, direction))
+        if found:
+            out[spec.name] = tuple(found)
     return out
 
 
@@ -206,7 +211,7 @@ def _matching_spec(
 
 
 def expressed_by(
-    reward: LearnedReward, intended: Intended, stand_ins: Mapping[str, StandIn] = {}
+    reward: LearnedReward, intended: Intended, stand_ins: Mapping[str, Sequence[StandIn]] = {}
 ) -> Finding | None:
     """Finding(0) when one of the reward's features is an accepted one weighted with its sign;
     else, when a stand-in for one is, a Finding through it; else None."""
@@ -214,12 +219,10 @@ def expressed_by(
     if any((*named_as(spec), sign) in intended.found_by for spec, sign in terms):
         return Finding(0)
     for spec, sign in terms:
-        stand_in = stand_ins.get(spec.name)
-        if stand_in is None:
-            continue
-        accepted = (stand_in.accepted.kind, stand_in.accepted.object)
-        if (*accepted, sign * stand_in.direction) in intended.found_by:
-            return Finding(0, spec.name, stand_in)
+        for stand_in in stand_ins.get(spec.name, ()):
+            accepted = (stand_in.accepted.kind, stand_in.accepted.object)
+            if (*accepted, sign * stand_in.direction) in intended.found_by:
+                return Finding(0, spec.name, stand_in)
     return None
 
 
@@ -231,7 +234,7 @@ def expresses(reward: LearnedReward, intended: Intended) -> bool:
 def found_at(
     rewards: Sequence[LearnedReward],
     intended: Intended,
-    stand_ins: Mapping[str, StandIn] = {},
+    stand_ins: Mapping[str, Sequence[StandIn]] = {},
 ) -> Finding:
     """The first iteration whose fitted reward expresses the preference, by name or through a
     stand-in. Iteration k's reward holds what propose added at iterations 0..k-1 (k = 0: the
@@ -247,7 +250,7 @@ def found_markdown(
     runs: Mapping[tuple[str, str, int], Sequence[LearnedReward]],
     intended: Mapping[str, Intended],
     by_iteration: int = 1,
-    stand_ins: Mapping[tuple[str, str, int], Mapping[str, StandIn]] = {},
+    stand_ins: Mapping[tuple[str, str, int], Mapping[str, Sequence[StandIn]]] = {},
 ) -> str:
     """Per run, where the intended preference entered the reward; per scenario, in how many
     runs it was added at iteration `by_iteration` or earlier: by name, and apart from those,

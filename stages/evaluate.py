@@ -112,6 +112,12 @@ def _weights(rows):
 
 def _spec(row: dict, where: Path) -> FeatureSpec:
     try:
-        return FeatureSpec.from_json(row["spec"])
+        spec = FeatureSpec.from_json(row["spec"])
     except (ValueError, AlgaeError) as exc:
         raise AlgaeError(f"{where}: column 'spec' of {row['feature']}: {exc}") from None
+    if spec.kind == AUTHORED:  # the hidden reward's own kind: never a baseline's
+        raise AlgaeError(
+            f"{where}: column 'spec' of {row['feature']}: a baseline's feature is of kind "
+            "authored, which only a hidden true reward may hold"
+        )
+    return spec

@@ -180,11 +180,11 @@ def test_closest_parameter_finds_the_height_at_which_two_features_coincide():
 
 
 def test_a_stand_in_expresses_the_preference_with_its_direction_and_is_said_apart():
-    stand_ins = {ABOVE_BOWL.name: NEAR_TABLE_TOP}
+    stand_ins = {ABOVE_BOWL.name: (NEAR_TABLE_TOP,)}
     low = reward((ABOVE_BOWL, -2.0))
     assert found_at([reward(), low], LOW, stand_ins) == Finding(1, ABOVE_BOWL.name, NEAR_TABLE_TOP)
     assert found_at([reward((ABOVE_BOWL, 2.0))], LOW, stand_ins) == Finding(None)  # the opposite
-    flipped = {ABOVE_BOWL.name: StandIn(NEAR_TABLE_TOP.accepted, -1)}
+    flipped = {ABOVE_BOWL.name: (StandIn(NEAR_TABLE_TOP.accepted, -1),)}
     assert found_at([reward((ABOVE_BOWL, 2.0))], LOW, flipped).iteration == 0
     assert found_at([low], LOW) == Finding(None)  # no stand-in known: names alone
     assert not expresses(low, LOW)  # by name, never
@@ -228,3 +228,14 @@ def test_found_markdown_says_where_each_run_found_it_and_counts_by_the_iteration
     assert "- Laptop: 1 of 3 runs" in page and "- Table: 1 of 1 runs" in page
     later = found_markdown(runs, intended, by_iteration=1)
     assert "- Laptop: 2 of 3 runs" in later
+
+
+def test_of_two_accepted_features_a_stand_in_means_the_one_its_sign_expresses():
+    """A height above the bowl may mean 'low over the table' one way and 'high above the
+    shelf' the other: the weight's sign picks which."""
+    wanted = Intended("keep the cup high", (("z_distance", "shelf", 1),))
+    both = {
+        ABOVE_BOWL.name: (NEAR_TABLE_TOP, StandIn(FeatureSpec("z_distance", "shelf"), -1)),
+    }
+    assert found_at([reward((ABOVE_BOWL, -2.0))], wanted, both).stand_in == both[ABOVE_BOWL.name][1]
+    assert found_at([reward((ABOVE_BOWL, 2.0))], wanted, both) == Finding(None)

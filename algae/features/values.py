@@ -138,10 +138,22 @@ def state_values(domain: Domain, scene: Scene, states: np.ndarray, spec: Feature
         values[..., spec.step] = states[..., spec.step, spec.index]
         return values
     if spec.kind == AUTHORED:  # a benchmark author's term: the oracle's own code
-        return our_code_values(spec.code or "", scene.public_dict(), states)
+        return _authored_values(scene, states, spec)
     if spec.kind != CODE:
         return domain.state_features(scene, states, spec)
     return code_values(spec.code or "", [(scene, states)])[0]
+
+
+def _authored_values(scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
+    """A benchmark author's term, run in this process; its failure is an error that names it
+    and the scene, not a traceback from inside the author's code."""
+    try:
+        return our_code_values(spec.code or "", scene.public_dict(), states)
+    except Exception as exc:  # the author's code may raise anything, a wrong shape included
+        raise AlgaeError(
+            f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: the preference term "
+            f"'{spec.name}' (kind authored) failed: {type(exc).__name__}: {exc}"
+        ) from None
 
 
 def prefetch(scene: Scene, states: np.ndarray, specs) -> None:

@@ -109,26 +109,6 @@ def our_code_values(code: str, scene_dict: Mapping[str, Any], states: np.ndarray
     return np.asarray(_compiled(code)(flat, scene_dict), dtype=float).reshape(states.shape[:-1])
 
 
-def check_authored_code(code: str, where: str) -> None:
-    """A benchmark author's preference term must define `feature(states, scene)` at the top
-    level of source that compiles; what it computes is the author's (collect-demos reports a
-    term that fails or is not finite on a scene, naming it)."""
-    import ast
-
-    try:
-        tree = ast.parse(code)
-    except SyntaxError as exc:
-        problem = f"line {exc.lineno}: {exc.msg}"
-        raise AlgaeError(f"{where}: the code does not parse: {problem}") from None
-    functions = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef)}
-    feature = functions.get("feature")
-    if feature is None or [a.arg for a in feature.args.args] != ["states", "scene"]:
-        raise AlgaeError(
-            f"{where}: the code should define feature(states, scene) at its top level: states "
-            "(n, state length), scene the public scene dict; it returns n numbers"
-        )
-
-
 def check_spec(
     kinds: Mapping[str, FeatureKind],
     spec: FeatureSpec,

@@ -14,7 +14,6 @@ from algae.domains import Scenario, read_mapping, scenario_of
 from algae.domains.base import positive_field
 from algae.errors import AlgaeError
 from algae.features.spec import AUTHORED, GOAL_DISTANCE, FeatureSpec, parse_preference
-from algae.features.vocabulary import check_authored_code
 
 
 @dataclass(frozen=True)
@@ -73,3 +72,23 @@ def _iterative_field(
             f"the goal (one missing feature per iteration); this spec has {len(missing)}"
         )
     return flag
+
+
+def check_authored_code(code: str, where: str) -> None:
+    """A benchmark author's preference term must define `feature(states, scene)` at the top
+    level of source that compiles; what it computes is the author's (a term that fails or is
+    not finite on a scene is an error naming it, algae.features.values.state_values)."""
+    import ast
+
+    try:
+        tree = ast.parse(code)
+    except SyntaxError as exc:
+        problem = f"line {exc.lineno}: {exc.msg}"
+        raise AlgaeError(f"{where}: field 'code' does not parse: {problem}") from None
+    functions = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef)}
+    feature = functions.get("feature")
+    if feature is None or [a.arg for a in feature.args.args] != ["states", "scene"]:
+        raise AlgaeError(
+            f"{where}: field 'code' should define feature(states, scene) at its top level: states "
+            "(n, state length), scene the public scene dict; it returns n numbers"
+        )

@@ -99,14 +99,16 @@ def _performed(
     assert isinstance(domain, Deformable)
     settings = Refinement()
     shape = (BENDS, settings.waves, int(domain.deformed_coordinates))
-    bent, feasible = domain.deformations(
-        scene, plan, rng.uniform(-settings.amplitude, settings.amplitude, shape)
+    for amplitude in settings.amplitude * 0.5 ** np.arange(4):  # tighter where none clears
+        bent, feasible = domain.deformations(scene, plan, rng.uniform(-amplitude, amplitude, shape))
+        if feasible.any():
+            bent = bent[feasible]
+            rewards = feature_matrix(domain, scene, bent, specs) @ weights
+            return bent[rng.choice(len(bent), p=softmax(scale * rewards))]
+    raise AlgaeError(
+        f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: no bend of the planner's plan "
+        f"clears the obstacles, down to {amplitude:g} a coordinate"
     )
-    if not feasible.any():
-        return plan
-    bent = bent[feasible]
-    rewards = feature_matrix(domain, scene, bent, specs) @ weights
-    return bent[rng.choice(len(bent), p=softmax(scale * rewards))]
 
 
 def _walked(
@@ -135,7 +137,10 @@ def _walked(
                 best[t][y, x] = max(values.values(), default=-np.inf)
     x, y = (int(v) for v in scene.start)
     if not np.isfinite(best[0][y, x]):
-        raise AlgaeError(f"scene {scene.scenario}: no walk of {moves} moves reaches the goal")
+        raise AlgaeError(
+            f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: no walk of {moves} moves "
+            "reaches the goal"
+        )
     walk = [(x, y)]
     for t in range(moves):
         values = _move_values(reward, best[t + 1], x, y)

@@ -120,3 +120,20 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     )  # fmt: skip
     assert failed.exit_code == 1 and f"{broken}: not a readable Parquet file" in failed.output
     assert {path: path.read_bytes() for path in out.rglob("*") if path.is_file()} == before
+
+
+def test_a_baseline_of_the_hidden_rewards_own_kind_is_refused(tmp_path):
+    """A baseline's reward is a learner's: a term of kind authored there would be the hidden
+    preference handed over (or code run outside the sandbox), so evaluate refuses it."""
+    import pytest
+
+    from algae.errors import AlgaeError
+    from algae.features.spec import AUTHORED, FeatureSpec
+    from stages.evaluate import _spec
+
+    term = FeatureSpec(AUTHORED, label="near it", description="near it", code="def f(): pass")
+    where = tmp_path / "rewards.parquet"
+    with pytest.raises(AlgaeError, match=r"rewards.parquet: column 'spec' of near it: .* authored"):
+        _spec({"spec": term.to_json(), "feature": "near it"}, where)
+    plain = FeatureSpec("distance", "goal")
+    assert _spec({"spec": plain.to_json(), "feature": plain.name}, where) == plain

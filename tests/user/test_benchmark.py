@@ -93,8 +93,11 @@ GOOD = {
     "change, message",
     [
         ({"code": "def feature(states):\n    return states[:, 0]\n"}, "should define feature"),
-        ({"code": "x = 1\n"}, "should define feature(states, scene) at its top level"),
-        ({"code": "def feature(states, scene):\n    return (\n"}, "the code does not parse: line"),
+        ({"code": "x = 1\n"}, "field 'code' should define feature(states, scene) at its top"),
+        (
+            {"code": "def feature(states, scene):\n    return (\n"},
+            "field 'code' does not parse: line",
+        ),
         ({"label": None}, "needs string fields label, description and code"),
         ({"weight": "heavy"}, "preference[1] needs a numeric 'weight'"),
     ],
@@ -110,3 +113,20 @@ def test_a_broken_authored_term_is_refused_naming_the_file_and_the_entry(change,
 def test_a_well_formed_authored_term_is_accepted():
     benchmark = benchmark_of(spec_with(GOOD), "my_scene.yaml")
     assert benchmark.true_reward[1][0].name == "near the lamp"
+
+
+def test_an_authored_term_that_fails_on_a_scene_names_itself_and_the_scene():
+    scene = training_scene(TV)
+    broken = FeatureSpec(
+        AUTHORED,
+        label="near the piano",
+        description="near the piano",
+        code="def feature(states, scene):\n"
+        '    return [o for o in scene["objects"] if o["type"] == "piano"][0]\n',
+    )
+    cells = np.array([[[0.0, 2.0]]])
+    with pytest.raises(AlgaeError) as caught:
+        state_values(domain_for(scene.kind), scene, cells, broken)
+    said = str(caught.value)
+    assert "GridRobot/TV/train" in said and "'near the piano' (kind authored) failed" in said
+    assert "IndexError" in said

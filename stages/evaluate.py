@@ -56,6 +56,9 @@ def evaluate(
         ).items()
         if rows[0]["iterative"]
     }
+    authored = {
+        key for key, reward in truth.items() if any(s.kind == AUTHORED for s in reward.features)
+    }
     per_iteration = [read_rewards(path, WEIGHTS, scenes) for path in weights]
     table = read_artifact(baselines, METHOD_REWARDS)
     by_method = group_rows(table, ("domain", "scenario", "seed", "method"))
@@ -90,7 +93,7 @@ def evaluate(
                 **key_columns(key),
                 **score.__dict__,
                 "iterative": key in iterative,
-                "authored": any(spec.kind == AUTHORED for spec in truth[key].features),
+                "authored": key in authored,
             }
             for scene in by_id.values()
             if scene.split != "query"

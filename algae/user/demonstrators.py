@@ -81,7 +81,7 @@ def demonstrations(
         best = trajectories.states[int(np.argmax(set_rewards))]
         plan = refine(scene, specs, weights, best, Refinement())
         return np.stack([_performed(scene, specs, weights, plan, scale, rng) for _ in range(n)])
-    return np.stack([_walked(scene, specs, weights, scale, rng) for _ in range(n)])
+    return _walks(scene, specs, weights, scale, n, rng)
 
 
 def _performed(
@@ -111,15 +111,17 @@ def _performed(
     )
 
 
-def _walked(
+def _walks(
     scene: Scene,
     specs: Sequence[FeatureSpec],
     weights: np.ndarray,
     scale: float,
+    n: int,
     rng: np.random.Generator,
 ) -> np.ndarray:
-    """One walk on the grid, move by move: p(move) ∝ exp(scale · Q), Q the move's state reward
-    plus the best total still reachable from where it lands, with the goal at the last move."""
+    """n walks on the grid, move by move: p(move) ∝ exp(scale · Q), Q the move's state reward
+    plus the best total still reachable from where it lands, with the goal at the last move.
+    The table of those best totals is the scene's, made once for every walk."""
     layout = scene.layout
     width, height, moves = (int(layout[k]) for k in ("width", "height", "moves"))
     domain = domain_for(scene.kind)
@@ -135,14 +137,26 @@ def _walked(
             for x in range(width):
                 values = _move_values(reward, best[t + 1], x, y)
                 best[t][y, x] = max(values.values(), default=-np.inf)
-    x, y = (int(v) for v in scene.start)
-    if not np.isfinite(best[0][y, x]):
+    start = (int(scene.start[0]), int(scene.start[1]))
+    if not np.isfinite(best[0][start[1], start[0]]):
         raise AlgaeError(
             f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: no walk of {moves} moves "
             "reaches the goal"
         )
+    return np.stack([_walk(reward, best, start, scale, rng) for _ in range(n)])
+
+
+def _walk(
+    reward: np.ndarray,
+    best: list[np.ndarray],
+    start: tuple[int, int],
+    scale: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """One walk from `start`, each move drawn by its Q (see _walks)."""
+    x, y = start
     walk = [(x, y)]
-    for t in range(moves):
+    for t in range(len(best) - 1):
         values = _move_values(reward, best[t + 1], x, y)
         options = [m for m, v in values.items() if np.isfinite(v)]
         p = softmax(scale * np.array([values[m] for m in options]))

@@ -56,6 +56,9 @@ def evaluate(
         ).items()
         if rows[0]["iterative"]
     }
+    authored = {
+        key for key, reward in truth.items() if any(s.kind == AUTHORED for s in reward.features)
+    }
     per_iteration = [read_rewards(path, WEIGHTS, scenes) for path in weights]
     table = read_artifact(baselines, METHOD_REWARDS)
     by_method = group_rows(table, ("domain", "scenario", "seed", "method"))
@@ -90,7 +93,7 @@ def evaluate(
                 **key_columns(key),
                 **score.__dict__,
                 "iterative": key in iterative,
-                "authored": any(spec.kind == AUTHORED for spec in truth[key].features),
+                "authored": key in authored,
             }
             for scene in by_id.values()
             if scene.split != "query"
@@ -112,6 +115,12 @@ def _weights(rows):
 
 def _spec(row: dict, where: Path) -> FeatureSpec:
     try:
-        return FeatureSpec.from_json(row["spec"])
+        spec = FeatureSpec.from_json(row["spec"])
     except (ValueError, AlgaeError) as exc:
         raise AlgaeError(f"{where}: column 'spec' of {row['feature']}: {exc}") from None
+    if spec.kind == AUTHORED:  # the hidden reward's own kind: never a baseline's
+        raise AlgaeError(
+            f"{where}: column 'spec' of {row['feature']}: a baseline's feature is of kind "
+            "authored, which only a hidden true reward may hold"
+        )
+    return spec

@@ -44,6 +44,31 @@ _PR_SET_PDEATHSIG, _PR_SET_DUMPABLE, _PR_SET_CHILD_SUBREAPER = 1, 4, 36
 #: would reach every process of the user).
 PID_NAMESPACE_FLAG = "--own-pid-namespace"
 _OWN_PID_NAMESPACE = PID_NAMESPACE_FLAG in sys.argv[1:] and os.getpid() == 2
+#: The argument before the limits the caller gives this process (`limit_arguments`): CPU
+#: seconds and the address space in bytes.
+LIMITS_FLAG = "--limits"
+
+
+def limit_arguments(cpu_seconds: int, memory_bytes: int) -> list[str]:
+    """What the caller appends to the command so that this process limits itself."""
+    return [LIMITS_FLAG, str(int(cpu_seconds)), str(int(memory_bytes))]
+
+
+def apply_limits(argv: list[str]) -> None:
+    """Set this process's limits from its arguments before it reads any input (what it forks
+    for a job inherits them): CPU time, address space, no file it could write and no core dump.
+    The process sets them itself, rather than the caller between fork and exec, so that the
+    caller can start it by vfork: a fork of a stage's process copies the page tables of its
+    gigabytes of trajectory sets, every time. Without the limits it refuses to run."""
+    try:
+        at = argv.index(LIMITS_FLAG)
+        cpu, memory = int(argv[at + 1]), int(argv[at + 2])
+    except (ValueError, IndexError):
+        raise ValueError(f"the sandbox was started without its {LIMITS_FLAG}") from None
+    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+    resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
 
 
 #: System calls the filter refuses (EPERM) in a job. A denylist, not an allowlist: what numpy
@@ -495,6 +520,11 @@ def main() -> int:
     # forks is re-parented to this process, which kills it after the job.
     _prctl(_PR_SET_DUMPABLE, 0)
     _prctl(_PR_SET_CHILD_SUBREAPER, 1)
+    try:
+        apply_limits(sys.argv[1:])
+    except (ValueError, OSError) as exc:
+        sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
+        return 3
     if sys.flags.hash_randomization:
         sys.stdout.write(json.dumps({"error": "string hashing is randomised (PYTHONHASHSEED)"}))
         return HASH_SEED_STATUS

@@ -8,6 +8,7 @@ concave in θ, so a quasi-Newton method finds the optimum. Where T is every feas
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -136,8 +137,14 @@ def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
     weights[varying] = theta / scale[varying]
     value, _ = scenes_log_likelihood(weights, scenes)
     # judge convergence by the penalized gradient (per demonstration, standardized units)
-    converged = bool(np.linalg.norm(grad) <= 1e-5 * max(1, n))
+    converged = bool(_length(grad) <= 1e-5 * max(1, n))
     return IrlFit(weights, value, converged, iterations)
+
+
+def _length(vector: np.ndarray) -> float:
+    """The Euclidean norm of a vector: np.linalg.norm's own sqrt(x · x) for a vector, without
+    its checks, which cost more than the product at the sizes of a fit's gradient."""
+    return math.sqrt(float(vector @ vector))
 
 
 #: Up to this many features the fit takes Newton steps (the Hessian is small); beyond, L-BFGS.
@@ -153,13 +160,14 @@ def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int, np.ndarray] |
     n = sum(z_demo.shape[0] for _, z_demo in z_scenes)
     k = z_scenes[0][0].shape[1]
     theta = np.zeros(k)
+    ridge = (l2 + 1e-12) * np.eye(k)
     value, grad, under_theta = _likelihood_terms(theta, z_scenes, l2)
     for iteration in range(1, 101):
         hessian = np.zeros((k, k))
         for (z_set, z_demo), (p, mean) in zip(z_scenes, under_theta, strict=True):
-            covariance = (z_set * p[:, None]).T @ z_set - np.outer(mean, mean)
+            covariance = (z_set * p[:, None]).T @ z_set - mean[:, None] * mean[None, :]
             hessian = hessian + z_demo.shape[0] * covariance
-        hessian = hessian + (l2 + 1e-12) * np.eye(k)
+        hessian = hessian + ridge
         try:
             step = np.linalg.solve(hessian, grad)
         except np.linalg.LinAlgError:
@@ -174,7 +182,7 @@ def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int, np.ndarray] |
         else:
             return None
         theta, value, grad, under_theta = trial, trial_value, trial_grad, trial_terms
-        if np.linalg.norm(grad) <= 1e-9 * max(1, n):
+        if _length(grad) <= 1e-9 * max(1, n):
             return theta, iteration, grad
     return None
 

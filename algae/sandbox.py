@@ -14,7 +14,6 @@ import functools
 import hashlib
 import json
 import os
-import resource
 import selectors
 import shutil
 import signal as signal_module
@@ -34,6 +33,7 @@ from algae._sandbox_child import (
     PID_NAMESPACE_FLAG,
     input_frames,
     killed_reason,
+    limit_arguments,
     read_results_frames,
     result_bytes,
     shape_problem,
@@ -69,17 +69,6 @@ class CodeRejected(Exception):
         super().__init__(verdict(str(reason)))
 
 
-def _set_limits(limits: SandboxLimits):
-    def apply() -> None:
-        cpu = limits.cpu_seconds
-        resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
-        resource.setrlimit(resource.RLIMIT_AS, (limits.memory_bytes, limits.memory_bytes))
-        resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
-        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-
-    return apply
-
-
 _CHILD_ENV = {
     "PATH": "/usr/bin:/bin",
     "OPENBLAS_NUM_THREADS": "1",
@@ -103,8 +92,16 @@ def _child_env() -> dict[str, str]:
     return {**_CHILD_ENV, "PYTHONPATH": root}
 
 
-def _command(isolation: str, workdir: str) -> list[str]:
-    child = [sys.executable, *CHILD_FLAGS, "-m", "algae._sandbox_child"]
+def _command(limits: SandboxLimits) -> list[str]:
+    """The child's command line: the child sets its own limits first (`apply_limits`)."""
+    child = [
+        sys.executable,
+        *CHILD_FLAGS,
+        "-m",
+        "algae._sandbox_child",
+        *limit_arguments(limits.cpu_seconds, limits.memory_bytes),
+    ]
+    isolation = limits.isolation
     if isolation == "process":
         return child
     child.append(PID_NAMESPACE_FLAG)
@@ -254,7 +251,7 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
     # what the values of every job take, plus the headers and error texts around them
     expected = sum(result_bytes(job_sizes) for job_sizes in sizes) + (1 << 16)
     with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
-        done = _bounded_run(_command(limits.isolation, workdir), frames, workdir, limits, expected)
+        done = _bounded_run(_command(limits), frames, workdir, limits, expected)
     return _read_results(done, sizes, limits)
 
 
@@ -280,7 +277,6 @@ def _bounded_run(
         stderr=subprocess.PIPE,
         cwd=workdir,
         env=_child_env(),
-        preexec_fn=_set_limits(limits),
         start_new_session=True,
     ) as child:
         assert child.stdin is not None and child.stdout is not None  # opened as pipes

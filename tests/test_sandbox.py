@@ -164,7 +164,7 @@ def test_bubblewrap_gives_no_files_no_network_no_secrets(tmp_path, monkeypatch):
     port = server.getsockname()[1]
     target = tmp_path / "escaped.txt"
     monkeypatch.setenv("ALGAE_TEST_SECRET", "1")
-    command = _command("bwrap", str(tmp_path))
+    command = _command(SandboxLimits(isolation="bwrap"))
     python_at = command.index(sys.executable)
     project = Path(__file__).resolve().parents[1] / "params.yaml"
     code = PROBE.format(path=target, port=port, project=project)
@@ -630,3 +630,27 @@ def test_the_input_frames_read_back_as_read_only_arrays_and_a_short_input_is_nam
         read_input(io.BytesIO(data[:-8]))
     with pytest.raises(EOFError, match="ended after 3 of 8 bytes"):
         read_input(io.BytesIO(data[:3]))  # cut inside the manifest's length
+
+
+def test_the_sandbox_refuses_to_start_without_its_limits():
+    """The child sets its own limits before it reads any input; started without them (by a
+    caller that forgot them) it runs nothing."""
+    command = [sys.executable, "-s", "-P", "-m", "algae._sandbox_child"]
+    done = subprocess.run(command, input=b"", capture_output=True, timeout=60, cwd="/tmp")
+    assert done.returncode == 3
+    assert "started without its --limits" in done.stdout.decode()
+
+
+def test_the_child_starts_without_a_full_fork_of_the_stage(monkeypatch):
+    """No function runs between fork and exec (Python then forks the whole stage process, its
+    page tables included, rather than vfork): the limits travel on the command line."""
+    seen = []
+    real = subprocess.Popen
+
+    def recording(*args, **kwargs):
+        seen.append(kwargs.get("preexec_fn"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(subprocess, "Popen", recording)
+    assert run_feature_code(GOOD, [(STATES, SCENE)], FAST)[0].shape == (STATES.shape[0],)
+    assert seen == [None]

@@ -8,6 +8,7 @@ own module; the learning code (IRL, planning, validation) only sees arrays from 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import threading
 from collections.abc import Callable, Sequence
@@ -109,13 +110,24 @@ class Scene:
     def public_dict(self) -> dict[str, Any]:
         """The scene as a language model or its code sees it: positions, task and layout, but
         no benchmark identifiers (a scenario named 'Stove' would give the answer away)."""
+        return json.loads(self._public_json)  # a fresh copy: the caller may change it
+
+    @functools.cached_property
+    def _public_json(self) -> str:
         record = json.loads(self.to_json())
         for name in ("domain", "scenario", "scene_id", "split"):
             record.pop(name)
         record["layout"].pop(RECORDED, None)  # the set's business: long, and no feature's input
-        return record
+        return json.dumps(record, sort_keys=True)
 
     def to_json(self) -> str:
+        """The scene as canonical JSON (sorted keys): what keys every cache of its trajectory
+        set and feature values. Made once per scene object, since the stages key by it
+        hundreds of thousands of times; a Scene is a value and nothing changes its layout."""
+        return self._json
+
+    @functools.cached_property
+    def _json(self) -> str:
         record = {
             "kind": self.kind,
             "domain": self.domain,

@@ -10,6 +10,7 @@ runs the code is the second.
 from __future__ import annotations
 
 import ast
+import functools
 import types
 from dataclasses import dataclass, field
 
@@ -276,18 +277,30 @@ MAX_SOURCE_CHARACTERS = 20_000
 
 def check_feature_code(source: str) -> list[CodeProblem]:
     """Every reason to refuse the code; an empty list means it may be run in the sandbox."""
+    return list(_problems(source))
+
+
+#: Distinct sources a process keeps the verdict of: a stage checks the same few features before
+#: every sandbox batch (evaluate: every code of a run, once per run), and a parse and walk of
+#: the tree costs milliseconds each time.
+CHECKED_SOURCES = 4096
+
+
+@functools.lru_cache(maxsize=CHECKED_SOURCES)
+def _problems(source: str) -> tuple[CodeProblem, ...]:
+    """check_feature_code's verdict, memoized: it depends on the source alone."""
     if len(source) > MAX_SOURCE_CHARACTERS:
-        return [
+        return (
             CodeProblem(
                 0, f"the code has {len(source)} characters, more than {MAX_SOURCE_CHARACTERS}"
-            )
-        ]
+            ),
+        )
     try:
         tree = ast.parse(source)
     except SyntaxError as exc:
-        return [CodeProblem(exc.lineno or 0, f"syntax error: {exc.msg}")]
+        return (CodeProblem(exc.lineno or 0, f"syntax error: {exc.msg}"),)
     except (ValueError, RecursionError, MemoryError) as exc:
-        return [CodeProblem(0, f"the code cannot be parsed ({type(exc).__name__})")]
+        return (CodeProblem(0, f"the code cannot be parsed ({type(exc).__name__})"),)
     problems: list[CodeProblem] = []
     aliases = _check_module_level(tree, problems)
     try:
@@ -297,8 +310,8 @@ def check_feature_code(source: str) -> list[CodeProblem]:
             problems += _check_node(node, aliases, places, arrays)
         problems += _undefined_names(tree, _bound_names(tree) | set(aliases) | BUILTINS)
     except RecursionError:
-        return [CodeProblem(0, "the code is nested too deeply")]
-    return _summarised(problems)
+        return (CodeProblem(0, "the code is nested too deeply"),)
+    return tuple(_summarised(problems))
 
 
 #: The most problems one verdict lists, and the longest each reason may be: a re-ask quotes

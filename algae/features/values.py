@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+import cachetools
 import numpy as np
 
 from algae.domains.base import Domain, Scene, TrajectorySet
@@ -96,6 +97,20 @@ class CodeFeatureRunner:
     #: digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once
     #: per feature would cost more than evaluating the feature
     array_digests: dict[int, tuple[weakref.ref, str]] = field(default_factory=dict, repr=False)
+    #: every feature's counts over a trajectory set this process made or read (`feature_matrix`),
+    #: by feature and input: a stage asks for the same features on the same sets once per
+    #: reward and scene (evaluate: every method's reward in every test scene)
+    counts: cachetools.LRUCache = field(
+        default_factory=lambda: cachetools.LRUCache(COUNTS_BYTES, getsizeof=_nbytes), repr=False
+    )
+
+
+#: What a runner keeps of `counts` at most; the least recently used go first.
+COUNTS_BYTES = 256 << 20
+
+
+def _nbytes(column: np.ndarray) -> int:
+    return column.nbytes
 
 
 _in_charge: ContextVar[CodeFeatureRunner] = ContextVar("code_feature_runner")
@@ -256,14 +271,21 @@ def _batches(wanted: list[str], inputs: dict[str, tuple[Scene, np.ndarray]]) -> 
 
 
 def _code_key(code: str, input_key: str) -> str:
-    return hashlib.sha256(code.encode()).hexdigest() + input_key
+    return _text_digest(code) + input_key
 
 
 def _input_key(scene: Scene, states: np.ndarray, digests: dict) -> str:
-    digest = hashlib.sha256(scene.to_json().encode())
+    digest = hashlib.sha256(_text_digest(scene.to_json()).encode())
     digest.update(str(states.shape).encode())
     digest.update(_states_digest(states, digests).encode())
     return digest.hexdigest()
+
+
+@lru_cache(maxsize=1 << 16)
+def _text_digest(text: str) -> str:
+    """sha256 of a code's source or a scene's JSON, memoized: a stage keys the same few codes
+    and scenes hundreds of thousands of times."""
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str]]) -> str:
@@ -315,28 +337,42 @@ def _column_key(runner: CodeFeatureRunner, code: str, scene: Scene, states: np.n
 def feature_matrix(
     domain: Domain, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> np.ndarray:
-    """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states."""
-    codes = [s.code for s in specs if s.kind == CODE and s.code]
+    """Trajectory feature counts Φ (n_traj, n_features): sums over each trajectory's states.
+
+    Over a trajectory set (a read-only array that owns its states) each column is kept in the
+    runner's `counts`, so that the next reward asking for the same feature there finds it."""
+    runner = runner_in_charge()
+    keys = _count_keys(runner, scene, states, specs)
+    known = {i: runner.counts[key] for i, key in keys.items() if key in runner.counts}
+    wanted = [s for i, s in enumerate(specs) if i not in known]
+    codes = [s.code for s in wanted if s.kind == CODE and s.code]
     stored = stored_columns(scene, states, codes)
-    prefetch(scene, states, [s for s in specs if s.kind != CODE or s.code not in stored])
+    prefetch(scene, states, [s for s in wanted if s.kind != CODE or s.code not in stored])
     columns = [
+        known[i]
+        if i in known
         # a raw state number at one step (Full-State) sums to itself: no per-state array
-        states[..., s.step, s.index]
+        else states[..., s.step, s.index]
         if s.kind == COORDINATE
         else stored[s.code]
         if s.kind == CODE and s.code in stored
         else state_values(domain, scene, states, s).sum(axis=-1)
-        for s in specs
+        for i, s in enumerate(specs)
     ]
     remember_columns(
         scene,
         states,
         {
             s.code: c
-            for s, c in zip(specs, columns, strict=True)
-            if s.kind == CODE and s.code and s.code not in stored
+            for i, (s, c) in enumerate(zip(specs, columns, strict=True))
+            if i not in known and s.kind == CODE and s.code and s.code not in stored
         },
     )
+    for i, key in keys.items():
+        if i not in known:
+            column = columns[i]
+            column.setflags(write=False)
+            runner.counts[key] = column
     if not columns:
         return np.zeros((states.shape[0], 0))
     phi = np.stack(columns, axis=-1)
@@ -348,6 +384,22 @@ def feature_matrix(
             "finite summed over the trajectories (nan or inf): IRL and planning cannot use them"
         )
     return phi
+
+
+def _count_keys(
+    runner: CodeFeatureRunner, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
+) -> dict[int, str]:
+    """The `counts` key of each spec's column (by its place in specs) where the states are a
+    set's, which cannot change (see _states_digest); none for other states (a batch of plans,
+    the demonstrations), which are asked for once, or for a raw state number."""
+    if states.flags.writeable or states.base is not None:
+        return {}
+    input_key = _input_key(scene, states, runner.array_digests)
+    return {
+        i: _text_digest(s.code or "" if s.kind == CODE else s.to_json()) + input_key
+        for i, s in enumerate(specs)
+        if s.kind != COORDINATE
+    }
 
 
 def demo_feature_matrix(

@@ -69,16 +69,23 @@ _OBJECTS = (
 
 def feature_code(kind: FeatureKind, spec: FeatureSpec, description: str) -> str:
     """Source of `feature(states, scene)` for a feature of this kind; states are (n, dim)."""
-    lines = ["import numpy as np", "", "", "def feature(states, scene):"]
-    lines.append(f'    """{_docstring(description)}."""')
-    head = "\n".join(lines) + "\n"
-    if kind.takes == AXIS:
-        head += f"    axis = {AXES.index(spec.object)}  # the {spec.object} axis\n"
-    else:
-        head += _TARGETS.get(spec.object) or _OBJECTS.format(object=spec.object)
+    head = _code_head(kind, spec.object, description, "states, scene")
     if kind.parameter is not None:
         head += f"    r = {spec.radius!r}  # the {kind.parameter}\n"
     return head + kind.body
+
+
+def _code_head(kind: FeatureKind, object_name: str, description: str, arguments: str) -> str:
+    """feature_code up to the kind's parameter: the imports, the signature, the docstring and
+    the targets (or the axis)."""
+    lines = ["import numpy as np", "", "", f"def feature({arguments}):"]
+    lines.append(f'    """{_docstring(description)}."""')
+    head = "\n".join(lines) + "\n"
+    if kind.takes == AXIS:
+        head += f"    axis = {AXES.index(object_name)}  # the {object_name} axis\n"
+    else:
+        head += _TARGETS.get(object_name) or _OBJECTS.format(object=object_name)
+    return head
 
 
 def _docstring(text: str) -> str:
@@ -98,8 +105,20 @@ def _compiled(code: str):
 def kind_values(
     kind: FeatureKind, scene_dict: Mapping[str, Any], states: np.ndarray, spec: FeatureSpec
 ) -> np.ndarray:
-    """The kind's value at every state: (..., state_dim) -> (...), from its own code."""
-    return our_code_values(feature_code(kind, spec, kind.name), scene_dict, states)
+    """The kind's value at every state: (..., state_dim) -> (...), from its own code: the body
+    of feature_code, compiled once per kind and object with the parameter `r` an argument
+    (the same number feature_code writes out: a float's repr reads back as itself), since a
+    profile over the parameter asks for dozens of its values and each new source costs a
+    compile."""
+    flat = np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
+    function = _kind_function(kind, spec.object)
+    values = function(flat, scene_dict, spec.radius)
+    return np.asarray(values, dtype=float).reshape(states.shape[:-1])
+
+
+@lru_cache(maxsize=512)
+def _kind_function(kind: FeatureKind, object_name: str):
+    return _compiled(_code_head(kind, object_name, kind.name, "states, scene, r") + kind.body)
 
 
 def our_code_values(code: str, scene_dict: Mapping[str, Any], states: np.ndarray) -> np.ndarray:

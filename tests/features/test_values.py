@@ -131,3 +131,27 @@ def test_a_refused_code_is_not_stored(inputs, tmp_path):
     with values.run_code_with(runner), pytest.raises(CodeRejected, match="KeyError"):
         values.feature_matrix(GridDomain(), scene, states, [spec])
     assert not list(tmp_path.rglob("*.npy"))
+
+
+def test_a_set_s_counts_are_computed_once_per_feature(inputs, monkeypatch):
+    """Over a trajectory set (read-only, owning its states) a runner keeps each feature's
+    counts: the next reward that asks for the same feature there (evaluate: every method in
+    every test scene) gets them without computing them again, and the same numbers. Other
+    states (a writable batch of plans) are computed every time."""
+    scene, states = inputs[0]
+    assert not states.flags.writeable and states.base is None
+    domain = GridDomain()
+    calls = []
+    real = domain.state_features
+    monkeypatch.setattr(domain, "state_features", lambda *a: calls.append(a[2]) or real(*a))
+    specs = [FeatureSpec("distance", "goal"), STOVE]
+    with values.run_code_with(values.CodeFeatureRunner()):
+        first = values.feature_matrix(domain, scene, states, specs)
+        again = values.feature_matrix(domain, scene, states, specs[::-1])
+        assert calls == specs
+        np.testing.assert_array_equal(again, first[:, ::-1])
+        plans = states[:5].copy()
+        values.feature_matrix(domain, scene, plans, specs)
+        values.feature_matrix(domain, scene, plans, specs)
+        assert calls == specs * 3
+    np.testing.assert_array_equal(first[:, 1], real(scene, states, STOVE).sum(axis=-1))

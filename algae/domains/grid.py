@@ -340,8 +340,11 @@ def check_kind(spec: FeatureSpec, where: str) -> None:
 @lru_cache(maxsize=64)
 def _walks(width: int, height: int, moves: int, start: tuple[int, int], goal: tuple[int, int]):
     """Every in-grid walk of exactly `moves` moves from start to goal, as (n, moves + 1, 2)."""
-    sequences = np.array(list(itertools.product(range(4), repeat=moves)), dtype=np.int64)
+    # every sequence of `moves` moves, in itertools.product's order (row k: k's base-4 digits),
+    # kept where the moves add up to the way from start to goal, in that order
+    sequences = np.indices((4,) * moves, dtype=np.int64).reshape(moves, -1).T
     steps = MOVES[sequences]
+    steps = steps[np.all(steps.sum(1) == np.subtract(goal, start), axis=1)]
     cells = np.concatenate(
         [np.broadcast_to(np.array(start), (len(steps), 1, 2)), np.array(start) + steps.cumsum(1)],
         axis=1,
@@ -349,8 +352,7 @@ def _walks(width: int, height: int, moves: int, start: tuple[int, int], goal: tu
     inside = np.all((cells[..., 0] >= 0) & (cells[..., 0] < width), axis=1) & np.all(
         (cells[..., 1] >= 0) & (cells[..., 1] < height), axis=1
     )
-    ends = np.all(cells[:, -1] == np.array(goal), axis=1)
-    walks = cells[inside & ends].astype(float)
+    walks = cells[inside].astype(float)
     walks.setflags(write=False)
     return walks
 

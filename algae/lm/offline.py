@@ -15,6 +15,7 @@ For `synthesize` it writes the vocabulary's code for the named feature.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -73,9 +74,12 @@ def answer_source_files() -> list[Path]:
     return sorted(files)
 
 
+@functools.lru_cache(maxsize=1)
 def _source_digest() -> str:
     """A hash of the code that makes the offline answers, so that a cached answer is never
-    replayed for code that would now answer differently."""
+    replayed for code that would now answer differently. Made once per process (the code
+    does not change under a running stage): every exchange asks for the backend's identity,
+    and reading and hashing the files each time took a tenth of a baselines stage."""
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256()
     for path in answer_source_files():

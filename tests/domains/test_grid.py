@@ -1,3 +1,4 @@
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -217,3 +218,26 @@ def test_query_scenes_move_every_object_in_some_draws_and_none_in_others():
         else:
             moved += 1
     assert kept and moved
+
+
+@pytest.mark.parametrize(
+    ("width", "height", "moves", "start", "goal"),
+    [(4, 3, 5, (0, 0), (3, 2)), (3, 3, 4, (1, 1), (1, 1)), (5, 5, 6, (0, 4), (4, 4))],
+)
+def test_walks_are_every_in_grid_walk_in_the_order_of_their_moves(
+    width, height, moves, start, goal
+):
+    """The set is every walk of exactly `moves` moves that stays on the grid and ends at the
+    goal, ordered as itertools.product orders the moves (the order fixes every index into the
+    set, the demonstrations' included)."""
+    steps = {0: (1, 0), 1: (-1, 0), 2: (0, 1), 3: (0, -1)}
+    expected = []
+    for sequence in itertools.product(range(4), repeat=moves):
+        cells = [start]
+        for move in sequence:
+            cells.append((cells[-1][0] + steps[move][0], cells[-1][1] + steps[move][1]))
+        if cells[-1] == goal and all(0 <= x < width and 0 <= y < height for x, y in cells):
+            expected.append(cells)
+    got = _walks.__wrapped__(width, height, moves, start, goal)
+    assert got.dtype == float and not got.flags.writeable
+    np.testing.assert_array_equal(got, np.array(expected, dtype=float).reshape(-1, moves + 1, 2))

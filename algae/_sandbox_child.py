@@ -109,6 +109,9 @@ NO_FILTER_STATUS = 6
 #: The exit status when strings hash differently from run to run (PYTHONHASHSEED not 0): a
 #: feature's values would then depend on the run, not on its inputs alone.
 HASH_SEED_STATUS = 7
+#: The exit status when this process could not set its own limits (`apply_limits`): no code
+#: runs, and the caller stops the stage, since no feature is to blame.
+NO_LIMITS_STATUS = 8
 
 
 def syscall_filter():
@@ -524,7 +527,7 @@ def main() -> int:
         apply_limits(sys.argv[1:])
     except (ValueError, OSError) as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
-        return 3
+        return NO_LIMITS_STATUS
     if sys.flags.hash_randomization:
         sys.stdout.write(json.dumps({"error": "string hashing is randomised (PYTHONHASHSEED)"}))
         return HASH_SEED_STATUS

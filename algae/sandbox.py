@@ -30,6 +30,7 @@ import numpy as np
 from algae._sandbox_child import (
     HASH_SEED_STATUS,
     NO_FILTER_STATUS,
+    NO_LIMITS_STATUS,
     PID_NAMESPACE_FLAG,
     input_frames,
     killed_reason,
@@ -360,6 +361,11 @@ def _filter_available() -> None:
 def _read_results(done: subprocess.CompletedProcess, sizes: list[list[int]], limits):
     if done.returncode == NO_FILTER_STATUS:
         raise _no_filter_error(_report_error(done.stdout))
+    if done.returncode == NO_LIMITS_STATUS:
+        raise AlgaeError(
+            "sandbox: the process that runs generated code could not set its own limits "
+            f"(CPU, memory, files), so no code ran: {_report_error(done.stdout)}"
+        )
     if done.returncode == HASH_SEED_STATUS:
         raise AlgaeError(
             "sandbox: a feature's values would differ from run to run: "

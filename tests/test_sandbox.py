@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from algae._sandbox_child import NO_LIMITS_STATUS
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
 from algae.sandbox import CodeRejected, SandboxLimits, _command, run_feature_code
@@ -637,8 +638,18 @@ def test_the_sandbox_refuses_to_start_without_its_limits():
     caller that forgot them) it runs nothing."""
     command = [sys.executable, "-s", "-P", "-m", "algae._sandbox_child"]
     done = subprocess.run(command, input=b"", capture_output=True, timeout=60, cwd="/tmp")
-    assert done.returncode == 3
+    assert done.returncode == NO_LIMITS_STATUS
     assert "started without its --limits" in done.stdout.decode()
+
+
+def test_a_child_that_cannot_set_its_limits_stops_the_stage(monkeypatch):
+    """No feature is to blame when the limits cannot be set: an error for the stage, not a
+    rejection that would send the model back to rewrite good code."""
+    import algae.sandbox as sandbox
+
+    monkeypatch.setattr(sandbox, "limit_arguments", lambda *_: ["--limits", "x", "y"])
+    with pytest.raises(AlgaeError, match="could not set its own limits"):
+        run_feature_code(GOOD, [(STATES, SCENE)], FAST)
 
 
 def test_the_child_starts_without_a_full_fork_of_the_stage(monkeypatch):
@@ -647,9 +658,10 @@ def test_the_child_starts_without_a_full_fork_of_the_stage(monkeypatch):
     seen = []
     real = subprocess.Popen
 
-    def recording(*args, **kwargs):
-        seen.append(kwargs.get("preexec_fn"))
-        return real(*args, **kwargs)
+    def recording(args, *rest, **kwargs):
+        if "algae._sandbox_child" in args:  # not the library lookups of the filter (ldconfig)
+            seen.append(kwargs.get("preexec_fn"))
+        return real(args, *rest, **kwargs)
 
     monkeypatch.setattr(subprocess, "Popen", recording)
     assert run_feature_code(GOOD, [(STATES, SCENE)], FAST)[0].shape == (STATES.shape[0],)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import os
 import sys
+import threading
 import weakref
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -103,6 +104,9 @@ class CodeFeatureRunner:
     counts: cachetools.LRUCache = field(
         default_factory=lambda: cachetools.LRUCache(COUNTS_BYTES, getsizeof=_nbytes), repr=False
     )
+    #: held around every use of `counts`: a network backend's runs share the runner across
+    #: threads (lm.concurrency), and an LRU cache changes on every read
+    counts_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
 
 #: What a runner keeps of `counts` at most; the least recently used go first.
@@ -343,7 +347,8 @@ def feature_matrix(
     runner's `counts`, so that the next reward asking for the same feature there finds it."""
     runner = runner_in_charge()
     keys = _count_keys(runner, scene, states, specs)
-    known = {i: runner.counts[key] for i, key in keys.items() if key in runner.counts}
+    with runner.counts_lock:
+        known = {i: runner.counts[key] for i, key in keys.items() if key in runner.counts}
     wanted = [s for i, s in enumerate(specs) if i not in known]
     codes = [s.code for s in wanted if s.kind == CODE and s.code]
     stored = stored_columns(scene, states, codes)
@@ -372,7 +377,8 @@ def feature_matrix(
         if i not in known:
             column = columns[i]
             column.setflags(write=False)
-            runner.counts[key] = column
+            with runner.counts_lock:
+                runner.counts[key] = column
     if not columns:
         return np.zeros((states.shape[0], 0))
     phi = np.stack(columns, axis=-1)
@@ -396,7 +402,7 @@ def _count_keys(
         return {}
     input_key = _input_key(scene, states, runner.array_digests)
     return {
-        i: _text_digest(s.code or "" if s.kind == CODE else s.to_json()) + input_key
+        i: _text_digest((s.code or "") if s.kind == CODE else s.to_json()) + input_key
         for i, s in enumerate(specs)
         if s.kind != COORDINATE
     }

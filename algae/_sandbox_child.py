@@ -102,6 +102,8 @@ REFUSED_SYSCALLS = (
     "kexec_load", "kexec_file_load", "reboot", "swapon", "swapoff", "syslog", "acct",
     "quotactl", "sethostname", "setdomainname", "personality", "setuid", "setgid",
     "setreuid", "setregid", "setresuid", "setresgid", "setgroups", "capset",
+    # its own limits (set before any input is read): raising them back; see also prlimit64
+    "setrlimit",
 )  # fmt: skip
 _CLONE_THREAD = 0x00010000
 #: The exit status when the filter cannot be built: no code runs, and the caller says why.
@@ -129,6 +131,9 @@ def syscall_filter():
     # flags sit in memory the filter cannot read: ENOSYS makes the C library fall back to clone.
     refused.add_rule(refuse, "clone", seccomp.Arg(0, seccomp.MASKED_EQ, _CLONE_THREAD, 0))
     refused.add_rule(seccomp.ERRNO(errno.ENOSYS), "clone3")
+    # prlimit64(pid, resource, new, old) both reads and sets a limit; the C library's getrlimit
+    # is prlimit64 with no new limit (NULL), which stays allowed
+    refused.add_rule(refuse, "prlimit64", seccomp.Arg(2, seccomp.NE, 0))
     return refused
 
 

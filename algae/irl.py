@@ -72,25 +72,32 @@ def stacked_sets(scenes: Scenes) -> np.ndarray:
 def scenes_log_likelihood(theta: np.ndarray, scenes: Scenes, l2: float = 0.0):
     """Σ over scenes of the demonstrations' log-likelihood in their own scene's set, penalized,
     and its gradient in θ."""
-    value, grad, _ = _likelihood_terms(theta, scenes, l2)
+    value, grad, _ = _likelihood_terms(theta, _with_totals(scenes), l2)
     return value, grad
 
 
+#: Per scene: the set's Φ, the demonstrations' feature totals and their number, which is all
+#: the likelihood reads of the demonstrations (made once per fit, not once per step).
+Totals = list[tuple[np.ndarray, np.ndarray, int]]
+
+
+def _with_totals(scenes: Scenes) -> Totals:
+    return [(set_part, demo_part.sum(0), demo_part.shape[0]) for set_part, demo_part in scenes]
+
+
 def _likelihood_terms(
-    theta: np.ndarray, scenes: Scenes, l2: float
+    theta: np.ndarray, scenes: Totals, l2: float
 ) -> tuple[float, np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
     """scenes_log_likelihood, and per scene p(τ | θ) over its set with the features' mean
     under it, which Newton's Hessian at θ is made of. Each scene's scores are exponentiated
     once for both the partition function and p (_normalizer, as logsumexp and softmax: the
     same numbers), at half the cost (a candidate search calls this ~10⁶ times)."""
-    value, grad = 0.0, 0.0
+    value, grad = 0.0, np.zeros_like(theta)
     under_theta = []
-    for set_features, demo_features in scenes:
+    for set_features, demo_total, n in scenes:
         top, weights, total = _normalizer(set_features @ theta)
         p = weights / total
         mean = p @ set_features
-        n = demo_features.shape[0]
-        demo_total = demo_features.sum(0)
         value = value + (demo_total @ theta - n * (top + float(np.log(total))))
         grad = grad + (demo_total - n * mean)
         under_theta.append((p, mean))
@@ -102,30 +109,58 @@ def fit_maxent(set_features: np.ndarray, demo_features: np.ndarray, l2: float) -
     return fit_maxent_scenes([(set_features, demo_features)], l2)
 
 
-def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
-    """Maximize the penalized log-likelihood over every scene's demonstrations: Newton steps
-    for a few features, else L-BFGS.
+@dataclass(frozen=True)
+class Standardized:
+    """The features standardized over the sets of every scene (all scenes' together), so that
+    the L2 penalty treats every feature alike whatever its units (a distance summed over 9
+    steps vs a 0/1 indicator). It depends on the sets alone, so the fits of a held-out
+    search, which differ only in the demonstrations they keep, share one."""
 
-    Features are standardized over the sets (all scenes' together) before fitting so that the
-    L2 penalty treats every feature alike whatever its units (a distance summed over 9 steps vs
-    a 0/1 indicator); the weights are mapped back to raw units. A feature constant over the
-    sets cannot be told apart from the partition functions and gets weight 0.
-    """
-    every_set = stacked_sets(scenes)
-    mean = every_set.mean(0)
-    scale = every_set.std(0)
-    varying = scale > 1e-12 * np.maximum(1.0, np.abs(mean))
-    weights = np.zeros(every_set.shape[1])
+    mean: np.ndarray
+    scale: np.ndarray
+    #: the features that vary over the sets; one constant there cannot be told apart from
+    #: the partition functions and gets weight 0
+    varying: np.ndarray
+    #: per scene, its set's varying features standardized
+    z_sets: tuple[np.ndarray, ...]
+
+    @staticmethod
+    def of(scenes: Scenes) -> Standardized:
+        every_set = stacked_sets(scenes)
+        mean = every_set.mean(0)
+        scale = every_set.std(0)
+        varying = scale > 1e-12 * np.maximum(1.0, np.abs(mean))
+        z_sets = (
+            tuple(
+                (set_features[:, varying] - mean[varying]) / scale[varying]
+                for set_features, _ in scenes
+            )
+            if varying.any()
+            else ()
+        )
+        return Standardized(mean, scale, varying, z_sets)
+
+    def demos(self, demo_features: np.ndarray) -> np.ndarray:
+        """The demonstrations' varying features in the sets' standard units."""
+        varying = self.varying
+        return (demo_features[:, varying] - self.mean[varying]) / self.scale[varying]
+
+
+def fit_maxent_scenes(scenes: Scenes, l2: float, standard: Standardized | None = None) -> IrlFit:
+    """Maximize the penalized log-likelihood over every scene's demonstrations: Newton steps
+    for a few features, else L-BFGS, on the features standardized over the sets
+    (`standard`, made here unless the caller has it for these sets); the weights are mapped
+    back to raw units."""
+    standard = standard or Standardized.of(scenes)
+    varying = standard.varying
+    weights = np.zeros(len(varying))
     n = sum(demo_features.shape[0] for _, demo_features in scenes)
     if not varying.any():
         value, _ = scenes_log_likelihood(weights, scenes)
         return IrlFit(weights, value, True, 0)
     z_scenes = [
-        (
-            (set_features[:, varying] - mean[varying]) / scale[varying],
-            (demo_features[:, varying] - mean[varying]) / scale[varying],
-        )
-        for set_features, demo_features in scenes
+        (z_set, standard.demos(demo_features))
+        for z_set, (_, demo_features) in zip(standard.z_sets, scenes, strict=True)
     ]
 
     found = _newton(z_scenes, l2) if int(varying.sum()) <= NEWTON_FEATURES else None
@@ -134,7 +169,7 @@ def fit_maxent_scenes(scenes: Scenes, l2: float) -> IrlFit:
         _, grad = scenes_log_likelihood(theta, z_scenes, l2)
     else:
         theta, iterations, grad = found
-    weights[varying] = theta / scale[varying]
+    weights[varying] = theta / standard.scale[varying]
     value, _ = scenes_log_likelihood(weights, scenes)
     # judge convergence by the penalized gradient (per demonstration, standardized units)
     converged = bool(_length(grad) <= 1e-5 * max(1, n))
@@ -161,12 +196,13 @@ def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int, np.ndarray] |
     k = z_scenes[0][0].shape[1]
     theta = np.zeros(k)
     ridge = (l2 + 1e-12) * np.eye(k)
-    value, grad, under_theta = _likelihood_terms(theta, z_scenes, l2)
+    totals = _with_totals(z_scenes)
+    value, grad, under_theta = _likelihood_terms(theta, totals, l2)
     for iteration in range(1, 101):
         hessian = np.zeros((k, k))
-        for (z_set, z_demo), (p, mean) in zip(z_scenes, under_theta, strict=True):
+        for (z_set, _, count), (p, mean) in zip(totals, under_theta, strict=True):
             covariance = (z_set * p[:, None]).T @ z_set - mean[:, None] * mean[None, :]
-            hessian = hessian + z_demo.shape[0] * covariance
+            hessian = hessian + count * covariance
         hessian = hessian + ridge
         try:
             step = np.linalg.solve(hessian, grad)
@@ -175,7 +211,7 @@ def _newton(z_scenes: Scenes, l2: float) -> tuple[np.ndarray, int, np.ndarray] |
         size = 1.0
         while size > 1e-10:
             trial = theta + size * step
-            trial_value, trial_grad, trial_terms = _likelihood_terms(trial, z_scenes, l2)
+            trial_value, trial_grad, trial_terms = _likelihood_terms(trial, totals, l2)
             if trial_value >= value - 1e-12:
                 break
             size *= 0.5

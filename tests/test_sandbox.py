@@ -613,6 +613,38 @@ def test_the_filter_leaves_threads_and_numpy_working():
     assert os.waitstatus_to_exitcode(status) == 0
 
 
+def test_the_filter_refuses_setting_limits_but_not_reading_them():
+    """A job may not change its own limits (as root it could raise them back): setrlimit and
+    prlimit64 with a new limit are refused; reading them (glibc's getrlimit is prlimit64
+    without a new limit) still works. Setting the very limits it has, which the kernel would
+    allow, shows the filter is what refuses."""
+    import resource
+
+    from algae._sandbox_child import syscall_filter
+
+    refused = syscall_filter()
+    pid = os.fork()
+    if pid == 0:
+        status = 1
+        try:
+            refused.load()
+            current = resource.getrlimit(resource.RLIMIT_CPU)
+            status = 3 if resource.prlimit(0, resource.RLIMIT_CPU) != current else 0
+            for attempt in (
+                lambda: resource.setrlimit(resource.RLIMIT_CPU, current),
+                lambda: resource.prlimit(0, resource.RLIMIT_CPU, current),
+            ):
+                try:
+                    attempt()
+                    status = 2
+                except (OSError, ValueError):
+                    pass
+        finally:
+            os._exit(status)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+
+
 def test_the_input_frames_read_back_as_read_only_arrays_and_a_short_input_is_named():
     import io
 

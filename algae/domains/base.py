@@ -110,10 +110,12 @@ class Scene:
     def public_dict(self) -> dict[str, Any]:
         """The scene as a language model or its code sees it: positions, task and layout, but
         no benchmark identifiers (a scenario named 'Stove' would give the answer away)."""
-        return json.loads(self._public_json)  # a fresh copy: the caller may change it
+        return json.loads(self.public_json)  # a fresh copy: the caller may change it
 
     @functools.cached_property
-    def _public_json(self) -> str:
+    def public_json(self) -> str:
+        """public_dict as canonical JSON, made once per scene object: what keys the values
+        computed from what a feature's code can read of the scene."""
         record = json.loads(self.to_json())
         for name in ("domain", "scenario", "scene_id", "split"):
             record.pop(name)

@@ -416,4 +416,6 @@ class GridDomain:
 
     def state_features(self, scene: Scene, states: np.ndarray, spec: FeatureSpec) -> np.ndarray:
         self.check_feature(scene, spec)
-        return kind_values(KINDS[spec.kind], scene.public_dict(), states, spec)
+        return kind_values(
+            KINDS[spec.kind], scene.public_dict(), states, spec, scene_key=scene.public_json
+        )

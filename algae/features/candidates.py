@@ -31,7 +31,14 @@ from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.values import demo_feature_matrix, feature_matrix
 from algae.features.vocabulary import AXES, AXIS, FeatureKind, feature_code
-from algae.irl import Scenes, fit_maxent_scenes, log_partition, logsumexp, stacked_sets
+from algae.irl import (
+    Scenes,
+    Standardized,
+    fit_maxent_scenes,
+    log_partition,
+    logsumexp,
+    stacked_sets,
+)
 
 #: Parameter values tried before the bounded search, evenly over the kind's span in the set.
 PROFILE_POINTS = 16
@@ -260,6 +267,8 @@ def held_out_folds(
         return (max(fitted), *verdicts)
     scores = []
     judged: list[list[float]] = [[] for _ in range(plans)]
+    # a fold keeps every set and drops one demonstration: the sets' standardization is shared
+    standards = [Standardized.of(option) for option in options]
     for s, i in folds:
         fitted, predicted = [], []
         choices: list[list[float]] = [[] for _ in range(plans)]
@@ -268,7 +277,7 @@ def held_out_folds(
                 (set_phi, np.delete(demo_phi, i, axis=0) if t == s else demo_phi)
                 for t, (set_phi, demo_phi) in enumerate(option)
             ]
-            fit = fit_maxent_scenes(kept, l2)
+            fit = fit_maxent_scenes(kept, l2, standards[o])
             set_phi, demo_phi = option[s]
             fitted.append(fit.log_likelihood)
             predicted.append(float(demo_phi[i] @ fit.weights) - log_partition(set_phi, fit.weights))

@@ -19,11 +19,12 @@ to compute what the stage before it computed.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import os
 import sys
 import threading
 import weakref
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
@@ -36,7 +37,7 @@ import numpy as np
 from algae.domains.base import Domain, Scene, TrajectorySet
 from algae.errors import AlgaeError
 from algae.features.spec import AUTHORED, CODE, COORDINATE, FeatureSpec
-from algae.features.vocabulary import our_code_values
+from algae.features.vocabulary import lasting, our_code_values
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
 
 
@@ -98,6 +99,8 @@ class CodeFeatureRunner:
     #: digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once
     #: per feature would cost more than evaluating the feature
     array_digests: dict[int, tuple[weakref.ref, str]] = field(default_factory=dict, repr=False)
+    #: a name for each lasting array (trajectory set) while it lives, by identity (_count_keys)
+    array_serials: dict[int, tuple[weakref.ref, str]] = field(default_factory=dict, repr=False)
     #: every feature's counts over a trajectory set this process made or read (`feature_matrix`),
     #: by feature and input: a stage asks for the same features on the same sets once per
     #: reward and scene (evaluate: every method's reward in every test scene)
@@ -293,30 +296,47 @@ def _text_digest(text: str) -> str:
 
 
 def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str]]) -> str:
-    cached = digests.get(id(states))
+    """The sha256 of the states' numbers: what keys values kept beyond this process."""
+    return _by_identity(
+        states,
+        digests,
+        lambda: hashlib.sha256(np.ascontiguousarray(states, dtype=float).tobytes()).hexdigest(),
+    )
+
+
+def _by_identity(
+    states: np.ndarray, table: dict[int, tuple[weakref.ref, str]], make: Callable[[], str]
+) -> str:
+    """`make()` for the array, kept in `table` by its identity while it lives where it is
+    lasting (it cannot change), made anew each time for any other array."""
+    cached = table.get(id(states))
     if cached is not None and cached[0]() is states:
         return cached[1]
-    value = hashlib.sha256(np.ascontiguousarray(states, dtype=float).tobytes()).hexdigest()
-    # Only an array that owns its memory and is read-only cannot change under us (a read-only
-    # view of a writable array can); the entry goes when the array does.
-    if not states.flags.writeable and states.base is None:
+    value = make()
+    if lasting(states):
         key = id(states)
-        digests[key] = (weakref.ref(states), value)
-        weakref.finalize(states, digests.pop, key, None)
+        table[key] = (weakref.ref(states), value)
+        weakref.finalize(states, table.pop, key, None)
     return value
+
+
+#: Names for lasting arrays, each used once in a process (_count_keys).
+_ARRAY_SERIALS = itertools.count()
 
 
 def stored_columns(scene: Scene, states: np.ndarray, codes: Iterable[str]) -> dict[str, np.ndarray]:
     """The counts over `states` (..., horizon, state_dim) of those codes that the runner's
     store holds, shaped states.shape[:-2]."""
     runner = runner_in_charge()
-    if runner.store is None:
+    codes = list(dict.fromkeys(codes))
+    if runner.store is None or not codes:
         return {}
     shape = states.shape[:-2]
     rows = int(np.prod(shape))
     found = {}
-    for code in dict.fromkeys(codes):
-        column = runner.store.get(_column_key(runner, code, scene, states), rows)
+    input_key = _input_key(scene, states, runner.array_digests)
+    for code in codes:
+        column = runner.store.get(_column_key(runner, code, input_key), rows)
         if column is not None:
             found[code] = column.reshape(shape)
     return found
@@ -325,16 +345,19 @@ def stored_columns(scene: Scene, states: np.ndarray, codes: Iterable[str]) -> di
 def remember_columns(scene: Scene, states: np.ndarray, columns: dict[str, np.ndarray]) -> None:
     """Keep code features' counts over `states` in the runner's store, if it has one."""
     runner = runner_in_charge()
-    if runner.store is None:
+    if runner.store is None or not columns:
         return
+    input_key = _input_key(scene, states, runner.array_digests)
     for code, column in columns.items():
-        runner.store.put(_column_key(runner, code, scene, states), column.reshape(-1))
+        runner.store.put(_column_key(runner, code, input_key), column.reshape(-1))
 
 
-def _column_key(runner: CodeFeatureRunner, code: str, scene: Scene, states: np.ndarray) -> str:
+def _column_key(runner: CodeFeatureRunner, code: str, input_key: str) -> str:
+    """The store's key of a code's counts over one input (_input_key): the implementation and
+    the limits are part of it, as a count made under other limits may differ."""
     digest = hashlib.sha256(implementation_digest().encode())
     digest.update(repr(runner.limits).encode())
-    digest.update(_code_key(code, _input_key(scene, states, runner.array_digests)).encode())
+    digest.update(_code_key(code, input_key).encode())
     return digest.hexdigest()
 
 
@@ -396,11 +419,15 @@ def _count_keys(
     runner: CodeFeatureRunner, scene: Scene, states: np.ndarray, specs: Sequence[FeatureSpec]
 ) -> dict[int, str]:
     """The `counts` key of each spec's column (by its place in specs) where the states are a
-    set's, which cannot change (see _states_digest); none for other states (a batch of plans,
-    the demonstrations), which are asked for once, or for a raw state number."""
-    if states.flags.writeable or states.base is not None:
+    set's, which cannot change (lasting); none for other states (a batch of plans, the
+    demonstrations), which are asked for once, or for a raw state number."""
+    if not lasting(states):
         return {}
-    input_key = _input_key(scene, states, runner.array_digests)
+    # by the array's identity, not its digest: counts live in memory only, where a set is the
+    # same object for as long as it is kept, and a 16 MB set's sha256 costs more than most
+    # features over it (collect-demos draws thousands of scenes and scores each once)
+    serial = _by_identity(states, runner.array_serials, lambda: f"set{next(_ARRAY_SERIALS)}")
+    input_key = _text_digest(scene.to_json()) + serial
     return {
         i: _text_digest((s.code or "") if s.kind == CODE else s.to_json()) + input_key
         for i, s in enumerate(specs)

@@ -18,11 +18,16 @@ that the kind's `span` kind takes over the scene's trajectory set.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import ast
+import textwrap
+import threading
+import weakref
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
+import cachetools
 import numpy as np
 
 from algae.errors import AlgaeError
@@ -103,17 +108,42 @@ def _compiled(code: str):
 
 
 def kind_values(
-    kind: FeatureKind, scene_dict: Mapping[str, Any], states: np.ndarray, spec: FeatureSpec
+    kind: FeatureKind,
+    scene_dict: Mapping[str, Any],
+    states: np.ndarray,
+    spec: FeatureSpec,
+    scene_key: str | None = None,
 ) -> np.ndarray:
     """The kind's value at every state: (..., state_dim) -> (...), from its own code: the body
     of feature_code, compiled once per kind and object with the parameter `r` an argument
     (the same number feature_code writes out: a float's repr reads back as itself), since a
     profile over the parameter asks for dozens of its values and each new source costs a
-    compile."""
+    compile.
+
+    Over a lasting array (a trajectory set) of a scene named by `scene_key` (its public JSON:
+    what the code can read of it), a parametric kind runs in two parts (`_kind_parts`): what
+    its code computes before it reads r is kept, so the next value of r computes only the
+    rest, with the same operations on the same numbers."""
+    if kind.parameter is None or scene_key is None or not lasting(states):
+        return _per_state(_kind_function(kind, spec.object), states, scene_dict, spec.radius)
+    parts = _kind_parts(kind, spec.object)
     flat = np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
-    function = _kind_function(kind, spec.object)
-    values = function(flat, scene_dict, spec.radius)
+    key = (id(states), scene_key, kind, spec.object)
+    with _BEFORE_R_LOCK:
+        kept = _BEFORE_R.get(key)
+    if kept is None or kept.states() is not states:
+        kept = _BeforeR(weakref.ref(states), _read_only(parts.before_r(flat, scene_dict)))
+        with _BEFORE_R_LOCK:
+            _BEFORE_R[key] = kept
+    values = parts.after_r(flat, scene_dict, spec.radius, *kept.values)
     return np.asarray(values, dtype=float).reshape(states.shape[:-1])
+
+
+def lasting(states: np.ndarray) -> bool:
+    """Whether the array cannot change under us, so that what is computed from it may be kept
+    by its identity: read-only and owning its memory (a read-only view of a writable array
+    can change). Trajectory sets are such arrays; a batch of plans is not."""
+    return not states.flags.writeable and states.base is None
 
 
 @lru_cache(maxsize=512)
@@ -121,11 +151,85 @@ def _kind_function(kind: FeatureKind, object_name: str):
     return _compiled(_code_head(kind, object_name, kind.name, "states, scene, r") + kind.body)
 
 
+@dataclass(frozen=True)
+class _KindParts:
+    """A parametric kind's code cut before its first statement that reads r: `before_r`
+    returns the values of the names the rest reads, `after_r` takes them after r."""
+
+    before_r: Callable[..., tuple[Any, ...]]
+    after_r: Callable[..., Any]
+
+
+@lru_cache(maxsize=512)
+def _kind_parts(kind: FeatureKind, object_name: str) -> _KindParts:
+    lines = kind.body.splitlines(keepends=True)
+    statements = ast.parse(textwrap.dedent(kind.body)).body
+    cut = next(
+        (i for i, statement in enumerate(statements) if "r" in _names(statement, ast.Load)),
+        len(statements) - 1,
+    )
+    first_after = statements[cut].lineno - 1
+    before = _code_head(kind, object_name, kind.name, "states, scene") + "".join(
+        lines[:first_after]
+    )
+    made = _names(ast.parse(before + "    pass\n"), ast.Store)  # the targets, and what follows
+    read = set().union(*(_names(statement, ast.Load) for statement in statements[cut:]))
+    passed = sorted(made & read)
+    before += f"    return ({', '.join(passed)},)\n"
+    after = "import numpy as np\n\n\ndef feature(" + ", ".join(["states", "scene", "r", *passed])
+    after += "):\n" + "".join(lines[first_after:])
+    return _KindParts(_compiled(before), _compiled(after))
+
+
+def _read_only(values: tuple[Any, ...]) -> tuple[Any, ...]:
+    """Kept values made read-only, so that code after r that changed one in place would
+    fail instead of changing what the next value of r reads."""
+    for value in values:
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return values
+
+
+def _names(tree: ast.AST, context: type) -> set[str]:
+    """The names a statement reads (ast.Load) or binds (ast.Store)."""
+    return {
+        node.id
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Name) and isinstance(node.ctx, context)
+    }
+
+
+@dataclass(frozen=True)
+class _BeforeR:
+    """What a parametric kind's code computed before reading r, over one lasting array of
+    states (held weakly: its identity is checked on use, as another array may take its id)."""
+
+    states: weakref.ref
+    values: tuple[Any, ...]
+
+
+def _before_r_size(kept: _BeforeR) -> int:
+    return sum(getattr(value, "nbytes", 64) for value in kept.values)
+
+
+#: The most bytes of kept values before r: a profile over a parameter asks for dozens of
+#: values of r on the same few sets.
+BEFORE_R_BYTES = 128 << 20
+_BEFORE_R: cachetools.LRUCache = cachetools.LRUCache(BEFORE_R_BYTES, getsizeof=_before_r_size)
+_BEFORE_R_LOCK = threading.Lock()
+
+
 def our_code_values(code: str, scene_dict: Mapping[str, Any], states: np.ndarray) -> np.ndarray:
     """`feature(states, scene)` of our own source (a kind's template, an authored preference
     term), run in this process at every state: (..., state_dim) -> (...)."""
+    return _per_state(_compiled(code), states, scene_dict)
+
+
+def _per_state(function: Callable[..., Any], states: np.ndarray, *arguments: Any) -> np.ndarray:
+    """`function(states, *arguments)` of a feature's code, which takes states as rows
+    (n, state_dim), over states of any leading shape: (..., state_dim) -> (...)."""
     flat = np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
-    return np.asarray(_compiled(code)(flat, scene_dict), dtype=float).reshape(states.shape[:-1])
+    return np.asarray(function(flat, *arguments), dtype=float).reshape(states.shape[:-1])
 
 
 def check_spec(

@@ -129,6 +129,30 @@ NUMPY_FUNCTIONS = frozenset(
     ]
 )
 NUMPY_SUBMODULES = {"linalg": frozenset({"norm", "det", "inv"})}
+#: What the allowlist offers in place of numpy functions it leaves out, for the reason a
+#: refusal gives (a model that reaches for np.vstack learns of np.stack at once, not after
+#: guessing through its re-asks); tests/features/test_codecheck.py checks each offer is allowed.
+NUMPY_INSTEAD = {
+    "vstack": "np.concatenate or np.stack",
+    "hstack": "np.concatenate",
+    "column_stack": "np.stack(..., axis=1)",
+    "row_stack": "np.stack",
+    "dstack": "np.stack(..., axis=-1)",
+    "sort": "np.argsort with np.take",
+    "nonzero": "np.where",
+    "argwhere": "np.where",
+    "flatnonzero": "np.where",
+    "count_nonzero": "np.sum of a comparison",
+    "ptp": "np.max minus np.min",
+    "average": "np.mean, or np.sum of weighted values",
+    "fabs": "np.abs",
+    "isnan": "np.isfinite (nan is not finite)",
+    "nan_to_num": "np.where with np.isfinite",
+    "apply_along_axis": "a whole-array expression",
+    "vectorize": "a whole-array expression",
+    "logical_xor": "np.logical_and, np.logical_or and np.logical_not",
+    "heaviside": "np.where",
+}
 MATH_FUNCTIONS = frozenset(
     [
         "acos",
@@ -273,6 +297,29 @@ class CodeProblem:
 #: A feature is a few lines; far longer code is refused before it is parsed (deeply nested
 #: expressions exhaust the parser's recursion).
 MAX_SOURCE_CHARACTERS = 20_000
+
+
+def allowed_api() -> str:
+    """What a feature's code may name, in words, made from the allowlists the checks use: the
+    synthesize prompts quote it, so that a model learns the rules before its code is refused
+    and the prompt cannot drift from the checks."""
+    submodules = "; ".join(
+        f"np.{name}: " + ", ".join(sorted(functions))
+        for name, functions in sorted(NUMPY_SUBMODULES.items())
+    )
+    return "\n".join(
+        [
+            "- numpy, imported as np (np.<name>): "
+            + ", ".join(sorted(NUMPY_FUNCTIONS | NUMPY_TYPES)),
+            f"- {submodules}",
+            "- math (math.<name>): " + ", ".join(sorted(MATH_FUNCTIONS)),
+            "- methods and properties of your own values (arrays, lists, dicts, numbers): "
+            + ", ".join(sorted(VALUE_ATTRIBUTES)),
+            "- built-in names: " + ", ".join(sorted(BUILTINS)),
+            "Nothing else: any other function, module, attribute or import is refused, and so "
+            "is formatting text.",
+        ]
+    )
 
 
 def check_feature_code(source: str) -> list[CodeProblem]:
@@ -796,7 +843,9 @@ def _check_module_attribute(
     else:
         ok = len(path) == 2 and path[1] in NUMPY_SUBMODULES.get(path[0], ())
     if not ok:
-        return [CodeProblem(line, f"'{_quoted('.'.join(chain))}' is not on the allowlist")]
+        instead = NUMPY_INSTEAD.get(path[-1]) if module == "np" and len(path) == 1 else None
+        hint = f" ({instead} would do)" if instead else ""
+        return [CodeProblem(line, f"'{_quoted('.'.join(chain))}' is not on the allowlist{hint}")]
     member = _member(module, path)
     if path[-1] in NUMPY_TYPES and module == "np":
         if at in places.types:

@@ -11,7 +11,9 @@ from string import Template
 import numpy as np
 
 from algae.domains.base import Scene
+from algae.domains.jaco_states import EE_POSITION, EE_ROTATION
 from algae.errors import AlgaeError
+from algae.features.codecheck import allowed_api
 from algae.features.spec import FeatureSpec
 
 QUERIES = ("propose", "synthesize", "lm_feature", "lm_reward")
@@ -58,10 +60,55 @@ def format_point(values: Sequence[float], exact_integers: bool) -> str:
 
 
 def format_trajectory(states: np.ndarray, scene: Scene) -> str:
-    """A grid path on one line; continuous states one per line with their index."""
+    """A grid path on one line; continuous states one per line with their index: the arm's as
+    what a person would look at (`arm_waypoints`), the others' as their numbers."""
     if scene.kind == "grid":
         return " -> ".join(format_point(s, True) for s in states)
+    if scene.kind == "arm":
+        return arm_waypoints(states, scene)
     return "\n".join(f"{t}: {format_point(s, False)}" for t, s in enumerate(states))
+
+
+def arm_waypoints(states: np.ndarray, scene: Scene) -> str:
+    """The arm's states as a person would read them, not as their 97 numbers (over 8,000
+    tokens for two trajectories, which local models refuse): a header naming the columns,
+    then per waypoint where the cup is (mm), how far each of its axes points up (the end
+    effector's rotation matrix's last row, to 0.01), and its distance to each object (cm).
+    The state's full layout is in the synthesize prompt, where the code needs it."""
+    labels = object_labels(scene)
+    header = (
+        "(waypoint: the cup's x y z | how far its x, y and z axes point up | its distance to "
+        + ", ".join(labels)
+        + ")"
+    )
+    rows = [header]
+    for t, state in enumerate(states):
+        hand = state[EE_POSITION]
+        up = state[EE_ROTATION][6:9]
+        away = [np.linalg.norm(hand - np.asarray(o.position, dtype=float)) for o in scene.objects]
+        rows.append(f"{t}: {_numbers(hand, 3)} | {_numbers(up, 2)} | {_numbers(away, 2)}")
+    return "\n".join(rows)
+
+
+def _numbers(values, decimals: int) -> str:
+    """Numbers to `decimals` places, without trailing zeros, separated by spaces."""
+    return " ".join(_trimmed(f"{float(v):.{decimals}f}") for v in values)
+
+
+def _trimmed(text: str) -> str:
+    text = text.rstrip("0").rstrip(".") if "." in text else text
+    return "0" if text in ("-0", "") else text
+
+
+def object_labels(scene: Scene) -> list[str]:
+    """Each object's type, numbered in the scene's order where several share one."""
+    types = [o.type for o in scene.objects]
+    seen: dict[str, int] = {}
+    labels = []
+    for kind in types:
+        seen[kind] = seen.get(kind, 0) + 1
+        labels.append(f"{kind} {seen[kind]}" if types.count(kind) > 1 else kind)
+    return labels
 
 
 def format_objects(scene: Scene) -> str:
@@ -119,4 +166,5 @@ def synthesize_prompt(prompts_dir: Path, scene: Scene, name: str, description: s
         **scene_fields(scene, 0),
         name=name,
         description=description,
+        allowed_api=allowed_api(),
     )

@@ -1,3 +1,4 @@
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +48,7 @@ def test_every_template_renders_without_leftover_fields(family, query):
         "current_best": "-",
         "name": "n",
         "description": "d",
+        "allowed_api": "-",
     }
     prompt = render(PROMPTS, family, query, **fields)
     assert "$" not in prompt.system + prompt.user
@@ -81,8 +83,68 @@ def test_synthesize_prompt_gives_the_signature_and_scene():
 def test_continuous_states_render_to_a_tenth_of_a_millimetre():
     from algae.lm.prompts import format_trajectory
 
-    text = format_trajectory(np.array([[0.123456, 1.0, -2.5]]), scene("arm"))
+    text = format_trajectory(np.array([[0.123456, 1.0, -2.5]]), scene("mobile"))
     assert text == "0: [0.1235, 1, -2.5]"
+
+
+def test_an_arm_waypoint_shows_the_cup_its_axes_and_its_distances_not_97_numbers():
+    """The arm's propose prompt shows what a person would look at: the cup's position (mm),
+    how far each of its axes points up (the rotation's last row) and its distance to each
+    object, numbered where several share a type."""
+    from algae.domains.jaco_states import EE_POSITION, EE_ROTATION, STATE_SIZE
+    from algae.lm.prompts import format_trajectory
+
+    arm = dataclasses.replace(
+        scene("arm"),
+        objects=(
+            SceneObject("cup_board", "red", (0.3, 0.4, 0.0)),
+            SceneObject("vase", "blue", (0.0, 0.0, 1.0)),
+            SceneObject("vase", "green", (0.0, 0.0, -1.0)),
+        ),
+    )
+    state = np.zeros(STATE_SIZE)
+    state[EE_POSITION] = (0.0, 0.0, 0.0004)
+    tilted = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # z axis level
+    state[EE_ROTATION] = tilted.reshape(-1)
+    header, row = format_trajectory(state[None], arm).splitlines()
+    assert "cup_board, vase 1, vase 2" in header
+    assert row == "0: 0 0 0 | 0 1 0 | 0.5 1 1"
+
+
+@pytest.mark.parametrize("spec_file", sorted(p.name for p in (ROOT / "scenes").glob("*.yaml")))
+def test_every_propose_and_synthesize_prompt_fits_a_small_model(spec_file):
+    """Under 3,000 tokens each, counted conservatively as one token per 2.5 characters (a
+    number such as -0.253 takes four or five tokens): the arm's 97-number states made a propose
+    prompt of ~8,500 tokens, which a local model with an 8,192-token window refused."""
+    from algae.domains import domain_for
+
+    train = sample_scenes(load_benchmark(ROOT / "scenes" / spec_file), 0, 1, set_size=30)[0]
+    states = domain_for(train.kind).trajectory_set(train).states
+    known = [FeatureSpec("distance", "goal")]
+    for prompt in (
+        propose_prompt(PROMPTS, train, states[0], states[1], known, ["distance to the goal"]),
+        synthesize_prompt(PROMPTS, train, "some_feature", "a feature of the scene, in words"),
+    ):
+        assert len(prompt.system) + len(prompt.user) <= 3000 * 2.5
+
+
+def test_the_synthesize_prompt_lists_what_the_checks_allow_and_nothing_they_refuse():
+    """The list of what code may use is made from the checks' own allowlists: every name they
+    allow is in every synthesize prompt, and what they refuse (np.vstack, np.sort,
+    np.nonzero, found by re-asks before) is not."""
+    from algae.features import codecheck
+
+    for family in sorted(FAMILIES):
+        text = synthesize_prompt(PROMPTS, scene(family), "f", "a feature").user
+        assert codecheck.allowed_api() in text
+    listed = codecheck.allowed_api()
+    for name in codecheck.NUMPY_FUNCTIONS | codecheck.MATH_FUNCTIONS | codecheck.BUILTINS:
+        assert f" {name}," in listed or f" {name}\n" in listed or listed.endswith(name)
+    for refused in ("vstack", "sort", "nonzero"):
+        call = f"    return np.{refused}(states)[:, 0]\n"
+        code = "import numpy as np\n\n\ndef feature(states, scene):\n" + call
+        assert codecheck.check_feature_code(code), refused
+        assert f" {refused}," not in listed and f" {refused}\n" not in listed
 
 
 @pytest.mark.parametrize(

@@ -53,6 +53,7 @@ local-lm-server: $(STAMP)
 pipeline: $(STAMP)
 	DVC=$(BIN)/dvc scripts/offline-plots-template
 	PATH="$(BIN):$$PATH" $(BIN)/dvc repro
+	$(BIN)/algae trim-cache
 
 # ALGAE on the shipped recordings (a Spot's, two JACO's): import-demos, the loop (demo-rank
 # validation), a summary each; jaco_people also checks what each run found.

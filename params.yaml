@@ -141,3 +141,5 @@ sandbox:
   feature_seconds: 1.0  # CPU a feature may take per trajectory set (or batch of plans) it is run on
   cache: data/feature-cache  # synthesized features' counts per trajectory set, kept for the next
                      # stage (each would run the sandbox again for them); empty: none (README)
+  cache_mb: 2048     # the most the cache keeps: `algae trim-cache` (make pipeline runs it after
+                     # dvc repro) removes the least recently used counts beyond it

@@ -38,6 +38,7 @@ COMMANDS = {
     "check-intended": ("stages.check_intended", "check_intended"),
     "check-feature": ("stages.check_feature", "check_feature"),
     "show-queries": ("stages.show_queries", "show_queries"),
+    "trim-cache": ("stages.trim_cache", "trim_cache"),
 }
 
 

@@ -18,11 +18,13 @@ to compute what the stage before it computed.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import os
 import sys
 import threading
+import time
 import weakref
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -54,13 +56,18 @@ class ColumnStore:
     folder: Path
 
     def get(self, key: str, rows: int) -> np.ndarray | None:
+        path = self._path(key)
         try:
-            column = np.load(self._path(key), allow_pickle=False)
+            column = np.load(path, allow_pickle=False)
         except (OSError, ValueError):
             return None
         if not isinstance(column, np.ndarray) or column.dtype != np.float64:
             return None
-        return column if column.shape == (rows,) else None
+        if column.shape != (rows,):
+            return None
+        with contextlib.suppress(OSError):
+            os.utime(path)  # a file's time is its last use, which `trim_store` goes by
+        return column
 
     def put(self, key: str, column: np.ndarray) -> None:
         path = self._path(key)
@@ -72,6 +79,54 @@ class ColumnStore:
 
     def _path(self, key: str) -> Path:
         return self.folder / key[:2] / f"{key}.npy"
+
+
+@dataclass(frozen=True)
+class Trimmed:
+    """What `trim_store` removed from a store's folder and what it kept, in files and bytes."""
+
+    removed: int
+    freed: int
+    kept: int
+    kept_bytes: int
+
+
+#: A write left unfinished for this long is one whose process died: it goes too.
+STALE_PARTIAL_SECONDS = 3600.0
+
+
+def trim_store(folder: Path, max_bytes: int, now: float | None = None) -> Trimmed:
+    """Remove a store's least recently used files (by their time: written, or last read by
+    `ColumnStore.get`) until what is left takes at most `max_bytes`, and every unfinished
+    write older than STALE_PARTIAL_SECONDS. The store only saves time (what a stage writes is
+    the same without it), but every change of algae's code makes new keys, so a store that is
+    never trimmed only grows."""
+    now = time.time() if now is None else now
+    files, removed, freed = [], 0, 0
+    for path in folder.glob("*/*"):
+        try:
+            stat = path.stat()
+        except OSError:
+            continue
+        if path.name.endswith(".partial"):
+            if now - stat.st_mtime > STALE_PARTIAL_SECONDS:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+                    removed, freed = removed + 1, freed + stat.st_size
+        elif path.suffix == ".npy":
+            files.append((stat.st_mtime, str(path), stat.st_size))
+    files.sort(reverse=True)  # the most recently used first
+    kept = kept_bytes = 0
+    full = False  # once a file does not fit, every older one goes too
+    for _, name, size in files:
+        full = full or kept_bytes + size > max_bytes
+        if not full:
+            kept, kept_bytes = kept + 1, kept_bytes + size
+            continue
+        with contextlib.suppress(OSError):
+            Path(name).unlink()
+            removed, freed = removed + 1, freed + size
+    return Trimmed(removed, freed, kept, kept_bytes)
 
 
 @lru_cache(maxsize=1)

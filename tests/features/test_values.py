@@ -155,3 +155,30 @@ def test_a_set_s_counts_are_computed_once_per_feature(inputs, monkeypatch):
         values.feature_matrix(domain, scene, plans, specs)
         assert calls == specs * 3
     np.testing.assert_array_equal(first[:, 1], real(scene, states, STOVE).sum(axis=-1))
+
+
+def test_trimming_the_store_removes_the_least_recently_used_first(tmp_path):
+    """A file's time is its last use: a read refreshes it, so the counts a stage still reads
+    stay while those of code that changed go; an unfinished write of a dead process goes
+    too, one still being written stays."""
+    import os
+
+    store = values.ColumnStore(tmp_path)
+    column = np.arange(128, dtype=float)  # 1,152 bytes as .npy
+    for i, key in enumerate(["aa1", "bb2", "cc3", "dd4"]):
+        store.put(key, column)
+        os.utime(store._path(key), (1000.0 + i, 1000.0 + i))
+    assert store.get("aa1", 128) is not None  # now the most recently used
+    size = store._path("aa1").stat().st_size
+    stale = tmp_path / "ee" / ".ee5.npy.99.partial"
+    stale.parent.mkdir()
+    stale.write_bytes(b"x")
+    os.utime(stale, (1000.0, 1000.0))
+    fresh = tmp_path / "ee" / ".ee6.npy.98.partial"
+    fresh.write_bytes(b"x")
+    trimmed = values.trim_store(tmp_path, 2 * size + size // 2)
+    assert (trimmed.removed, trimmed.kept, trimmed.kept_bytes) == (3, 2, 2 * size)
+    assert trimmed.freed == 2 * size + 1
+    left = {p.name for p in tmp_path.glob("*/*")}
+    assert left == {"aa1.npy", "dd4.npy", fresh.name}
+    assert values.trim_store(tmp_path, 0).kept == 0 and not list(tmp_path.glob("*/*.npy"))

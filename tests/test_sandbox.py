@@ -586,11 +586,9 @@ def test_no_code_runs_where_the_system_call_filter_cannot_be_built(monkeypatch):
         algae.sandbox._filter_available.cache_clear()
 
 
-def test_the_filter_leaves_threads_and_numpy_working():
-    """What the filter allows, in a process of its own: numpy's work and a thread (clone with
-    CLONE_THREAD); what it refuses there: opening a file."""
-    import threading
-
+def _exit_code_under_the_filter(probe) -> int:
+    """`probe()`'s return value as the exit code of a forked process that loaded the job's
+    system-call filter first (1 where it raised)."""
     from algae._sandbox_child import syscall_filter
 
     refused = syscall_filter()
@@ -599,18 +597,30 @@ def test_the_filter_leaves_threads_and_numpy_working():
         status = 1
         try:
             refused.load()
-            worked = []
-            thread = threading.Thread(target=lambda: worked.append(np.linalg.det(np.eye(3))))
-            thread.start()
-            thread.join()
-            try:
-                os.open("/proc/self/environ", os.O_RDONLY)
-            except PermissionError:
-                status = 0 if worked == [1.0] else 2
+            status = probe()
         finally:
             os._exit(status)
     _, status = os.waitpid(pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0
+    return os.waitstatus_to_exitcode(status)
+
+
+def test_the_filter_leaves_threads_and_numpy_working():
+    """What the filter allows, in a process of its own: numpy's work and a thread (clone with
+    CLONE_THREAD); what it refuses there: opening a file."""
+    import threading
+
+    def probe() -> int:
+        worked = []
+        thread = threading.Thread(target=lambda: worked.append(np.linalg.det(np.eye(3))))
+        thread.start()
+        thread.join()
+        try:
+            os.open("/proc/self/environ", os.O_RDONLY)
+        except PermissionError:
+            return 0 if worked == [1.0] else 2
+        return 1
+
+    assert _exit_code_under_the_filter(probe) == 0
 
 
 def test_the_filter_refuses_setting_limits_but_not_reading_them():
@@ -620,29 +630,21 @@ def test_the_filter_refuses_setting_limits_but_not_reading_them():
     allow, shows the filter is what refuses."""
     import resource
 
-    from algae._sandbox_child import syscall_filter
+    def probe() -> int:
+        current = resource.getrlimit(resource.RLIMIT_CPU)
+        status = 3 if resource.prlimit(0, resource.RLIMIT_CPU) != current else 0
+        for attempt in (
+            lambda: resource.setrlimit(resource.RLIMIT_CPU, current),
+            lambda: resource.prlimit(0, resource.RLIMIT_CPU, current),
+        ):
+            try:
+                attempt()
+                status = 2
+            except (OSError, ValueError):
+                pass
+        return status
 
-    refused = syscall_filter()
-    pid = os.fork()
-    if pid == 0:
-        status = 1
-        try:
-            refused.load()
-            current = resource.getrlimit(resource.RLIMIT_CPU)
-            status = 3 if resource.prlimit(0, resource.RLIMIT_CPU) != current else 0
-            for attempt in (
-                lambda: resource.setrlimit(resource.RLIMIT_CPU, current),
-                lambda: resource.prlimit(0, resource.RLIMIT_CPU, current),
-            ):
-                try:
-                    attempt()
-                    status = 2
-                except (OSError, ValueError):
-                    pass
-        finally:
-            os._exit(status)
-    _, status = os.waitpid(pid, 0)
-    assert os.waitstatus_to_exitcode(status) == 0
+    assert _exit_code_under_the_filter(probe) == 0
 
 
 def test_the_input_frames_read_back_as_read_only_arrays_and_a_short_input_is_named():

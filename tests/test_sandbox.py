@@ -14,6 +14,7 @@ from algae._sandbox_child import NO_LIMITS_STATUS
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
 from algae.sandbox import CodeRejected, SandboxLimits, _command, run_feature_code
+from tests.feature_source import body
 
 GOOD = """import numpy as np
 
@@ -26,10 +27,6 @@ SCENE = {"objects": [{"type": "stove", "color": "red", "position": [2.0, 2.0]}]}
 STATES = np.array([[2.0, 2.0], [2.0, 3.0], [0.0, 2.0]])
 FAST = SandboxLimits(cpu_seconds=2, wall_seconds=20, memory_bytes=1 << 30)
 needs_bwrap = pytest.mark.skipif(shutil.which("bwrap") is None, reason="bubblewrap not installed")
-
-
-def body(line: str) -> str:
-    return f"import numpy as np\n\ndef feature(states, scene):\n    {line}\n"
 
 
 def beyond(line: str) -> str:

@@ -5,10 +5,7 @@ import re
 import pytest
 
 from algae.features import codecheck
-
-
-def _code(line: str) -> str:
-    return f"import numpy as np\n\n\ndef feature(states, scene):\n    {line}\n"
+from tests.feature_source import body
 
 
 def test_every_function_offered_instead_of_a_refused_one_is_allowed():
@@ -30,10 +27,10 @@ def test_every_function_offered_instead_of_a_refused_one_is_allowed():
     ],
 )
 def test_a_refused_numpy_function_is_answered_with_what_would_do(line, hint):
-    (problem,) = codecheck.check_feature_code(_code(line))
+    (problem,) = codecheck.check_feature_code(body(line))
     assert "is not on the allowlist" in problem.reason and hint in problem.reason
 
 
 def test_a_refusal_without_an_alternative_says_only_what_was_refused():
-    (problem,) = codecheck.check_feature_code(_code("return np.fromfile('x')"))
+    (problem,) = codecheck.check_feature_code(body("return np.fromfile('x')"))
     assert problem.reason.endswith("'np.fromfile' is not on the allowlist")

@@ -17,6 +17,7 @@ from algae.lm.prompts import (
 )
 from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
+from tests.feature_source import body
 
 ROOT = Path(__file__).resolve().parents[2]
 PROMPTS = ROOT / "prompts"
@@ -141,9 +142,7 @@ def test_the_synthesize_prompt_lists_what_the_checks_allow_and_nothing_they_refu
     for name in codecheck.NUMPY_FUNCTIONS | codecheck.MATH_FUNCTIONS | codecheck.BUILTINS:
         assert f" {name}," in listed or f" {name}\n" in listed or listed.endswith(name)
     for refused in ("vstack", "sort", "nonzero"):
-        call = f"    return np.{refused}(states)[:, 0]\n"
-        code = "import numpy as np\n\n\ndef feature(states, scene):\n" + call
-        assert codecheck.check_feature_code(code), refused
+        assert codecheck.check_feature_code(body(f"return np.{refused}(states)[:, 0]")), refused
         assert f" {refused}," not in listed and f" {refused}\n" not in listed
 
 

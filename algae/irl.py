@@ -151,7 +151,7 @@ def fit_maxent_scenes(scenes: Scenes, l2: float, standard: Standardized | None =
     for a few features, else L-BFGS, on the features standardized over the sets
     (`standard`, made here unless the caller has it for these sets); the weights are mapped
     back to raw units."""
-    standard = standard or Standardized.of(scenes)
+    standard = standard if standard is not None else Standardized.of(scenes)
     varying = standard.varying
     weights = np.zeros(len(varying))
     n = sum(demo_features.shape[0] for _, demo_features in scenes)

@@ -11,7 +11,7 @@ from algae.errors import AlgaeError
 from algae.features.values import trim_store
 from algae.params import number
 from stages.shared.running import clear_errors
-from stages.shared.settings import PARAMS_OPTION, load_params
+from stages.shared.settings import PARAMS_OPTION, load_params, sandbox_cache_folder
 
 
 @clear_errors
@@ -27,8 +27,8 @@ def trim_cache(
     runs this after `dvc repro`."""
     params = load_params(params_file, "sandbox")
     section = params["sandbox"]
-    folder = section.get("cache") if isinstance(section, dict) else None
-    if not folder:
+    folder = sandbox_cache_folder(section, f"{params_file}: sandbox")
+    if folder is None:
         typer.echo("trim-cache: sandbox.cache names no folder; nothing to trim", err=True)
         return
     if max_mb is None:
@@ -40,10 +40,10 @@ def trim_cache(
         max_mb = number(section, "cache_mb", f"{params_file}: sandbox", at_least=0)
     elif max_mb < 0:
         raise AlgaeError(f"--max-mb is {max_mb:g}, expected a number of megabytes >= 0")
-    if not Path(folder).is_dir():
+    if not folder.is_dir():
         typer.echo(f"trim-cache: {folder} does not exist yet; nothing to trim", err=True)
         return
-    done = trim_store(Path(folder), int(max_mb * (1 << 20)))
+    done = trim_store(folder, int(max_mb * (1 << 20)))
     print(
         f"trim-cache: {folder}: removed {done.removed} files ({done.freed / (1 << 20):.0f} MB), "
         f"kept {done.kept} ({done.kept_bytes / (1 << 20):.0f} MB of at most {max_mb:g})",

@@ -114,17 +114,17 @@ def trim_store(folder: Path, max_bytes: int, now: float | None = None) -> Trimme
                     path.unlink()
                     removed, freed = removed + 1, freed + stat.st_size
         elif path.suffix == ".npy":
-            files.append((stat.st_mtime, str(path), stat.st_size))
+            files.append((stat.st_mtime, path, stat.st_size))
     files.sort(reverse=True)  # the most recently used first
     kept = kept_bytes = 0
     full = False  # once a file does not fit, every older one goes too
-    for _, name, size in files:
+    for _, path, size in files:
         full = full or kept_bytes + size > max_bytes
         if not full:
             kept, kept_bytes = kept + 1, kept_bytes + size
             continue
         with contextlib.suppress(OSError):
-            Path(name).unlink()
+            path.unlink()
             removed, freed = removed + 1, freed + size
     return Trimmed(removed, freed, kept, kept_bytes)
 

@@ -127,16 +127,14 @@ def kind_values(
     if kind.parameter is None or scene_key is None or not lasting(states):
         return _per_state(_kind_function(kind, spec.object), states, scene_dict, spec.radius)
     parts = _kind_parts(kind, spec.object)
-    flat = np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
     key = (id(states), scene_key, kind, spec.object)
     with _BEFORE_R_LOCK:
         kept = _BEFORE_R.get(key)
     if kept is None or kept.states() is not states:
-        kept = _BeforeR(weakref.ref(states), _read_only(parts.before_r(flat, scene_dict)))
+        kept = _BeforeR(weakref.ref(states), _read_only(parts.before_r(_rows(states), scene_dict)))
         with _BEFORE_R_LOCK:
             _BEFORE_R[key] = kept
-    values = parts.after_r(flat, scene_dict, spec.radius, *kept.values)
-    return np.asarray(values, dtype=float).reshape(states.shape[:-1])
+    return _per_state(parts.after_r, states, scene_dict, spec.radius, *kept.values)
 
 
 def lasting(states: np.ndarray) -> bool:
@@ -228,8 +226,12 @@ def our_code_values(code: str, scene_dict: Mapping[str, Any], states: np.ndarray
 def _per_state(function: Callable[..., Any], states: np.ndarray, *arguments: Any) -> np.ndarray:
     """`function(states, *arguments)` of a feature's code, which takes states as rows
     (n, state_dim), over states of any leading shape: (..., state_dim) -> (...)."""
-    flat = np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
-    return np.asarray(function(flat, *arguments), dtype=float).reshape(states.shape[:-1])
+    return np.asarray(function(_rows(states), *arguments), dtype=float).reshape(states.shape[:-1])
+
+
+def _rows(states: np.ndarray) -> np.ndarray:
+    """States of any leading shape as the rows (n, state_dim) a feature's code takes."""
+    return np.ascontiguousarray(states, dtype=float).reshape(-1, states.shape[-1])
 
 
 def check_spec(

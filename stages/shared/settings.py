@@ -89,12 +89,19 @@ def configure_sandbox(section: dict) -> None:
         if "feature_seconds" in section
         else SandboxLimits.feature_seconds,
     )
-    store = None
-    if section.get("cache"):
-        if not isinstance(section["cache"], str):
-            raise AlgaeError(f"{where}: field 'cache' is {section['cache']!r}, expected a folder")
-        store = ColumnStore(Path(section["cache"]))
-    put_in_charge(CodeFeatureRunner(limits, store))
+    folder = sandbox_cache_folder(section, where)
+    put_in_charge(CodeFeatureRunner(limits, None if folder is None else ColumnStore(folder)))
+
+
+def sandbox_cache_folder(section: Any, where: Path | str) -> Path | None:
+    """params.yaml's `sandbox.cache`: the folder that keeps synthesized features' counts for
+    the stages after the one that made them, or None where it names none (missing or "")."""
+    folder = section.get("cache") if isinstance(section, dict) else None
+    if not folder:
+        return None
+    if not isinstance(folder, str):
+        raise AlgaeError(f"{where}: field 'cache' is {folder!r}, expected a folder")
+    return Path(folder)
 
 
 def workers_of(params_file: Path) -> Workers:

@@ -24,3 +24,13 @@ def test_trim_cache_keeps_the_store_within_its_size(tmp_path):
     params.write_text(yaml.safe_dump(data))
     missing = run("trim-cache", "--params", params)
     assert missing.exit_code != 0 and "sandbox.cache_mb" in missing.output
+
+
+def test_trim_cache_names_a_cache_field_that_is_not_a_folder(tmp_path):
+    params = small_params(tmp_path)
+    data = yaml.safe_load(params.read_text())
+    data["sandbox"] = {**data["sandbox"], "cache": 7, "cache_mb": 1}
+    params.write_text(yaml.safe_dump(data))
+    result = run("trim-cache", "--params", params)
+    assert result.exit_code != 0
+    assert "field 'cache' is 7, expected a folder" in result.output

@@ -205,17 +205,19 @@ def _lm_use(rows: Sequence[dict]) -> str:
     head = (
         "<tr><th>Stage</th><th>Iteration</th>"
         + "".join(f"<th>{n.replace('_', ' ')}</th>" for n in names)
-        + "<th>estimated cost (USD)</th></tr>"
+        + "<th>estimated cost (USD)</th><th>saved by caching (USD)</th></tr>"
     )
     body = "".join(
         f"<tr><td>{escape(r['stage'])}</td><td>{r['iteration']}</td>"
         + "".join(f"<td>{r[n]}</td>" for n in names)
-        + f"<td>{_cost(r['cost_usd'])}</td></tr>"
+        + f"<td>{_cost(r['cost_usd'])}</td><td>{_cost(r.get('cache_saved_usd'))}</td></tr>"
         for r in rows
     )
     note = (
         "<p>Tokens as the backend reported them (the offline backend reports none); the cost "
-        "uses the prices of params.yaml's lm.&lt;backend&gt;.prices, where given.</p>"
+        "uses the prices of params.yaml's lm.&lt;backend&gt;.prices, where given. What caching "
+        "saved: the cache reads at the input price less their read price, less the writes' "
+        "premium over the input price (negative: writes that were not read enough).</p>"
     )
     return f"{note}<table>{head}{body}</table>"
 

@@ -388,7 +388,20 @@ def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dic
             if prices
             else None
         )
+        use["cache_saved_usd"] = round(cache_saving(use, prices) / 1e6, 4) if prices else None
     return rows
+
+
+def cache_saving(tokens: dict[str, int], prices: dict[str, float]) -> float:
+    """What prompt caching saved (USD per million tokens' prices, so divide by 1e6), against
+    sending every token as plain input: each token read from the cache costs the read price
+    instead of the input price, and each token written costs the write premium over it (a
+    price params do not give is the input price: no saving, no premium). Negative where the
+    writes were not read often enough to pay for themselves."""
+    base = prices.get("input", 0.0)
+    read = tokens.get("cache_read", 0) * (base - prices.get("cache_read", base))
+    written = tokens.get("cache_write", 0) * (prices.get("cache_write", base) - base)
+    return read - written
 
 
 def attempts_that_failed(records: Iterable[dict]) -> list[dict]:

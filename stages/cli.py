@@ -39,6 +39,7 @@ COMMANDS = {
     "check-feature": ("stages.check_feature", "check_feature"),
     "show-queries": ("stages.show_queries", "show_queries"),
     "trim-cache": ("stages.trim_cache", "trim_cache"),
+    "estimate-cost": ("stages.estimate_cost", "estimate_cost_command"),
 }
 
 

@@ -42,7 +42,7 @@ from algae.results import (
     with_ceiling,
 )
 from algae.workers import Workers
-from stages.shared.reading import read_demos, read_plans
+from stages.shared.reading import read_demos, read_plans, record_paths
 from stages.shared.running import clear_errors, each_unit
 from stages.shared.settings import PARAMS_OPTION, load_params, workers_of
 
@@ -271,9 +271,7 @@ def group_inputs(
                 "pipeline: dvc repro)"
             )
         found.evaluation.append(folder / "evaluation.parquet")
-        for query in ("proposals", "synthesis"):
-            found.records.extend(folder / f"iter-{k}" / f"{query}.parquet" for k in range(fits - 1))
-        found.records.append(folder / "baselines" / "lm_records.parquet")
+        found.records.extend(record_paths(folder, fits))
         found.demos.append(data / group / "demos")
         found.optimized.extend(folder / f"iter-{k}" / "optimized.parquet" for k in range(fits))
         found.sanity.append(folder / "sanity.json")

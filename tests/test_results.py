@@ -278,7 +278,20 @@ def test_lm_use_sums_tokens_per_stage_and_prices_them():
     assert (propose["input"], propose["output"], propose["cache_read"]) == (3000, 300, 12000)
     assert propose["cost_usd"] == round((3000 * 3.0 + 300 * 15.0 + 12000 * 0.3) / 1e6, 4)
     assert synthesize["exchanges"] == 0 and synthesize["cost_usd"] == 0.0
+    assert propose["cache_saved_usd"] == round(12000 * (3.0 - 0.3) / 1e6, 4)
     assert lm_use(records, None)[0]["cost_usd"] is None
+    assert lm_use(records, None)[0]["cache_saved_usd"] is None
+
+
+def test_cache_saving_charges_writes_that_were_not_read():
+    from algae.results import cache_saving
+
+    prices = {"input": 3.0, "cache_write": 3.75, "cache_read": 0.3}
+    assert cache_saving({"cache_write": 1000}, prices) == -750.0  # written, never read
+    # one read of what was written pays for the write: 2.7 saved against 0.75 spent per token
+    assert cache_saving({"cache_write": 1000, "cache_read": 1000}, prices) == 1950.0
+    # a provider with no write premium (OpenAI caches by itself): reads only save
+    assert cache_saving({"cache_read": 1000}, {"input": 2.5, "cache_read": 1.25}) == 1250.0
 
 
 def test_attempts_that_failed_lists_each_attempts_problem():

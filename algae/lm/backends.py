@@ -231,6 +231,23 @@ class LiveBackend:
         raise NotImplementedError
 
 
+#: The queries whose prompt prefix is marked for the provider's cache. A marked prefix costs
+#: the write premium once (Claude: 1.25x the input price) and saves on every later read
+#: (0.1x the input price), and it is read again only when the same conversation goes on: a
+#: re-ask. Marking pays where a query is re-asked more often than premium / saving
+#: (0.25 / 0.9 = 0.28 at the list prices). Code is re-asked whenever the checks refuse it;
+#: a propose answer only when it does not parse, which a tool-use answer almost never does,
+#: and the propose prompts are the long ones: marking them wrote 213k tokens that nothing
+#: read (issue #33). A prefix under the provider's minimum is never written, so its length
+#: needs no estimate here: marking one costs nothing.
+CACHED_QUERIES = ("synthesize",)
+
+
+def worth_caching(query: str, cached_queries: tuple[str, ...] = CACHED_QUERIES) -> bool:
+    """Whether a query's prefix is marked for the provider's cache (CACHED_QUERIES)."""
+    return query in cached_queries
+
+
 #: Where the anthropic SDK sends requests when nothing else is set.
 DEFAULT_ANTHROPIC_URL = "https://api.anthropic.com"
 
@@ -248,8 +265,10 @@ class AnthropicBackend(LiveBackend):
     CLIENT: ClassVar[str] = "Anthropic"
     DEFAULT_URL: ClassVar[str] = DEFAULT_ANTHROPIC_URL
 
-    #: mark the system text and first question as a cacheable prefix (changes no answer)
+    #: mark the system text and first question as a cacheable prefix (changes no answer),
+    #: for the queries of `cache_queries` only (worth_caching)
     prompt_caching: bool = True
+    cache_queries: tuple[str, ...] = CACHED_QUERIES
 
     def key(self) -> str:
         key = self.api_key or os.environ.get("ANTHROPIC_API_KEY")
@@ -267,6 +286,7 @@ class AnthropicBackend(LiveBackend):
         messages: list[dict[str, str]],
         context: Any,
         tool: AnswerTool | None = None,
+        query: str = "",
     ) -> Reply:
         import anthropic
 
@@ -288,7 +308,9 @@ class AnthropicBackend(LiveBackend):
                 model=self.model,
                 max_tokens=self.max_tokens,
                 system=system,
-                messages=with_cache_breakpoint(messages) if self.prompt_caching else messages,
+                messages=with_cache_breakpoint(messages)
+                if self.prompt_caching and worth_caching(query, self.cache_queries)
+                else messages,
                 extra_body=extra or None,
                 **tools,
             )
@@ -400,6 +422,9 @@ class OpenAIBackend(LiveBackend):
             details = getattr(response.usage, "prompt_tokens_details", None)
             cached = getattr(details, "cached_tokens", None)
             if cached is not None:  # OpenAI caches by itself
+                # prompt_tokens holds the cached ones; input_tokens is the uncached rest, as
+                # in Claude's usage, so that each token is priced once (results.lm_use)
+                usage["input_tokens"] -= int(cached)
                 usage["cache_read_input_tokens"] = int(cached)
             finish = str(choice.finish_reason)
         except (AttributeError, IndexError, TypeError, ValueError) as exc:

@@ -176,7 +176,9 @@ class Session:
         prompt, answer = talk.request.prompt, talk.answer
         identity = self.backend.identity
         tool = answer_tool(self.backend, prompt.query)
-        extra = {} if tool is None else {"tool": tool}
+        extra: dict[str, Any] = {} if tool is None else {"tool": tool}
+        if hasattr(self.backend, "cache_queries"):  # it decides per query what to cache
+            extra["query"] = prompt.query
         while talk.attempts_left > 0:
             talk.attempts_left -= 1
             messages = talk.messages

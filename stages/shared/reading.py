@@ -162,3 +162,17 @@ def prefetch_training_features(scenes, feature_sets) -> None:
         (train, domain_for(train.kind).trajectory_set(train).states, feature_sets[key])
         for key, train in ((key, by_id["train"]) for key, by_id in scenes.items())
     )
+
+
+def record_paths(folder: Path, fits: int) -> list[Path]:
+    """Every language-model records file of one group and protocol (data/<group>/<protocol>/),
+    where dvc.yaml writes them: propose and synthesize at iterations 0..fits-2, and the
+    baselines'."""
+    return [
+        *(
+            folder / f"iter-{k}" / f"{q}.parquet"
+            for q in ("proposals", "synthesis")
+            for k in range(fits - 1)
+        ),
+        folder / "baselines" / "lm_records.parquet",
+    ]

@@ -9,6 +9,7 @@ from algae.lm.parsing import parse_proposal
 from algae.lm.prompts import Prompt
 from algae.lm.session import Session
 from algae.user.benchmark import load_benchmark
+from tests.feature_source import body
 from tests.lm.fake_messages_api import FakeMessagesAPI, error, message
 
 GOOD = '{"name": "stove_proximity", "description": "closeness to the stove", "confidence": 0.8}'
@@ -42,7 +43,7 @@ def test_good_answer_and_usage(api, tmp_path):
     sent_key = request["key"] or request["headers"].get("Authorization", "").removeprefix("Bearer ")
     assert sent_key == "test-key"
     assert request["body"]["model"] == "claude-test" and request["body"]["system"] == "system text"
-    assert request["body"]["messages"][0]["content"][0]["text"] == "user text"
+    assert request["body"]["messages"][0]["content"] == "user text"
     assert request["body"]["temperature"] == 0.0 and request["body"]["max_tokens"] == 200
 
 
@@ -335,11 +336,18 @@ def test_an_unknown_model_still_stops_the_stage(api, tmp_path):
         Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
 
 
-def test_claude_gets_the_first_question_as_a_cached_prefix_and_cache_tokens_are_kept(api, tmp_path):
-    reply = message(GOOD)
+def test_claude_gets_a_codes_first_question_as_a_cached_prefix_and_cache_tokens_are_kept(
+    api, tmp_path
+):
+    from algae.lm.parsing import parse_function
+
+    reply = message("```python\n" + body("return states[:, 0]") + "```")
     reply["usage"] |= {"cache_creation_input_tokens": 1500, "cache_read_input_tokens": 0}
     api.queue.append((200, reply, 0))
-    answer = Session(backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    asked = Prompt("synthesize", "system text", "user text")
+    answer = Session(backend(api.url, structured=False), ResponseCache(tmp_path)).ask(
+        asked, parse_function
+    )
     sent = api.requests[0]["body"]["messages"]
     assert sent == [
         {
@@ -351,18 +359,28 @@ def test_claude_gets_the_first_question_as_a_cached_prefix_and_cache_tokens_are_
     ]
     assert answer.exchanges[0].usage["cache_creation_input_tokens"] == 1500
     # the cache key is the plain conversation: switching caching off replays the same answer
-    plain = Session(backend(api.url, prompt_caching=False), ResponseCache(tmp_path))
-    assert plain.ask(PROMPT, parse_proposal).exchanges[0].from_cache
+    plain = Session(
+        backend(api.url, prompt_caching=False, structured=False), ResponseCache(tmp_path)
+    )
+    assert plain.ask(asked, parse_function).exchanges[0].from_cache
+
+
+def test_claude_gets_a_propose_question_unmarked_as_it_is_hardly_ever_asked_again(api, tmp_path):
+    api.queue.append((200, message(GOOD), 0))
+    Session(backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    assert api.requests[0]["body"]["messages"] == [{"role": "user", "content": "user text"}]
 
 
 def test_openai_cached_prompt_tokens_are_kept(api, tmp_path):
     from tests.lm.fake_messages_api import chat_completion
 
-    reply = chat_completion(GOOD)
+    reply = chat_completion(GOOD, prompt_tokens=1500)
     reply["usage"]["prompt_tokens_details"] = {"cached_tokens": 1024}
     api.queue.append((200, reply, 0))
     answer = Session(openai_backend(api.url), ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
+    # prompt_tokens counts the cached ones too: each token is kept under one kind
     assert answer.exchanges[0].usage["cache_read_input_tokens"] == 1024
+    assert answer.exchanges[0].usage["input_tokens"] == 476
 
 
 # --- structured answers: tool use (Claude) and function calling (OpenAI) ---------------------

@@ -55,7 +55,7 @@ KINDS = kinds_table(
     FeatureKind(
         "proximity",
         "closeness within a radius: max(0, r - distance to the nearest object)",
-        "how close the robot comes to a {object}, within {r:g} cells",
+        "how close the robot comes to the nearest {object}, within {r:g} cells",
         _DISTANCES + "    return np.maximum(0.0, r - d.min(axis=1))\n",
         parameter="radius",
         span="nearest_distance",

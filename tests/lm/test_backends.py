@@ -1,5 +1,8 @@
 """The Claude backend against a local server that speaks the Messages API."""
 
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from algae.errors import AlgaeError
@@ -14,6 +17,7 @@ from tests.lm.fake_messages_api import FakeMessagesAPI, error, message
 
 GOOD = '{"name": "stove_proximity", "description": "closeness to the stove", "confidence": 0.8}'
 PROMPT = Prompt("propose", "system text", "user text")
+ROOT = Path(__file__).resolve().parents[2]
 
 
 #: settings both network backends are tested with
@@ -142,20 +146,16 @@ def test_code_refused_by_the_sandbox_is_reasked_through_claude_and_the_second_is
 ):
     """The issue's target: a first answer whose code fails the checks, a re-ask that carries
     the reason, and the second answer's code becomes the feature."""
-    from pathlib import Path
-
     from algae.lm.queries import ACCEPTED, synthesize_feature
     from algae.user.oracle import collect
 
-    root = Path(__file__).resolve().parents[2]
-    scene = collect(load_benchmark(root / "scenes" / "gridrobot_stove.yaml"), 0, 1, 50.0, 0).scenes[
-        0
-    ]
+    stove = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
+    scene = collect(stove, 0, 1, 50.0, 0).scenes[0]
     constant = "```python\ndef feature(states, scene):\n    return states[:, 0] * 0.0\n```"
     varying = "```python\ndef feature(states, scene):\n    return states[:, 0]\n```"
     api.queue += [(200, message(constant), 0), (200, message(varying), 0)]
     session = Session(backend(api.url), ResponseCache(tmp_path), max_reasks=1)
-    outcome = synthesize_feature(session, root / "prompts", scene, "x_position", "the x cell")
+    outcome = synthesize_feature(session, ROOT / "prompts", scene, "x_position", "the x cell")
     assert outcome.status == ACCEPTED, (outcome.reason, [e.answer for e in outcome.exchanges])
     assert "states[:, 0]\n" in outcome.feature.code
     assert "* 0.0" not in outcome.feature.code
@@ -449,3 +449,46 @@ def test_free_text_where_structured_answers_are_off(api, tmp_path):
     assert "structured" not in off.identity
     Session(off, ResponseCache(tmp_path)).ask(PROMPT, parse_proposal)
     assert "tools" not in api.requests[0]["body"]
+
+
+# --- a competent stand-in behind each network backend ----------------------------------------
+
+
+@pytest.mark.parametrize("make", ["anthropic", "openai"])
+def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recovered(make, tmp_path):
+    """propose and synthesize through each backend against the stand-in: it names the
+    scene's missing term, and its first code comes with an import the checks refuse; the
+    re-ask carries the refusal, and the second code gives the vocabulary's values."""
+    from algae.algorithm import fit, optimize
+    from algae.domains import domain_for
+    from algae.features.spec import FeatureSpec, parse_name
+    from algae.features.values import code_values_many
+    from algae.lm.queries import propose_feature, synthesize_feature
+    from algae.user.oracle import collect
+    from tests.lm.competent_standin import CompetentModel
+
+    spec = load_benchmark(ROOT / "scenes" / "gridrobot_stove.yaml")
+    got = collect(spec, 0, 3, 50.0, 0)
+    train, known = got.scenes[0], (FeatureSpec("distance", "goal"),)
+    domain = domain_for(train.kind)
+    missing = [(s.name, domain.describe(s)) for s, _ in spec.true_reward if s not in known]
+    model = CompetentModel({f"Task: {train.task}": missing}, wrong_first=True)
+    with FakeMessagesAPI(responder=model) as server:
+        made = backend(server.url) if make == "anthropic" else openai_backend(server.url)
+        session = Session(made, ResponseCache(tmp_path), max_reasks=1)
+        best = optimize(train, known, fit(train, got.demos, known, 0.1).weights)
+        descriptions = [domain.describe(s) for s in known]
+        proposed = propose_feature(
+            session, ROOT / "prompts", train, got.demos, 0, best.states, known, descriptions, 0.1
+        )
+        assert (proposed.status, proposed.name) == ("accepted", missing[0][0])
+        coded = synthesize_feature(
+            session, ROOT / "prompts", train, proposed.name, proposed.description
+        )
+    assert model.gaps == []
+    assert coded.status == "accepted" and len(coded.exchanges) == 2
+    assert "os" in coded.exchanges[0].rejection and "import os" not in coded.code
+    states = domain.trajectory_set(train).states
+    (values,) = code_values_many([(coded.code, [(train, states)])])
+    wanted = parse_name(missing[0][0], "test")
+    assert np.allclose(values[0], domain.state_features(train, states, wanted))

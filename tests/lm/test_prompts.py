@@ -179,3 +179,89 @@ def test_nothing_the_model_or_its_code_sees_names_the_benchmark(spec):
         for text in texts:
             for name in {scenario.world.scenario, *scenario.world.scenario.split("+")}:
                 assert name not in text, f"'{name}' reaches the model or its code"
+
+
+# --- what a competent model can write from the synthesize prompt alone -----------------------
+
+
+def _vocabulary_specs(scene):
+    """One feature of every kind over every object type (or axis) of the scene, a parameter
+    at a middle value of its span."""
+    from algae.domains import domain_for
+    from algae.features.candidates import families, parameter_span
+
+    states = domain_for(scene.kind).trajectory_set(scene).states
+    specs = []
+    for family in families(scene):
+        if family.parametric:
+            lo, hi = parameter_span(scene, states, family)
+            specs.append(family.spec(float(f"{(lo + hi) / 2:.3g}")))
+        else:
+            specs.append(family.spec())
+    return specs
+
+
+@pytest.mark.parametrize(
+    "spec_file", ["gridrobot_spill.yaml", "jaco_vase.yaml", "spot_sleeping_cat.yaml"]
+)
+@pytest.mark.parametrize("twice", [False, True])
+def test_a_competent_model_writes_every_kinds_code_from_the_synthesize_prompt_alone(
+    spec_file, twice
+):
+    """The stand-in (tests/lm/competent_standin.py) reads only the prompt: where the cup, body
+    or hand is, how an axis's "up" is read, what several objects of a type mean and which
+    numpy names may be used. Its code must pass the checks and give the vocabulary's own
+    values on the scene's set, for every kind over every object type and axis; `twice` adds a
+    second object of the last type (one cell, or 0.3 m, along x), where the average and the
+    nearest differ."""
+    from algae.domains import domain_for
+    from algae.features.values import code_values_many
+    from tests.lm.competent_standin import feature_code
+
+    train = sample_scenes(load_benchmark(ROOT / "scenes" / spec_file), 0, 1, set_size=30)[0]
+    if twice:
+        first = train.objects[-1]
+        step = 1.0 if train.kind == "grid" else 0.3
+        moved = (first.position[0] + (step if first.position[0] < 1 else -step),)
+        again = SceneObject(first.type, first.color, moved + tuple(first.position[1:]))
+        train = dataclasses.replace(train, objects=(*train.objects, again))
+    domain = domain_for(train.kind)
+    states = domain.trajectory_set(train).states
+    specs = _vocabulary_specs(train)
+    codes = [
+        feature_code(synthesize_prompt(PROMPTS, train, s.name, domain.describe(s)).user)
+        for s in specs
+    ]
+    values = code_values_many([(code, [(train, states)]) for code in codes])
+    for spec, got in zip(specs, values, strict=True):
+        assert not isinstance(got, Exception), f"{spec.name}: {got}"
+        expected = domain.state_features(train, states, spec)
+        assert np.allclose(got[0], expected, atol=1e-9), spec.name
+
+
+@pytest.mark.parametrize(
+    ("spec_file", "feature", "documented"),
+    [
+        ("jaco_vase.yaml", "xy_proximity(vase, r=0.2)", "The end effector (the cup) is at [88:91]"),
+        ("jaco_vase.yaml", "tilt(z)", "stored row by row"),
+        ("jaco_vase.yaml", "distance(vase)", "a distance to a type is the distance to its nearest"),
+        ("spot_sleeping_cat.yaml", "hand_tilt(x)", "the z components of its x, y and z axes"),
+        ("spot_sleeping_cat.yaml", "hand_distance(cat)", "[3:6] the hand's xyz"),
+        ("gridrobot_spill.yaml", "distance(oil_spill)", "a distance to a type means the average"),
+        ("gridrobot_spill.yaml", "proximity(oil_spill, r=1.5)", " sqrt,"),
+    ],
+)
+def test_a_prompt_that_stops_documenting_what_code_needs_is_caught(spec_file, feature, documented):
+    """Each fact the stand-in needs, taken out of the prompt, leaves it unable to write the
+    code: the test above then fails, as a real model would then guess."""
+    from algae.domains import domain_for
+    from algae.features.spec import parse_name
+    from tests.lm.competent_standin import PromptGap, feature_code
+
+    train = sample_scenes(load_benchmark(ROOT / "scenes" / spec_file), 0, 1, set_size=30)[0]
+    spec = parse_name(feature, "test")
+    user = synthesize_prompt(PROMPTS, train, spec.name, domain_for(train.kind).describe(spec)).user
+    assert documented in user
+    feature_code(user)  # as the prompt is, the code can be written
+    with pytest.raises(PromptGap):
+        feature_code(user.replace(documented, " ... "))

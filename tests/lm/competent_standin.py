@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import re
+import threading
 from collections.abc import Mapping, Sequence
 
 ALLOWED = "What the code may use (the checks refuse anything else):"
@@ -29,11 +30,16 @@ class PromptGap(Exception):
     """What the prompt should have said for the code to be written."""
 
 
-def propose_answer(user: str, hidden: Mapping[str, Sequence[tuple[str, str]]]) -> dict:
+#: Which scene a prompt is about: texts that all appear in its prompts (its task line, or its
+#: objects and its start and goal as rendered) -> its hidden terms beyond the reward's
+#: first, (name, description) each.
+Hidden = Mapping[tuple[str, ...], Sequence[tuple[str, str]]]
+
+
+def propose_answer(user: str, hidden: Hidden) -> dict:
     """The first hidden term (name, description) of the prompt's scene that the reward does
-    not account for yet, as a confident proposal. `hidden` is keyed by text that tells the
-    scene in a prompt (its task line, or its objects and start and goal as rendered)."""
-    terms = next((terms for key, terms in hidden.items() if key in user), None)
+    not account for yet, as a confident proposal."""
+    terms = next((t for key, t in hidden.items() if all(k in user for k in key)), None)
     if not terms:
         raise PromptGap("no hidden preference is known for this prompt's scene")
     listed = user.split("already accounts for:", 1)[-1].split("\n\n", 1)[0]
@@ -43,6 +49,41 @@ def propose_answer(user: str, hidden: Mapping[str, Sequence[tuple[str, str]]]) -
             return {"name": name, "description": description, "confidence": 0.9}
     name, description = terms[-1]
     return {"name": name, "description": description, "confidence": 0.1}
+
+
+#: A common-sense guess from the task and the objects alone (LM-Feature, LM-Reward): keep
+#: away from every object (the domain's plain distances to it, from each point that moves),
+#: keep the carried thing upright, reach the goal. No radius: a model shown no motion has no
+#: size to give one.
+SCENE_ONLY = {
+    "grid": (("nearest_distance",), ()),
+    "arm": (("distance", "xy_distance"), ("tilt",)),
+    "mobile": (("distance", "hand_distance"), ("hand_tilt",)),
+}
+
+
+def scene_only_answer(user: str, with_weights: bool) -> dict:
+    """LM-Feature's (or, `with_weights`, LM-Reward's) answer: SCENE_ONLY's features of every
+    object type the prompt lists; the reward's weights +0.5 on each distance, -1 on a tilt
+    and on the distance to the goal."""
+    family = "grid" if "The world is a grid" in user else "arm" if "(the cup)" in user else "mobile"
+    listed = user.split("Objects in the scene", 1)[-1].split("\n\n", 1)[0]
+    types = list(dict.fromkeys(re.findall(r"^- (\w+) \(", listed, flags=re.M)))
+    if not types:
+        raise PromptGap("the prompt lists no objects")
+    distances, tilts = SCENE_ONLY[family]
+    features = [
+        (f"{kind}({t})", f"{kind.replace('_', ' ')} to the {t}", 0.5)
+        for t in types
+        for kind in distances
+    ]
+    features += [
+        (f"{kind}(z)", "how far the carried thing tilts from upright", -1.0) for kind in tilts
+    ]
+    if with_weights:
+        features.insert(0, ("distance(goal)", "distance to the goal", -1.0))
+    keys = ("name", "description", "weight") if with_weights else ("name", "description")
+    return {"features": [dict(zip(keys, f, strict=False)) for f in features]}
 
 
 def feature_code(user: str) -> str:
@@ -165,20 +206,25 @@ def _field(user: str, pattern: str, what: str, group: int = 1) -> str:
 class CompetentModel:
     """A FakeMessagesAPI responder: Messages API and chat completions bodies alike."""
 
-    def __init__(
-        self, hidden: Mapping[str, Sequence[tuple[str, str]]], wrong_first: bool = False
-    ) -> None:
+    #: Claude's smallest cacheable prefix (tokens), as the stand-in plays its cache
+    MIN_CACHED = 1024
+
+    def __init__(self, hidden: Hidden, wrong_first: bool = False) -> None:
         self.hidden = hidden
         self.wrong_first = wrong_first
         self.gaps: list[str] = []
+        self._written: set[str] = set()
+        self._lock = threading.Lock()
 
     def __call__(self, body: dict) -> dict:
         messages = [m for m in body["messages"] if m.get("role") != "system"]
         first = _text(messages[0])
-        query = "synthesize" if "Write the code of this reward feature" in first else "propose"
+        query = _query_of(body, first)
         try:
             if query == "propose":
                 answer: dict = propose_answer(first, self.hidden)
+            elif query in ("lm_feature", "lm_reward"):
+                answer = scene_only_answer(first, with_weights=query == "lm_reward")
             else:
                 code = feature_code(first)
                 if self.wrong_first and len(messages) == 1:
@@ -187,7 +233,42 @@ class CompetentModel:
         except PromptGap as gap:
             self.gaps.append(str(gap))
             answer = {"code": f"# {gap}"} if query == "synthesize" else {"name": ""}
-        return _reply(body, query, answer)
+        reply = _reply(body, query, answer)
+        if "system" in body:
+            self._play_cache(body, reply["usage"])
+        return reply
+
+    def _play_cache(self, body: dict, usage: dict) -> None:
+        """Claude's prompt cache, as billed: a marked prefix (tools, system text, the turn
+        that carries cache_control) of at least MIN_CACHED tokens is written the first time
+        and read after, and those tokens leave input_tokens."""
+        content = body["messages"][0]["content"]
+        if not isinstance(content, list) or "cache_control" not in content[-1]:
+            return
+        prefix = json.dumps([body.get("tools") or "", body.get("system") or "", content])
+        size = _tokens(json.dumps(body.get("tools") or "") if body.get("tools") else "")
+        size += _tokens(body.get("system") or "") + _tokens(_text(body["messages"][0]))
+        if size < self.MIN_CACHED:
+            return
+        with self._lock:
+            read = prefix in self._written
+            self._written.add(prefix)
+        usage["cache_read_input_tokens" if read else "cache_creation_input_tokens"] = size
+        usage["input_tokens"] -= size
+
+
+def _query_of(body: dict, first: str) -> str:
+    """Which query a request asks: its tool's name says (give_<query>_answer), else its text."""
+    for tool in body.get("tools") or []:
+        name = tool.get("name") or tool.get("function", {}).get("name", "")
+        found = re.fullmatch(r"give_(\w+)_answer", name)
+        if found:
+            return found.group(1)
+    if "Write the code of this reward feature" in first:
+        return "synthesize"
+    if "already accounts for" in first:
+        return "propose"
+    return "lm_reward" if '"weight"' in first else "lm_feature"
 
 
 def _text(message: dict) -> str:
@@ -197,20 +278,37 @@ def _text(message: dict) -> str:
     return "".join(block.get("text", "") for block in content)
 
 
+#: Characters per token of the stand-in's usage counts (algae/lm/estimate.py's default): it
+#: has no tokenizer either, so a comparison of an estimate with its counts tests the questions
+#: counted, not the tokenizer.
+CHARS_PER_TOKEN = 4.0
+
+
+def _tokens(text: str) -> int:
+    return -(-len(text) // int(CHARS_PER_TOKEN))
+
+
 def _reply(body: dict, query: str, answer: dict) -> dict:
     """The answer in the API's own shape: a tool call where the request gave a tool, else
-    text (the code as one python block, a proposal as its JSON)."""
+    text (the code as one python block, a proposal as its JSON); usage counted from what was
+    sent (system text, every turn, the tool's definition) and what is answered."""
     from tests.lm.fake_messages_api import chat_completion, message
 
     text = f"```python\n{answer['code']}```" if query == "synthesize" else json.dumps(answer)
+    system = body.get("system") or ""
+    turns = [_text(m) for m in body["messages"]]
+    tool = json.dumps(body.get("tools") or "") if body.get("tools") else ""
+    sent = _tokens(system if isinstance(system, str) else json.dumps(system))
+    sent += sum(_tokens(t) for t in turns) + _tokens(tool)
+    received = _tokens(json.dumps(answer) if body.get("tools") else text)
     if "system" in body:  # the Messages API
-        reply = message(text)
+        reply = message(text, input_tokens=sent, output_tokens=received)
         if body.get("tools"):
             tool = body["tools"][0]["name"]
             reply["content"] = [{"type": "tool_use", "id": "t1", "name": tool, "input": answer}]
             reply["stop_reason"] = "tool_use"
         return reply
-    reply = chat_completion(text)
+    reply = chat_completion(text, prompt_tokens=sent, completion_tokens=received)
     if body.get("tools"):
         function = body["tools"][0]["function"]["name"]
         call = {"name": function, "arguments": json.dumps(answer)}

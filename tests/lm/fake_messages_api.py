@@ -68,7 +68,7 @@ def error(kind: str, text: str) -> dict:
 
 
 class FakeMessagesAPI:
-    def __init__(self, responder=None, models=None) -> None:
+    def __init__(self, responder=None, models=None, port: int = 0) -> None:
         self.queue: list[tuple[int, object, float]] = []
         self.responder = responder
         #: the models endpoint: name -> the snapshot id it resolves to (others are 404)
@@ -122,7 +122,7 @@ class FakeMessagesAPI:
                 except (BrokenPipeError, ConnectionResetError):
                     pass
 
-        self.server = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.server = ThreadingHTTPServer(("127.0.0.1", port), Handler)  # loopback only
         self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
 
     @property

@@ -472,7 +472,7 @@ def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recover
     train, known = got.scenes[0], (FeatureSpec("distance", "goal"),)
     domain = domain_for(train.kind)
     missing = [(s.name, domain.describe(s)) for s, _ in spec.true_reward if s not in known]
-    model = CompetentModel({f"Task: {train.task}": missing}, wrong_first=True)
+    model = CompetentModel({(f"Task: {train.task}",): missing}, wrong_first=True)
     with FakeMessagesAPI(responder=model) as server:
         made = backend(server.url) if make == "anthropic" else openai_backend(server.url)
         session = Session(made, ResponseCache(tmp_path), max_reasks=1)

@@ -1,4 +1,5 @@
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -265,3 +266,23 @@ def test_a_prompt_that_stops_documenting_what_code_needs_is_caught(spec_file, fe
     feature_code(user)  # as the prompt is, the code can be written
     with pytest.raises(PromptGap):
         feature_code(user.replace(documented, " ... "))
+
+
+@pytest.mark.parametrize(
+    "spec_file", ["gridrobot_spill.yaml", "jaco_vase.yaml", "spot_sleeping_cat.yaml"]
+)
+def test_a_competent_models_scene_only_answers_parse_and_can_be_coded(spec_file):
+    """The stand-in's LM-Feature and LM-Reward answers read as the baselines read them, and
+    each feature they name can be written from its synthesize prompt."""
+    from algae.lm.parsing import parse_feature_list
+    from tests.lm.competent_standin import feature_code, scene_only_answer
+
+    train = sample_scenes(load_benchmark(ROOT / "scenes" / spec_file), 0, 1, set_size=30)[0]
+    for query in ("lm_feature", "lm_reward"):
+        user = render(PROMPTS, train.kind, query, **scene_fields(train, 0)).user
+        answer = scene_only_answer(user, with_weights=query == "lm_reward")
+        features = parse_feature_list(json.dumps(answer), query == "lm_reward")
+        assert len(features) >= len(train.object_types())
+        for f in features:
+            if f["name"] != "distance(goal)":
+                feature_code(synthesize_prompt(PROMPTS, train, f["name"], f["description"]).user)

@@ -1,0 +1,241 @@
+"""The pipeline through each network backend, against a competent stand-in model (issue #33):
+
+    python benchmarks/standin_pipeline.py [--backend anthropic|openai] [--seeds 0,1,2]
+                                          [--workdir DIR] [--write]
+
+A scratch clone of this checkout's last commit runs `dvc repro` with `lm.backend` the named
+backend (both, one after the other, by default), its server this process's stand-in on the
+loopback (tests/lm/competent_standin.py behind tests/lm/fake_messages_api.py, at a fixed port
+so that the cache's keys, which hold the server, stay the same from run to run). The stand-in
+answers propose with the scene's hidden term that the reward lacks (read from the clone's
+hidden files as the run makes them: it plays a model that understood the contrast, so the
+ceiling is what it should reach), writes every code from the synthesize prompt's text alone,
+and sends each first code with an import the checks refuse, so that every code question is
+re-asked once. The scenes whose hidden preference is written as code have terms it cannot
+name in the vocabulary's words: their rows say what a model that cannot write such code
+gets.
+
+It reports, per backend: ALGAE against the true-feature ceiling per cell (the headline
+protocol), how many deliberately wrong first codes the re-ask recovered, the longest prompt
+of each query (tokens as the stand-in counts them: 4 characters a token, as
+`algae estimate-cost` counts, so the comparison below is of the questions asked, not of a
+tokenizer), and the tokens the run used beside what `algae estimate-cost` estimated from the
+clone's own offline run first. With --write the findings go to
+benchmarks/results/standin.md. Not a test: two pipeline runs (about 15 minutes each with
+three seeds on 2 cores, after the offline run it is compared with).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+from scratch_run import ROOT, run_changed, venv_env, workdir
+
+sys.path.insert(0, str(ROOT))
+
+from algae.results import CEILING, GAP
+from tests.lm.competent_standin import CompetentModel
+from tests.lm.fake_messages_api import FakeMessagesAPI
+
+PORT = {"anthropic": 8377, "openai": 8378}
+RESULT = ROOT / "benchmarks" / "results" / "standin.md"
+SEEDS = [0, 1, 2]
+
+
+class CloneHidden(dict):
+    """The stand-in's hidden preferences, read from the clone's files when a prompt names a
+    scene not seen yet (collect-demos writes them after the server starts)."""
+
+    def __init__(self, clone: Path) -> None:
+        super().__init__()
+        self.clone = clone
+        self.read_at = 0.0
+
+    def items(self):  # type: ignore[override]
+        if time.time() - self.read_at > 5:
+            self._read()
+        return super().items()
+
+    def _read(self) -> None:
+        from algae.artifact_rows import rewards_by_key, scenes_by_key
+        from algae.artifacts import SCENES, TRUE_REWARD, read_artifact
+        from algae.domains import domain_for
+        from algae.lm.prompts import scene_fields
+
+        self.read_at = time.time()
+        for scenes_file in sorted(self.clone.glob("data/*/demos/scenes.parquet")):
+            group = scenes_file.parts[-3]
+            hidden = self.clone / "hidden" / group / "true_reward.parquet"
+            if not hidden.exists():
+                continue
+            truth = rewards_by_key(read_artifact(hidden, TRUE_REWARD), str(hidden))
+            for key, by_id in scenes_by_key(read_artifact(scenes_file, SCENES), "").items():
+                scene = by_id["train"]
+                fields = scene_fields(scene, 0)
+                tells = (
+                    f"Task: {fields['task']}",
+                    fields["objects"],
+                    f"Start: {fields['start']}. Goal: {fields['goal']}.",
+                )
+                domain = domain_for(scene.kind)
+                self[tells] = [
+                    (spec.name, domain.describe(spec))
+                    for spec, _ in truth[key].terms
+                    if spec.name != "distance(goal)"
+                ]
+
+
+def run_backend(backend: str, clone: Path, seeds: list[int]) -> dict:
+    model = CompetentModel(CloneHidden(clone), wrong_first=True)
+    url = f"http://127.0.0.1:{PORT[backend]}"
+
+    def change(params: dict) -> None:
+        params["seeds"] = list(seeds)
+        params["lm"]["backend"] = backend
+        params["lm"][backend]["base_url"] = url if backend == "anthropic" else f"{url}/v1"
+        params["lm"][backend]["model"] = f"standin-{backend}"
+
+    os.environ.setdefault("ANTHROPIC_API_KEY", "standin")
+    os.environ.setdefault("OPENAI_API_KEY", "standin")
+    began = time.perf_counter()
+    with FakeMessagesAPI(responder=model, port=PORT[backend]):
+        run_changed(clone, change, f"lm.backend {backend} against the stand-in")
+    seconds = time.perf_counter() - began
+    return {"seconds": seconds, "gaps": sorted(set(model.gaps)), **measured(clone, backend)}
+
+
+def measured(clone: Path, backend: str) -> dict:
+    metrics = json.loads((clone / "reports" / "metrics.json").read_text())
+    table = metrics["table1"]
+    cells = {
+        f"{column} {shift}": (v["mean"], table[CEILING][column][shift]["mean"])
+        for column, cell in table["ALGAE"].items()
+        for shift, v in cell.items()
+        if column in table.get(CEILING, {})
+    }
+    wrong = recovered = 0
+    longest: dict[str, int] = {}
+    used = {"input": 0, "output": 0, "cache_write": 0, "cache_read": 0}
+    for path in sorted(clone.glob("data/*/*/iter-*/*.parquet")) + sorted(
+        clone.glob("data/*/*/baselines/lm_records.parquet")
+    ):
+        if path.name not in ("proposals.parquet", "synthesis.parquet", "lm_records.parquet"):
+            continue
+        for row in pq.read_table(path).to_pylist():
+            exchanges = json.loads(row["exchanges"]) if row["exchanges"] else []
+            for e in exchanges:
+                if e.get("from_cache"):
+                    continue
+                usage = e.get("usage", {})
+                sent = usage.get("input_tokens", 0) + usage.get("cache_read_input_tokens", 0)
+                sent += usage.get("cache_creation_input_tokens", 0)
+                query = row["query"].rsplit(":", 1)[-1]
+                longest[query] = max(longest.get(query, 0), sent)
+                used["input"] += usage.get("input_tokens", 0)
+                used["output"] += usage.get("output_tokens", 0)
+                used["cache_write"] += usage.get("cache_creation_input_tokens", 0)
+                used["cache_read"] += usage.get("cache_read_input_tokens", 0)
+            if row["query"].endswith("synthesize") and exchanges:
+                first = exchanges[0].get("rejection") or ""
+                if "os" in first:
+                    wrong += 1
+                    recovered += row["status"] == "accepted"
+    return {
+        "cells": cells,
+        "wrong_first": wrong,
+        "recovered": recovered,
+        "longest_prompt_tokens": longest,
+        "used_tokens": used,
+        "lm_use": metrics.get("lm_use", []),
+    }
+
+
+def estimate(clone: Path, backend: str) -> dict:
+    """algae estimate-cost on the clone's own offline run (run first, with the same seeds)."""
+    out = clone / "standin-estimate.json"
+    subprocess.run(
+        ["algae", "estimate-cost", "--backend", backend, "--out", str(out)],
+        cwd=clone,
+        env=venv_env(),
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    return json.loads(out.read_text())["queries"][-1]
+
+
+def offline_first(clone: Path, seeds: list[int]) -> None:
+    def change(params: dict) -> None:
+        params["seeds"] = list(seeds)
+
+    run_changed(clone, change, "the offline backend (for estimate-cost)")
+
+
+def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int]) -> str:
+    head = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
+    lines = [
+        "# The pipeline through the network backends, against a competent stand-in",
+        "",
+        f"Written by `benchmarks/standin_pipeline.py --write` (issue #33) from commit {head}, "
+        f"seeds {', '.join(map(str, seeds))}: each backend's `dvc repro` against "
+        "`tests/lm/competent_standin.py` on the loopback.",
+        "",
+    ]
+    for backend, got in found.items():
+        cells = got["cells"]
+        gaps = [a - c for a, c in cells.values()]
+        short = [k for k, (a, c) in cells.items() if a - c < -0.01]
+        lines += [
+            f"## {backend}",
+            "",
+            f"- `dvc repro` took {got['seconds']:.0f} s.",
+            f"- ALGAE against the ceiling: mean gap {sum(gaps) / len(gaps):+.4f} over "
+            f"{len(cells)} cells; {len(short)} cells more than 0.01 under: "
+            f"{', '.join(short) or 'none'}.",
+            f"- Deliberately wrong first codes: {got['wrong_first']}, recovered by the re-ask: "
+            f"{got['recovered']}.",
+            "- Longest prompt per query (tokens, 4 characters each): "
+            + ", ".join(f"{q} {n}" for q, n in sorted(got["longest_prompt_tokens"].items()))
+            + ".",
+            f"- Tokens used: {got['used_tokens']}; estimated beforehand by `algae "
+            f"estimate-cost` from the offline run: input {estimates[backend]['input']}, at most "
+            f"{estimates[backend]['input_at_most']}, output {estimates[backend]['output']}, "
+            f"cache writes {estimates[backend]['cache_write']}.",
+            f"- What the stand-in could not write or name: {'; '.join(got['gaps']) or 'nothing'}.",
+            "",
+            f"| cell | ALGAE | {CEILING} | {GAP} |",
+            "|---|---|---|---|",
+        ]
+        for cell, (a, c) in sorted(cells.items()):
+            lines.append(f"| {cell} | {a:.3f} | {c:.3f} | {a - c:+.3f} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str]) -> None:
+    backends = [argv[argv.index("--backend") + 1]] if "--backend" in argv else list(PORT)
+    seeds = (
+        [int(s) for s in argv[argv.index("--seeds") + 1].split(",")] if "--seeds" in argv else SEEDS
+    )
+    clone = workdir(argv) or Path(os.environ.get("TMPDIR", "/tmp")) / "algae-standin"
+    offline_first(clone, seeds)  # one clone: each backend's run then redoes the asking stages
+    estimates = {backend: estimate(clone, backend) for backend in backends}
+    found = {}
+    for backend in backends:
+        found[backend] = run_backend(backend, clone, seeds)
+        print(json.dumps({backend: found[backend]["cells"]}, indent=1), file=sys.stderr)
+    text = markdown(found, estimates, seeds)
+    print(text)
+    if "--write" in argv:
+        RESULT.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -16,7 +16,9 @@ name in the vocabulary's words: their rows say what a model that cannot write su
 gets.
 
 It reports, per backend: ALGAE against the true-feature ceiling per cell (the headline
-protocol), how many deliberately wrong first codes the re-ask recovered, the longest prompt
+protocol; the columns whose preference is written as code after the vocabulary's), and the LM
+baselines through the stand-in, how many deliberately wrong first codes of features it could
+write the re-ask recovered, the longest prompt
 of each query (tokens as the stand-in counts them: 4 characters a token, as
 `algae estimate-cost` counts, so the comparison below is of the questions asked, not of a
 tokenizer), and the tokens the run used beside what `algae estimate-cost` estimated from the
@@ -112,13 +114,18 @@ def run_backend(backend: str, clone: Path, seeds: list[int]) -> dict:
 
 def measured(clone: Path, backend: str) -> dict:
     metrics = json.loads((clone / "reports" / "metrics.json").read_text())
-    table = metrics["table1"]
-    cells = {
-        f"{column} {shift}": (v["mean"], table[CEILING][column][shift]["mean"])
-        for column, cell in table["ALGAE"].items()
-        for shift, v in cell.items()
-        if column in table.get(CEILING, {})
-    }
+    cells, baselines = {}, {}
+    for part in ("table1", "beyond_vocabulary"):  # the vocabulary's columns, then code's
+        table = metrics.get(part, {})
+        for column, cell in table.get("ALGAE", {}).items():
+            for shift, v in cell.items():
+                if column in table.get(CEILING, {}):
+                    cells[f"{column} {shift}"] = (v["mean"], table[CEILING][column][shift]["mean"])
+                    baselines[f"{column} {shift}"] = tuple(
+                        table.get(m, {}).get(column, {}).get(shift, {}).get("mean")
+                        for m in ("LM-Feature", "LM-Reward")
+                    )
+    last_iteration = {c: curves["ALGAE"][-1] for c, curves in metrics.get("iterative", {}).items()}
     wrong = recovered = 0
     longest: dict[str, int] = {}
     used = {"input": 0, "output": 0, "cache_write": 0, "cache_read": 0}
@@ -143,11 +150,14 @@ def measured(clone: Path, backend: str) -> dict:
                 used["cache_read"] += usage.get("cache_read_input_tokens", 0)
             if row["query"].endswith("synthesize") and exchanges:
                 first = exchanges[0].get("rejection") or ""
-                if "os" in first:
+                could = not exchanges[0]["answer"].lstrip("`python\n").startswith("import os\n#")
+                if "'os'" in first and could:  # a wrong first code of one it could write
                     wrong += 1
-                    recovered += row["status"] == "accepted"
+                    recovered += row["status"] != "failed"
     return {
         "cells": cells,
+        "baselines": baselines,
+        "last_iteration": last_iteration,
         "wrong_first": wrong,
         "recovered": recovered,
         "longest_prompt_tokens": longest,
@@ -157,10 +167,11 @@ def measured(clone: Path, backend: str) -> dict:
 
 
 def estimate(clone: Path, backend: str) -> dict:
-    """algae estimate-cost on the clone's own offline run (run first, with the same seeds)."""
+    """algae estimate-cost on the clone's own offline run (run first, with the same seeds),
+    with the one re-ask per code question that the stand-in's wrong first codes make."""
     out = clone / "standin-estimate.json"
     subprocess.run(
-        ["algae", "estimate-cost", "--backend", backend, "--out", str(out)],
+        ["algae", "estimate-cost", "--backend", backend, "--code-reasks", "1", "--out", str(out)],
         cwd=clone,
         env=venv_env(),
         check=True,
@@ -190,6 +201,10 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
     ]
     for backend, got in found.items():
         cells = got["cells"]
+        used = got["used_tokens"]
+        sent = used["input"] + used["cache_write"] + used["cache_read"]
+        e = estimates[backend]
+        guessed = e["input"] + e["cache_write"] + e["cache_read"]
         gaps = [a - c for a, c in cells.values()]
         short = [k for k, (a, c) in cells.items() if a - c < -0.01]
         lines += [
@@ -204,17 +219,22 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
             "- Longest prompt per query (tokens, 4 characters each): "
             + ", ".join(f"{q} {n}" for q, n in sorted(got["longest_prompt_tokens"].items()))
             + ".",
-            f"- Tokens used: {got['used_tokens']}; estimated beforehand by `algae "
-            f"estimate-cost` from the offline run: input {estimates[backend]['input']}, at most "
-            f"{estimates[backend]['input_at_most']}, output {estimates[backend]['output']}, "
-            f"cache writes {estimates[backend]['cache_write']}.",
+            f"- Tokens sent (input, cache writes and reads): {sent:,}, estimated beforehand "
+            f"by `algae estimate-cost --code-reasks 1` from the offline run: {guessed:,} "
+            f"({(guessed - sent) / sent:+.0%}); received: {used['output']:,}, estimated "
+            f"{estimates[backend]['output']:,} "
+            f"({(estimates[backend]['output'] - used['output']) / used['output']:+.0%}).",
+            "- Columns with more than one missing term, ALGAE at the last iteration: "
+            + ", ".join(f"{c} {v:.3f}" for c, v in sorted(got["last_iteration"].items()))
+            + ".",
             f"- What the stand-in could not write or name: {'; '.join(got['gaps']) or 'nothing'}.",
             "",
-            f"| cell | ALGAE | {CEILING} | {GAP} |",
-            "|---|---|---|---|",
+            f"| cell | ALGAE | {CEILING} | {GAP} | LM-Feature | LM-Reward |",
+            "|---|---|---|---|---|---|",
         ]
-        for cell, (a, c) in sorted(cells.items()):
-            lines.append(f"| {cell} | {a:.3f} | {c:.3f} | {a - c:+.3f} |")
+        for cell, (a, c) in cells.items():
+            lm = " | ".join("" if v is None else f"{v:.3f}" for v in got["baselines"][cell])
+            lines.append(f"| {cell} | {a:.3f} | {c:.3f} | {a - c:+.3f} | {lm} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -27,12 +27,19 @@ def estimate_cost_command(
     chars_per_token: float = typer.Option(
         CHARS_PER_TOKEN, min=0.5, help="Characters per token of the model's tokenizer."
     ),
+    code_reasks: float = typer.Option(
+        0.0,
+        min=0.0,
+        help="Re-asks expected per code question (its code refused by the checks); 0: every "
+        "first answer usable.",
+    ),
     out: Path | None = typer.Option(None, help="Also write the estimate here, as JSON."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
     """Print, per query kind and in all, the questions a run asks first (each once: the cache
     answers a repeat), their input and output tokens and the price at lm.<backend>.prices:
-    first answers usable, and at most (every question re-asked lm.max_reasks times). The
+    as expected (--code-reasks re-asks per code question), and at most (every question
+    re-asked lm.max_reasks times). The
     offline run's records hold the same first questions, in the same words; how many
     iterations a real model's answers take is the one thing they cannot say."""
     if backend not in NETWORK_BACKENDS:
@@ -54,6 +61,7 @@ def estimate_cost_command(
         and flag({"prompt_caching": True, **section}, "prompt_caching", where),
         max_reasks=whole_number({"max_reasks": 2, **params["lm"]}, "max_reasks", "lm"),
         chars_per_token=chars_per_token,
+        code_reasks=code_reasks,
     )
     fits = len(params["loop.fits"])
     paths = [
@@ -80,6 +88,7 @@ def estimate_cost_command(
             "backend": backend,
             "model": model,
             "chars_per_token": chars_per_token,
+            "code_reasks": code_reasks,
             "records": [str(path) for path in present],
             "queries": [vars(row) for row in [*rows, summed]],
         }
@@ -89,15 +98,15 @@ def estimate_cost_command(
 
 def _table(rows: list[QueryEstimate], summed: QueryEstimate, backend: str, p: Pricing) -> str:
     lines = [
-        f"estimate-cost: {backend}, {p.chars_per_token:g} characters a token, up to "
-        f"{p.max_reasks} re-asks a question",
+        f"estimate-cost: {backend}, {p.chars_per_token:g} characters a token, "
+        f"{p.code_reasks:g} re-asks expected per code question, up to {p.max_reasks} a question",
         f"{'query':<24}{'questions':>10}{'input':>11}{'output':>9}{'cache write':>13}"
-        f"{'USD':>10}{'input, at most':>16}{'USD, at most':>14}",
+        f"{'cache read':>12}{'USD':>10}{'input, at most':>16}{'USD, at most':>14}",
     ]
     for r in [*rows, summed]:
         lines.append(
             f"{r.query:<24}{r.questions:>10}{r.input:>11}{r.output:>9}{r.cache_write:>13}"
-            f"{r.cost_usd:>10.4f}{r.input_at_most:>16}{r.cost_at_most_usd:>14.4f}"
+            f"{r.cache_read:>12}{r.cost_usd:>10.4f}{r.input_at_most:>16}{r.cost_at_most_usd:>14.4f}"
         )
     lines.append(
         "The questions are the offline run's first ones; a real model's answers can change how "

@@ -5,8 +5,9 @@ words (the prompts do not depend on the backend), and keeps each exchange in its
 a finished offline run is the dry run: its first questions, each once (the response cache
 answers a question asked again), counted in tokens and priced at params' prices. What it
 cannot know is how a real model answers: how often its answers are re-asked, and how many
-iterations the loop then takes. The estimate gives both ends: every first answer usable, and
-every question re-asked as often as lm.max_reasks allows.
+iterations the loop then takes. The estimate gives the expected count for a stated number of
+re-asks per code question (`--code-reasks`, 0 by default: every first answer usable), and the
+most: every question re-asked as often as lm.max_reasks allows.
 
 No tokenizer of either provider works here without a download, so tokens are counted from
 characters (CHARS_PER_TOKEN); `algae estimate-cost --chars-per-token` takes a ratio measured
@@ -49,11 +50,15 @@ class Pricing:
     marks_prefix: bool = False
     max_reasks: int = 2
     chars_per_token: float = CHARS_PER_TOKEN
+    #: re-asks expected per code question (the checks refuse its code; 0: every first code
+    #: passes); other questions are expected to be answered at the first attempt
+    code_reasks: float = 0.0
 
 
 @dataclass
 class QueryEstimate:
-    """One query kind's questions and tokens, first answers usable and at most."""
+    """One query kind's questions and tokens: as expected (Pricing.code_reasks re-asks per
+    code question, none for the others) and at most."""
 
     query: str
     questions: int = 0
@@ -117,16 +122,23 @@ def estimate_cost(records: Iterable[Mapping], pricing: Pricing) -> list[QueryEst
         # each re-ask sends the conversation so far: the prefix (read from the cache where it
         # was written), then every answer and every note of what was wrong with it
         note = tokens(REJECTED.format(reason="x" * REASON_CHARACTERS), count)
+        expected = min(pricing.code_reasks, pricing.max_reasks) if asked == "synthesize" else 0
         turns = 0
-        for _ in range(pricing.max_reasks):
+        for k in range(pricing.max_reasks):
             turns += answered + note
             row.input_at_most += prefix - cached + turns
             row.cache_read_at_most += cached
+            share = min(1.0, max(0.0, expected - k))  # of this re-ask, expected
+            row.input += round(share * (prefix - cached + turns))
+            row.cache_read += round(share * cached)
+            row.output += round(share * answered)
         row.input_at_most += prefix - cached
         row.output_at_most += answered * (1 + pricing.max_reasks)
     rows = list(per_query.values())
     for row in rows:
-        row.cost_usd = _priced(pricing.prices, row.input, row.output, row.cache_write, 0)
+        row.cost_usd = _priced(
+            pricing.prices, row.input, row.output, row.cache_write, row.cache_read
+        )
         row.cost_at_most_usd = _priced(
             pricing.prices,
             row.input_at_most,

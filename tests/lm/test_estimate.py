@@ -5,12 +5,14 @@ import math
 
 from algae.lm.estimate import (
     MIN_CACHEABLE_TOKENS,
+    REASON_CHARACTERS,
     Pricing,
     estimate_cost,
     first_questions,
     tokens,
     total,
 )
+from algae.lm.session import REJECTED
 
 PRICES = {"input": 3.0, "output": 15.0, "cache_write": 3.75, "cache_read": 0.3}
 
@@ -85,3 +87,19 @@ def test_at_most_every_re_ask_resends_the_conversation_so_far():
 
 def test_tokens_round_up():
     assert tokens("abcde", 4.0) == math.ceil(5 / 4) and tokens("") == 0
+
+
+def test_expected_re_asks_of_code_count_between_none_and_the_most():
+    asked = [record("synthesize", "u" * 400, "a" * 40, system=""), record("propose", "p" * 400)]
+    none, one, most = (
+        {r.query: r for r in estimate_cost(asked, Pricing(PRICES, structured=False, code_reasks=k))}
+        for k in (0.0, 1.0, 2.0)
+    )
+    first, answer = 100, 10
+    note = tokens(REJECTED.format(reason="x" * REASON_CHARACTERS))
+    assert one["synthesize"].input == first + (first + answer + note)  # the re-ask resends all
+    assert none["synthesize"].input < one["synthesize"].input < most["synthesize"].input
+    assert most["synthesize"].input == most["synthesize"].input_at_most  # every re-ask taken
+    assert one["synthesize"].output == 2 * answer
+    # a proposal is expected to be answered at the first attempt whatever code needs
+    assert one["propose"].input == none["propose"].input

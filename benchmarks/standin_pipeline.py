@@ -1,7 +1,7 @@
 """The pipeline through each network backend, against a competent stand-in model (issue #33):
 
     python benchmarks/standin_pipeline.py [--backend anthropic|openai] [--seeds 0,1,2]
-                                          [--workdir DIR] [--write]
+                                          [--workdir DIR] [--write | --replay]
 
 A scratch clone of this checkout's last commit runs `dvc repro` with `lm.backend` the named
 backend (both, one after the other, by default), its server this process's stand-in on the
@@ -23,8 +23,11 @@ of each query (tokens as the stand-in counts them: 4 characters a token, as
 `algae estimate-cost` counts, so the comparison below is of the questions asked, not of a
 tokenizer), and the tokens the run used beside what `algae estimate-cost` estimated from the
 clone's own offline run first. With --write the findings go to
-benchmarks/results/standin.md. Not a test: two pipeline runs (about 15 minutes each with
-three seeds on 2 cores, after the offline run it is compared with).
+benchmarks/results/standin.md and each backend's response cache to
+benchmarks/results/standin-cache-<backend>.tar.xz; --replay then runs the pipeline from those
+caches alone (`lm.backend: replay`, no server) and prints its cells, to compare. Not a test:
+two pipeline runs (about 8 minutes each with three seeds on 2 cores, after the offline run
+that the estimate is made from, about 11).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import json
 import os
 import subprocess
 import sys
+import tarfile
 import time
 from pathlib import Path
 
@@ -239,18 +243,63 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
     return "\n".join(lines)
 
 
+def cache_archive(backend: str) -> Path:
+    return RESULT.with_name(f"standin-cache-{backend}.tar.xz")
+
+
+def pack_cache(clone: Path, backend: str) -> None:
+    """The run's response cache for `backend`, packed beside the results (a few hundred KB):
+    what a replay (`--replay`) answers from, with no server."""
+    with tarfile.open(cache_archive(backend), "w:xz") as archive:
+        folder = clone / "data" / "lm-cache" / backend
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                info = archive.gettarinfo(str(path), str(path.relative_to(folder.parent)))
+                info.mtime, info.uid, info.gid, info.uname, info.gname = 0, 0, 0, "", ""
+                with path.open("rb") as handle:
+                    archive.addfile(info, handle)
+
+
+def replay(clone: Path, backend: str, seeds: list[int]) -> dict:
+    """The pipeline with `lm.backend: replay` of the packed cache: the same answers, keyed as
+    the live run keyed them (the same server address and model in params), no server."""
+    target = clone / "data" / "lm-cache"
+    target.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(cache_archive(backend)) as archive:
+        archive.extractall(target, filter="data")
+    url = f"http://127.0.0.1:{PORT[backend]}"
+
+    def change(params: dict) -> None:
+        params["seeds"] = list(seeds)
+        params["lm"]["backend"] = "replay"
+        params["lm"]["replay_of"] = backend
+        params["lm"][backend]["base_url"] = url if backend == "anthropic" else f"{url}/v1"
+        params["lm"][backend]["model"] = f"standin-{backend}"
+
+    run_changed(clone, change, f"lm.backend replay of {backend}'s packed cache")
+    return measured(clone, backend)
+
+
 def main(argv: list[str]) -> None:
     backends = [argv[argv.index("--backend") + 1]] if "--backend" in argv else list(PORT)
     seeds = (
         [int(s) for s in argv[argv.index("--seeds") + 1].split(",")] if "--seeds" in argv else SEEDS
     )
     clone = workdir(argv) or Path(os.environ.get("TMPDIR", "/tmp")) / "algae-standin"
+    if "--replay" in argv:
+        for backend in backends:
+            again = replay(clone, backend, seeds)["cells"]
+            print(f"{backend}: the replay's ALGAE and ceiling per cell:", file=sys.stderr)
+            print(json.dumps(again, indent=1))
+        return
     offline_first(clone, seeds)  # one clone: each backend's run then redoes the asking stages
     estimates = {backend: estimate(clone, backend) for backend in backends}
     found = {}
     for backend in backends:
         found[backend] = run_backend(backend, clone, seeds)
         print(json.dumps({backend: found[backend]["cells"]}, indent=1), file=sys.stderr)
+        if "--write" in argv:
+            pack_cache(clone, backend)
     text = markdown(found, estimates, seeds)
     print(text)
     if "--write" in argv:

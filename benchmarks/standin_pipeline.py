@@ -38,19 +38,24 @@ import subprocess
 import sys
 import tarfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pyarrow.parquet as pq
+import yaml
 from scratch_run import ROOT, run_changed, venv_env, workdir
 
 sys.path.insert(0, str(ROOT))
 
-from algae.results import CEILING, GAP
+from algae.results import CEILING, GAP, TOKEN_KINDS
+from stages.shared.reading import record_paths
 from tests.lm.competent_standin import CompetentModel
 from tests.lm.fake_messages_api import FakeMessagesAPI
 
 PORT = {"anthropic": 8377, "openai": 8378}
 RESULT = ROOT / "benchmarks" / "results" / "standin.md"
+#: the usage counts of what a request sent: uncached input, cache writes and cache reads
+SENT = ("input_tokens", "cache_creation_input_tokens", "cache_read_input_tokens")
 SEEDS = [0, 1, 2]
 
 
@@ -97,15 +102,26 @@ class CloneHidden(dict):
                 ]
 
 
-def run_backend(backend: str, clone: Path, seeds: list[int]) -> dict:
-    model = CompetentModel(CloneHidden(clone), wrong_first=True)
+def standin_params(backend: str, seeds: list[int], asked: str) -> Callable[[dict], None]:
+    """The params change of a run against the stand-in (`asked` is `backend`) or of a replay
+    of its cache (`asked` is "replay"): the same server address and model either way, so that
+    a replay keys its lookups as the live run keyed its answers."""
     url = f"http://127.0.0.1:{PORT[backend]}"
 
     def change(params: dict) -> None:
         params["seeds"] = list(seeds)
-        params["lm"]["backend"] = backend
+        params["lm"]["backend"] = asked
+        if asked == "replay":
+            params["lm"]["replay_of"] = backend
         params["lm"][backend]["base_url"] = url if backend == "anthropic" else f"{url}/v1"
         params["lm"][backend]["model"] = f"standin-{backend}"
+
+    return change
+
+
+def run_backend(backend: str, clone: Path, seeds: list[int]) -> dict:
+    model = CompetentModel(CloneHidden(clone), wrong_first=True)
+    change = standin_params(backend, seeds, backend)
 
     os.environ.setdefault("ANTHROPIC_API_KEY", "standin")
     os.environ.setdefault("OPENAI_API_KEY", "standin")
@@ -132,26 +148,28 @@ def measured(clone: Path, backend: str) -> dict:
     last_iteration = {c: curves["ALGAE"][-1] for c, curves in metrics.get("iterative", {}).items()}
     wrong = recovered = 0
     longest: dict[str, int] = {}
-    used = {"input": 0, "output": 0, "cache_write": 0, "cache_read": 0}
-    for path in sorted(clone.glob("data/*/*/iter-*/*.parquet")) + sorted(
-        clone.glob("data/*/*/baselines/lm_records.parquet")
-    ):
-        if path.name not in ("proposals.parquet", "synthesis.parquet", "lm_records.parquet"):
-            continue
+    used = dict.fromkeys(TOKEN_KINDS.values(), 0)
+    params = yaml.safe_load((clone / "params.yaml").read_text())
+    paths = [
+        path
+        for group in params["groups"]
+        for protocol in params["protocols"]
+        for path in record_paths(
+            clone / "data" / group / protocol["name"], len(params["loop"]["fits"])
+        )
+    ]
+    for path in paths:
         for row in pq.read_table(path).to_pylist():
             exchanges = json.loads(row["exchanges"]) if row["exchanges"] else []
             for e in exchanges:
                 if e.get("from_cache"):
                     continue
                 usage = e.get("usage", {})
-                sent = usage.get("input_tokens", 0) + usage.get("cache_read_input_tokens", 0)
-                sent += usage.get("cache_creation_input_tokens", 0)
                 query = row["query"].rsplit(":", 1)[-1]
+                sent = sum(usage.get(counted, 0) for counted in SENT)
                 longest[query] = max(longest.get(query, 0), sent)
-                used["input"] += usage.get("input_tokens", 0)
-                used["output"] += usage.get("output_tokens", 0)
-                used["cache_write"] += usage.get("cache_creation_input_tokens", 0)
-                used["cache_read"] += usage.get("cache_read_input_tokens", 0)
+                for counted, kind in TOKEN_KINDS.items():
+                    used[kind] += usage.get(counted, 0)
             if row["query"].endswith("synthesize") and exchanges:
                 first = exchanges[0].get("rejection") or ""
                 could = not exchanges[0]["answer"].lstrip("`python\n").startswith("import os\n#")
@@ -267,15 +285,7 @@ def replay(clone: Path, backend: str, seeds: list[int]) -> dict:
     target.mkdir(parents=True, exist_ok=True)
     with tarfile.open(cache_archive(backend)) as archive:
         archive.extractall(target, filter="data")
-    url = f"http://127.0.0.1:{PORT[backend]}"
-
-    def change(params: dict) -> None:
-        params["seeds"] = list(seeds)
-        params["lm"]["backend"] = "replay"
-        params["lm"]["replay_of"] = backend
-        params["lm"][backend]["base_url"] = url if backend == "anthropic" else f"{url}/v1"
-        params["lm"][backend]["model"] = f"standin-{backend}"
-
+    change = standin_params(backend, seeds, "replay")
     run_changed(clone, change, f"lm.backend replay of {backend}'s packed cache")
     return measured(clone, backend)
 

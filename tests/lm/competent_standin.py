@@ -23,6 +23,8 @@ import re
 import threading
 from collections.abc import Mapping, Sequence
 
+from algae.lm.estimate import tokens
+
 ALLOWED = "What the code may use (the checks refuse anything else):"
 
 
@@ -246,8 +248,7 @@ class CompetentModel:
         if not isinstance(content, list) or "cache_control" not in content[-1]:
             return
         prefix = json.dumps([body.get("tools") or "", body.get("system") or "", content])
-        size = _tokens(json.dumps(body.get("tools") or "") if body.get("tools") else "")
-        size += _tokens(body.get("system") or "") + _tokens(_text(body["messages"][0]))
+        size = _prefix_tokens(body)
         if size < self.MIN_CACHED:
             return
         with self._lock:
@@ -278,14 +279,18 @@ def _text(message: dict) -> str:
     return "".join(block.get("text", "") for block in content)
 
 
-#: Characters per token of the stand-in's usage counts (algae/lm/estimate.py's default): it
-#: has no tokenizer either, so a comparison of an estimate with its counts tests the questions
-#: counted, not the tokenizer.
-CHARS_PER_TOKEN = 4.0
-
-
-def _tokens(text: str) -> int:
-    return -(-len(text) // int(CHARS_PER_TOKEN))
+def _prefix_tokens(body: dict) -> int:
+    """The tokens of what comes before the conversation goes on: the tool's definition, the
+    system text and the first turn (OpenAI's first turn is the system text). Counted as
+    `algae estimate-cost` counts (algae/lm/estimate.tokens): the stand-in has no tokenizer
+    either, so a comparison of an estimate with its counts tests the questions counted."""
+    system = body.get("system") or ""
+    tool = json.dumps(body["tools"]) if body.get("tools") else ""
+    return (
+        tokens(system if isinstance(system, str) else json.dumps(system))
+        + tokens(tool)
+        + tokens(_text(body["messages"][0]))
+    )
 
 
 def _reply(body: dict, query: str, answer: dict) -> dict:
@@ -295,12 +300,8 @@ def _reply(body: dict, query: str, answer: dict) -> dict:
     from tests.lm.fake_messages_api import chat_completion, message
 
     text = f"```python\n{answer['code']}```" if query == "synthesize" else json.dumps(answer)
-    system = body.get("system") or ""
-    turns = [_text(m) for m in body["messages"]]
-    tool = json.dumps(body.get("tools") or "") if body.get("tools") else ""
-    sent = _tokens(system if isinstance(system, str) else json.dumps(system))
-    sent += sum(_tokens(t) for t in turns) + _tokens(tool)
-    received = _tokens(json.dumps(answer) if body.get("tools") else text)
+    sent = _prefix_tokens(body) + sum(tokens(_text(m)) for m in body["messages"][1:])
+    received = tokens(json.dumps(answer) if body.get("tools") else text)
     if "system" in body:  # the Messages API
         reply = message(text, input_tokens=sent, output_tokens=received)
         if body.get("tools"):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Collection, Iterable, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -383,16 +383,26 @@ def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dic
                 use[kind] += int(exchange.get("usage", {}).get(counted, 0))
     rows = [stages[k] for k in sorted(stages, key=lambda k: (k[1], k[0]))]
     for use in rows:
-        use["cost_usd"] = (
-            round(sum(use[kind] * prices.get(kind, 0.0) for kind in TOKEN_KINDS.values()) / 1e6, 4)
-            if prices
-            else None
-        )
+        use["cost_usd"] = round(priced(use, prices), 4) if prices else None
         use["cache_saved_usd"] = round(cache_saving(use, prices) / 1e6, 4) if prices else None
     return rows
 
 
-def cache_saving(tokens: dict[str, int], prices: dict[str, float]) -> float:
+def priced(tokens: Mapping[str, int], prices: Mapping[str, float]) -> float:
+    """USD of tokens by kind (TOKEN_KINDS' names) at prices in USD per million tokens. A cache
+    price params do not give is the input price: the provider then bills those tokens as
+    plain input."""
+    base = prices.get("input", 0.0)
+    per_token = {
+        "input": base,
+        "output": prices.get("output", 0.0),
+        "cache_write": prices.get("cache_write", base),
+        "cache_read": prices.get("cache_read", base),
+    }
+    return sum(tokens.get(kind, 0) * price for kind, price in per_token.items()) / 1e6
+
+
+def cache_saving(tokens: Mapping[str, int], prices: Mapping[str, float]) -> float:
     """What prompt caching saved (USD per million tokens' prices, so divide by 1e6), against
     sending every token as plain input: each token read from the cache costs the read price
     instead of the input price, and each token written costs the write premium over it (a

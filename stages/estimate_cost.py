@@ -10,9 +10,10 @@ import typer
 
 from algae.artifacts import LM_RECORDS, read_artifact
 from algae.errors import AlgaeError
+from algae.lm.backends import AnthropicBackend
 from algae.lm.estimate import CHARS_PER_TOKEN, Pricing, QueryEstimate, estimate_cost, total
-from algae.lm.factory import NETWORK_BACKENDS
-from algae.params import flag, number, whole_number
+from algae.lm.factory import NETWORK_BACKENDS, make_backend, max_reasks
+from algae.params import number
 from stages.shared.reading import record_paths
 from stages.shared.running import clear_errors
 from stages.shared.settings import PARAMS_OPTION, load_params
@@ -39,9 +40,9 @@ def estimate_cost_command(
     """Print, per query kind and in all, the questions a run asks first (each once: the cache
     answers a repeat), their input and output tokens and the price at lm.<backend>.prices:
     as expected (--code-reasks re-asks per code question), and at most (every question
-    re-asked lm.max_reasks times). The
-    offline run's records hold the same first questions, in the same words; how many
-    iterations a real model's answers take is the one thing they cannot say."""
+    re-asked lm.max_reasks times). The offline run's records hold the same first questions, in
+    the same words; how many iterations a real model's answers take is the one thing they
+    cannot say."""
     if backend not in NETWORK_BACKENDS:
         raise AlgaeError(
             f"estimate-cost: --backend is '{backend}', expected one of {NETWORK_BACKENDS}"
@@ -54,12 +55,12 @@ def estimate_cost_command(
     prices = section.get("prices")
     if not isinstance(prices, dict) or not prices:
         raise AlgaeError(f"{where}: field 'prices' is missing: USD per million tokens by kind")
+    live = make_backend(params["lm"], backend)  # as a run would ask it; no call is made
     pricing = Pricing(
         prices={kind: number(prices, kind, f"{where}.prices", at_least=0) for kind in prices},
-        structured=flag({"structured": True, **section}, "structured", where),
-        marks_prefix=backend == "anthropic"
-        and flag({"prompt_caching": True, **section}, "prompt_caching", where),
-        max_reasks=whole_number({"max_reasks": 2, **params["lm"]}, "max_reasks", "lm"),
+        structured=live.structured,
+        marks_prefix=isinstance(live, AnthropicBackend) and live.prompt_caching,
+        max_reasks=max_reasks(params["lm"]),
         chars_per_token=chars_per_token,
         code_reasks=code_reasks,
     )

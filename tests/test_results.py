@@ -283,6 +283,19 @@ def test_lm_use_sums_tokens_per_stage_and_prices_them():
     assert lm_use(records, None)[0]["cache_saved_usd"] is None
 
 
+def test_priced_bills_a_cache_price_params_do_not_give_as_input():
+    from algae.results import lm_use, priced
+
+    tokens = {"input": 1000, "output": 100, "cache_write": 2000, "cache_read": 4000}
+    assert priced(tokens, {"input": 3.0, "output": 15.0}) == (7000 * 3.0 + 100 * 15.0) / 1e6
+    assert priced(tokens, {"input": 3.0, "output": 15.0, "cache_write": 3.75}) == (
+        5000 * 3.0 + 2000 * 3.75 + 100 * 15.0
+    ) / 1e6
+    usage = {"input_tokens": 1000, "cache_read_input_tokens": 4000}
+    (use,) = lm_use([_record("propose", 0, "accepted", [{"usage": usage}])], {"input": 3.0})
+    assert use["cost_usd"] == round(5000 * 3.0 / 1e6, 4)  # reads billed as input, not free
+
+
 def test_cache_saving_charges_writes_that_were_not_read():
     from algae.results import cache_saving
 

@@ -16,7 +16,6 @@ for the model in use.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from collections.abc import Iterable, Mapping
@@ -25,6 +24,7 @@ from dataclasses import asdict, dataclass
 from algae.lm.backends import AnswerTool, worth_caching
 from algae.lm.parsing import ANSWER_SCHEMAS
 from algae.lm.session import REJECTED
+from algae.results import priced
 
 #: Characters per token of our prompts: the issue that asked for compact prompts (#33)
 #: measured a JACO propose prompt of 33,600 characters at about 8,500 tokens (3.95); prose
@@ -82,7 +82,7 @@ def first_questions(records: Iterable[Mapping]) -> list[tuple[str, str, str, str
     """(query, system, first user message, first answer) of every distinct first question in
     the records, in their order: a question asked again (another protocol, a rerun) is
     answered by the response cache and costs nothing."""
-    seen: set[str] = set()
+    seen: set[tuple[str, str, str]] = set()
     out = []
     for record in records:
         exchanges = json.loads(record["exchanges"]) if record["exchanges"] else []
@@ -90,12 +90,10 @@ def first_questions(records: Iterable[Mapping]) -> list[tuple[str, str, str, str
             continue
         first = exchanges[0]
         user = first["messages"][0]["content"] if first.get("messages") else ""
-        digest = hashlib.sha256(
-            json.dumps([record["query"], first.get("system", ""), user]).encode()
-        ).hexdigest()
-        if digest in seen:
+        key = (record["query"], first.get("system", ""), user)
+        if key in seen:
             continue
-        seen.add(digest)
+        seen.add(key)
         out.append((record["query"], first.get("system", ""), user, first.get("answer", "")))
     return out
 
@@ -104,6 +102,8 @@ def estimate_cost(records: Iterable[Mapping], pricing: Pricing) -> list[QueryEst
     """Per query kind (in the order first met), the questions and their tokens priced."""
     per_query: dict[str, QueryEstimate] = {}
     count = pricing.chars_per_token
+    # what a re-ask adds beside the answer it quotes: the note of what was wrong with it
+    note = tokens(REJECTED.format(reason="x" * REASON_CHARACTERS), count)
     for query, system, user, answer in first_questions(records):
         row = per_query.setdefault(query, QueryEstimate(query))
         asked = query.rsplit(":", 1)[-1]  # a baseline's records say "LM-Feature:synthesize"
@@ -121,7 +121,6 @@ def estimate_cost(records: Iterable[Mapping], pricing: Pricing) -> list[QueryEst
         row.output += answered
         # each re-ask sends the conversation so far: the prefix (read from the cache where it
         # was written), then every answer and every note of what was wrong with it
-        note = tokens(REJECTED.format(reason="x" * REASON_CHARACTERS), count)
         expected = min(pricing.code_reasks, pricing.max_reasks) if asked == "synthesize" else 0
         turns = 0
         for k in range(pricing.max_reasks):
@@ -136,15 +135,14 @@ def estimate_cost(records: Iterable[Mapping], pricing: Pricing) -> list[QueryEst
         row.output_at_most += answered * (1 + pricing.max_reasks)
     rows = list(per_query.values())
     for row in rows:
-        row.cost_usd = _priced(
-            pricing.prices, row.input, row.output, row.cache_write, row.cache_read
+        expected = {"input": row.input, "output": row.output}
+        at_most = {"input": row.input_at_most, "output": row.output_at_most}
+        cached = {"cache_write": row.cache_write}
+        row.cost_usd = round(
+            priced({**expected, **cached, "cache_read": row.cache_read}, pricing.prices), 4
         )
-        row.cost_at_most_usd = _priced(
-            pricing.prices,
-            row.input_at_most,
-            row.output_at_most,
-            row.cache_write,
-            row.cache_read_at_most,
+        row.cost_at_most_usd = round(
+            priced({**at_most, **cached, "cache_read": row.cache_read_at_most}, pricing.prices), 4
         )
     return rows
 
@@ -169,16 +167,3 @@ def _tool_text(query: str) -> str:
         return ""
     tool = AnswerTool(query, ANSWER_SCHEMAS[query])
     return json.dumps({"name": tool.name, "description": tool.description, "schema": tool.schema})
-
-
-def _priced(
-    prices: Mapping[str, float], inputs: int, output: int, written: int, read: int
-) -> float:
-    base = prices.get("input", 0.0)
-    usd = (
-        inputs * base
-        + output * prices.get("output", 0.0)
-        + written * prices.get("cache_write", base)
-        + read * prices.get("cache_read", base)
-    )
-    return round(usd / 1e6, 4)

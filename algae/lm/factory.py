@@ -86,8 +86,13 @@ def make_backend(
     raise AlgaeError(f"params: lm.backend is '{name}', expected one of {BACKENDS}")
 
 
+def max_reasks(lm: dict[str, Any]) -> int:
+    """How often a question may be asked again after an unusable answer (lm.max_reasks)."""
+    return whole_number({"max_reasks": 2, **lm}, "max_reasks", "params: lm")
+
+
 def make_session(lm: dict[str, Any], stage: str) -> Session:
-    reasks = whole_number({"max_reasks": 2, **lm}, "max_reasks", "params: lm")
+    reasks = max_reasks(lm)
     name = _need(lm, "backend", "lm")
     folder = cache_folder(lm, _need(lm, "replay_of", "lm") if name == "replay" else name)
     # the offline backend computes (one core does it fastest) and a replay only reads files:

@@ -3,18 +3,24 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(CURDIR)/$(VENV)/bin
 STAMP := $(VENV)/.installed
+#: the installer of requirements.lock (make lock pins it, with its hashes, in requirements-uv.lock)
+UV_VERSION := 0.13.15
 
 .PHONY: pipeline example test lint offline-lm local-lm-server lock verify check-report
 
 # bubblewrap and libseccomp2 isolate language-model-written feature code (see README, "The
-# sandbox"). Every dependency installs from a wheel (nothing here compiles C or C++), at the
-# versions and hashes of requirements.lock, so that a new machine computes what the committed reports hold.
-$(STAMP): pyproject.toml requirements.lock
+# sandbox"). Every dependency installs at the versions and hashes of requirements.lock (wheels;
+# nothing here compiles C or C++), so that a new machine computes what the committed reports
+# hold. pip installs uv first (itself pinned by hash in requirements-uv.lock), and uv installs
+# the lock: the same files, checked against the same hashes, fetched in parallel (about 10 s
+# where pip, one download after the other, took about 3 minutes).
+$(STAMP): pyproject.toml requirements.lock requirements-uv.lock
 	scripts/ensure-sandbox-tools
 	$(PYTHON) -m venv $(VENV)
-	@echo "installing the pinned dependencies (requirements.lock) into $(VENV)" >&2
+	@echo "installing uv (requirements-uv.lock), then the pinned dependencies (requirements.lock) into $(VENV)" >&2
 	$(BIN)/pip install --disable-pip-version-check --progress-bar off --require-hashes \
-	  -r requirements.lock
+	  -r requirements-uv.lock
+	$(BIN)/uv pip install --python $(BIN)/python --require-hashes -r requirements.lock
 	$(BIN)/pip install --disable-pip-version-check --progress-bar off --no-deps -e .
 	touch $(STAMP)
 
@@ -25,6 +31,9 @@ lock:
 	/tmp/algae-pip-tools/bin/pip-compile --quiet --generate-hashes --extra test --strip-extras \
 	  --allow-unsafe --no-emit-index-url --no-emit-find-links --annotation-style line \
 	  -o requirements.lock pyproject.toml
+	echo "uv==$(UV_VERSION)" | /tmp/algae-pip-tools/bin/pip-compile --quiet --generate-hashes \
+	  --strip-extras --allow-unsafe --no-emit-index-url --no-emit-find-links \
+	  --annotation-style line -o requirements-uv.lock -
 
 # Opt-in: the SmolLM2 language prior of the offline backend (then set lm.offline.prior: smollm2).
 # llama-cpp-python has no wheel, so pip builds it (5-30 minutes). The build is portable (no

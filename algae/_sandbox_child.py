@@ -1,6 +1,7 @@
 """The process that runs feature functions inside the sandbox (see algae/sandbox.py).
 
-Reads its input from stdin (`read_input`): a JSON manifest (the scenes, and per job a code and
+Answers batch after batch, until its input ends (a start costs ~0.2 s, a batch often less).
+Reads each batch from stdin (`read_batch`): a JSON manifest (the scenes, and per job a code and
 the indices of the inputs it runs on), then one states array per distinct input, raw. Each job
 runs in a process of its own, forked from this one after numpy is imported (a fork costs
 milliseconds, a fresh interpreter ~0.2 s): a code that gets further than the static checks
@@ -12,8 +13,9 @@ up to the size it expects. Before the code runs, the job process loads a system-
 (seccomp, through the system's libseccomp) that refuses what a feature never needs: opening or
 changing files, sockets, new processes, signals to other processes, and the kernel's privileged
 interfaces. That is the wall that holds where bubblewrap is absent (`process` isolation), and a
-second one inside it. Writes every job's values and a JSON list of errors to stdout
-(`results_frames`). It never touches files.
+second one inside it. Answers each batch on stdout (`answer_prefix`, then `results_frames`:
+every job's values and a JSON list of errors), and retires after an answer once its own work
+has used half its CPU-time limit or it has grown (`_retiring`). It never touches files.
 """
 
 import ast
@@ -220,7 +222,11 @@ def input_frames(manifest: dict, arrays: list[np.ndarray]) -> list[memoryview]:
 def read_input(stream: io.BufferedIOBase) -> tuple[dict, list[np.ndarray]]:
     """The manifest and the states arrays, each read-only, so that a code that writes into
     its input fails with numpy's own error."""
-    size = int.from_bytes(_read_exactly(stream, LENGTH_BYTES), "little")
+    return _read_body(stream, int.from_bytes(_read_exactly(stream, LENGTH_BYTES), "little"))
+
+
+def _read_body(stream: io.BufferedIOBase, size: int) -> tuple[dict, list[np.ndarray]]:
+    """What follows the manifest's length: the manifest, then every states array."""
     if size > MANIFEST_BYTES:
         raise ValueError(f"a manifest of {size} bytes, more than {MANIFEST_BYTES}")
     manifest = json.loads(_read_exactly(stream, size))
@@ -231,6 +237,40 @@ def read_input(stream: io.BufferedIOBase) -> tuple[dict, list[np.ndarray]]:
         array.setflags(write=False)
         arrays.append(array)
     return manifest, arrays
+
+
+def read_batch(stream: io.BufferedIOBase) -> tuple[dict, list[np.ndarray]] | None:
+    """The next batch's input (as read_input reads it), or None where the input ends before
+    its first byte: the caller has closed it, done with this process."""
+    head = stream.read(LENGTH_BYTES)
+    if not head:
+        return None
+    if len(head) < LENGTH_BYTES:
+        raise EOFError(f"the input ended after {len(head)} of {LENGTH_BYTES} bytes")
+    return _read_body(stream, int.from_bytes(head, "little"))
+
+
+#: How this process's answer to a batch starts (`answer_prefix`): ANSWER_MARK, a byte of
+#: flags (LAST_ANSWER: this process ends after this answer) and the answer's length, 8 bytes
+#: little-endian; then the answer, as results_frames writes it. What the process writes when it
+#: cannot start (its limits, its filter) is a JSON error, which never starts with the mark.
+ANSWER_MARK = b"\x00algae\x00"
+LAST_ANSWER = 1
+ANSWER_PREFIX_BYTES = len(ANSWER_MARK) + 1 + LENGTH_BYTES
+
+
+def answer_prefix(size: int, last: bool) -> bytes:
+    return ANSWER_MARK + bytes([LAST_ANSWER if last else 0]) + size.to_bytes(LENGTH_BYTES, "little")
+
+
+def read_answer_prefix(data: bytes | bytearray) -> tuple[int, bool] | None:
+    """(the answer's length, whether it is the process's last) from the first
+    ANSWER_PREFIX_BYTES of its output; None where they are not an answer's prefix."""
+    if len(data) < ANSWER_PREFIX_BYTES or bytes(data[: len(ANSWER_MARK)]) != ANSWER_MARK:
+        return None
+    flags = data[len(ANSWER_MARK)]
+    size = int.from_bytes(data[len(ANSWER_MARK) + 1 : ANSWER_PREFIX_BYTES], "little")
+    return size, bool(flags & LAST_ANSWER)
 
 
 #: How a job answers this process (`job_frames`): an 8-byte header whose first byte says what
@@ -537,31 +577,70 @@ def main() -> int:
         sys.stdout.write(json.dumps({"error": "string hashing is randomised (PYTHONHASHSEED)"}))
         return HASH_SEED_STATUS
     try:
-        stdin = sys.stdin.buffer  # a BufferedReader, though typed as any binary stream
-        if not isinstance(stdin, io.BufferedIOBase):
-            raise TypeError(f"stdin is a {type(stdin).__name__}, not a buffered binary stream")
-        manifest, inputs = read_input(stdin)
-        scenes, jobs = manifest["scenes"], manifest["jobs"]
-        seconds_per_input = float(manifest["feature_seconds"])
-    except BaseException as exc:
-        sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
-        return 3
-    try:
         refused = syscall_filter()
     except (ImportError, OSError, RuntimeError) as exc:
         sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
         return NO_FILTER_STATUS
-    values: list[np.ndarray] = []
-    errors: list[str | None] = []
-    for code, refs in jobs:
+    stdin = sys.stdin.buffer  # a BufferedReader, though typed as any binary stream
+    started_size = _address_space()
+    while True:
         try:
-            values += _run_job(code, refs, scenes, inputs, seconds_per_input, refused)
-            errors.append(None)
-        except _Failed as exc:
-            errors.append(str(exc))
-    for frame in results_frames(errors, values):
-        sys.stdout.buffer.write(frame)
-    return 0
+            if not isinstance(stdin, io.BufferedIOBase):
+                raise TypeError(f"stdin is a {type(stdin).__name__}, not a buffered binary stream")
+            batch = read_batch(stdin)
+            if batch is None:  # the caller is done with this process
+                return 0
+            manifest, inputs = batch
+            scenes, jobs = manifest["scenes"], manifest["jobs"]
+            seconds_per_input = float(manifest["feature_seconds"])
+        except BaseException as exc:
+            sys.stdout.write(json.dumps({"error": f"{type(exc).__name__}: {exc}"[:500]}))
+            return 3
+        values: list[np.ndarray] = []
+        errors: list[str | None] = []
+        for code, refs in jobs:
+            try:
+                values += _run_job(code, refs, scenes, inputs, seconds_per_input, refused)
+                errors.append(None)
+            except _Failed as exc:
+                errors.append(str(exc))
+        del batch, manifest, inputs, scenes, jobs
+        frames = results_frames(errors, values)
+        last = _retiring(started_size)
+        sys.stdout.buffer.write(answer_prefix(sum(frame.nbytes for frame in frames), last))
+        for frame in frames:
+            sys.stdout.buffer.write(frame)
+        sys.stdout.buffer.flush()
+        del frames, values
+        if last:
+            return 0
+
+
+#: How this process grows at most, in address space, before it retires (`_retiring`): what
+#: a job may allocate is the memory limit less what it inherits, which is to stay what a
+#: fresh process would hand it.
+RETIRE_GROWTH_BYTES = 32 << 20
+
+
+def _retiring(started_size: int) -> bool:
+    """Whether this process ends after the answer it is about to give: once it has used half
+    its CPU-time limit (its own work, reading and writing batches, counts against the limit
+    that its jobs inherit, each from zero), or grown by RETIRE_GROWTH_BYTES since its first
+    batch. The caller then starts a fresh one for the next batch."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    limit = resource.getrlimit(resource.RLIMIT_CPU)[0]
+    spent = usage.ru_utime + usage.ru_stime
+    tired = limit != resource.RLIM_INFINITY and spent > limit / 2
+    return tired or _address_space() > started_size + RETIRE_GROWTH_BYTES
+
+
+def _address_space() -> int:
+    """This process's address space in bytes (/proc/self/statm; 0 where it cannot be read)."""
+    try:
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
 
 
 if __name__ == "__main__":

@@ -22,12 +22,14 @@ import sys
 import tempfile
 import threading
 import time
+import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from algae._sandbox_child import (
+    ANSWER_PREFIX_BYTES,
     HASH_SEED_STATUS,
     NO_FILTER_STATUS,
     NO_LIMITS_STATUS,
@@ -35,6 +37,7 @@ from algae._sandbox_child import (
     input_frames,
     killed_reason,
     limit_arguments,
+    read_answer_prefix,
     read_results_frames,
     result_bytes,
     shape_problem,
@@ -251,57 +254,145 @@ def _run_in_child(jobs, limits: SandboxLimits) -> list[list[np.ndarray] | CodeRe
     sizes = [[s.shape[0] for s, _ in inputs] for _, inputs in jobs]
     # what the values of every job take, plus the headers and error texts around them
     expected = sum(result_bytes(job_sizes) for job_sizes in sizes) + (1 << 16)
-    with tempfile.TemporaryDirectory(prefix="algae-sandbox-") as workdir:
-        done = _bounded_run(_command(limits), frames, workdir, limits, expected)
-    return _read_results(done, sizes, limits)
+    server = _server_for(limits)
+    try:
+        return _read_results(_ask(server, frames, limits, expected), sizes, limits)
+    except BaseException:  # a server that failed a batch answers no other
+        server.stop()
+        raise
 
 
 #: What the caller keeps of the child's stderr: enough for the last line of a traceback.
 STDERR_BYTES = 1 << 16
 
 
-def _bounded_run(
-    command: list[str],
-    stdin: Sequence[memoryview],
-    workdir: str,
-    limits: SandboxLimits,
-    stdout_bytes: int,
-) -> subprocess.CompletedProcess:
-    """Run the child under the wall-time limit, keeping at most `stdout_bytes` of its stdout
-    (the values it owes) and the last STDERR_BYTES of its stderr: a child that writes more
-    is stopped and rejected, so that it cannot fill the caller's memory. The child leads a
-    process group of its own, and stopping it kills the whole group."""
-    with subprocess.Popen(
-        command,
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        cwd=workdir,
-        env=_child_env(),
-        start_new_session=True,
-    ) as child:
+@dataclass
+class _Server:
+    """A sandbox process (algae._sandbox_child) that answers batch after batch: starting one
+    costs ~0.2 s (an interpreter, numpy), more than a batch of a few codes often takes, and
+    a stage sends hundreds. Each job still runs in a process of its own, forked by it. It
+    leads a process group of its own, and stopping it kills the whole group. Only the process
+    that started it stops it (a forked worker's copy of its parent's is left alone)."""
+
+    child: subprocess.Popen
+    command: list[str]
+    _stopper: weakref.finalize = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._stopper = weakref.finalize(self, _stop_server, self.child, os.getpid())
+
+    @staticmethod
+    def start(command: list[str]) -> _Server:
+        child = subprocess.Popen(
+            command,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            cwd=_empty_folder(),
+            env=_child_env(),
+            start_new_session=True,
+        )
         assert child.stdin is not None and child.stdout is not None  # opened as pipes
         widen_pipe(child.stdin.fileno())
         widen_pipe(child.stdout.fileno())
-        try:
-            return _exchange(child, command, stdin, limits, stdout_bytes)
-        finally:
-            _stop(child)
+        return _Server(child, command)
+
+    @property
+    def alive(self) -> bool:
+        return self.child.poll() is None
+
+    def stop(self) -> None:
+        self._stopper()
 
 
-def _exchange(
-    child: subprocess.Popen, command, stdin: Sequence[memoryview], limits, stdout_bytes: int
-):
+@functools.cache
+def _empty_folder() -> str:
+    """The folder the sandbox processes start in: empty, and this process's alone (under
+    bubblewrap the child moves to WORKDIR in its own /tmp; with `process` isolation this is
+    its working directory)."""
+    folder = tempfile.mkdtemp(prefix="algae-sandbox-")
+    weakref.finalize(_empty_folder, _remove_folder, folder, os.getpid())
+    return folder
+
+
+def _remove_folder(folder: str, owner: int) -> None:
+    if os.getpid() == owner:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _stop_server(child: subprocess.Popen, owner: int) -> None:
+    """Kill the server's process group (what it left behind in `process` isolation too)."""
+    if os.getpid() != owner:
+        return
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(child.pid, signal_module.SIGKILL)
+    child.wait()
+    for pipe in (child.stdin, child.stdout, child.stderr):
+        with contextlib.suppress(OSError):
+            if pipe is not None:
+                pipe.close()
+
+
+#: Each thread's servers, by limits, and the process they belong to (a forked worker starts
+#: its own; what it inherited is its parent's, kept in _INHERITED so as never to be collected
+#: and stopped there).
+_THREADS = threading.local()
+_INHERITED: list[dict] = []
+
+
+def _server_for(limits: SandboxLimits) -> _Server:
+    """This thread's server for these limits, started where there is none or it has ended.
+    Per thread: a server answers one batch at a time, and bubblewrap's --die-with-parent
+    ends it with the thread that started it."""
+    servers = getattr(_THREADS, "servers", None)
+    if servers is None or _THREADS.owner != os.getpid():
+        if servers is not None:
+            _INHERITED.append(servers)
+        servers = _THREADS.servers = {}
+        _THREADS.owner = os.getpid()
+    server = servers.get(limits)
+    if server is None or not server.alive:
+        if server is not None:
+            server.stop()
+        server = servers[limits] = _Server.start(_command(limits))
+    return server
+
+
+def stop_servers() -> None:
+    """Stop this thread's sandbox servers (the next batch starts a fresh one)."""
+    servers = getattr(_THREADS, "servers", None)
+    if servers is not None and _THREADS.owner == os.getpid():
+        for server in servers.values():
+            server.stop()
+        servers.clear()
+
+
+def _ask(
+    server: _Server, frames: Sequence[memoryview], limits: SandboxLimits, answer_bytes: int
+) -> subprocess.CompletedProcess:
+    """Send one batch and read the server's answer under the wall-time limit, keeping at most
+    `answer_bytes` of it (the values it owes) and the last STDERR_BYTES of its stderr: a
+    server that writes more is rejected (the caller stops it), so that it cannot fill this
+    process's memory. Returns the answer as a finished process's output (status 0) or, where
+    the server ended before it answered (a limit, a crash, a failed start), what it wrote and
+    its exit status."""
+    child = server.child
     out, err = bytearray(), bytearray()
-    feeder = threading.Thread(target=_feed, args=(child.stdin, stdin), daemon=True)
+    feeder = threading.Thread(target=_feed, args=(child.stdin, frames), daemon=True)
     feeder.start()
     deadline = time.monotonic() + limits.wall_seconds
-    overflow = False
+    prefix = None
     with selectors.DefaultSelector() as selector:
         assert child.stdout is not None and child.stderr is not None  # opened as pipes
         selector.register(child.stdout, selectors.EVENT_READ, out)
         selector.register(child.stderr, selectors.EVENT_READ, err)
-        while selector.get_map() and not overflow:
+        while selector.get_map():
+            if prefix is not None and len(out) >= ANSWER_PREFIX_BYTES + prefix[0]:
+                break
+            if len(out) > answer_bytes + ANSWER_PREFIX_BYTES or (
+                prefix and prefix[0] > answer_bytes
+            ):
+                raise CodeRejected(f"the sandbox wrote more than the {answer_bytes} bytes it owes")
             left = deadline - time.monotonic()
             if left <= 0:
                 raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s")
@@ -313,31 +404,32 @@ def _exchange(
                 key.data.extend(chunk)
                 if key.data is err and len(err) > STDERR_BYTES:
                     del err[:-STDERR_BYTES]
-                overflow = len(out) > stdout_bytes
-    if overflow:
-        raise CodeRejected(f"the sandbox wrote more than the {stdout_bytes} bytes it owes")
+            if prefix is None:
+                prefix = read_answer_prefix(out)
+    if prefix is not None and len(out) >= ANSWER_PREFIX_BYTES + prefix[0]:
+        size, last = prefix
+        if len(out) > ANSWER_PREFIX_BYTES + size:
+            raise CodeRejected("the sandbox wrote more than its answer")
+        feeder.join()
+        if last:
+            server.stop()
+        answer = bytes(out[ANSWER_PREFIX_BYTES : ANSWER_PREFIX_BYTES + size])
+        return subprocess.CompletedProcess(server.command, 0, answer, bytes(err))
     try:
         returncode = child.wait(timeout=max(0.0, deadline - time.monotonic()))
     except subprocess.TimeoutExpired:
         raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s") from None
     feeder.join()
-    return subprocess.CompletedProcess(command, returncode, bytes(out), bytes(err))
+    server.stop()
+    return subprocess.CompletedProcess(server.command, returncode, bytes(out), bytes(err))
 
 
 def _feed(pipe, frames: Sequence[memoryview]) -> None:
-    """Write the input to the child's stdin; a child that exits early just closes it."""
+    """Write a batch to the server's stdin; a server that has ended just refuses it."""
     with contextlib.suppress(BrokenPipeError, OSError):
         for frame in frames:
             pipe.write(frame)
-    with contextlib.suppress(BrokenPipeError, OSError):
-        pipe.close()
-
-
-def _stop(child: subprocess.Popen) -> None:
-    """Kill the child's process group (what it left behind in `process` isolation too)."""
-    with contextlib.suppress(ProcessLookupError, PermissionError):
-        os.killpg(child.pid, signal_module.SIGKILL)
-    child.wait()
+        pipe.flush()
 
 
 def _no_filter_error(reason: str) -> AlgaeError:

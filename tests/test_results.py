@@ -288,9 +288,10 @@ def test_priced_bills_a_cache_price_params_do_not_give_as_input():
 
     tokens = {"input": 1000, "output": 100, "cache_write": 2000, "cache_read": 4000}
     assert priced(tokens, {"input": 3.0, "output": 15.0}) == (7000 * 3.0 + 100 * 15.0) / 1e6
-    assert priced(tokens, {"input": 3.0, "output": 15.0, "cache_write": 3.75}) == (
-        5000 * 3.0 + 2000 * 3.75 + 100 * 15.0
-    ) / 1e6
+    assert (
+        priced(tokens, {"input": 3.0, "output": 15.0, "cache_write": 3.75})
+        == (5000 * 3.0 + 2000 * 3.75 + 100 * 15.0) / 1e6
+    )
     usage = {"input_tokens": 1000, "cache_read_input_tokens": 4000}
     (use,) = lm_use([_record("propose", 0, "accepted", [{"usage": usage}])], {"input": 3.0})
     assert use["cost_usd"] == round(5000 * 3.0 / 1e6, 4)  # reads billed as input, not free

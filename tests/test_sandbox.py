@@ -13,7 +13,7 @@ import pytest
 from algae._sandbox_child import NO_LIMITS_STATUS
 from algae.errors import AlgaeError
 from algae.features.codecheck import check_feature_code
-from algae.sandbox import CodeRejected, SandboxLimits, _command, run_feature_code
+from algae.sandbox import CodeRejected, SandboxLimits, _command, run_feature_code, stop_servers
 from tests.feature_source import body
 
 GOOD = """import numpy as np
@@ -27,6 +27,14 @@ SCENE = {"objects": [{"type": "stove", "color": "red", "position": [2.0, 2.0]}]}
 STATES = np.array([[2.0, 2.0], [2.0, 3.0], [0.0, 2.0]])
 FAST = SandboxLimits(cpu_seconds=2, wall_seconds=20, memory_bytes=1 << 30)
 needs_bwrap = pytest.mark.skipif(shutil.which("bwrap") is None, reason="bubblewrap not installed")
+
+
+@pytest.fixture(autouse=True)
+def fresh_servers():
+    """Each test starts its own sandbox processes: some count them, or change how one starts."""
+    stop_servers()
+    yield
+    stop_servers()
 
 
 def beyond(line: str) -> str:
@@ -359,14 +367,103 @@ def test_a_crash_or_a_missing_result_is_named():
 
 
 def test_a_child_that_writes_too_much_is_stopped():
-    from algae.sandbox import _bounded_run
+    from algae.sandbox import _ask, _Server
 
     flood = [sys.executable, "-c", "import sys\nwhile True: sys.stdout.write('x' * 65536)"]
     with pytest.raises(CodeRejected, match="wrote more than the 1000 bytes"):
-        _bounded_run(flood, [], ".", FAST, 1000)
+        _ask(_Server.start(flood), [], FAST, 1000)
     noisy = "import sys\nfor i in range(400): sys.stderr.write('y' * 65536)\nprint('done')"
-    done = _bounded_run([sys.executable, "-c", noisy], [], ".", FAST, 1000)
+    done = _ask(_Server.start([sys.executable, "-c", noisy]), [], FAST, 1000)
     assert done.stdout == b"done\n" and len(done.stderr) <= 1 << 16
+
+
+def test_one_sandbox_process_answers_batch_after_batch_until_it_retires(monkeypatch):
+    """A stage's batches reuse one process per thread and limits: its start (an interpreter,
+    numpy) is paid once. It answers each batch as a fresh one would, a failed job included,
+    and after an answer that says it is its last, the next batch starts another."""
+    import algae._sandbox_child as child_side
+    from algae.sandbox import _server_for
+
+    started = []
+    real_popen = subprocess.Popen
+
+    def recording_popen(args, *rest, **kwargs):
+        process = real_popen(args, *rest, **kwargs)
+        if "algae._sandbox_child" in args:  # not the library lookups of the filter (ldconfig)
+            started.append(process.pid)
+        return process
+
+    monkeypatch.setattr(subprocess, "Popen", recording_popen)
+    limits = SandboxLimits(
+        cpu_seconds=5, wall_seconds=20, memory_bytes=1 << 30, isolation="process"
+    )
+    first = run_feature_code(GOOD, [(STATES, SCENE)], limits)
+    with pytest.raises(CodeRejected, match="ZeroDivisionError"):
+        run_feature_code(body("return states[:, 0] / 0 + 1 // 0"), [(STATES, SCENE)], limits)
+    again = run_feature_code(GOOD, [(STATES, SCENE)], limits)
+    np.testing.assert_array_equal(first[0], again[0])
+    assert len(started) == 1 and _server_for(limits).alive
+    # an answer marked as the last: the process ends, and the next batch finds a new one
+    prefix = child_side.answer_prefix(10, True)
+    assert child_side.read_answer_prefix(prefix) == (10, True)
+    assert child_side.read_answer_prefix(b'{"error": "no limits"}') is None
+    server = _server_for(limits)
+    server.stop()
+    assert not server.alive
+    run_feature_code(GOOD, [(STATES, SCENE)], limits)
+    assert len(started) == 2
+
+
+def test_a_last_answer_is_read_and_its_process_stopped():
+    """A server that says an answer is its last (it grew, or used half its CPU) is stopped as
+    soon as the answer is in, and what it said is the batch's answer."""
+    from algae._sandbox_child import RETIRE_GROWTH_BYTES, _address_space, _retiring
+    from algae.sandbox import _ask, _Server
+
+    script = (
+        "import sys, time, numpy as np\n"
+        "from algae._sandbox_child import answer_prefix, results_frames\n"
+        "frames = results_frames([None], [np.arange(3.0)])\n"
+        "sys.stdout.buffer.write(answer_prefix(sum(f.nbytes for f in frames), True))\n"
+        "for f in frames: sys.stdout.buffer.write(f)\n"
+        "sys.stdout.buffer.flush()\n"
+        "time.sleep(60)\n"
+    )
+    server = _Server.start([sys.executable, "-c", script])
+    done = _ask(server, [], FAST, 1000)
+    assert done.returncode == 0 and not server.alive
+    from algae.sandbox import _read_results
+
+    (values,) = _read_results(done, [[3]], FAST)
+    np.testing.assert_array_equal(values[0], np.arange(3.0))
+    now = _address_space()
+    assert not _retiring(now) and _retiring(now - RETIRE_GROWTH_BYTES - (1 << 20))
+
+
+def test_a_forked_workers_copy_of_a_server_is_neither_used_nor_stopped_there():
+    """The local pool forks a stage's process: a worker starts servers of its own, and leaves
+    its parent's alone (stopping a copy would kill the parent's process group)."""
+    from algae.sandbox import _server_for
+
+    limits = SandboxLimits(
+        cpu_seconds=5, wall_seconds=20, memory_bytes=1 << 30, isolation="process"
+    )
+    run_feature_code(GOOD, [(STATES, SCENE)], limits)
+    parents = _server_for(limits)
+    pid = os.fork()
+    if pid == 0:
+        status = 1
+        try:
+            mine = _server_for(limits)
+            run_feature_code(GOOD, [(STATES, SCENE)], limits)
+            parents.stop()  # a copy: not this process's to stop
+            status = 0 if mine is not parents and mine.child.pid != parents.child.pid else 2
+            stop_servers()
+        finally:
+            os._exit(status)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert parents.alive and _server_for(limits) is parents
 
 
 def test_unreadable_sandbox_output_is_a_rejection():

@@ -10,7 +10,7 @@ import typer
 
 from algae.artifacts import LM_RECORDS, read_artifact
 from algae.errors import AlgaeError
-from algae.lm.backends import AnthropicBackend
+from algae.lm.backends import AnthropicBackend, OpenAIBackend
 from algae.lm.estimate import CHARS_PER_TOKEN, Pricing, QueryEstimate, estimate_cost, total
 from algae.lm.factory import NETWORK_BACKENDS, make_backend, max_reasks
 from algae.params import number
@@ -56,6 +56,7 @@ def estimate_cost_command(
     if not isinstance(prices, dict) or not prices:
         raise AlgaeError(f"{where}: field 'prices' is missing: USD per million tokens by kind")
     live = make_backend(params["lm"], backend)  # as a run would ask it; no call is made
+    assert isinstance(live, AnthropicBackend | OpenAIBackend)  # NETWORK_BACKENDS' own
     pricing = Pricing(
         prices={kind: number(prices, kind, f"{where}.prices", at_least=0) for kind in prices},
         structured=live.structured,

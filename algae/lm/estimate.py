@@ -135,15 +135,15 @@ def estimate_cost(records: Iterable[Mapping], pricing: Pricing) -> list[QueryEst
         row.output_at_most += answered * (1 + pricing.max_reasks)
     rows = list(per_query.values())
     for row in rows:
-        expected = {"input": row.input, "output": row.output}
-        at_most = {"input": row.input_at_most, "output": row.output_at_most}
-        cached = {"cache_write": row.cache_write}
-        row.cost_usd = round(
-            priced({**expected, **cached, "cache_read": row.cache_read}, pricing.prices), 4
-        )
-        row.cost_at_most_usd = round(
-            priced({**at_most, **cached, "cache_read": row.cache_read_at_most}, pricing.prices), 4
-        )
+        as_expected = {"input": row.input, "output": row.output, "cache_read": row.cache_read}
+        at_most = {
+            "input": row.input_at_most,
+            "output": row.output_at_most,
+            "cache_read": row.cache_read_at_most,
+        }
+        written = {"cache_write": row.cache_write}
+        row.cost_usd = round(priced(as_expected | written, pricing.prices), 4)
+        row.cost_at_most_usd = round(priced(at_most | written, pricing.prices), 4)
     return rows
 
 

@@ -67,10 +67,32 @@ def apply_limits(argv: list[str]) -> None:
         cpu, memory = int(argv[at + 1]), int(argv[at + 2])
     except (ValueError, IndexError):
         raise ValueError(f"the sandbox was started without its {LIMITS_FLAG}") from None
-    resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
+    global _JOB_CPU_SECONDS
+    _JOB_CPU_SECONDS = cpu
+    # this process's own work (reading batches, forking jobs) against twice a job's limit, and
+    # it retires once it has spent one (_retiring): every batch finds at least a job's limit of
+    # it left, as a fresh process would; each job is held to its own limit (_job_process)
+    resource.setrlimit(resource.RLIMIT_CPU, (2 * cpu, 2 * cpu + 1))
     resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
     resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    _fixed_allocation()
+
+
+#: A job's CPU-time limit in seconds (apply_limits), which _job_process sets after the fork.
+_JOB_CPU_SECONDS = 0
+#: glibc's mallopt parameter for the size from which memory is mapped of its own.
+_M_MMAP_THRESHOLD = -3
+#: The size from which this process's allocations are mapped of their own (glibc's default).
+MMAP_THRESHOLD_BYTES = 128 << 10
+
+
+def _fixed_allocation() -> None:
+    """Map every allocation from MMAP_THRESHOLD_BYTES up of its own, and return it on free:
+    glibc otherwise raises the threshold after a large free and keeps later inputs in a heap
+    that does not shrink, so that what a job inherits would grow with the batches before it."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
 
 
 #: System calls the filter refuses (EPERM) in a job. A denylist, not an allowlist: what numpy
@@ -106,6 +128,13 @@ REFUSED_SYSCALLS = (
     "setreuid", "setregid", "setresuid", "setresgid", "setgroups", "capset",
     # its own limits (set before any input is read): raising them back; see also prlimit64
     "setrlimit",
+    # what outlives the job in the sandbox process that serves batch after batch: System V and
+    # POSIX message queues, shared memory and semaphores; the priority, processors, scheduling
+    # and I/O class of its parent (every later job would inherit them)
+    "shmget", "shmat", "shmctl", "shmdt", "msgget", "msgsnd", "msgrcv", "msgctl",
+    "semget", "semop", "semtimedop", "semctl", "mq_open", "mq_unlink", "mq_timedsend",
+    "mq_timedreceive", "mq_notify", "mq_getsetattr", "setpriority", "sched_setaffinity",
+    "sched_setscheduler", "sched_setattr", "sched_setparam", "ioprio_set",
 )  # fmt: skip
 _CLONE_THREAD = 0x00010000
 #: The exit status when the filter cannot be built: no code runs, and the caller says why.
@@ -382,6 +411,7 @@ def _job_process(
         for fd in (0, 1, 2):
             os.dup2(null, fd)
         os.close(null)
+        resource.setrlimit(resource.RLIMIT_CPU, (_JOB_CPU_SECONDS, _JOB_CPU_SECONDS + 1))
         refused.load()  # from here on: no files, sockets, processes or signals
         try:
             frames = job_frames(_values(code, refs, scenes, inputs), None)
@@ -438,7 +468,7 @@ def _run_job(
             f"the feature wrote more than the {result_bytes(sizes)} bytes its values take"
         )
     if os.WIFSIGNALED(status):
-        cpu = resource.getrlimit(resource.RLIMIT_CPU)[0]
+        cpu = _JOB_CPU_SECONDS
         raise _Failed(f"the feature's process {killed_reason(os.WTERMSIG(status), cpu)}")
     if not data:
         raise _Failed("the feature's process ended without a result")
@@ -623,10 +653,10 @@ RETIRE_GROWTH_BYTES = 32 << 20
 
 
 def _retiring(started_size: int) -> bool:
-    """Whether this process ends after the answer it is about to give: once it has used half
-    its CPU-time limit (its own work, reading and writing batches, counts against the limit
-    that its jobs inherit, each from zero), or grown by RETIRE_GROWTH_BYTES since its first
-    batch. The caller then starts a fresh one for the next batch."""
+    """Whether this process ends after the answer it is about to give: once its own work has
+    spent half its CPU-time limit (a job's limit: apply_limits), or it has grown by
+    RETIRE_GROWTH_BYTES since its first batch. The caller then starts a fresh one for the
+    next batch."""
     usage = resource.getrusage(resource.RUSAGE_SELF)
     limit = resource.getrlimit(resource.RLIMIT_CPU)[0]
     spent = usage.ru_utime + usage.ru_stime

@@ -283,15 +283,22 @@ class _Server:
 
     @staticmethod
     def start(command: list[str]) -> _Server:
-        child = subprocess.Popen(
-            command,
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            cwd=_empty_folder(),
-            env=_child_env(),
-            start_new_session=True,
-        )
+        # an empty working directory, removed as soon as the child stands in it: it stays
+        # empty (nothing can be made in a removed directory), and nothing is left to clean up
+        # by whichever process ends first (a forked worker ends without its finalizers)
+        folder = tempfile.mkdtemp(prefix="algae-sandbox-")
+        try:
+            child = subprocess.Popen(
+                command,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                cwd=folder,
+                env=_child_env(),
+                start_new_session=True,
+            )
+        finally:
+            os.rmdir(folder)
         assert child.stdin is not None and child.stdout is not None  # opened as pipes
         widen_pipe(child.stdin.fileno())
         widen_pipe(child.stdout.fileno())
@@ -303,21 +310,6 @@ class _Server:
 
     def stop(self) -> None:
         self._stopper()
-
-
-@functools.cache
-def _empty_folder() -> str:
-    """The folder the sandbox processes start in: empty, and this process's alone (under
-    bubblewrap the child moves to WORKDIR in its own /tmp; with `process` isolation this is
-    its working directory)."""
-    folder = tempfile.mkdtemp(prefix="algae-sandbox-")
-    weakref.finalize(_empty_folder, _remove_folder, folder, os.getpid())
-    return folder
-
-
-def _remove_folder(folder: str, owner: int) -> None:
-    if os.getpid() == owner:
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _stop_server(child: subprocess.Popen, owner: int) -> None:
@@ -387,12 +379,12 @@ def _ask(
         selector.register(child.stdout, selectors.EVENT_READ, out)
         selector.register(child.stderr, selectors.EVENT_READ, err)
         while selector.get_map():
-            if prefix is not None and len(out) >= ANSWER_PREFIX_BYTES + prefix[0]:
-                break
             if len(out) > answer_bytes + ANSWER_PREFIX_BYTES or (
                 prefix and prefix[0] > answer_bytes
             ):
                 raise CodeRejected(f"the sandbox wrote more than the {answer_bytes} bytes it owes")
+            if prefix is not None and len(out) >= ANSWER_PREFIX_BYTES + prefix[0]:
+                break
             left = deadline - time.monotonic()
             if left <= 0:
                 raise CodeRejected(f"exceeded the wall-time limit of {limits.wall_seconds:g} s")

@@ -639,6 +639,13 @@ ESCAPES = {
     ),
     "signals the caller": "os.kill(CALLER, 0)",
     "runs a program": "os.execv('/bin/true', ['true'])",
+    # what would outlive the job in the sandbox process that serves batch after batch
+    "renices the sandbox process": "os.setpriority(os.PRIO_PROCESS, os.getppid(), 19)",
+    "pins the sandbox process": "os.sched_setaffinity(os.getppid(), {0})",
+    "makes shared memory": (
+        "ctypes = np._core._internal.ctypes\n    lib = ctypes.CDLL(None, use_errno=True)\n"
+        "    assert lib.shmget(0, 4096, 0o1666) != -1, os.strerror(ctypes.get_errno())"
+    ),
 }
 ISOLATION_KINDS = ["process"] + (["bwrap"] if shutil.which("bwrap") else [])
 

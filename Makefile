@@ -25,15 +25,13 @@ $(STAMP): pyproject.toml requirements.lock requirements-uv.lock
 	touch $(STAMP)
 
 # Re-pin after a change to pyproject.toml's dependencies: pip-tools, in a venv of its own.
+PIN := /tmp/algae-pip-tools/bin/pip-compile --quiet --generate-hashes --strip-extras \
+  --allow-unsafe --no-emit-index-url --no-emit-find-links --annotation-style line
 lock:
 	$(PYTHON) -m venv /tmp/algae-pip-tools
 	/tmp/algae-pip-tools/bin/pip install --quiet pip-tools
-	/tmp/algae-pip-tools/bin/pip-compile --quiet --generate-hashes --extra test --strip-extras \
-	  --allow-unsafe --no-emit-index-url --no-emit-find-links --annotation-style line \
-	  -o requirements.lock pyproject.toml
-	echo "uv==$(UV_VERSION)" | /tmp/algae-pip-tools/bin/pip-compile --quiet --generate-hashes \
-	  --strip-extras --allow-unsafe --no-emit-index-url --no-emit-find-links \
-	  --annotation-style line -o requirements-uv.lock -
+	$(PIN) --extra test -o requirements.lock pyproject.toml
+	echo "uv==$(UV_VERSION)" | $(PIN) -o requirements-uv.lock -
 
 # Opt-in: the SmolLM2 language prior of the offline backend (then set lm.offline.prior: smollm2).
 # llama-cpp-python has no wheel, so pip builds it (5-30 minutes). The build is portable (no

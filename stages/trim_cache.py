@@ -8,8 +8,8 @@ from pathlib import Path
 import typer
 
 from algae.errors import AlgaeError
-from algae.features.values import trim_store
 from algae.params import number
+from algae.store import trim_store
 from stages.shared.running import clear_errors
 from stages.shared.settings import PARAMS_OPTION, load_params, sandbox_cache_folder
 

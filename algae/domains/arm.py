@@ -13,7 +13,7 @@ import dataclasses
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import Any
 
 import numpy as np
@@ -404,7 +404,7 @@ def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
     return positions[..., 1:, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
 
 
-@kept_sets
+@partial(kept_sets, stored=True)
 def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
     layout = scene.layout

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import threading
 from collections.abc import Callable, Sequence
@@ -21,6 +22,7 @@ import numpy as np
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import FeatureKind
+from algae.store import ArrayStore, implementation_digest
 
 #: How the figures draw the colour names the shipped scenes use; any other colour a scene spec
 #: names must be one matplotlib knows (a CSS colour name such as 'gold', or '#rrggbb').
@@ -209,7 +211,14 @@ class TrajectorySet:
         """Index of a trajectory in the set; -1 if it is not a member."""
         if trajectory.shape != self.states.shape[1:]:
             return -1
-        hits = np.flatnonzero(np.all(np.isclose(self.states, trajectory[None]), axis=(1, 2)))
+        # the rows close at the middle waypoint first: the whole set is megabytes, the rows
+        # that pass there are few, and a member must pass everywhere
+        middle = trajectory.shape[0] // 2
+        rows = np.flatnonzero(
+            np.all(np.isclose(self.states[:, middle], trajectory[middle]), axis=-1)
+        )
+        close = np.all(np.isclose(self.states[rows], trajectory[None]), axis=(1, 2))
+        hits = rows[close]
         return int(hits[0]) if hits.size else -1
 
 
@@ -333,11 +342,61 @@ def scattered(
 #: is ~16 MB and takes ~60 ms to sample, and the shipped scenes give a stage 60 of them.
 SET_CACHE_BYTES = 1536 << 20
 
+#: The scenes whose sampled sets go to the store of `keep_sets_in`: the training scene and the
+#: scenes the learner asked in, which every stage of the loop reads again (some forty stages of
+#: the shipped pipeline, each in a process of its own). A test scene is read by evaluation
+#: alone, and a run has ten of them: kept, they would fill a disk for little.
+STORED_SPLITS = frozenset({"train", "query"})
 
-def kept_sets(build: Callable[[str], TrajectorySet]) -> Callable[[str], TrajectorySet]:
-    """`build` (a scene's JSON -> its trajectory set) with its sets kept, the least recently
-    used going first once they pass SET_CACHE_BYTES."""
+
+@dataclass
+class _SetStoreInCharge:
+    """The store sampled sets are kept in between stages (None: this process only)."""
+
+    store: ArrayStore | None = None
+
+
+_set_store = _SetStoreInCharge()
+
+
+def keep_sets_in(store: ArrayStore | None) -> None:
+    """Keep the sampled trajectory sets of the learner's scenes (STORED_SPLITS) of the domains
+    whose sets cost more to sample than to read (`kept_sets(stored=True)`) in `store`, for
+    the stages after this one; None keeps them in this process only. A stage sets it once,
+    before its workers fork (they inherit it)."""
+    _set_store.store = store
+
+
+def kept_sets(
+    build: Callable[[str], TrajectorySet], stored: bool = False
+) -> Callable[[str], TrajectorySet]:
+    """`build` (a scene's JSON -> its sampled trajectory set) with its sets kept, the least
+    recently used going first once they pass SET_CACHE_BYTES; with `stored`, the sets of the
+    learner's scenes are also read from, and written to, the store of `keep_sets_in`. A set
+    read there is the very numbers `build` made (its key is the scene and algae's code)."""
+
+    def read_or_build(scene_json: str) -> TrajectorySet:
+        store = _set_store.store if stored else None
+        if store is None or json.loads(scene_json)["split"] not in STORED_SPLITS:
+            return build(scene_json)
+        key = _set_key(build, scene_json)
+        states = store.get(key)
+        if states is not None and states.ndim == 3:
+            states.setflags(write=False)
+            return TrajectorySet(states=states, exact=False)
+        made = build(scene_json)
+        if not made.exact:  # an enumerated set is not sampled: it is never stored
+            store.put(key, made.states)
+        return made
+
     cache: cachetools.LRUCache = cachetools.LRUCache(
         maxsize=SET_CACHE_BYTES, getsizeof=lambda kept: kept.states.nbytes
     )
-    return cachetools.cached(cache, lock=threading.Lock())(build)
+    return cachetools.cached(cache, lock=threading.Lock())(read_or_build)
+
+
+def _set_key(build: Callable[[str], TrajectorySet], scene_json: str) -> str:
+    digest = hashlib.sha256(implementation_digest().encode())
+    digest.update(f"{build.__module__}.{build.__qualname__}\0".encode())
+    digest.update(scene_json.encode())
+    return digest.hexdigest()

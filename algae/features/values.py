@@ -9,29 +9,24 @@ limits with nothing memoized beyond the call. No state lives in this module: eac
 holds its own, and the one in charge is held by the context (a ContextVar, which threads
 started through `contextvars.copy_context` see too).
 
-A runner may also keep a `ColumnStore`: each code feature's counts over a set of trajectories
-(one number a trajectory, its sum over the states), on disk, so that the next stage finds
-them. The loop's stages fit, plan, validate and propose on the same training sets one after
-the other, each in a process of its own; without the store each would start the sandbox again
-to compute what the stage before it computed.
+A runner may also keep an `ArrayStore` (algae/store.py): each code feature's counts over a
+set of trajectories (one number a trajectory, its sum over the states), on disk, so that the
+next stage finds them. The loop's stages fit, plan, validate and propose on the same training
+sets one after the other, each in a process of its own; without the store each would start
+the sandbox again to compute what the stage before it computed.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import itertools
-import os
-import sys
 import threading
-import time
 import weakref
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import lru_cache
-from pathlib import Path
 
 import cachetools
 import numpy as np
@@ -41,105 +36,7 @@ from algae.errors import AlgaeError
 from algae.features.spec import AUTHORED, CODE, COORDINATE, FeatureSpec
 from algae.features.vocabulary import lasting, our_code_values
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
-
-
-@dataclass(frozen=True)
-class ColumnStore:
-    """Code features' counts over trajectory sets, one .npy file each under `folder`, named
-    by a digest of everything the counts depend on: the code, the scene, the states, the
-    sandbox's limits and the code that runs it (`implementation_digest`). A
-    file is written whole under a temporary name and then renamed, so that processes sharing
-    the folder never read half of one; a file that does not hold one float per trajectory is
-    not used. Only values are kept, never a refusal: code that failed runs again (and fails
-    with its reason)."""
-
-    folder: Path
-
-    def get(self, key: str, rows: int) -> np.ndarray | None:
-        path = self._path(key)
-        try:
-            column = np.load(path, allow_pickle=False)
-        except (OSError, ValueError):
-            return None
-        if not isinstance(column, np.ndarray) or column.dtype != np.float64:
-            return None
-        if column.shape != (rows,):
-            return None
-        with contextlib.suppress(OSError):
-            os.utime(path)  # a file's time is its last use, which `trim_store` goes by
-        return column
-
-    def put(self, key: str, column: np.ndarray) -> None:
-        path = self._path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-        with open(partial, "wb") as out:
-            np.save(out, np.ascontiguousarray(column, dtype=np.float64))
-        os.replace(partial, path)
-
-    def _path(self, key: str) -> Path:
-        return self.folder / key[:2] / f"{key}.npy"
-
-
-@dataclass(frozen=True)
-class Trimmed:
-    """What `trim_store` removed from a store's folder and what it kept, in files and bytes."""
-
-    removed: int
-    freed: int
-    kept: int
-    kept_bytes: int
-
-
-#: A write left unfinished for this long is one whose process died: it goes too.
-STALE_PARTIAL_SECONDS = 3600.0
-
-
-def trim_store(folder: Path, max_bytes: int, now: float | None = None) -> Trimmed:
-    """Remove a store's least recently used files (by their time: written, or last read by
-    `ColumnStore.get`) until what is left takes at most `max_bytes`, and every unfinished
-    write older than STALE_PARTIAL_SECONDS. The store only saves time (what a stage writes is
-    the same without it), but every change of algae's code makes new keys, so a store that is
-    never trimmed only grows."""
-    now = time.time() if now is None else now
-    files, removed, freed = [], 0, 0
-    for path in folder.glob("*/*"):
-        try:
-            stat = path.stat()
-        except OSError:
-            continue
-        if path.name.endswith(".partial"):
-            if now - stat.st_mtime > STALE_PARTIAL_SECONDS:
-                with contextlib.suppress(OSError):
-                    path.unlink()
-                    removed, freed = removed + 1, freed + stat.st_size
-        elif path.suffix == ".npy":
-            files.append((stat.st_mtime, path, stat.st_size))
-    files.sort(reverse=True)  # the most recently used first
-    kept = kept_bytes = 0
-    full = False  # once a file does not fit, every older one goes too
-    for _, path, size in files:
-        full = full or kept_bytes + size > max_bytes
-        if not full:
-            kept, kept_bytes = kept + 1, kept_bytes + size
-            continue
-        with contextlib.suppress(OSError):
-            path.unlink()
-            removed, freed = removed + 1, freed + size
-    return Trimmed(removed, freed, kept, kept_bytes)
-
-
-@lru_cache(maxsize=1)
-def implementation_digest() -> str:
-    """A digest of what runs a code feature beside the code and its inputs: every module of
-    algae (the sandbox, its guards and checks, the scene as the code sees it), Python's and
-    numpy's versions. Any change to them, however small, and no stored count is used: a
-    store is a stage's speed, never a second source of truth."""
-    root = Path(__file__).resolve().parent.parent
-    digest = hashlib.sha256(f"{sys.version}\0numpy {np.__version__}\0".encode())
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()
+from algae.store import ArrayStore, implementation_digest
 
 
 @dataclass
@@ -148,7 +45,7 @@ class CodeFeatureRunner:
 
     limits: SandboxLimits = field(default_factory=SandboxLimits)
     #: counts kept between stages (None: within this process only, in `memo`)
-    store: ColumnStore | None = None
+    store: ArrayStore | None = None
     #: values by (code digest + input key)
     memo: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     #: digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once
@@ -355,7 +252,7 @@ def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str
     return _by_identity(
         states,
         digests,
-        lambda: hashlib.sha256(np.ascontiguousarray(states, dtype=float).tobytes()).hexdigest(),
+        lambda: hashlib.sha256(memoryview(np.ascontiguousarray(states, dtype=float))).hexdigest(),
     )
 
 
@@ -391,7 +288,7 @@ def stored_columns(scene: Scene, states: np.ndarray, codes: Iterable[str]) -> di
     found = {}
     input_key = _input_key(scene, states, runner.array_digests)
     for code in codes:
-        column = runner.store.get(_column_key(runner, code, input_key), rows)
+        column = runner.store.get(_column_key(runner, code, input_key), (rows,))
         if column is not None:
             found[code] = column.reshape(shape)
     return found

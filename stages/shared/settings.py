@@ -66,9 +66,12 @@ def answers_as_asked(params: dict[str, Any]) -> dict[str, Any]:
 def configure_sandbox(section: dict) -> None:
     """Put a runner with params.yaml's `sandbox` limits in charge of the stage's synthesized
     features (algae/features/values.py), keeping their counts in the folder `cache` names (if
-    it names one) for the stages after it."""
-    from algae.features.values import CodeFeatureRunner, ColumnStore, put_in_charge
+    it names one) for the stages after it, beside the sampled trajectory sets of the
+    learner's scenes (algae/domains/base.py, `keep_sets_in`)."""
+    from algae.domains.base import keep_sets_in
+    from algae.features.values import CodeFeatureRunner, put_in_charge
     from algae.sandbox import ISOLATIONS, SandboxLimits
+    from algae.store import ArrayStore
 
     where = Path("params: sandbox")
     fields = {"cpu_seconds", "wall_seconds", "memory_mb", "isolation"}
@@ -90,7 +93,9 @@ def configure_sandbox(section: dict) -> None:
         else SandboxLimits.feature_seconds,
     )
     folder = sandbox_cache_folder(section, where)
-    put_in_charge(CodeFeatureRunner(limits, None if folder is None else ColumnStore(folder)))
+    store = None if folder is None else ArrayStore(folder)
+    put_in_charge(CodeFeatureRunner(limits, store))
+    keep_sets_in(store)
 
 
 def sandbox_cache_folder(section: Any, where: Path | str) -> Path | None:

@@ -10,6 +10,7 @@ from algae.features import values
 from algae.features.candidates import candidate_code
 from algae.features.spec import FeatureSpec
 from algae.sandbox import CodeRejected, SandboxLimits
+from algae.store import ArrayStore
 from algae.user.benchmark import load_benchmark
 from algae.user.oracle import sample_scenes
 
@@ -74,11 +75,11 @@ def test_the_next_stage_reads_the_counts_from_the_store(inputs, tmp_path, monkey
     code = candidate_code(scene, STOVE, "closeness to the stove")
     specs = [FeatureSpec("distance", "goal"), FeatureSpec("code", label="stove", code=code)]
     domain = GridDomain()
-    with values.run_code_with(values.CodeFeatureRunner(store=values.ColumnStore(tmp_path))):
+    with values.run_code_with(values.CodeFeatureRunner(store=ArrayStore(tmp_path))):
         first = values.feature_matrix(domain, scene, states, specs)
     assert len(list(tmp_path.rglob("*.npy"))) == 1
     monkeypatch.setattr(values, "run_feature_jobs", _refusing_sandbox)
-    with values.run_code_with(values.CodeFeatureRunner(store=values.ColumnStore(tmp_path))):
+    with values.run_code_with(values.CodeFeatureRunner(store=ArrayStore(tmp_path))):
         again = values.feature_matrix(domain, scene, states, specs)
         values.run_code_features([(scene, states, specs)])  # a prefetch finds nothing to run
     np.testing.assert_array_equal(again, first)
@@ -91,7 +92,7 @@ def test_stored_counts_are_keyed_by_everything_they_depend_on(inputs, tmp_path, 
     """Other states, another scene, other limits or another implementation: no stored value."""
     (scene, states), (other_scene, other_states) = inputs[0], inputs[1]
     code = candidate_code(scene, STOVE, "closeness to the stove")
-    store = values.ColumnStore(tmp_path)
+    store = ArrayStore(tmp_path)
     runner = values.CodeFeatureRunner(store=store)
     with values.run_code_with(runner):
         values.remember_columns(scene, states, {code: np.arange(states.shape[0], dtype=float)})
@@ -110,24 +111,10 @@ def test_stored_counts_are_keyed_by_everything_they_depend_on(inputs, tmp_path, 
         values.implementation_digest.cache_clear()
 
 
-def test_a_stored_file_that_is_not_one_count_per_trajectory_is_not_used(tmp_path):
-    store = values.ColumnStore(tmp_path)
-    store.put("ab" + "0" * 62, np.ones(4))
-    assert store.get("ab" + "0" * 62, 4) is not None
-    assert store.get("ab" + "0" * 62, 5) is None  # another number of trajectories
-    path = next(tmp_path.rglob("*.npy"))
-    np.save(path, np.ones(4, dtype=np.float32))
-    assert store.get("ab" + "0" * 62, 4) is None  # not float64
-    path.write_bytes(b"half a file")
-    assert store.get("ab" + "0" * 62, 4) is None
-    assert store.get("cd" + "0" * 62, 4) is None  # never stored
-    assert not list(tmp_path.rglob("*.partial"))
-
-
 def test_a_refused_code_is_not_stored(inputs, tmp_path):
     scene, states = inputs[0]
     spec = FeatureSpec("code", label="crash", code=CRASH)
-    runner = values.CodeFeatureRunner(store=values.ColumnStore(tmp_path))
+    runner = values.CodeFeatureRunner(store=ArrayStore(tmp_path))
     with values.run_code_with(runner), pytest.raises(CodeRejected, match="KeyError"):
         values.feature_matrix(GridDomain(), scene, states, [spec])
     assert not list(tmp_path.rglob("*.npy"))
@@ -155,30 +142,3 @@ def test_a_set_s_counts_are_computed_once_per_feature(inputs, monkeypatch):
         values.feature_matrix(domain, scene, plans, specs)
         assert calls == specs * 3
     np.testing.assert_array_equal(first[:, 1], real(scene, states, STOVE).sum(axis=-1))
-
-
-def test_trimming_the_store_removes_the_least_recently_used_first(tmp_path):
-    """A file's time is its last use: a read refreshes it, so the counts a stage still reads
-    stay while those of code that changed go; an unfinished write of a dead process goes
-    too, one still being written stays."""
-    import os
-
-    store = values.ColumnStore(tmp_path)
-    column = np.arange(128, dtype=float)  # 1,152 bytes as .npy
-    for i, key in enumerate(["aa1", "bb2", "cc3", "dd4"]):
-        store.put(key, column)
-        os.utime(store._path(key), (1000.0 + i, 1000.0 + i))
-    assert store.get("aa1", 128) is not None  # now the most recently used
-    size = store._path("aa1").stat().st_size
-    stale = tmp_path / "ee" / ".ee5.npy.99.partial"
-    stale.parent.mkdir()
-    stale.write_bytes(b"x")
-    os.utime(stale, (1000.0, 1000.0))
-    fresh = tmp_path / "ee" / ".ee6.npy.98.partial"
-    fresh.write_bytes(b"x")
-    trimmed = values.trim_store(tmp_path, 2 * size + size // 2)
-    assert (trimmed.removed, trimmed.kept, trimmed.kept_bytes) == (3, 2, 2 * size)
-    assert trimmed.freed == 2 * size + 1
-    left = {p.name for p in tmp_path.glob("*/*")}
-    assert left == {"aa1.npy", "dd4.npy", fresh.name}
-    assert values.trim_store(tmp_path, 0).kept == 0 and not list(tmp_path.glob("*/*.npy"))

@@ -3,12 +3,12 @@
 import numpy as np
 import yaml
 
-from algae.features.values import ColumnStore
+from algae.store import ArrayStore
 from tests.stages.conftest import run, small_params
 
 
 def test_trim_cache_keeps_the_store_within_its_size(tmp_path):
-    store = ColumnStore(tmp_path / "cache")
+    store = ArrayStore(tmp_path / "cache")
     for key in ("aa1", "bb2", "cc3"):
         store.put(key, np.zeros(1 << 16))  # 512 KiB each
     params = small_params(tmp_path)

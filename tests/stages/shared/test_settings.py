@@ -23,12 +23,13 @@ def test_bad_sandbox_limits_are_named():
 
 
 def test_the_sandbox_cache_names_the_store_of_the_stage(tmp_path):
-    from algae.features.values import ColumnStore, run_code_with, runner_in_charge
+    from algae.features.values import run_code_with, runner_in_charge
+    from algae.store import ArrayStore
 
     section = {"cpu_seconds": 10, "wall_seconds": 30, "memory_mb": 2048, "isolation": "bwrap"}
     with run_code_with(runner_in_charge()):  # what the stage puts in charge ends with the test
         configure_sandbox({**section, "cache": str(tmp_path)})
-        assert runner_in_charge().store == ColumnStore(tmp_path)
+        assert runner_in_charge().store == ArrayStore(tmp_path)
         configure_sandbox({**section, "cache": ""})  # empty: counts kept in the process only
         assert runner_in_charge().store is None
 

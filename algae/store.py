@@ -1,0 +1,144 @@
+"""Arrays kept on disk between stages: one folder, one file per array, named by a digest.
+
+The loop's stages run one after the other, each in a process of its own, on the same scenes:
+what one of them computed at a cost (a synthesized feature's counts over a trajectory set,
+which takes a sandbox; an arm's sampled trajectory set, which takes forward kinematics of
+thousands of motions) the next one reads here instead. A key is a digest of everything the
+array depends on, this implementation of algae included (`implementation_digest`), so a store
+is a stage's speed, never a second source of truth: what a stage writes is the same without it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import sys
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+
+@lru_cache(maxsize=1)
+def implementation_digest() -> str:
+    """A digest of every module of algae (the sandbox, its guards and checks, the samplers,
+    the scene as code sees it), Python's and numpy's versions. Any change to them, however
+    small, and no stored array is used."""
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha256(f"{sys.version}\0numpy {np.__version__}\0".encode())
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+@dataclass(frozen=True)
+class ArrayStore:
+    """float64 arrays, one .npy file each under `folder`, named by their key (a hex digest).
+
+    A file is written whole under a temporary name and then renamed, so that processes sharing
+    the folder never read half of one; a file that does not hold float64 numbers of the shape
+    asked for is not used. Reading a file marks it used (its time), which `trim_store` goes
+    by."""
+
+    folder: Path
+
+    def get(self, key: str, shape: tuple[int, ...] | None = None) -> np.ndarray | None:
+        """The array kept under `key`, if there is one of `shape` (any shape: None). It owns
+        its memory (np.load would give a view), so that what is computed from a read-only
+        one may be kept by its identity (algae/features/vocabulary.py, `lasting`)."""
+        path = self._path(key)
+        try:
+            with open(path, "rb") as stored:
+                array = _read_float64(stored, shape)
+        except (OSError, ValueError):
+            return None
+        if array is None:
+            return None
+        with contextlib.suppress(OSError):
+            os.utime(path)
+        return array
+
+    def put(self, key: str, array: np.ndarray) -> None:
+        path = self._path(key)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+        with open(partial, "wb") as out:
+            np.save(out, np.ascontiguousarray(array, dtype=np.float64))
+        os.replace(partial, path)
+
+    def _path(self, key: str) -> Path:
+        return self.folder / key[:2] / f"{key}.npy"
+
+
+_HEADERS = {
+    (1, 0): np.lib.format.read_array_header_1_0,
+    (2, 0): np.lib.format.read_array_header_2_0,
+}
+
+
+def _read_float64(stored: BinaryIO, shape: tuple[int, ...] | None) -> np.ndarray | None:
+    """The .npy file's numbers, read straight into an array of their own; None unless they
+    are float64 in C order, of `shape` if one is asked for, and the file holds all of them
+    and nothing more."""
+    header = _HEADERS.get(np.lib.format.read_magic(stored))
+    if header is None:
+        return None
+    found, fortran_order, dtype = header(stored)
+    if dtype != np.dtype("<f8") or fortran_order or (shape is not None and found != shape):
+        return None
+    array = np.empty(found, dtype=np.float64)
+    if stored.readinto(memoryview(array).cast("B")) != array.nbytes or stored.read(1):
+        return None
+    return array
+
+
+@dataclass(frozen=True)
+class Trimmed:
+    """What `trim_store` removed from a store's folder and what it kept, in files and bytes."""
+
+    removed: int
+    freed: int
+    kept: int
+    kept_bytes: int
+
+
+#: A write left unfinished for this long is one whose process died: it goes too.
+STALE_PARTIAL_SECONDS = 3600.0
+
+
+def trim_store(folder: Path, max_bytes: int, now: float | None = None) -> Trimmed:
+    """Remove a store's least recently used files (by their time: written, or last read by
+    `ColumnStore.get`) until what is left takes at most `max_bytes`, and every unfinished
+    write older than STALE_PARTIAL_SECONDS. The store only saves time (what a stage writes is
+    the same without it), but every change of algae's code makes new keys, so a store that is
+    never trimmed only grows."""
+    now = time.time() if now is None else now
+    files, removed, freed = [], 0, 0
+    for path in folder.glob("*/*"):
+        try:
+            stat = path.stat()
+        except OSError:
+            continue
+        if path.name.endswith(".partial"):
+            if now - stat.st_mtime > STALE_PARTIAL_SECONDS:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+                    removed, freed = removed + 1, freed + stat.st_size
+        elif path.suffix == ".npy":
+            files.append((stat.st_mtime, path, stat.st_size))
+    files.sort(reverse=True)  # the most recently used first
+    kept = kept_bytes = 0
+    full = False  # once a file does not fit, every older one goes too
+    for _, path, size in files:
+        full = full or kept_bytes + size > max_bytes
+        if not full:
+            kept, kept_bytes = kept + 1, kept_bytes + size
+            continue
+        with contextlib.suppress(OSError):
+            path.unlink()
+            removed, freed = removed + 1, freed + size
+    return Trimmed(removed, freed, kept, kept_bytes)

@@ -388,17 +388,21 @@ def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dic
     return rows
 
 
-def priced(tokens: Mapping[str, int], prices: Mapping[str, float]) -> float:
-    """USD of tokens by kind (TOKEN_KINDS' names) at prices in USD per million tokens. A cache
-    price params do not give is the input price: the provider then bills those tokens as
-    plain input."""
+def token_prices(prices: Mapping[str, float]) -> dict[str, float]:
+    """USD per million tokens of each kind (TOKEN_KINDS' names). A cache price params do not
+    give is the input price: the provider then bills those tokens as plain input."""
     base = prices.get("input", 0.0)
-    per_token = {
+    return {
         "input": base,
         "output": prices.get("output", 0.0),
         "cache_write": prices.get("cache_write", base),
         "cache_read": prices.get("cache_read", base),
     }
+
+
+def priced(tokens: Mapping[str, int], prices: Mapping[str, float]) -> float:
+    """USD of tokens by kind at prices in USD per million tokens (`token_prices`)."""
+    per_token = token_prices(prices)
     return sum(tokens.get(kind, 0) * price for kind, price in per_token.items()) / 1e6
 
 
@@ -406,11 +410,12 @@ def cache_saving(tokens: Mapping[str, int], prices: Mapping[str, float]) -> floa
     """What prompt caching saved (USD per million tokens' prices, so divide by 1e6), against
     sending every token as plain input: each token read from the cache costs the read price
     instead of the input price, and each token written costs the write premium over it (a
-    price params do not give is the input price: no saving, no premium). Negative where the
+    cache price params do not give: no saving, no premium, `token_prices`). Negative where the
     writes were not read often enough to pay for themselves."""
-    base = prices.get("input", 0.0)
-    read = tokens.get("cache_read", 0) * (base - prices.get("cache_read", base))
-    written = tokens.get("cache_write", 0) * (prices.get("cache_write", base) - base)
+    per_token = token_prices(prices)
+    base = per_token["input"]
+    read = tokens.get("cache_read", 0) * (base - per_token["cache_read"])
+    written = tokens.get("cache_write", 0) * (per_token["cache_write"] - base)
     return read - written
 
 

@@ -405,7 +405,7 @@ def _ask(
         feeder.join()
         if last:
             server.stop()
-        answer = bytes(out[ANSWER_PREFIX_BYTES : ANSWER_PREFIX_BYTES + size])
+        answer = bytes(memoryview(out)[ANSWER_PREFIX_BYTES : ANSWER_PREFIX_BYTES + size])
         return subprocess.CompletedProcess(server.command, 0, answer, bytes(err))
     try:
         returncode = child.wait(timeout=max(0.0, deadline - time.monotonic()))

@@ -8,6 +8,11 @@ import os
 # it keeps floating-point sums in a fixed order. Set before numpy loads.
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
+# No transparent huge pages for numpy's large arrays (numpy asks the kernel for them on Linux):
+# sampling an arm's trajectory set, a stage's commonest large work, makes and drops arrays of a
+# few megabytes by the dozen, and took 1.6-1.9 times as long with them on this 2-core machine
+# (benchmarks/huge_pages.py). The sandbox's process keeps numpy's default: its jobs fork.
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
 
 import importlib  # noqa: E402
 import sys  # noqa: E402

@@ -31,11 +31,12 @@ from algae.domains.base import (
     scattered,
     with_recorded,
 )
-from algae.domains.jaco_kinematics import forward_kinematics, load_chain
+from algae.domains.jaco_kinematics import forward_kinematics, link_frames, load_chain
 from algae.domains.jaco_states import (
     EE_POSITION,
     WAYPOINTS,
     joint_paths_around,
+    kept_state_vectors,
     sample_joint_trajectories,
     state_vectors,
 )
@@ -404,6 +405,13 @@ def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
     return positions[..., 1:, 2].min(axis=(-1, -2)) >= table_top + CLEARANCE
 
 
+def frames_clear_of_table(positions: np.ndarray, count: int, table_top: float) -> np.ndarray:
+    """clear_of_table for link_frames' positions (8, 3, count * waypoints) of `count`
+    trajectories: (count,)."""
+    heights = positions[1:, 2].reshape(positions.shape[0] - 1, count, -1)
+    return heights.min(axis=(0, 2)) >= table_top + CLEARANCE
+
+
 @partial(kept_sets, stored=True)
 def _trajectory_set(scene_json: str) -> TrajectorySet:
     scene = Scene.from_json(scene_json)
@@ -413,8 +421,7 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     wanted = int(layout["trajectories"])
     table_top = float(layout["table_top"])
     human, laptop = state_objects(scene)
-    kept_q: list[np.ndarray] = []
-    kept_frames: list[tuple[np.ndarray, np.ndarray]] = []
+    rounds = []  # per round: the draws, their frames, which of them clear the table
     found = drawn = 0
     for _ in range(SAMPLING_ROUNDS):
         # draw what the clearance rate seen so far says is missing, with a margin: forward
@@ -422,12 +429,11 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
         rate = max(found / drawn, 0.05) if drawn else 1.0
         count = min(int(np.ceil(1.25 * (wanted - found) / rate)) + 16, 8 * wanted)
         q = sample_joint_trajectories(start, goal, count, rng, int(layout["waypoints"]))
-        if kept_q:
+        if rounds:
             q = q[1:]  # the straight line comes first, once
-        positions, rotations = forward_kinematics(q)
-        clear = clear_of_table(positions, table_top)
-        kept_q.append(q[clear])
-        kept_frames.append((positions[clear], rotations[clear]))
+        positions, rotations = link_frames(q)
+        clear = frames_clear_of_table(positions, len(q), table_top)
+        rounds.append((q, positions, rotations, clear))
         found, drawn = found + int(clear.sum()), drawn + len(q)
         if found >= wanted:
             break
@@ -436,9 +442,7 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
             f"scene {scene.domain}/{scene.scenario}/{scene.scene_id}: only {found} of "
             f"{wanted} sampled trajectories stay above the table"
         )
-    q = np.concatenate(kept_q)[:wanted]
-    frames = tuple(np.concatenate([f[i] for f in kept_frames])[:wanted] for i in range(2))
-    states = state_vectors(q, human, laptop, frames)
+    states = kept_state_vectors(rounds, wanted, human, laptop)
     if RECORDED in layout:
         demos = np.array(layout[RECORDED])
         near = joint_paths_around(demos, wanted, rng)

@@ -95,14 +95,30 @@ def forward_kinematics(
 
     Returns positions (..., n_joints, 3) and rotations (..., n_joints, 3, 3); for the JACO,
     links 1-7 and then the end effector (0.16 m beyond joint 7 along link 7's -z).
+    """
+    q = np.asarray(q, dtype=float)
+    batch = q.shape[:-1]
+    positions, rotations = link_frames(q, chain, base_position)
+    links = positions.shape[0]
+    return (
+        np.moveaxis(positions, -1, 0).reshape(*batch, links, 3),
+        np.moveaxis(rotations, -1, 0).reshape(*batch, links, 3, 3),
+    )
 
-    Each matrix entry is kept as one vector over the whole batch (structure of arrays), so a
-    3x3 product is 27 long vector operations; entries of the fixed joint origins that are
-    exactly 0 are skipped. This is several times faster than broadcasting (..., 3, 3) arrays.
+
+def link_frames(
+    q: np.ndarray, chain: Chain | None = None, base_position=BASE_POSITION
+) -> tuple[np.ndarray, np.ndarray]:
+    """forward_kinematics' frames as computed, structure of arrays: positions (n_joints, 3, n)
+    and rotations (n_joints, 3, 3, n) for the n = q.size / n_movable configurations in q's
+    order, so that a caller who lays them out its own way copies them once.
+
+    Each matrix entry is kept as one vector over the whole batch, so a 3x3 product is 27 long
+    vector operations; entries of the fixed joint origins that are exactly 0 are skipped. This
+    is several times faster than broadcasting (..., 3, 3) arrays.
     """
     chain = chain or load_chain()
     q = np.asarray(q, dtype=float)
-    batch = q.shape[:-1]
     angles = q.reshape(-1, q.shape[-1]).T  # (n_movable, n): each joint's angles contiguous
     n = angles.shape[1]
     rotation: list[list] = [[1.0 if i == j else 0.0 for j in range(3)] for i in range(3)]
@@ -147,10 +163,7 @@ def forward_kinematics(
             positions[link, i] = position[i]
             for j in range(3):
                 rotations[link, i, j] = rotation[i][j]
-    return (
-        np.moveaxis(positions, -1, 0).reshape(*batch, len(chain.origins), 3),
-        np.moveaxis(rotations, -1, 0).reshape(*batch, len(chain.origins), 3, 3),
-    )
+    return positions, rotations
 
 
 def _scalar(value: float) -> float:

@@ -31,6 +31,37 @@ def state_vectors(q: np.ndarray, human: np.ndarray, laptop: np.ndarray, frames=N
     return np.concatenate(parts, axis=-1)
 
 
+def kept_state_vectors(
+    rounds: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    wanted: int,
+    human: np.ndarray,
+    laptop: np.ndarray,
+) -> np.ndarray:
+    """state_vectors of the first `wanted` kept trajectories of several rounds of draws, each
+    round (q (count, waypoints, 7), its link_frames positions and rotations, which draws are
+    kept (count,)), written straight into one array of its own: the same numbers as
+    concatenating each round's kept states, without a copy per step on the way (a set is
+    16 MB, and fresh memory is most of what copying it costs)."""
+    waypoints = rounds[0][0].shape[1]
+    out = np.empty((wanted, waypoints, STATE_SIZE))
+    filled = 0
+    for q, positions, rotations, kept in rounds:
+        rows = np.flatnonzero(kept)[: wanted - filled]
+        count, stop = q.shape[0], filled + len(rows)
+        target = out[filled:stop]
+        target[..., :7] = q[rows]
+        frames = rotations[:N_LINKS].reshape(9 * N_LINKS, count, waypoints)
+        target[..., 7:70] = frames[:, rows].transpose(1, 2, 0)
+        frames = positions[:N_LINKS].reshape(3 * N_LINKS, count, waypoints)
+        target[..., 70:91] = frames[:, rows].transpose(1, 2, 0)
+        target[..., 91:94] = np.asarray(human, dtype=float)
+        target[..., 94:97] = np.asarray(laptop, dtype=float)
+        filled = stop
+        if filled == wanted:
+            break
+    return out
+
+
 def sample_joint_trajectories(
     start: np.ndarray,
     goal: np.ndarray,

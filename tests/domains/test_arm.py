@@ -172,3 +172,18 @@ def test_query_scenes_move_every_object_within_the_workspace_in_some_draws(scene
                 lo <= v <= hi for v, (lo, hi) in zip(after.position[:2], EE_BOX[:2], strict=True)
             )
     assert kept and moved
+
+
+def test_the_table_check_on_link_frames_is_the_one_on_forward_kinematics(scenes):
+    import algae.domains.arm as arm
+    from algae.domains.jaco_kinematics import link_frames
+
+    scene = scenes[0]
+    q = domain_for("arm").trajectory_set(scene).states[:40, :, :7]
+    q = q + np.random.default_rng(0).normal(0.0, 0.6, size=q.shape)  # some hit the table
+    top = float(scene.layout["table_top"])
+    expected = arm.clear_of_table(forward_kinematics(q)[0], top)
+    assert 0 < expected.sum() < len(q)
+    np.testing.assert_array_equal(
+        arm.frames_clear_of_table(link_frames(q)[0], len(q), top), expected
+    )

@@ -1,9 +1,10 @@
 import numpy as np
 
-from algae.domains.jaco_kinematics import forward_kinematics, load_chain
+from algae.domains.jaco_kinematics import forward_kinematics, link_frames, load_chain
 from algae.domains.jaco_states import (
     STATE_SIZE,
     WAYPOINTS,
+    kept_state_vectors,
     sample_joint_trajectories,
     state_vectors,
 )
@@ -96,3 +97,21 @@ def test_arm_tilt_on_fk_states_is_one_minus_the_up_component():
         tilt = domain_for("arm").state_features(scene, states, FeatureSpec("tilt", axis))
         np.testing.assert_allclose(tilt, 1.0 - rotations[:, 6, 2, column])
         assert np.all((tilt >= 0.0) & (tilt <= 2.0))
+
+
+def test_kept_states_are_the_kept_draws_states_of_every_round_in_order():
+    """kept_state_vectors writes the kept draws' states straight into one array: the same
+    numbers as state_vectors of each round's kept draws, concatenated and cut to `wanted`,
+    and an array that owns its memory."""
+    rng = np.random.default_rng(3)
+    start, goal = np.zeros(7) + 1.0, np.zeros(7) + 2.0
+    rounds, expected = [], []
+    for count in (30, 25):
+        q = sample_joint_trajectories(start, goal, count, rng)
+        kept = rng.random(count) < 0.7
+        rounds.append((q, *link_frames(q), kept))
+        expected.append(state_vectors(q[kept], HUMAN, LAPTOP))
+    wanted = len(expected[0]) + 5
+    states = kept_state_vectors(rounds, wanted, HUMAN, LAPTOP)
+    np.testing.assert_array_equal(states, np.concatenate(expected)[:wanted])
+    assert states.base is None

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import os
 import sys
 import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import BinaryIO
 
 import numpy as np
 
@@ -80,7 +80,7 @@ _HEADERS = {
 }
 
 
-def _read_float64(stored: BinaryIO, shape: tuple[int, ...] | None) -> np.ndarray | None:
+def _read_float64(stored: io.BufferedReader, shape: tuple[int, ...] | None) -> np.ndarray | None:
     """The .npy file's numbers, read straight into an array of their own; None unless they
     are float64 in C order, of `shape` if one is asked for, and the file holds all of them
     and nothing more."""
@@ -91,7 +91,7 @@ def _read_float64(stored: BinaryIO, shape: tuple[int, ...] | None) -> np.ndarray
     if dtype != np.dtype("<f8") or fortran_order or (shape is not None and found != shape):
         return None
     array = np.empty(found, dtype=np.float64)
-    if stored.readinto(memoryview(array).cast("B")) != array.nbytes or stored.read(1):
+    if stored.readinto(array.data.cast("B")) != array.nbytes or stored.read(1):
         return None
     return array
 

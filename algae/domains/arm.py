@@ -421,7 +421,8 @@ def _trajectory_set(scene_json: str) -> TrajectorySet:
     wanted = int(layout["trajectories"])
     table_top = float(layout["table_top"])
     human, laptop = state_objects(scene)
-    rounds = []  # per round: the draws, their frames, which of them clear the table
+    # per round: the draws, their frames, which of them clear the table
+    rounds: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     found = drawn = 0
     for _ in range(SAMPLING_ROUNDS):
         # draw what the clearance rate seen so far says is missing, with a margin: forward

@@ -252,7 +252,7 @@ def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str
     return _by_identity(
         states,
         digests,
-        lambda: hashlib.sha256(memoryview(np.ascontiguousarray(states, dtype=float))).hexdigest(),
+        lambda: hashlib.sha256(np.ascontiguousarray(states, dtype=float).data).hexdigest(),
     )
 
 

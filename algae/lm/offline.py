@@ -42,14 +42,15 @@ CANDIDATES_VERSION = 2
 
 #: What the offline answers are computed from, relative to the package: the candidates and
 #: their evidence (features, IRL), the domains (trajectory sets, feature values, words), the
-#: sandbox that runs the answered code, and the prior. tests/lm/test_offline.py checks that
-#: every module an answer loads is here.
+#: sandbox that runs the answered code, the store their sets and counts are kept in, and the
+#: prior. tests/lm/test_offline.py checks that every module an answer loads is here.
 ANSWER_SOURCES = (
     "__init__.py",
     "errors.py",
     "irl.py",
     "sandbox.py",
     "_sandbox_child.py",
+    "store.py",
     "text.py",
     "domains",
     "features",

@@ -252,7 +252,7 @@ def test_a_recording_whose_trajectories_cannot_be_sampled_is_refused_at_import(
     import algae.domains.arm as arm
 
     monkeypatch.setattr(
-        arm, "clear_of_table", lambda positions, top: np.zeros(len(positions), bool)
+        arm, "frames_clear_of_table", lambda positions, count, top: np.zeros(count, bool)
     )
     scene = tmp_path / "scene.yaml"  # a scene of its own: no set of it is kept from other tests
     scene.write_text((PEOPLE / "laptop" / "scene.yaml").read_text().replace("-0.05", "-0.051"))

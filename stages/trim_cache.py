@@ -1,4 +1,4 @@
-"""trim-cache: keep the synthesized features' count store (`sandbox.cache`) within a size."""
+"""trim-cache: keep the `sandbox.cache` store (features' counts, arm sets) within a size."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ def trim_cache(
     ),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Remove the least recently used counts from the `sandbox.cache` folder until it holds at
-    most `max_mb` megabytes. What a stage writes is the same with or without them; every
+    """Remove the least recently used counts and sets from the `sandbox.cache` folder until it
+    holds at most `max_mb` megabytes. What a stage writes is the same with or without them; every
     change of algae's code makes new keys, so an untrimmed store only grows. `make pipeline`
     runs this after `dvc repro`."""
     params = load_params(params_file, "sandbox")

@@ -407,9 +407,9 @@ def clear_of_table(positions: np.ndarray, table_top: float) -> np.ndarray:
 
 def frames_clear_of_table(positions: np.ndarray, count: int, table_top: float) -> np.ndarray:
     """clear_of_table for link_frames' positions (8, 3, count * waypoints) of `count`
-    trajectories: (count,)."""
-    heights = positions[1:, 2].reshape(positions.shape[0] - 1, count, -1)
-    return heights.min(axis=(0, 2)) >= table_top + CLEARANCE
+    trajectories, read in place (a view in clear_of_table's layout): (count,)."""
+    frames = positions.transpose(2, 0, 1).reshape(count, -1, *positions.shape[:2])
+    return clear_of_table(frames, table_top)
 
 
 @partial(kept_sets, stored=True)

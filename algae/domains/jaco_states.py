@@ -49,13 +49,13 @@ def kept_state_vectors(
         rows = np.flatnonzero(kept)[: wanted - filled]
         count, stop = q.shape[0], filled + len(rows)
         target = out[filled:stop]
-        target[..., :7] = q[rows]
+        target[..., JOINTS] = q[rows]
         frames = rotations[:N_LINKS].reshape(9 * N_LINKS, count, waypoints)
-        target[..., 7:70] = frames[:, rows].transpose(1, 2, 0)
+        target[..., ROTATIONS] = frames[:, rows].transpose(1, 2, 0)
         frames = positions[:N_LINKS].reshape(3 * N_LINKS, count, waypoints)
-        target[..., 70:91] = frames[:, rows].transpose(1, 2, 0)
-        target[..., 91:94] = np.asarray(human, dtype=float)
-        target[..., 94:97] = np.asarray(laptop, dtype=float)
+        target[..., POSITIONS] = frames[:, rows].transpose(1, 2, 0)
+        target[..., HUMAN] = np.asarray(human, dtype=float)
+        target[..., LAPTOP] = np.asarray(laptop, dtype=float)
         filled = stop
         if filled == wanted:
             break
@@ -116,7 +116,11 @@ def joint_paths_around(demos: np.ndarray, count: int, rng: np.random.Generator) 
     )
 
 
-#: Where the state keeps the end effector's (link 7's) position and rotation, and the objects.
+#: Where the state keeps the joint angles, links 1-7's rotations and positions (the layout
+#: above), the end effector's (link 7's) position and rotation, and the objects.
+JOINTS = slice(0, 7)
+ROTATIONS = slice(7, 7 + 9 * N_LINKS)
+POSITIONS = slice(ROTATIONS.stop, ROTATIONS.stop + 3 * N_LINKS)
 EE_POSITION = slice(88, 91)
 EE_ROTATION = slice(61, 70)
 HUMAN = slice(91, 94)

@@ -87,6 +87,28 @@ _M_MMAP_THRESHOLD = -3
 MMAP_THRESHOLD_BYTES = 128 << 10
 
 
+#: glibc's mallopt parameter for how much free memory at the heap's top is kept rather than
+#: returned to the system.
+_M_TRIM_THRESHOLD = -1
+#: What a job process allocates from its heap rather than mapping of its own: glibc's largest
+#: threshold on 64-bit systems (a trajectory set's arrays, ~16 MB, are below it).
+JOB_MMAP_THRESHOLD_BYTES = 32 << 20
+#: What free memory at the top of a job's heap it keeps for its next arrays.
+JOB_TRIM_THRESHOLD_BYTES = 1 << 30
+
+
+def _job_allocation() -> None:
+    """In a job process (it lives for one code): take the code's arrays from the heap and keep
+    what it frees for the next ones. With this process's fixed threshold every temporary
+    array of a code (a few per state feature, each the size of a trajectory set) was mapped
+    anew and its pages faulted in and zeroed, about a third of a job's time on the arm's sets.
+    The job's memory goes with it, so what it keeps cannot grow this process's."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None)
+        libc.mallopt(_M_MMAP_THRESHOLD, JOB_MMAP_THRESHOLD_BYTES)
+        libc.mallopt(_M_TRIM_THRESHOLD, JOB_TRIM_THRESHOLD_BYTES)
+
+
 def _fixed_allocation() -> None:
     """Map every allocation from MMAP_THRESHOLD_BYTES up of its own, and return it on free:
     glibc otherwise raises the threshold after a large free and keeps later inputs in a heap
@@ -412,6 +434,7 @@ def _job_process(
             os.dup2(null, fd)
         os.close(null)
         resource.setrlimit(resource.RLIMIT_CPU, (_JOB_CPU_SECONDS, _JOB_CPU_SECONDS + 1))
+        _job_allocation()
         refused.load()  # from here on: no files, sockets, processes or signals
         try:
             frames = job_frames(_values(code, refs, scenes, inputs), None)

@@ -186,5 +186,28 @@ def paths_figure(
     for axis, (path, caption, color) in zip(np.atleast_1d(axes), panels, strict=True):
         draw(axis, scene, path, caption, color)
     figure.suptitle(title, fontsize=9)
-    figure.tight_layout()
+    _row_layout(figure, len(figure.axes))
     return figure
+
+
+#: The margins around a row of panels, in inches: room for tick labels left of and below
+#: the panels, for each panel's title and the figure's above them, and between panels.
+ROW_MARGINS = {"left": 0.45, "right": 0.1, "bottom": 0.4, "top": 0.55, "gap": 0.5}
+
+
+def _row_layout(figure, count: int) -> None:
+    """Place a row of `count` panels with fixed margins (ROW_MARGINS) rather than by
+    tight_layout, which draws the figure once more to measure every text: a third of a
+    figure's time, and the report draws one per training scene and seed."""
+    width, height = figure.get_size_inches()
+    margins = ROW_MARGINS
+    panel_width = (
+        width - margins["left"] - margins["right"] - (count - 1) * margins["gap"]
+    ) / count
+    figure.subplots_adjust(
+        left=margins["left"] / width,
+        right=1 - margins["right"] / width,
+        bottom=margins["bottom"] / height,
+        top=1 - margins["top"] / height,
+        wspace=margins["gap"] / panel_width,
+    )

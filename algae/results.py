@@ -29,7 +29,27 @@ def per_seed(rows: Iterable[dict], **match) -> dict[int, float]:
     for r in rows:
         if all(r[k] == v for k, v in match.items()):
             by_seed.setdefault(r["seed"], []).append(r["normalized_reward"])
+    return _seed_means(by_seed)
+
+
+def _seed_means(by_seed: dict[int, list[float]]) -> dict[int, float]:
     return {seed: float(np.mean(v)) for seed, v in sorted(by_seed.items())}
+
+
+#: What a Table 1 cell is made of: the rows of one method at one iteration, in one column
+#: (domain and scenario), under one shift (the rows' split).
+CELL_KEYS = ("method", "iteration", "domain", "scenario", "split")
+
+
+def cells_per_seed(rows: Iterable[dict]) -> dict[tuple, dict[int, float]]:
+    """per_seed of every cell at once, by its CELL_KEYS values: one pass over the rows, where
+    asking per_seed cell by cell passed over all of them for each (a report of ten seeds has
+    tens of thousands of rows and hundreds of cells)."""
+    by_cell: dict[tuple, dict[int, list[float]]] = {}
+    for r in rows:
+        cell = by_cell.setdefault(tuple(r[k] for k in CELL_KEYS), {})
+        cell.setdefault(r["seed"], []).append(r["normalized_reward"])
+    return {key: _seed_means(by_seed) for key, by_seed in by_cell.items()}
 
 
 def split_tables(rows: Sequence[dict], domain_order: Sequence[str] = ()) -> tuple[dict, dict]:
@@ -72,20 +92,14 @@ def table1(
         ],
         domain_order,
     )
+    cells = cells_per_seed(rows)
     out: dict = {}
     for method in METHODS:
         iteration = last if method == "ALGAE" else -1
         for domain, scenario in columns:
             cell = {}
             for shift in SHIFTS:
-                seeds = per_seed(
-                    rows,
-                    method=method,
-                    iteration=iteration,
-                    domain=domain,
-                    scenario=scenario,
-                    split=shift,
-                )
+                seeds = cells.get((method, iteration, domain, scenario, shift), {})
                 if seeds:
                     cell[shift] = mean_se(list(seeds.values()))
             if cell:
@@ -175,6 +189,7 @@ def seed_by_seed(rows: Sequence[dict], sanity: dict, columns: Collection[str]) -
     iteration against the true-feature ceiling, seed by seed, for Table 1's columns, so that a
     reader sees whether a column's gap is one seed's or every seed's."""
     last = final_iteration(rows)
+    cells = cells_per_seed(rows)
     out: dict = {}
     for domain, entry in sanity.items():
         for scenario, by_shift in entry.get("per_seed_under_shifts", {}).items():
@@ -183,14 +198,7 @@ def seed_by_seed(rows: Sequence[dict], sanity: dict, columns: Collection[str]) -
                 continue
             for shift in SHIFTS:
                 ceilings = by_shift.get(shift, {})
-                algae = per_seed(
-                    rows,
-                    method="ALGAE",
-                    iteration=last,
-                    domain=domain,
-                    scenario=scenario,
-                    split=shift,
-                )
+                algae = cells.get(("ALGAE", last, domain, scenario, shift), {})
                 out.setdefault(column, {})[shift] = [
                     {
                         "seed": seed,

@@ -16,11 +16,14 @@ import io
 import os
 import sys
 import time
+import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+
+from algae.features.vocabulary import lasting
 
 
 @lru_cache(maxsize=1)
@@ -33,6 +36,29 @@ def implementation_digest() -> str:
     for path in sorted(root.rglob("*.py")):
         digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
+
+
+#: The names of read-only arrays that say what they hold, by identity while each lives:
+#: a trajectory set is named by the key it is built under (the scene and algae's code, which
+#: fix its numbers), so that what keys values by an array's numbers (features/values.py) need
+#: not hash its 16 MB again in every stage that reads it.
+_NAMES: dict[int, tuple[weakref.ref, str]] = {}
+
+
+def name_array(array: np.ndarray, name: str) -> None:
+    """Let `name` stand for the numbers of `array` where they cannot change (`lasting`: a
+    view of a writable array can, and is not named)."""
+    if not lasting(array):
+        return
+    key = id(array)
+    _NAMES[key] = (weakref.ref(array), name)
+    weakref.finalize(array, _NAMES.pop, key, None)
+
+
+def array_name(array: np.ndarray) -> str | None:
+    """The name given to this very array (name_array), if it was given one."""
+    named = _NAMES.get(id(array))
+    return named[1] if named is not None and named[0]() is array else None
 
 
 @dataclass(frozen=True)

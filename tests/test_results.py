@@ -12,10 +12,13 @@ from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.results import (
     CEILING,
+    CELL_KEYS,
     GAP,
+    cells_per_seed,
     iterative,
     learned_reward_markdown,
     mean_se,
+    per_seed,
     split_tables,
     table1,
     table1_markdown,
@@ -92,6 +95,14 @@ def test_mean_and_standard_error_across_seeds():
     assert mean_se([1.0]) == {"mean": 1.0, "se": 0.0}
     result = mean_se([0.5, 0.7])
     assert result["mean"] == pytest.approx(0.6) and result["se"] == pytest.approx(0.1)
+
+
+def test_every_cells_seeds_at_once_are_what_per_seed_gives_cell_by_cell():
+    every = rows()
+    cells = cells_per_seed(every)
+    assert set(cells) == {tuple(r[k] for k in CELL_KEYS) for r in every}
+    for key, seeds in cells.items():
+        assert seeds == per_seed(every, **dict(zip(CELL_KEYS, key, strict=True)))
 
 
 def test_table1_uses_algae_final_iteration_and_skips_multi_feature_scenarios():

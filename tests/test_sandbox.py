@@ -440,6 +440,33 @@ def test_a_last_answer_is_read_and_its_process_stopped():
     assert not _retiring(now) and _retiring(now - RETIRE_GROWTH_BYTES - (1 << 20))
 
 
+def test_a_job_reuses_its_freed_memory_for_its_next_arrays():
+    """The sandbox process maps every large allocation of its own (its heap must not grow
+    with the batches); a job process takes its arrays from the heap instead, so that the
+    temporaries of a code, each the size of a trajectory set, are not faulted in anew one
+    after another. Measured in a fresh interpreter each, as the sandbox process is one."""
+    script = (
+        "import resource, sys, numpy as np\n"
+        "from algae._sandbox_child import _fixed_allocation, _job_allocation\n"
+        "_fixed_allocation()\n"
+        "if sys.argv[1] == 'job':\n"
+        "    _job_allocation()\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+        "for _ in range(5):\n"
+        "    np.ones((21000, 97)).sum()\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n"
+    )
+
+    def faults_of_five_arrays(kind: str) -> int:
+        done = subprocess.run(
+            [sys.executable, "-c", script, kind], capture_output=True, text=True, check=True
+        )
+        return int(done.stdout)
+
+    # about one array's pages against five arrays' (fewer of either with huge pages)
+    assert 2 * faults_of_five_arrays("job") < faults_of_five_arrays("server")
+
+
 def test_a_forked_workers_copy_of_a_server_is_neither_used_nor_stopped_there():
     """The local pool forks a stage's process: a worker starts servers of its own, and leaves
     its parent's alone (stopping a copy would kill the parent's process group)."""

@@ -2,7 +2,7 @@ import os
 
 import numpy as np
 
-from algae.store import ArrayStore, trim_store
+from algae.store import ArrayStore, array_name, name_array, trim_store
 
 
 def test_a_stored_file_that_is_not_of_the_shape_asked_for_is_not_used(tmp_path):
@@ -44,3 +44,18 @@ def test_trimming_the_store_removes_the_least_recently_used_first(tmp_path):
     left = {p.name for p in tmp_path.glob("*/*")}
     assert left == {"aa1.npy", "dd4.npy", fresh.name}
     assert trim_store(tmp_path, 0).kept == 0 and not list(tmp_path.glob("*/*.npy"))
+
+
+def test_only_an_array_that_cannot_change_is_named_and_only_while_it_lives():
+    kept = np.arange(6.0)
+    kept.setflags(write=False)
+    name_array(kept, "six numbers")
+    assert array_name(kept) == "six numbers"
+    writable, view = np.arange(6.0), kept[1:]
+    name_array(writable, "changes"), name_array(view, "a view")
+    assert array_name(writable) is None and array_name(view) is None
+    assert array_name(kept.copy()) is None
+    del kept
+    again = np.arange(6.0)  # may take the identity the named array had
+    again.setflags(write=False)
+    assert array_name(again) is None

@@ -22,7 +22,7 @@ import numpy as np
 from algae.errors import AlgaeError
 from algae.features.spec import FeatureSpec
 from algae.features.vocabulary import FeatureKind
-from algae.store import ArrayStore, implementation_digest
+from algae.store import ArrayStore, implementation_digest, name_array
 
 #: How the figures draw the colour names the shipped scenes use; any other colour a scene spec
 #: names must be one matplotlib knows (a CSS colour name such as 'gold', or '#rrggbb').
@@ -376,10 +376,15 @@ def kept_sets(
     read there is the very numbers `build` made (its key is the scene and algae's code)."""
 
     def read_or_build(scene_json: str) -> TrajectorySet:
+        key = _set_key(build, scene_json)
+        made = _read_or_build(key, scene_json)
+        name_array(made.states, f"set {key}")  # its numbers are the key's, read or made
+        return made
+
+    def _read_or_build(key: str, scene_json: str) -> TrajectorySet:
         store = _set_store.store if stored else None
         if store is None or json.loads(scene_json)["split"] not in STORED_SPLITS:
             return build(scene_json)
-        key = _set_key(build, scene_json)
         states = store.get(key)
         if states is not None and states.ndim == 3:
             states.setflags(write=False)

@@ -36,7 +36,7 @@ from algae.errors import AlgaeError
 from algae.features.spec import AUTHORED, CODE, COORDINATE, FeatureSpec
 from algae.features.vocabulary import lasting, our_code_values
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
-from algae.store import ArrayStore, implementation_digest
+from algae.store import ArrayStore, array_name, implementation_digest
 
 
 @dataclass
@@ -248,11 +248,16 @@ def _text_digest(text: str) -> str:
 
 
 def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str]]) -> str:
-    """The sha256 of the states' numbers: what keys values kept beyond this process."""
+    """What keys values kept beyond this process by the states' numbers: the name of a
+    trajectory set (the key it was built under, algae/store.py `name_array`), else the sha256
+    of the numbers."""
     return _by_identity(
         states,
         digests,
-        lambda: hashlib.sha256(np.ascontiguousarray(states, dtype=float).data).hexdigest(),
+        lambda: (
+            array_name(states)
+            or hashlib.sha256(np.ascontiguousarray(states, dtype=float).data).hexdigest()
+        ),
     )
 
 

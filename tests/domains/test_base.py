@@ -9,7 +9,7 @@ import pytest
 from algae.domains import base
 from algae.domains.base import TrajectorySet
 from algae.features.vocabulary import lasting
-from algae.store import ArrayStore
+from algae.store import ArrayStore, array_name
 
 
 def test_sets_are_kept_by_their_bytes_and_the_least_recently_used_go_first(monkeypatch):
@@ -124,3 +124,19 @@ def test_index_of_finds_a_member_and_nothing_that_differs_anywhere():
     assert trajectories.index_of(states[20]) == 20
     assert trajectories.index_of(states[3][:-1]) == -1
     assert trajectories.index_of(states[3] + 0.5) == -1
+
+
+def test_a_set_is_named_by_its_key_whether_sampled_or_read_from_the_store(store):
+    """What keys values by a set's numbers (features/values.py) goes by the set's name instead
+    of hashing it: the same name for the same scene's set in every stage, sampled or read."""
+
+    def sample(scene_json: str) -> TrajectorySet:
+        states = np.random.default_rng(len(scene_json)).normal(size=(10, 4, 3))
+        states.setflags(write=False)
+        return TrajectorySet(states=states, exact=False)
+
+    sampled = base.kept_sets(sample, stored=True)(_scene_json("a", "train")).states
+    read = base.kept_sets(sample, stored=True)(_scene_json("a", "train")).states
+    other = base.kept_sets(sample, stored=True)(_scene_json("b", "train")).states
+    assert read is not sampled and array_name(read) == array_name(sampled) is not None
+    assert array_name(other) not in (None, array_name(sampled))

@@ -89,31 +89,69 @@ class ArrayStore:
         return array
 
     def put(self, key: str, array: np.ndarray) -> None:
+        """Keep `array` under `key`, as the .npy file np.save writes (its header made once
+        per shape: a stage writes tens of thousands of small arrays of a few shapes)."""
         path = self._path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-        with open(partial, "wb") as out:
-            np.save(out, np.ascontiguousarray(array, dtype=np.float64))
+        folder, name = os.path.split(path)
+        partial = os.path.join(folder, f".{name}.{os.getpid()}.partial")
+        numbers = np.ascontiguousarray(array, dtype=np.float64)
+        with _new_file(partial) as out:
+            out.write(_npy_header(numbers.shape))
+            out.write(numbers.reshape(-1).view(np.uint8).data)
         os.replace(partial, path)
 
-    def _path(self, key: str) -> Path:
-        return self.folder / key[:2] / f"{key}.npy"
+    def _path(self, key: str) -> str:
+        return os.path.join(self.folder, key[:2], f"{key}.npy")
 
 
+def _new_file(path: str) -> io.BufferedWriter:
+    """`path` opened for writing, its folder made where it is missing (the folder's first
+    file, or a folder removed by hand): one system call for the common case, not a makedirs
+    per file."""
+    try:
+        return open(path, "wb")  # the caller's `with` closes it
+    except FileNotFoundError:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        return open(path, "wb")
+
+
+@lru_cache(maxsize=256)
+def _npy_header(shape: tuple[int, ...]) -> bytes:
+    """What np.save writes before the numbers of a float64 array of `shape` in C order."""
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "<f8", "fortran_order": False, "shape": shape}
+    )
+    return header.getvalue()
+
+
+#: The lengths of the header's size field after each .npy version's magic.
+_SIZE_FIELDS = {b"\x93NUMPY\x01\x00": 2, b"\x93NUMPY\x02\x00": 4}
 _HEADERS = {
-    (1, 0): np.lib.format.read_array_header_1_0,
-    (2, 0): np.lib.format.read_array_header_2_0,
+    b"\x93NUMPY\x01\x00": np.lib.format.read_array_header_1_0,
+    b"\x93NUMPY\x02\x00": np.lib.format.read_array_header_2_0,
 }
+
+
+@lru_cache(maxsize=256)
+def _parsed_header(magic: bytes, size_field: bytes, header: bytes) -> tuple:
+    """numpy's own reading of a .npy header (shape, fortran order, dtype), memoized by its
+    bytes: a store's files have a few shapes, and numpy parses the text by ast.literal_eval,
+    which cost more than reading a small array's numbers. Raises ValueError on a bad one."""
+    return _HEADERS[magic](io.BytesIO(size_field + header))
 
 
 def _read_float64(stored: io.BufferedReader, shape: tuple[int, ...] | None) -> np.ndarray | None:
     """The .npy file's numbers, read straight into an array of their own; None unless they
     are float64 in C order, of `shape` if one is asked for, and the file holds all of them
     and nothing more."""
-    header = _HEADERS.get(np.lib.format.read_magic(stored))
-    if header is None:
+    magic = stored.read(8)
+    size_bytes = _SIZE_FIELDS.get(magic)
+    if size_bytes is None:
         return None
-    found, fortran_order, dtype = header(stored)
+    size_field = stored.read(size_bytes)
+    header = stored.read(int.from_bytes(size_field, "little"))
+    found, fortran_order, dtype = _parsed_header(magic, size_field, header)
     if dtype != np.dtype("<f8") or fortran_order or (shape is not None and found != shape):
         return None
     array = np.empty(found, dtype=np.float64)

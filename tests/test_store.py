@@ -31,7 +31,7 @@ def test_trimming_the_store_removes_the_least_recently_used_first(tmp_path):
         store.put(key, column)
         os.utime(store._path(key), (1000.0 + i, 1000.0 + i))
     assert store.get("aa1", (128,)) is not None  # now the most recently used
-    size = store._path("aa1").stat().st_size
+    size = os.stat(store._path("aa1")).st_size
     stale = tmp_path / "ee" / ".ee5.npy.99.partial"
     stale.parent.mkdir()
     stale.write_bytes(b"x")
@@ -59,3 +59,22 @@ def test_only_an_array_that_cannot_change_is_named_and_only_while_it_lives():
     again = np.arange(6.0)  # may take the identity the named array had
     again.setflags(write=False)
     assert array_name(again) is None
+
+
+def test_a_kept_array_is_the_file_np_save_writes_and_its_folder_comes_back(tmp_path):
+    """The store writes a .npy header of its own making once per shape: the file is still
+    np.save's, byte for byte, and a folder removed by hand is made again by the next write."""
+    import io
+    import shutil
+
+    store = ArrayStore(tmp_path)
+    for array in (np.random.default_rng(0).normal(size=(3, 21, 5)), np.arange(6.0).reshape(2, 3).T):
+        store.put("ab" + "c" * 62, array)
+        saved = io.BytesIO()
+        np.save(saved, np.ascontiguousarray(array))
+        with open(store._path("ab" + "c" * 62), "rb") as kept:
+            assert kept.read() == saved.getvalue()
+        np.testing.assert_array_equal(store.get("ab" + "c" * 62, array.shape), array)
+    shutil.rmtree(tmp_path / "ab")
+    store.put("ab" + "d" * 62, np.ones(4))
+    np.testing.assert_array_equal(store.get("ab" + "d" * 62), np.ones(4))

@@ -1,5 +1,5 @@
-"""Three costs around the work, each measured both ways in one run: a sandbox job's memory,
-a report figure's layout, and Table 1's cells.
+"""Four costs around the work, each measured both ways in one run: a sandbox job's memory,
+a report figure's layout, Table 1's cells, and the count store's small files.
 
 1. A job process of the sandbox (a fork of its server, one per code and batch) either maps
    each large array of its own, as the server does, or takes it from its heap and keeps what
@@ -11,6 +11,9 @@ a report figure's layout, and Table 1's cells.
    tight below 1.
 3. Table 1's per-seed means: every cell in one pass (`cells_per_seed`) or one pass over the
    rows per cell (`per_seed`), on an evaluation of ten seeds' shape. Target: below 1.
+4. A 1000-number column (a feature's counts over a set) put into and read back from the
+   count store (`ArrayStore`) against the same file written by np.save after a makedirs and
+   read through numpy's own header parse, as the store did before. Target: below 1.
 
 Run from the repository root inside the venv:
 
@@ -128,10 +131,55 @@ def cells_seconds(one_pass: bool) -> float:
     return time.perf_counter() - start
 
 
+def store_seconds(ours: bool, count: int = 2000) -> tuple[float, float]:
+    """Seconds per put and per read of a 1000-number column, in a fresh temporary folder."""
+    import tempfile
+
+    from algae.store import ArrayStore
+
+    column = np.random.default_rng(2).normal(size=1000)
+    keys = [f"{k:064x}" for k in range(count)]
+    with tempfile.TemporaryDirectory() as folder:
+        store = ArrayStore(Path(folder))
+        start = time.perf_counter()
+        for key in keys:
+            store.put(key, column) if ours else _saved(Path(folder), key, column)
+        put = (time.perf_counter() - start) / count
+        start = time.perf_counter()
+        for key in keys:
+            store.get(key, (1000,)) if ours else _loaded(Path(folder), key)
+        return put, (time.perf_counter() - start) / count
+
+
+def _saved(folder: Path, key: str, column: np.ndarray) -> None:
+    """The store's put before: a makedirs, np.save, a rename."""
+    path = folder / key[:2] / f"{key}.npy"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.partial")
+    with open(partial, "wb") as out:
+        np.save(out, column)
+    partial.replace(path)
+
+
+def _loaded(folder: Path, key: str) -> np.ndarray:
+    """The store's get before: numpy's header parse, the numbers read into an array."""
+    import os
+
+    path = folder / key[:2] / f"{key}.npy"
+    with open(path, "rb") as stored:
+        np.lib.format.read_magic(stored)
+        shape, _, _ = np.lib.format.read_array_header_1_0(stored)
+        array = np.empty(shape)
+        stored.readinto(array.data.cast("B"))
+    os.utime(path)
+    return array
+
+
 def main() -> None:
     heap, mapped = job_seconds(True), job_seconds(False)
     fixed, tight = figure_seconds(True), figure_seconds(False)
     one, each = cells_seconds(True), cells_seconds(False)
+    (put, get), (saved, loaded) = store_seconds(True), store_seconds(False)
     result = {
         "job_ms": {"heap": round(1000 * heap, 1), "mapped": round(1000 * mapped, 1)},
         "job_ratio": round(heap / mapped, 2),
@@ -139,6 +187,10 @@ def main() -> None:
         "figure_ratio": round(fixed / tight, 2),
         "cells_ms": {"one_pass": round(1000 * one, 1), "per_cell": round(1000 * each, 1)},
         "cells_ratio": round(one / each, 3),
+        "store_put_us": {"ours": round(1e6 * put), "np_save": round(1e6 * saved)},
+        "store_put_ratio": round(put / saved, 2),
+        "store_get_us": {"ours": round(1e6 * get), "numpy_header": round(1e6 * loaded)},
+        "store_get_ratio": round(get / loaded, 2),
     }
     print(json.dumps(result, indent=1))
     if "--write" in sys.argv[1:]:

@@ -172,9 +172,11 @@ TRAJECTORIES = ArtifactKind(
 )
 VALIDATION = ArtifactKind(
     "validation",
-    "Whether the optimized trajectory explains a demonstration.",
+    "Whether the optimized trajectory explains the demonstrations, per scene the user "
+    "demonstrated in (the training scene and any scene they were asked in).",
     (
         *_KEY,
+        Column("scene_id", pa.string(), "the scene the plan was judged in: train, query-0.."),
         Column(
             "mode",
             pa.string(),
@@ -191,17 +193,19 @@ VALIDATION = ArtifactKind(
         Column("epsilon", pa.float64(), "the threshold"),
         Column("passed", pa.bool_(), "distance < epsilon (demo-compare: <= its tolerance)"),
     ),
-    key=(*_KEY_NAMES,),
+    key=(*_KEY_NAMES, "scene_id"),
 )
 
 VERDICTS = ArtifactKind(
     "verdicts",
-    "Only whether each scenario is done: what the loop (and propose) may know of validation.",
+    "Only whether the plan was good enough in each scene the user demonstrated in: what the "
+    "loop (and propose) may know of validation; a scenario is done when every scene passed.",
     (
         *_KEY,
-        Column("passed", pa.bool_(), "the reward explains the demonstrations; stop asking"),
+        Column("scene_id", pa.string(), "the scene the plan was judged in: train, query-0.."),
+        Column("passed", pa.bool_(), "the plan is as good as the user's own there"),
     ),
-    key=(*_KEY_NAMES,),
+    key=(*_KEY_NAMES, "scene_id"),
 )
 FEATURES = ArtifactKind(
     "features",

@@ -39,38 +39,26 @@ from algae.irl import IrlFit, fit_maxent_scenes
 from algae.lm.queries import ACCEPTED, REJECTED, Outcome, propose_feature, synthesize_feature
 from algae.lm.session import Session
 from algae.planning import best_index
-from algae.protocol import Validation, contrast_demo, contrast_scene, planner_barred
+from algae.protocol import Validation, contrast_demo, planner_barred
 from algae.refine import Refinement, refine
 
-#: Validation as the loop calls it: (a scene the user demonstrated in, their demonstrations
-#: there, the plan of iteration k there, k) -> the verdict. The paper's oracle
+#: Validation as the loop calls it: the plan of iteration k -> the verdict. The paper's oracle
 #: (algae.user.oracle.validate_oracle) closes over the hidden true features; demo-rank over nothing.
-Validate = Callable[[Scene, np.ndarray, "Plan", int], "Validation"]
+Validate = Callable[[Scene, "Plan", int], "Validation"]
 
 
 @dataclass(frozen=True)
 class Iteration:
-    """What iteration k of Algorithm 1 saw and did: the reward it fitted, its plan and verdict
-    in each scene the user demonstrated in (the training scene first), and, where a verdict
-    failed and k < K, the proposal and the code it asked for."""
+    """What iteration k of Algorithm 1 saw and did: the reward it fitted, its plan and verdict,
+    and, where the verdict failed and k < K, the proposal and the code it asked for."""
 
     k: int
     features: tuple[FeatureSpec, ...]
     weights: np.ndarray
-    plans: tuple[Plan, ...]
-    validations: tuple[Validation, ...]
+    plan: Plan
+    validation: Validation
     proposal: Outcome | None = None
     synthesis: Outcome | None = None
-
-    @property
-    def plan(self) -> Plan:
-        """The plan in the training scene."""
-        return self.plans[0]
-
-    @property
-    def passed(self) -> bool:
-        """The plan is as good as the user's own in every scene they demonstrated in."""
-        return all(v.passed for v in self.validations)
 
 
 def run(
@@ -90,35 +78,30 @@ def run(
     """Algorithm 1 for one scenario and seed: at most `iterations` features added, one per
     iteration, until a plan validates; the last entry holds the final reward. `more` are
     demonstrations given in other scenes (where the learner asked, algae/asking.py): the fit
-    and the proposal's evidence count them, and the plan is made and judged there too, as in
-    the training scene. The contrast is the training scene's, or where the plan passed there,
-    the first scene where it did not. `seed` picks each iteration's contrast demonstration, as
-    the stages do."""
+    and the proposal's evidence count them; plan, contrast and validation are the training
+    scene's. `seed` picks each iteration's contrast demonstration, as the stages do."""
     describe = domain_for(scene.kind).describe
     features = list(initial)
-    given = [(scene, demos), *more]
     history = []
     for k in range(iterations + 1):
         weights = fit(scene, demos, features, l2, more).weights  # fit-irl
-        plans = tuple(optimize(s, features, weights, refinement, d) for s, d in given)
-        verdicts = tuple(validate(s, d, p, k) for (s, d), p in zip(given, plans, strict=True))
-        step = Iteration(k, tuple(features), weights, plans, verdicts)
-        if step.passed or k == iterations:
+        plan = optimize(scene, features, weights, refinement, demos)  # optimize
+        verdict = validate(scene, plan, k)  # validate
+        step = Iteration(k, tuple(features), weights, plan, verdict)
+        if verdict.passed or k == iterations:
             history.append(step)
             break
-        shown = contrast_scene([not v.passed for v in verdicts])
-        shown_scene, shown_demos = given[shown]
         proposal = propose_feature(  # propose
             session,
             prompts,
-            shown_scene,
-            shown_demos,
-            contrast_demo(len(shown_demos), seed, k, scene.scenario),
-            plans[shown].states,
+            scene,
+            demos,
+            contrast_demo(len(demos), seed, k, scene.scenario),
+            plan.states,
             features,
             [describe(f) for f in features],
             l2,
-            [g for i, g in enumerate(given) if i != shown],
+            more,
         )
         synthesis = None
         if proposal.status == ACCEPTED:  # synthesize

@@ -172,11 +172,9 @@ TRAJECTORIES = ArtifactKind(
 )
 VALIDATION = ArtifactKind(
     "validation",
-    "Whether the optimized trajectory explains the demonstrations, per scene the user "
-    "demonstrated in (the training scene and any scene they were asked in).",
+    "Whether the optimized trajectory explains a demonstration.",
     (
         *_KEY,
-        Column("scene_id", pa.string(), "the scene the plan was judged in: train, query-0.."),
         Column(
             "mode",
             pa.string(),
@@ -193,19 +191,17 @@ VALIDATION = ArtifactKind(
         Column("epsilon", pa.float64(), "the threshold"),
         Column("passed", pa.bool_(), "distance < epsilon (demo-compare: <= its tolerance)"),
     ),
-    key=(*_KEY_NAMES, "scene_id"),
+    key=(*_KEY_NAMES,),
 )
 
 VERDICTS = ArtifactKind(
     "verdicts",
-    "Only whether the plan was good enough in each scene the user demonstrated in: what the "
-    "loop (and propose) may know of validation; a scenario is done when every scene passed.",
+    "Only whether each scenario is done: what the loop (and propose) may know of validation.",
     (
         *_KEY,
-        Column("scene_id", pa.string(), "the scene the plan was judged in: train, query-0.."),
-        Column("passed", pa.bool_(), "the plan is as good as the user's own there"),
+        Column("passed", pa.bool_(), "the reward explains the demonstrations; stop asking"),
     ),
-    key=(*_KEY_NAMES, "scene_id"),
+    key=(*_KEY_NAMES,),
 )
 FEATURES = ArtifactKind(
     "features",

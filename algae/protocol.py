@@ -10,7 +10,6 @@ import-linter contracts in pyproject.toml keep it so.
 from __future__ import annotations
 
 import zlib
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,13 +36,6 @@ def contrast_demo(n_demos: int, seed: int, iteration: int, scenario: str) -> int
     """
     rng = np.random.default_rng([seed, iteration, zlib.crc32(scenario.encode())])
     return int(rng.integers(n_demos))
-
-
-def contrast_scene(failed: Sequence[bool]) -> int:
-    """Of the scenes the user demonstrated in (the training scene first), the one the proposal's
-    contrast is shown in: the first where the user judged the plan worse than their own, as a
-    person shows a plan where it went wrong; the training scene where none did."""
-    return next((i for i, bad in enumerate(failed) if bad), 0)
 
 
 def planner_barred(trajectories: TrajectorySet, demos: np.ndarray | None) -> np.ndarray:

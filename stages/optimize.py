@@ -10,13 +10,7 @@ from algae.algorithm import optimize as plan
 from algae.artifact_rows import trajectory_rows
 from algae.artifacts import TRAJECTORIES, WEIGHTS, build_table, write_artifact
 from algae.refine import Refinement
-from stages.shared.reading import (
-    demonstrated,
-    prefetch_training_features,
-    read_asked,
-    read_demos,
-    read_rewards,
-)
+from stages.shared.reading import prefetch_training_features, read_demos, read_rewards
 from stages.shared.running import clear_errors, each_unit, provenance
 from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params, workers_of
 
@@ -28,33 +22,23 @@ def optimize(
     out: Path = typer.Option(..., help="Output trajectories file."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """τ = argmax_τ θᵀφ(τ) over the trajectory set (a sampled set without the demonstrations)
-    of each scene the user demonstrated in: the training scene and any they were asked in,
-    where validate judges the plan too; refined beyond the set when planning.refine is on
-    (traj_index -1 for a plan that left the set)."""
+    """τ = argmax_τ θᵀφ(τ) over each training scene's trajectory set (a sampled set without
+    the demonstrations), refined beyond it when planning.refine is on (traj_index -1 for a plan
+    that left the set)."""
     params = load_params(params_file, "sandbox", "planning")
     configure_sandbox(params["sandbox"])
     refinement = Refinement.from_params(params["planning"], f"{params_file}: planning")
     scenes, demos = read_demos(demos_dir)
-    asked = read_asked(demos_dir, scenes)
     learned = read_rewards(weights, WEIGHTS, scenes)
     prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
 
     def plan_run(run: tuple) -> list[dict]:
-        key, _ = run
+        key, by_id = run
         reward = learned[key]
-        rows = []
-        for scene, given in demonstrated(key, scenes, demos, asked):
-            best = plan(scene, reward.features, reward.weights, refinement, given)
-            rows += trajectory_rows(
-                key,
-                scene.scene_id,
-                "traj_index",
-                best.index,
-                best.states,
-                learned_reward=best.learned_reward,
-            )
-        return rows
+        best = plan(by_id["train"], reward.features, reward.weights, refinement, demos[key])
+        return trajectory_rows(
+            key, "train", "traj_index", best.index, best.states, learned_reward=best.learned_reward
+        )
 
     per_run = each_unit(scenes.items(), plan_run, "optimize", "run", workers_of(params_file))
     rows = [row for run_rows in per_run for row in run_rows]

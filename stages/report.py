@@ -395,7 +395,7 @@ def _training_figures(
     for scenes, demos in read:
         for key, by_id in scenes.items():
             iterations = [p[key] for p in plans_by_iteration if key in p]
-            plans = [plan["train"] for plan in iterations]
+            plans = [next(iter(plan.values())) for plan in iterations]
             scores = [score.get((*key, k), float("nan")) for k in range(len(plans))]
             demo = demos[key][contrast_demo(len(demos[key]), key[2], 0, key[1])]
             captions = [f"reward {score:.2f}" for score in scores]

@@ -38,7 +38,6 @@ def summarize(
         rows = {
             (r["domain"], r["scenario"], r["seed"]): r
             for r in read_artifact(path, VALIDATION).to_pylist()
-            if r["scene_id"] == "train"
         }
         require_keys(scenes, rows, str(path), "validation")
         checks.append(rows)
@@ -57,7 +56,7 @@ def summarize(
         figure = training_scene_figure(
             by_id["train"],
             demo,
-            [p[key]["train"] for p in plans],
+            [next(iter(p[key].values())) for p in plans],
             [validation_caption(c[key]) for c in checks],
         )
         outputs[out / f"train_{name}.png"] = png_bytes(figure)

@@ -23,14 +23,7 @@ from algae.artifacts import (
 from algae.errors import AlgaeError
 from algae.params import number
 from algae.user.oracle import Judge
-from stages.shared.reading import (
-    demonstrated,
-    prefetch_training_features,
-    read_asked,
-    read_demos,
-    read_plans,
-    read_rewards,
-)
+from stages.shared.reading import prefetch_training_features, read_demos, read_plans, read_rewards
 from stages.shared.running import clear_errors, provenance
 from stages.shared.settings import PARAMS_OPTION, configure_sandbox, load_params
 
@@ -64,13 +57,7 @@ def validate(
     hidden reward, true features scaled to [0, 1] over the set;
     oracle (the paper's): ‖φ*(τ_opt) − φ*(τ_H)‖ < epsilon, τ_H a sampled demonstration;
     demo-rank: every demonstration lies within the top rank_fraction of the set under the
-    learned reward (needs no hidden reward).
-
-    The plan is judged in every scene the user demonstrated in (the training scene and any
-    they were asked in), each against the demonstrations given there, one row per scene: a
-    user who demonstrated in a scene can tell there whether the plan is as good as theirs, and
-    a reward that only happens to fit the training scene is caught where it does not. A
-    scenario passes when every scene does; one that passed before stays passed.
+    learned reward (needs no hidden reward). A scenario that passed before stays passed.
     """
     keys = ("validate.epsilon", "validate.rank_fraction", "sandbox")
     params = load_params(params_file, *keys)
@@ -91,7 +78,6 @@ def validate(
         flag = "--hidden" if oracle else "--weights"
         raise AlgaeError(f"validate: mode '{mode}' needs {flag}")
     scenes, demos = read_demos(demos_dir)
-    asked = read_asked(demos_dir, scenes)
     plans = read_plans(optimized, scenes)
     done = _passed_before(previous)
     if hidden is not None and oracle:
@@ -101,36 +87,28 @@ def validate(
         prefetch_training_features(scenes, {key: r.features for key, r in learned.items()})
     judge = Judge(mode, threshold) if oracle else None
     rows = []
-    for key in scenes:
-        for scene, given in demonstrated(key, scenes, demos, asked):
-            if scene.scene_id not in plans[key]:
-                raise AlgaeError(
-                    f"{optimized}: {key[1]}/seed {key[2]} has no plan in scene "
-                    f"'{scene.scene_id}', where the user demonstrated ({demos_dir})"
-                )
-            states = plans[key][scene.scene_id]
-            if judge is not None:
-                result = judge(scene, given, states, truth[key].terms, key[2], iteration)
-            else:
-                reward = learned[key]
-                result = validate_demo_rank(
-                    scene, given, reward.features, reward.weights, threshold
-                )
-            rows.append(
-                {
-                    **key_columns(key),
-                    "scene_id": scene.scene_id,
-                    "mode": mode,
-                    "demo_id": result.demo_id,
-                    "distance": result.distance,
-                    "epsilon": threshold,
-                    "passed": result.passed or key in done,
-                }
+    for key, by_id in scenes.items():
+        (states,) = plans[key].values()
+        if judge is not None:
+            result = judge(by_id["train"], demos[key], states, truth[key].terms, key[2], iteration)
+        else:
+            reward = learned[key]
+            result = validate_demo_rank(
+                by_id["train"], demos[key], reward.features, reward.weights, threshold
             )
+        passed = result.passed or key in done
+        rows.append(
+            {
+                **key_columns(key),
+                "mode": mode,
+                "demo_id": result.demo_id,
+                "distance": result.distance,
+                "epsilon": threshold,
+                "passed": passed,
+            }
+        )
     prov = provenance("validate", next(iter(scenes))[0], params, inputs=[optimized, weights])
-    verdict_rows = [
-        {k: r[k] for k in ("domain", "scenario", "seed", "scene_id", "passed")} for r in rows
-    ]
+    verdict_rows = [{k: r[k] for k in ("domain", "scenario", "seed", "passed")} for r in rows]
     write_artifacts(
         [
             (out, VALIDATION, build_table(VALIDATION, rows), prov),

@@ -7,9 +7,9 @@ from algae.algorithm import run
 from algae.artifacts import FEATURES, TRUE_REWARD, VERDICTS, WEIGHTS, read_artifact
 from algae.lm.factory import make_session
 from algae.user.oracle import Judge
-from stages.shared.reading import read_asked, read_demos, read_rewards
+from stages.shared.reading import read_demos, read_rewards
 from stages.shared.settings import initial_features, load_params
-from tests.stages.conftest import ROOT, ask_and_answer, collect_demos, small_params
+from tests.stages.conftest import ROOT, collect_demos, small_params
 from tests.stages.conftest import run as stage
 
 ITERATIONS = 2
@@ -55,31 +55,18 @@ def test_run_gives_the_staged_pipelines_features_weights_and_verdicts(tmp_path):
     params = small_params(tmp_path)
     demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
     assert collect_demos(params, demos, hidden).exit_code == 0
-    assert_run_matches_staged(tmp_path, params, demos, hidden)
-
-
-def test_with_asked_demonstrations_run_plans_and_judges_where_the_staged_pipeline_does(tmp_path):
-    """The user also answered a query: both plan and judge in the asked scene as well, and
-    agree on features, weights and verdicts."""
-    params, _, _, training = ask_and_answer(tmp_path)
-    hidden = tmp_path / "hidden" / "true_reward.parquet"
-    assert_run_matches_staged(tmp_path, params, training, hidden)
-
-
-def assert_run_matches_staged(tmp_path, params, demos, hidden) -> None:
     data = yaml.safe_load(params.read_text())
     data["lm"]["cache"] = str(tmp_path / "cache")
     params.write_text(yaml.safe_dump(data))
     final = staged(tmp_path, params, demos, hidden)
 
     scenes, demonstrations = read_demos(demos)
-    asked = read_asked(demos, scenes)
     truth = read_rewards(hidden, TRUE_REWARD, scenes)
     learned = read_rewards(final["weights"], WEIGHTS, scenes)
-    verdicts: dict = {}
-    for r in read_artifact(final["verdicts"], VERDICTS).to_pylist():
-        key = (r["domain"], r["scenario"], r["seed"])
-        verdicts[key] = verdicts.get(key, True) and r["passed"]
+    verdicts = {
+        (r["domain"], r["scenario"], r["seed"]): r["passed"]
+        for r in read_artifact(final["verdicts"], VERDICTS).to_pylist()
+    }
     session = make_session(data["lm"], "algorithm")
     added = 0
     mode = data["protocols"][0]["validate"]
@@ -88,8 +75,8 @@ def assert_run_matches_staged(tmp_path, params, demos, hidden) -> None:
         seed, given = key[2], demonstrations[key]
         true_reward = truth[key].terms
 
-        def oracle(scene, shown, plan, k, seed=seed, truth=true_reward):
-            return judge(scene, shown, plan.states, truth, seed, k)
+        def oracle(scene, plan, k, given=given, seed=seed, truth=true_reward):
+            return judge(scene, given, plan.states, truth, seed, k)
 
         history = run(
             by_id["train"],
@@ -101,13 +88,11 @@ def assert_run_matches_staged(tmp_path, params, demos, hidden) -> None:
             initial=initial_features(load_params(params, "features.initial"), params),
             l2=data["irl"]["l2"],
             seed=seed,
-            more=asked[key],
         )
         last = history[-1]
         assert [f.name for f in last.features] == [f.name for f in learned[key].features]
         np.testing.assert_allclose(last.weights, learned[key].weights, rtol=1e-9, atol=1e-12)
-        assert last.passed == verdicts[key]
-        assert len(last.validations) == 1 + len(asked[key])
+        assert last.validation.passed == verdicts[key]
         assert [h.k for h in history] == list(range(len(history)))
         added += len(last.features) - 1
     assert added > 0  # the runs did add features: the comparison covers propose and synthesize

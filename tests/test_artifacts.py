@@ -29,7 +29,6 @@ def validation_rows(n=2):
             "domain": "GridRobot",
             "scenario": "Stove",
             "seed": i,
-            "scene_id": "train",
             "mode": "oracle",
             "demo_id": 0,
             "distance": 0.5,

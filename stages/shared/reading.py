@@ -70,45 +70,21 @@ def read_asked(demos_dir: Path, scenes) -> dict:
     return asked
 
 
-def demonstrated(key, scenes, demos, asked) -> list:
-    """Every scene the user demonstrated in for one run, the training scene first, each with
-    its demonstrations: [(scene, (n, horizon, state length))]. The plan is made and judged in
-    each (optimize, validate), as a user who demonstrated there can tell a plan from theirs."""
-    return [(scenes[key]["train"], demos[key]), *asked.get(key, [])]
-
-
 def read_plans(path: Path, scenes, complete: bool = True) -> dict:
-    """An optimize artifact: per (domain, scenario, seed) of `scenes` (every one of them
-    unless `complete` is False: a report reads one file per group), the plan in each scene the
-    user demonstrated in, {scene_id: (horizon, state length)}; 'train' is always among them."""
-    import numpy as np
+    """An optimize artifact: ONE trajectory per (domain, scenario, seed) of `scenes` (every
+    one of them unless `complete` is False: a report reads one file per group), with the
+    state length of the scene's domain; grouped like trajectories_by_key."""
+    from algae.artifact_rows import require_keys, trajectories_by_key
+    from algae.artifacts import TRAJECTORIES, read_artifact
 
-    from algae.artifact_rows import require_keys
-    from algae.artifacts import TRAJECTORIES, group_rows, read_artifact
-
-    plans: dict = {}
-    grouped = group_rows(
-        read_artifact(path, TRAJECTORIES), ("domain", "scenario", "seed", "scene_id")
-    )
-    for (domain, scenario, seed, scene_id), rows in grouped.items():
-        rows = sorted(rows, key=lambda r: r["t"])
-        if [r["t"] for r in rows] != list(range(len(rows))):
-            raise AlgaeError(f"{path}: the plan of {scenario}/{seed} in {scene_id} has gaps in 't'")
-        if len({len(r["state"]) for r in rows}) != 1:
-            raise AlgaeError(
-                f"{path}: column 'state' of the plan of {scenario}/{seed} in {scene_id} mixes "
-                "lengths; every state of a domain has the same length"
-            )
-        plans.setdefault((domain, scenario, seed), {})[scene_id] = np.array(
-            [r["state"] for r in rows], dtype=float
-        )
+    plans = trajectories_by_key(read_artifact(path, TRAJECTORIES), str(path))
     if complete:
         require_keys(scenes, plans, str(path), "optimized trajectory")
     for key, trajectories in plans.items():
-        if "train" not in trajectories:
+        if len(trajectories) != 1:
             raise AlgaeError(
-                f"{path}: {key[1]}/seed {key[2]} has no plan in the training scene (scene_id "
-                f"'train'; found {sorted(trajectories)})"
+                f"{path}: {key[1]}/seed {key[2]} has {len(trajectories)} trajectories "
+                f"(traj_index {sorted(trajectories)}); expected the one optimized plan"
             )
         if key in scenes:
             _require_state_length(scenes[key]["train"], trajectories, path, key)
@@ -175,18 +151,16 @@ def _stack_by_id(trajectories):
 
 
 def prefetch_training_features(scenes, feature_sets) -> None:
-    """Run the code features of every scenario on the sets of the scenes the user demonstrated
-    in (the training scene and any asked), all in as few sandbox processes as batching allows,
-    before a stage goes through the scenarios one by one (each would otherwise start its own
-    process, ~0.2 s apiece). A failure is left for the scenario's own computation to raise."""
+    """Run the code features of every scenario on its training scene's set, all in as few
+    sandbox processes as batching allows, before a stage goes through the scenarios one by
+    one (each would otherwise start its own process, ~0.2 s apiece). A failure is left for
+    the scenario's own computation to raise."""
     from algae.domains import domain_for
     from algae.features.values import run_code_features
 
     run_code_features(
-        (scene, domain_for(scene.kind).trajectory_set(scene).states, feature_sets[key])
-        for key, by_id in scenes.items()
-        for scene in by_id.values()
-        if scene.split in ("train", "query")
+        (train, domain_for(train.kind).trajectory_set(train).states, feature_sets[key])
+        for key, train in ((key, by_id["train"]) for key, by_id in scenes.items())
     )
 
 

@@ -105,28 +105,3 @@ def fit_optimize_rank_validate(tmp_path: Path, demos: Path, params: Path, *valid
         params,
     )
     return result, out, verdicts
-
-
-def ask_and_answer(tmp_path, **queries):
-    """collect-demos, ask and answer with queries on (any tie asks): (params, demos folder,
-    queries file, training folder)."""
-    params = small_params(
-        tmp_path,
-        queries={
-            "enabled": True,
-            "margin": 1e9,
-            "standard_errors": 2.0,
-            "min_information": 0.0,  # any scene that tells the contenders apart at all
-            "candidate_scenes": 4,
-            **queries,
-        },
-    )
-    demos, hidden = tmp_path / "demos", tmp_path / "hidden" / "true_reward.parquet"
-    assert collect_demos(params, demos, hidden).exit_code == 0
-    queries_file, training = tmp_path / "queries.parquet", tmp_path / "training"
-    result = run("ask", "--demos", demos, "--out", queries_file, "--params", params)
-    assert result.exit_code == 0, result.output
-    steps = ("answer", "--demos", demos, "--queries", queries_file, "--hidden", hidden)
-    result = run(*steps, "--out", training, "--params", params)
-    assert result.exit_code == 0, result.output
-    return params, demos, queries_file, training

@@ -261,13 +261,7 @@ def test_demo_rank_validation_needs_no_hidden_reward_and_verdicts_carry_only_pas
     rows = pq.read_table(out).to_pylist()
     assert {r["mode"] for r in rows} == {"demo-rank"}
     assert all(0.0 <= r["distance"] <= 1.0 and r["epsilon"] == 0.02 for r in rows)
-    assert pq.read_table(verdicts).column_names == [
-        "domain",
-        "scenario",
-        "seed",
-        "scene_id",
-        "passed",
-    ]
+    assert pq.read_table(verdicts).column_names == ["domain", "scenario", "seed", "passed"]
     missing = run(
         "validate",
         "--mode",

@@ -1,15 +1,12 @@
 """Reading a stage's input artifacts: what does not fit names the file, the column and the run."""
 
-import numpy as np
 import pytest
 
 from algae.artifacts import FEATURES, Provenance, write_artifact
 from algae.errors import AlgaeError
 
 
-def test_plans_are_one_per_scene_with_the_domains_state_length_and_one_in_train(
-    tmp_path, collected
-):
+def test_plans_must_be_one_per_scenario_with_the_domains_state_length(tmp_path, collected):
     from algae.artifacts import TRAJECTORIES, build_table
     from stages.shared.reading import read_demos, read_plans
 
@@ -18,12 +15,12 @@ def test_plans_are_one_per_scene_with_the_domains_state_length_and_one_in_train(
     key = sorted(scenes)[0]
     base = {"domain": key[0], "scenario": key[1], "seed": key[2]}
 
-    def plans(*trajectories, first_t=0):
+    def plans(*trajectories):
         rows = [
             {**base, "scene_id": scene_id, "traj_index": i, "t": t, "state": state}
             | {"learned_reward": 0.0}
             for i, (scene_id, states) in enumerate(trajectories)
-            for t, state in enumerate(states, start=first_t if scene_id != "train" else 0)
+            for t, state in enumerate(states)
         ]
         path = tmp_path / "o.parquet"
         table = build_table(TRAJECTORIES, rows)
@@ -33,13 +30,9 @@ def test_plans_are_one_per_scene_with_the_domains_state_length_and_one_in_train(
     mine = {key: scenes[key]}
     with pytest.raises(AlgaeError, match="has 3 numbers per state, expected 2 for a grid"):
         read_plans(plans(("train", [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]])), mine)
-    with pytest.raises(AlgaeError, match=r"no plan in the training scene .*\['query-0'\]"):
-        read_plans(plans(("query-0", [[1.0, 0.0]])), mine)
-    with pytest.raises(AlgaeError, match=r"in query-0 has gaps in 't'"):
-        read_plans(plans(("train", [[0.0, 0.0]]), ("query-0", [[1.0, 0.0]]), first_t=1), mine)
-    read = read_plans(plans(("train", [[0.0, 0.0], [0.0, 1.0]]), ("query-0", [[1.0, 0.0]])), mine)
-    assert list(read) == [key] and sorted(read[key]) == ["query-0", "train"]
-    np.testing.assert_array_equal(read[key]["query-0"], [[1.0, 0.0]])
+    with pytest.raises(AlgaeError, match=r"has 2 trajectories \(traj_index \[0, 1\]\)"):
+        read_plans(plans(("train", [[0.0, 0.0]]), ("goal-0", [[1.0, 0.0]])), mine)
+    assert list(read_plans(plans(("train", [[0.0, 0.0], [0.0, 1.0]])), mine)) == [key]
 
 
 def test_a_feature_the_scene_does_not_have_names_the_file(tmp_path, collected):

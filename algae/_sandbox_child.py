@@ -103,18 +103,21 @@ def _job_allocation() -> None:
     array of a code (a few per state feature, each the size of a trajectory set) was mapped
     anew and its pages faulted in and zeroed, about a third of a job's time on the arm's sets.
     The job's memory goes with it, so what it keeps cannot grow this process's."""
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL(None)
-        libc.mallopt(_M_MMAP_THRESHOLD, JOB_MMAP_THRESHOLD_BYTES)
-        libc.mallopt(_M_TRIM_THRESHOLD, JOB_TRIM_THRESHOLD_BYTES)
+    _mallopt(_M_MMAP_THRESHOLD, JOB_MMAP_THRESHOLD_BYTES)
+    _mallopt(_M_TRIM_THRESHOLD, JOB_TRIM_THRESHOLD_BYTES)
 
 
 def _fixed_allocation() -> None:
     """Map every allocation from MMAP_THRESHOLD_BYTES up of its own, and return it on free:
     glibc otherwise raises the threshold after a large free and keeps later inputs in a heap
     that does not shrink, so that what a job inherits would grow with the batches before it."""
+    _mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+
+
+def _mallopt(option: int, value: int) -> None:
+    """glibc's mallopt(option, value); nothing where the C library has none (musl, macOS)."""
     with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None).mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+        ctypes.CDLL(None).mallopt(option, value)
 
 
 #: System calls the filter refuses (EPERM) in a job. A denylist, not an allowlist: what numpy

@@ -186,7 +186,7 @@ def paths_figure(
     for axis, (path, caption, color) in zip(np.atleast_1d(axes), panels, strict=True):
         draw(axis, scene, path, caption, color)
     figure.suptitle(title, fontsize=9)
-    _row_layout(figure, len(figure.axes))
+    _row_layout(figure)
     return figure
 
 
@@ -195,10 +195,11 @@ def paths_figure(
 ROW_MARGINS = {"left": 0.45, "right": 0.1, "bottom": 0.4, "top": 0.55, "gap": 0.5}
 
 
-def _row_layout(figure, count: int) -> None:
-    """Place a row of `count` panels with fixed margins (ROW_MARGINS) rather than by
+def _row_layout(figure) -> None:
+    """Place the figure's row of panels with fixed margins (ROW_MARGINS) rather than by
     tight_layout, which draws the figure once more to measure every text: a third of a
     figure's time, and the report draws one per training scene and seed."""
+    count = len(figure.axes)
     width, height = figure.get_size_inches()
     margins = ROW_MARGINS
     panel_width = (

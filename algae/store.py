@@ -17,6 +17,7 @@ import os
 import sys
 import time
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -38,27 +39,49 @@ def implementation_digest() -> str:
     return digest.hexdigest()
 
 
-#: The names of read-only arrays that say what they hold, by identity while each lives:
-#: a trajectory set is named by the key it is built under (the scene and algae's code, which
-#: fix its numbers), so that what keys values by an array's numbers (features/values.py) need
-#: not hash its 16 MB again in every stage that reads it.
-_NAMES: dict[int, tuple[weakref.ref, str]] = {}
+class IdentityTable:
+    """Values kept by an array's identity while the array lives, and only for an array that is
+    `lasting` (it cannot change under the value): a trajectory set's name, its digest, its
+    serial. Anything else gets nothing kept, so a caller makes its value anew each time."""
+
+    def __init__(self) -> None:
+        self._entries: dict[int, tuple[weakref.ref, str]] = {}
+
+    def get(self, array: np.ndarray) -> str | None:
+        entry = self._entries.get(id(array))
+        return entry[1] if entry is not None and entry[0]() is array else None
+
+    def keep(self, array: np.ndarray, value: str) -> None:
+        if not lasting(array):
+            return
+        key = id(array)
+        self._entries[key] = (weakref.ref(array), value)
+        weakref.finalize(array, self._entries.pop, key, None)
+
+    def get_or_make(self, array: np.ndarray, make: Callable[[], str]) -> str:
+        value = self.get(array)
+        if value is None:
+            value = make()
+            self.keep(array, value)
+        return value
+
+
+#: The names of read-only arrays that say what they hold: a trajectory set is named by the key
+#: it is built under (the scene and algae's code, which fix its numbers), so that what keys
+#: values by an array's numbers (features/values.py) need not hash its 16 MB again in every
+#: stage that reads it.
+_NAMES = IdentityTable()
 
 
 def name_array(array: np.ndarray, name: str) -> None:
     """Let `name` stand for the numbers of `array` where they cannot change (`lasting`: a
     view of a writable array can, and is not named)."""
-    if not lasting(array):
-        return
-    key = id(array)
-    _NAMES[key] = (weakref.ref(array), name)
-    weakref.finalize(array, _NAMES.pop, key, None)
+    _NAMES.keep(array, name)
 
 
 def array_name(array: np.ndarray) -> str | None:
     """The name given to this very array (name_array), if it was given one."""
-    named = _NAMES.get(id(array))
-    return named[1] if named is not None and named[0]() is array else None
+    return _NAMES.get(array)
 
 
 @dataclass(frozen=True)
@@ -125,11 +148,10 @@ def _npy_header(shape: tuple[int, ...]) -> bytes:
     return header.getvalue()
 
 
-#: The lengths of the header's size field after each .npy version's magic.
-_SIZE_FIELDS = {b"\x93NUMPY\x01\x00": 2, b"\x93NUMPY\x02\x00": 4}
-_HEADERS = {
-    b"\x93NUMPY\x01\x00": np.lib.format.read_array_header_1_0,
-    b"\x93NUMPY\x02\x00": np.lib.format.read_array_header_2_0,
+#: Per .npy version's magic, the length of the header's size field and numpy's header reader.
+_VERSIONS = {
+    b"\x93NUMPY\x01\x00": (2, np.lib.format.read_array_header_1_0),
+    b"\x93NUMPY\x02\x00": (4, np.lib.format.read_array_header_2_0),
 }
 
 
@@ -138,7 +160,7 @@ def _parsed_header(magic: bytes, size_field: bytes, header: bytes) -> tuple:
     """numpy's own reading of a .npy header (shape, fortran order, dtype), memoized by its
     bytes: a store's files have a few shapes, and numpy parses the text by ast.literal_eval,
     which cost more than reading a small array's numbers. Raises ValueError on a bad one."""
-    return _HEADERS[magic](io.BytesIO(size_field + header))
+    return _VERSIONS[magic][1](io.BytesIO(size_field + header))
 
 
 def _read_float64(stored: io.BufferedReader, shape: tuple[int, ...] | None) -> np.ndarray | None:
@@ -146,10 +168,10 @@ def _read_float64(stored: io.BufferedReader, shape: tuple[int, ...] | None) -> n
     are float64 in C order, of `shape` if one is asked for, and the file holds all of them
     and nothing more."""
     magic = stored.read(8)
-    size_bytes = _SIZE_FIELDS.get(magic)
-    if size_bytes is None:
+    version = _VERSIONS.get(magic)
+    if version is None:
         return None
-    size_field = stored.read(size_bytes)
+    size_field = stored.read(version[0])
     header = stored.read(int.from_bytes(size_field, "little"))
     found, fortran_order, dtype = _parsed_header(magic, size_field, header)
     if dtype != np.dtype("<f8") or fortran_order or (shape is not None and found != shape):

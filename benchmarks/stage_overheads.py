@@ -87,7 +87,7 @@ def figure_seconds(fixed: bool, count: int = 6) -> float:
     train = sample_scenes(load_benchmark(ROOT / "scenes" / "gridrobot_spill.yaml"), 0, 0, 40)[0]
     states = domain_for(train.kind).trajectory_set(train).states
     kept = figures._row_layout
-    figures._row_layout = kept if fixed else (lambda figure, _count: figure.tight_layout())
+    figures._row_layout = kept if fixed else (lambda figure: figure.tight_layout())
     try:
         start = time.perf_counter()
         for _ in range(count):

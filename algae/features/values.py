@@ -21,8 +21,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import threading
-import weakref
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass, field
@@ -36,7 +35,7 @@ from algae.errors import AlgaeError
 from algae.features.spec import AUTHORED, CODE, COORDINATE, FeatureSpec
 from algae.features.vocabulary import lasting, our_code_values
 from algae.sandbox import CodeRejected, SandboxLimits, run_feature_jobs
-from algae.store import ArrayStore, array_name, implementation_digest
+from algae.store import ArrayStore, IdentityTable, array_name, implementation_digest
 
 
 @dataclass
@@ -50,9 +49,9 @@ class CodeFeatureRunner:
     memo: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     #: digests of read-only arrays (trajectory sets), by identity: hashing a 16 MB set once
     #: per feature would cost more than evaluating the feature
-    array_digests: dict[int, tuple[weakref.ref, str]] = field(default_factory=dict, repr=False)
+    array_digests: IdentityTable = field(default_factory=IdentityTable, repr=False)
     #: a name for each lasting array (trajectory set) while it lives, by identity (_count_keys)
-    array_serials: dict[int, tuple[weakref.ref, str]] = field(default_factory=dict, repr=False)
+    array_serials: IdentityTable = field(default_factory=IdentityTable, repr=False)
     #: every feature's counts over a trajectory set this process made or read (`feature_matrix`),
     #: by feature and input: a stage asks for the same features on the same sets once per
     #: reward and scene (evaluate: every method's reward in every test scene)
@@ -233,7 +232,7 @@ def _code_key(code: str, input_key: str) -> str:
     return _text_digest(code) + input_key
 
 
-def _input_key(scene: Scene, states: np.ndarray, digests: dict) -> str:
+def _input_key(scene: Scene, states: np.ndarray, digests: IdentityTable) -> str:
     digest = hashlib.sha256(_text_digest(scene.to_json()).encode())
     digest.update(str(states.shape).encode())
     digest.update(_states_digest(states, digests).encode())
@@ -247,34 +246,17 @@ def _text_digest(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _states_digest(states: np.ndarray, digests: dict[int, tuple[weakref.ref, str]]) -> str:
+def _states_digest(states: np.ndarray, digests: IdentityTable) -> str:
     """What keys values kept beyond this process by the states' numbers: the name of a
     trajectory set (the key it was built under, algae/store.py `name_array`), else the sha256
     of the numbers."""
-    return _by_identity(
+    return digests.get_or_make(
         states,
-        digests,
         lambda: (
             array_name(states)
             or hashlib.sha256(np.ascontiguousarray(states, dtype=float).data).hexdigest()
         ),
     )
-
-
-def _by_identity(
-    states: np.ndarray, table: dict[int, tuple[weakref.ref, str]], make: Callable[[], str]
-) -> str:
-    """`make()` for the array, kept in `table` by its identity while it lives where it is
-    lasting (it cannot change), made anew each time for any other array."""
-    cached = table.get(id(states))
-    if cached is not None and cached[0]() is states:
-        return cached[1]
-    value = make()
-    if lasting(states):
-        key = id(states)
-        table[key] = (weakref.ref(states), value)
-        weakref.finalize(states, table.pop, key, None)
-    return value
 
 
 #: Names for lasting arrays, each used once in a process (_count_keys).
@@ -383,7 +365,7 @@ def _count_keys(
     # by the array's identity, not its digest: counts live in memory only, where a set is the
     # same object for as long as it is kept, and a 16 MB set's sha256 costs more than most
     # features over it (collect-demos draws thousands of scenes and scores each once)
-    serial = _by_identity(states, runner.array_serials, lambda: f"set{next(_ARRAY_SERIALS)}")
+    serial = runner.array_serials.get_or_make(states, lambda: f"set{next(_ARRAY_SERIALS)}")
     input_key = _text_digest(scene.to_json()) + serial
     return {
         i: _text_digest((s.code or "") if s.kind == CODE else s.to_json()) + input_key

@@ -261,6 +261,8 @@ stages:
       --test-scenes hidden/${item.group}/test_scenes.parquet
       --weights data/${item.group}/${item.protocol.name}/iter-0/weights.parquet --weights data/${item.group}/${item.protocol.name}/iter-1/weights.parquet
       --weights data/${item.group}/${item.protocol.name}/iter-2/weights.parquet --weights data/${item.group}/${item.protocol.name}/iter-3/weights.parquet
+      --validation data/${item.group}/${item.protocol.name}/iter-0/validation.parquet --validation data/${item.group}/${item.protocol.name}/iter-1/validation.parquet
+      --validation data/${item.group}/${item.protocol.name}/iter-2/validation.parquet --validation data/${item.group}/${item.protocol.name}/iter-3/validation.parquet
       --baselines data/${item.group}/${item.protocol.name}/baselines/rewards.parquet --out data/${item.group}/${item.protocol.name}/evaluation.parquet
     deps:
       - algae
@@ -272,6 +274,10 @@ stages:
       - data/${item.group}/${item.protocol.name}/iter-1/weights.parquet
       - data/${item.group}/${item.protocol.name}/iter-2/weights.parquet
       - data/${item.group}/${item.protocol.name}/iter-3/weights.parquet
+      - data/${item.group}/${item.protocol.name}/iter-0/validation.parquet
+      - data/${item.group}/${item.protocol.name}/iter-1/validation.parquet
+      - data/${item.group}/${item.protocol.name}/iter-2/validation.parquet
+      - data/${item.group}/${item.protocol.name}/iter-3/validation.parquet
       - data/${item.group}/${item.protocol.name}/baselines
     params:
       - planning

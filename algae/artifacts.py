@@ -272,6 +272,13 @@ EVALUATION = ArtifactKind(
             "the hidden preference holds a term its author wrote as code, which no kind of the "
             "vocabulary is: a table of its own beside Table 1",
         ),
+        Column(
+            "final",
+            pa.bool_(),
+            "the reward the method hands over: every baseline's; ALGAE's at the last iteration "
+            "whose plan validated, else at the one whose plan the user judged closest to their "
+            "demonstrations (Table 1's rows)",
+        ),
     ),
     key=(*_KEY_NAMES, "method", "iteration", "scene_id"),
 )

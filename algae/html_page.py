@@ -17,6 +17,7 @@ from algae.results import (
     BEYOND_TITLE,
     SHORT_OF_CEILING,
     TABLE1_CAPTION,
+    handover_caption,
     table1_by_shift,
 )
 
@@ -65,7 +66,7 @@ def html_report(
         "<h1>ALGAE run report</h1>",
         _run_facts(run, final_iteration),
         "<h2>Table 1: normalized true reward under test-time shifts</h2>",
-        f"<p>{escape(TABLE1_CAPTION)} ALGAE after {final_iteration} iterations.</p>",
+        f"<p>{escape(TABLE1_CAPTION)} {escape(handover_caption(final_iteration))}</p>",
         _table1(table),
     ]
     if beyond:

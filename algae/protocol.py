@@ -10,6 +10,7 @@ import-linter contracts in pyproject.toml keep it so.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,22 @@ def contrast_demo(n_demos: int, seed: int, iteration: int, scenario: str) -> int
     """
     rng = np.random.default_rng([seed, iteration, zlib.crc32(scenario.encode())])
     return int(rng.integers(n_demos))
+
+
+def chosen_iteration(checks: Sequence[tuple[bool, float]]) -> int:
+    """The iteration whose reward the loop hands over, from the user's verdicts on iterations
+    0..K, each (passed in every scene the user demonstrated in, its validation statistic:
+    the worst over those scenes, smaller is closer to the demonstrations): the last where a
+    plan validated (the loop stops there and later iterations keep its reward), else the one
+    whose plan the user judged closest to their own, the latest of equals. A feature that made
+    the plan worse in the user's eyes is not handed over for being added last: a person who
+    rejected every plan can still say which was least wrong."""
+    if not checks:
+        raise ValueError("chosen_iteration: no iterations")
+    if any(passed for passed, _ in checks):
+        return len(checks) - 1
+    closest = min(statistic for _, statistic in checks)
+    return max(k for k, (_, statistic) in enumerate(checks) if statistic <= closest)
 
 
 def planner_barred(trajectories: TrajectorySet, demos: np.ndarray | None) -> np.ndarray:

@@ -41,13 +41,20 @@ def _seed_means(by_seed: dict[int, list[float]]) -> dict[int, float]:
 CELL_KEYS = ("method", "iteration", "domain", "scenario", "split")
 
 
-def cells_per_seed(rows: Iterable[dict]) -> dict[tuple, dict[int, float]]:
-    """per_seed of every cell at once, by its CELL_KEYS values: one pass over the rows, where
+#: What a cell of what each method hands over is made of (the rows marked `final`): ALGAE's
+#: iteration is the one each run chose, so it is not part of the cell.
+FINAL_CELL_KEYS = ("method", "domain", "scenario", "split")
+
+
+def cells_per_seed(
+    rows: Iterable[dict], keys: tuple[str, ...] = CELL_KEYS
+) -> dict[tuple, dict[int, float]]:
+    """per_seed of every cell at once, by its `keys` values: one pass over the rows, where
     asking per_seed cell by cell passed over all of them for each (a report of ten seeds has
     tens of thousands of rows and hundreds of cells)."""
     by_cell: dict[tuple, dict[int, list[float]]] = {}
     for r in rows:
-        cell = by_cell.setdefault(tuple(r[k] for k in CELL_KEYS), {})
+        cell = by_cell.setdefault(tuple(r[k] for k in keys), {})
         cell.setdefault(r["seed"], []).append(r["normalized_reward"])
     return {key: _seed_means(by_seed) for key, by_seed in by_cell.items()}
 
@@ -66,6 +73,12 @@ def split_tables(rows: Sequence[dict], domain_order: Sequence[str] = ()) -> tupl
     return table, table1(beyond, domain_order, several_missing)
 
 
+def final_cells(rows: Iterable[dict]) -> dict[tuple, dict[int, float]]:
+    """cells_per_seed of what each method hands over (rows marked `final`), by
+    FINAL_CELL_KEYS."""
+    return cells_per_seed((r for r in rows if r["final"]), FINAL_CELL_KEYS)
+
+
 def final_iteration(rows: Sequence[dict]) -> int:
     iterations = [r["iteration"] for r in rows if r["method"] == "ALGAE"]
     if not iterations:
@@ -78,12 +91,13 @@ def table1(
     domain_order: Sequence[str] = (),
     several_missing: Collection[tuple[str, str]] = (),
 ) -> dict:
-    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, ALGAE at its final iteration,
-    for every (domain, scenario) but those with several missing features (the iterative ones).
+    """{method: {"Domain/Scenario": {shift: {"mean", "se"}}}}, what each method hands over
+    (ALGAE at the iteration each run chose, rows' `final`), for every (domain, scenario) but
+    those with several missing features (the iterative ones).
 
     Columns go by `domain_order` (params.yaml's domains), then by first appearance.
     """
-    last = final_iteration(rows)
+    final_iteration(rows)  # refuses an evaluation without ALGAE
     columns = _column_order(
         [
             (r["domain"], r["scenario"])
@@ -92,14 +106,13 @@ def table1(
         ],
         domain_order,
     )
-    cells = cells_per_seed(rows)
+    cells = final_cells(rows)
     out: dict = {}
     for method in METHODS:
-        iteration = last if method == "ALGAE" else -1
         for domain, scenario in columns:
             cell = {}
             for shift in SHIFTS:
-                seeds = cells.get((method, iteration, domain, scenario, shift), {})
+                seeds = cells.get((method, domain, scenario, shift), {})
                 if seeds:
                     cell[shift] = mean_se(list(seeds.values()))
             if cell:
@@ -144,6 +157,17 @@ TABLE1_CAPTION = (
     "Mean (standard error) across seeds of each seed's mean over its test scenes; 0 is the "
     "worst trajectory of a scene's set and 1 the best, under the hidden true reward."
 )
+
+
+def handover_caption(last: int) -> str:
+    """What Table 1's ALGAE rows are, in words (rows' `final`)."""
+    return (
+        f"ALGAE after at most {last} iterations: the reward of the iteration whose plan "
+        "validated, or, where none did, of the one whose plan the user judged closest to "
+        "their demonstrations."
+    )
+
+
 #: The table beside Table 1 for scenarios whose hidden preference holds a term its author
 #: wrote as code (a scene spec's `kind: authored`), which no kind of the vocabulary is.
 BEYOND_TITLE = "Preferences written as code, beyond the vocabulary"
@@ -185,11 +209,10 @@ def with_ceiling(table: dict, sanity: dict) -> dict:
 
 
 def seed_by_seed(rows: Sequence[dict], sanity: dict, columns: Collection[str]) -> dict:
-    """{"Domain/Scenario": {shift: [{"seed", "algae", "ceiling"}]}}: ALGAE at its final
-    iteration against the true-feature ceiling, seed by seed, for Table 1's columns, so that a
-    reader sees whether a column's gap is one seed's or every seed's."""
-    last = final_iteration(rows)
-    cells = cells_per_seed(rows)
+    """{"Domain/Scenario": {shift: [{"seed", "algae", "ceiling"}]}}: what ALGAE hands over
+    (rows' `final`) against the true-feature ceiling, seed by seed, for Table 1's columns, so
+    that a reader sees whether a column's gap is one seed's or every seed's."""
+    cells = final_cells(rows)
     out: dict = {}
     for domain, entry in sanity.items():
         for scenario, by_shift in entry.get("per_seed_under_shifts", {}).items():
@@ -198,7 +221,7 @@ def seed_by_seed(rows: Sequence[dict], sanity: dict, columns: Collection[str]) -
                 continue
             for shift in SHIFTS:
                 ceilings = by_shift.get(shift, {})
-                algae = cells.get(("ALGAE", last, domain, scenario, shift), {})
+                algae = cells.get(("ALGAE", domain, scenario, shift), {})
                 out.setdefault(column, {})[shift] = [
                     {
                         "seed": seed,

@@ -12,6 +12,7 @@ from algae.artifacts import (
     METHOD_REWARDS,
     SCENES,
     TRUE_REWARD,
+    VALIDATION,
     WEIGHTS,
     build_table,
     group_rows,
@@ -20,6 +21,7 @@ from algae.artifacts import (
 )
 from algae.errors import AlgaeError
 from algae.features.spec import AUTHORED, FeatureSpec
+from algae.protocol import chosen_iteration
 from algae.refine import Refinement
 from algae.user.evaluation import Reward, evaluate_scene, prefetch_code_features
 from stages.shared.reading import read_demos, read_rewards
@@ -35,11 +37,19 @@ def evaluate(
     weights: list[Path] = typer.Option(
         ..., help="ALGAE's weights, one file per iteration, in order."
     ),
+    validation: list[Path] = typer.Option(
+        ..., help="validate's outputs, one file per iteration, in order (as --weights)."
+    ),
     baselines: Path = typer.Option(..., help="The baselines' method-rewards file."),
     out: Path = typer.Option(..., help="Output evaluation file."),
     params_file: Path = PARAMS_OPTION,
 ) -> None:
-    """Optimize each learned reward in each training and test scene; score with R*."""
+    """Optimize each learned reward in each training and test scene; score with R*.
+
+    ALGAE is scored after every iteration; column `final` marks what each method hands over:
+    every baseline's reward, and ALGAE's at the iteration the validations choose (the last
+    where the plan validated, else the one whose plan the user judged closest to their own:
+    algae.protocol.chosen_iteration)."""
     params = load_params(params_file, "sandbox", "planning")
     configure_sandbox(params["sandbox"])
     refinement = Refinement.from_params(params["planning"], f"{params_file}: planning")
@@ -60,6 +70,7 @@ def evaluate(
         key for key, reward in truth.items() if any(s.kind == AUTHORED for s in reward.features)
     }
     per_iteration = [read_rewards(path, WEIGHTS, scenes) for path in weights]
+    chosen = _chosen_iterations(validation, weights, scenes)
     table = read_artifact(baselines, METHOD_REWARDS)
     by_method = group_rows(table, ("domain", "scenario", "seed", "method"))
     rewards_of = {}
@@ -94,6 +105,7 @@ def evaluate(
                 **score.__dict__,
                 "iterative": key in iterative,
                 "authored": key in authored,
+                "final": score.method != "ALGAE" or score.iteration == chosen[key],
             }
             for scene in by_id.values()
             if scene.split != "query"
@@ -103,8 +115,28 @@ def evaluate(
     workers = workers_of(params_file)
     per_run = each_unit(scenes.items(), evaluate_run, "evaluate", "run", workers)
     rows = [row for run_rows in per_run for row in run_rows]
-    prov = provenance("evaluate", next(iter(scenes))[0], params, inputs=[*weights, baselines])
+    prov = provenance(
+        "evaluate", next(iter(scenes))[0], params, inputs=[*weights, *validation, baselines]
+    )
     write_artifact(out, EVALUATION, build_table(EVALUATION, rows), prov)
+
+
+def _chosen_iterations(validation: list[Path], weights: list[Path], scenes) -> dict:
+    """Per (domain, scenario, seed), the iteration whose reward ALGAE hands over, from the
+    validations of iterations 0..K (one file each, in --weights' order)."""
+    if len(validation) != len(weights):
+        raise AlgaeError(
+            f"evaluate: {len(weights)} --weights files but {len(validation)} --validation "
+            "files; give one of each per iteration, in order"
+        )
+    checks: dict = {key: [] for key in scenes}
+    for path in validation:
+        grouped = group_rows(read_artifact(path, VALIDATION), ("domain", "scenario", "seed"))
+        require_keys(scenes, grouped, str(path), "validation")
+        for key in scenes:
+            rows = grouped[key]
+            checks[key].append((all(r["passed"] for r in rows), max(r["distance"] for r in rows)))
+    return {key: chosen_iteration(per_iteration) for key, per_iteration in checks.items()}
 
 
 def _weights(rows):

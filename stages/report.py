@@ -32,6 +32,7 @@ from algae.results import (
     added_features,
     attempts_that_failed,
     final_iteration,
+    handover_caption,
     iterative,
     lm_use,
     proposal_bases,
@@ -338,7 +339,7 @@ def _table_page(made: dict[str, tuple[dict, ProtocolResults]], asked: dict) -> s
         title = _protocol_title(name, protocol)
         heading = "The headline" if k == 0 else "Beside it"
         parts.append(
-            f"## {heading}: {title}\n\n{TABLE1_CAPTION} ALGAE after {last} iterations.{ceiling} "
+            f"## {heading}: {title}\n\n{TABLE1_CAPTION} {handover_caption(last)}{ceiling} "
             "Produced by `algae report` from the evaluation.\n\n"
             + (table1_markdown(result.table) if result.table else "")
         )

@@ -54,6 +54,7 @@ def rows():
                                 "method": "ALGAE",
                                 "iteration": k,
                                 "normalized_reward": min(1.0, 0.4 + 0.3 * k + bump),
+                                "final": k == 2,
                             }
                         )
                     for method, value in (("LM-Feature", 0.5), ("Random", 0.3)):
@@ -63,6 +64,7 @@ def rows():
                                 "method": method,
                                 "iteration": -1,
                                 "normalized_reward": value + bump,
+                                "final": True,
                             }
                         )
     return out
@@ -403,3 +405,30 @@ def test_the_results_block_gives_every_protocol_each_shift_and_the_gap():
     assert "| `ours` | goal | 0.900 | 1.000 | -0.100 | 1 of 1 |" in text
     assert "| `paper` | object | 1.000 | 1.000 | +0.000 | 0 of 1 |" in text
     assert text.count("\n") == 2 + 4
+
+
+def test_table1_shows_what_each_run_hands_over_not_its_last_iteration():
+    """A run whose last feature made its plan worse hands over an earlier reward (evaluate's
+    `final`): Table 1 scores that one, the curves still every iteration."""
+    marked = [
+        {**r, "final": r["method"] != "ALGAE" or r["iteration"] == (1 if r["seed"] == 0 else 2)}
+        for r in flagged(rows(), set())
+    ]
+    table = table1(marked, (), SEVERAL)
+    last = table1(flagged(rows(), set()), (), SEVERAL)
+    seeds = {r["seed"] for r in marked}
+    for shift in ("goal", "object"):
+        per_seed = {
+            seed: np.mean(
+                [
+                    r["normalized_reward"]
+                    for r in marked
+                    if r["final"] and r["method"] == "ALGAE" and r["seed"] == seed
+                    and r["scenario"] == "Stove" and r["split"] == shift
+                ]
+            )
+            for seed in seeds
+        }  # fmt: skip
+        assert table["ALGAE"]["D/Stove"][shift] == mean_se(list(per_seed.values()))
+        assert table["ALGAE"]["D/Stove"][shift]["mean"] < last["ALGAE"]["D/Stove"][shift]["mean"]
+        assert table["LM-Feature"] == last["LM-Feature"]

@@ -5,7 +5,7 @@ import json
 import re
 
 from algae.artifacts import EVALUATION, FEATURES, METHOD_REWARDS, read_artifact, read_metadata
-from tests.stages.conftest import ROOT, run
+from tests.stages.conftest import ROOT, run, validate
 from tests.stages.test_lm_stages import iteration, lm_params, refit
 
 
@@ -41,6 +41,14 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     )
     methods = {r["method"] for r in read_artifact(rewards, METHOD_REWARDS).to_pylist()}
     assert {"Full-State", "LM-Feature"} <= methods
+    checks = []
+    for k, (w, plan) in enumerate(
+        [(paths["weights"], paths["optimized"]), (weights1, tmp_path / "o1.parquet")]
+    ):
+        if k:
+            ok("optimize", "--demos", demos, "--weights", w, "--out", plan, "--params", params)
+        checks.append(tmp_path / f"v{k}.parquet")
+        assert validate(params, demos, plan, hidden, checks[-1]).exit_code == 0
     evaluation = tmp_path / "evaluation.parquet"
     test_scenes = hidden.with_name(f"test_scenes_{hidden.stem}.parquet")
     ok(
@@ -55,6 +63,10 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
         paths["weights"],
         "--weights",
         weights1,
+        "--validation",
+        checks[0],
+        "--validation",
+        checks[1],
         "--baselines",
         rewards,
         "--out",
@@ -64,6 +76,13 @@ def test_a_small_run_reaches_table1_and_the_metrics_shape_tools_read(tmp_path, c
     )
     rows = read_artifact(evaluation, EVALUATION).to_pylist()
     assert not any(r["iterative"] for r in rows)
+    # each run hands over one of ALGAE's iterations, each baseline its one reward
+    handed: dict = {}
+    for r in rows:
+        if r["final"] and r["method"] == "ALGAE":
+            handed.setdefault(r["seed"], set()).add(r["iteration"])
+    assert sorted(handed) == [0, 1] and all(len(k) == 1 for k in handed.values())
+    assert all(r["final"] for r in rows if r["method"] != "ALGAE")
     # every artifact names the language-model backends behind it, through its inputs too
     assert read_metadata(features0)["lm_backends"] == []
     assert read_metadata(paths["optimized"])["lm_backends"] == []  # iteration 0: no model yet

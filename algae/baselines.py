@@ -4,8 +4,10 @@
   MaxEnt IRL; it can only learn where the demonstrations went, not why.
 - LM-Feature: every feature the language model proposes from task and scene alone (no
   contrastive pair), each synthesized and checked as in ALGAE, then weighted by IRL. Under the
-  offline backend the model names features of its vocabulary, and a radius or a height in them
-  is then fitted to the demonstrations by ALGAE's own fitter (fit_named_parameters).
+  offline backend the model names features of its vocabulary (with its uniform prior, those
+  of the zero-shot rule of algae/features/ranking.py, ZERO_SHOT_REWARD_RULE, without the
+  weights), and a radius or a height in them is then fitted to the demonstrations by ALGAE's
+  own fitter (fit_named_parameters).
 - LM-Reward: features and weights both from the language model; no IRL. Under the offline
   backend with its uniform prior, the zero-shot rule of algae/features/ranking.py
   (ZERO_SHOT_REWARD_RULE).

@@ -41,8 +41,8 @@ def contrast_demo(n_demos: int, seed: int, iteration: int, scenario: str) -> int
 
 def chosen_iteration(checks: Sequence[tuple[bool, float]]) -> int:
     """The iteration whose reward the loop hands over, from the user's verdicts on iterations
-    0..K, each (passed in every scene the user demonstrated in, its validation statistic:
-    the worst over those scenes, smaller is closer to the demonstrations): the last where a
+    0..K, each (passed, its validation statistic: smaller is closer to the
+    demonstrations): the last where a
     plan validated (the loop stops there and later iterations keep its reward), else the one
     whose plan the user judged closest to their own, the latest of equals. A feature that made
     the plan worse in the user's eyes is not handed over for being added last: a person who

@@ -135,7 +135,12 @@ def _chosen_iterations(validation: list[Path], weights: list[Path], scenes) -> d
         require_keys(scenes, grouped, str(path), "validation")
         for key in scenes:
             rows = grouped[key]
-            checks[key].append((all(r["passed"] for r in rows), max(r["distance"] for r in rows)))
+            if len(rows) != 1:
+                raise AlgaeError(
+                    f"{path}: {len(rows)} rows for {key[0]}/{key[1]}/seed {key[2]}, expected "
+                    "one validation per run"
+                )
+            checks[key].append((bool(rows[0]["passed"]), float(rows[0]["distance"])))
     return {key: chosen_iteration(per_iteration) for key, per_iteration in checks.items()}
 
 

@@ -11,7 +11,7 @@ plan stated in words (the words come from each domain's feature kinds). The offl
 (algae/lm/offline.py) turns the ranking into an answer.
 
 The prompting-only baselines' answers (`scene_only_features`) come from the prior alone, or,
-for LM-Reward where the prior cannot choose, from ZERO_SHOT_REWARD_RULE."""
+where the prior cannot choose, from ZERO_SHOT_REWARD_RULE."""
 
 from __future__ import annotations
 
@@ -157,8 +157,8 @@ def rank_candidates(context: ProposeContext, prior: Prior) -> list[Ranked]:
 
 #: LM-Reward's answer under the offline backend when its prior cannot tell the candidates
 #: apart (the default, uniform one): the zero-shot reward a generic model would write from the
-#: task and the scene's object names alone. `zero_shot_reward` is its one implementation; the
-#: README quotes it.
+#: task and the scene's object names alone; LM-Feature's answer is its features without the
+#: weights. `zero_shot_reward` is its one implementation; the README quotes it.
 ZERO_SHOT_REWARD_RULE = (
     "Reach the goal: weight -1 on the distance to the goal. Keep away from the objects in "
     "the scene: from their names alone nothing tells which could be harmed or spilled on, so "
@@ -239,18 +239,33 @@ def zero_shot_reward(scene: Scene) -> list[dict]:
     return [entry for wish in wishes for entry in _weighted(scene, states, wish, -1.0)]
 
 
+def zero_shot_features(scene: Scene) -> list[dict]:
+    """LM-Feature's answer where the prior cannot choose: the features of
+    ZERO_SHOT_REWARD_RULE without their weights and without the task's own distance to the
+    goal (an initial feature already). A model asked for the features that matter from the
+    task alone names what it would have weighted, neither every feature its vocabulary can
+    spell nor a different list; the baseline then fits each radius to the demonstrations and
+    the weights by IRL."""
+    return [
+        {"name": entry["name"], "description": entry["description"]}
+        for entry in zero_shot_reward(scene)
+        if entry["name"] != GOAL_DISTANCE.name
+    ]
+
+
 def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     """The prompting-only answer, from the task and the object types alone.
 
     With no demonstration to contrast, the only evidence is the language prior over the
     candidates (scene_only_candidates: one per family, a parameter at its typical value).
-    For LM-Feature the answer keeps every candidate whose prior probability exceeds 1/n, or
-    all of them where the prior likes them equally (the uniform one); the baseline then fits
-    their parameters to the demonstrations (algae/baselines.py).
+    A prior that cannot tell the candidates apart (the uniform one) cannot choose among them
+    nor pick a sign (it ties "keep this high" with "keep this low"), so the answer is the
+    zero-shot rule a generic model follows (ZERO_SHOT_REWARD_RULE): its features for
+    LM-Feature (zero_shot_features), its features and weights for LM-Reward. Where the prior
+    can choose, LM-Feature's answer keeps every candidate whose prior probability exceeds
+    1/n; the baseline then fits their parameters to the demonstrations (algae/baselines.py).
 
-    For LM-Reward, a prior that cannot tell the candidates apart cannot pick a sign either (a
-    uniform one ties "keep this high" with "keep this low"), so the answer is the zero-shot
-    rule a generic model follows (ZERO_SHOT_REWARD_RULE). A prior that can (SmolLM2) keeps
+    For LM-Reward, a prior that can (SmolLM2) keeps
     the candidates it finds likelier than average, each with the sign it prefers between
     "keep this high" and "keep this low" (both phrasings scored for all of them at once),
     beside distance to the goal with a negative sign; a model that small gives no magnitudes,
@@ -265,11 +280,11 @@ def scene_only_features(context: SceneOnlyContext, prior: Prior) -> list[dict]:
     prompt = f"Task: {scene.task}\nObjects: {types}.\nA feature the person may care about:"
     scores = prior.log_scores(prompt, descriptions)
     uninformed = len(options) == 0 or float(np.ptp(scores)) == 0.0
-    if context.with_weights and uninformed:
-        return zero_shot_reward(scene)
+    if uninformed:
+        return zero_shot_reward(scene) if context.with_weights else zero_shot_features(scene)
     probabilities = softmax(scores)
     chosen = [i for i, p in enumerate(probabilities) if p > 1.0 / len(options) + 1e-12]
-    if not chosen:  # a uniform prior likes everything equally: keep them all
+    if not chosen:  # scores apart by less than the tolerance: as good as equal, keep them all
         chosen = list(range(len(options)))
     if not context.with_weights:
         return [{"name": options[i].name, "description": descriptions[i]} for i in chosen]

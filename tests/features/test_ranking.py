@@ -8,7 +8,7 @@ import yaml
 
 from algae.algorithm import fit, optimize
 from algae.domains import domain_for
-from algae.features.candidates import families
+from algae.features.candidates import families, scene_only_candidates
 from algae.features.ranking import UniformPrior, rank_candidates, scene_only_features
 from algae.features.spec import FeatureSpec, parse_name
 from algae.lm.contexts import ProposeContext, SceneOnlyContext
@@ -143,6 +143,21 @@ def test_offline_lm_reward_keeps_upright_the_axis_that_points_up_at_the_start():
     assert len(chosen) > 1  # the start poses differ, and so does the axis
     scene = _scene("spot_throw_away_rag.yaml")
     assert [s.object for s, _ in _lm_reward(scene) if s.kind == "hand_tilt"] == ["z"]
+
+
+@pytest.mark.parametrize(
+    "spec_file", ["gridrobot_spill.yaml", "jaco_laptop.yaml", "spot_throw_away_rag.yaml"]
+)
+def test_offline_lm_feature_names_the_rules_features_without_weights_or_the_goal(spec_file):
+    """Where the prior cannot choose, LM-Feature names what LM-Reward's rule would weight
+    (one closeness per object type and kind, the upright tilt), not every family the
+    vocabulary can spell, and leaves the goal's distance to the initial features."""
+    scene = _scene(spec_file)
+    named = scene_only_features(SceneOnlyContext(scene, False), UniformPrior())
+    assert all(set(entry) == {"name", "description"} for entry in named)
+    rule = [spec for spec, _ in _lm_reward(scene) if spec != FeatureSpec("distance", "goal")]
+    assert [parse_name(e["name"], "test") for e in named] == rule
+    assert len(named) < len(scene_only_candidates(scene))
 
 
 class _Leaning:

@@ -202,7 +202,16 @@ def _added(
 def _lm_use(rows: Sequence[dict]) -> str:
     if not rows:
         return "<p>No language-model records.</p>"
-    names = ["runs", "exchanges", "unusable", "input", "output", "cache_write", "cache_read"]
+    names = [
+        "runs",
+        "exchanges",
+        "unusable",
+        "repeats",
+        "input",
+        "output",
+        "cache_write",
+        "cache_read",
+    ]
     head = (
         "<tr><th>Stage</th><th>Iteration</th>"
         + "".join(f"<th>{n.replace('_', ' ')}</th>" for n in names)
@@ -215,8 +224,11 @@ def _lm_use(rows: Sequence[dict]) -> str:
         for r in rows
     )
     note = (
-        "<p>Tokens as the backend reported them (the offline backend reports none); the cost "
-        "uses the prices of params.yaml's lm.&lt;backend&gt;.prices, where given. What caching "
+        "<p>Tokens as the backend reported them (the offline backend reports none), each "
+        "question's once: a repeat is an exchange whose question an earlier one asked (the "
+        "second protocol asks many of the first's), which the response cache answers at no "
+        "cost. The cost uses the prices of params.yaml's lm.&lt;backend&gt;.prices, where "
+        "given. What prompt caching "
         "saved: the cache reads at the input price less their read price, less the writes' "
         "premium over the input price (negative: writes that were not read enough).</p>"
     )

@@ -394,22 +394,35 @@ TOKEN_KINDS = {
 
 def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dict]:
     """Language-model use per stage (query and iteration): runs, exchanges, unusable answers
-    (a parse error or a refusal by the checks), tokens of each kind and, where params give
-    the backend's prices (USD per million tokens, by kind), the estimated cost. Cache tokens
-    count only where the backend reports them."""
+    (a parse error or a refusal by the checks), repeats, tokens of each kind and, where params
+    give the backend's prices (USD per million tokens, by kind), the estimated cost. Cache
+    tokens count only where the backend reports them.
+
+    A repeat is an exchange whose question (its cache key) an earlier record asked: the
+    response cache answers it, so it reaches no backend and its tokens are not counted again
+    (the second protocol asks many of the first's questions). Records cannot say which
+    answers came from the cache this time (that would change their bytes on a warm rerun),
+    so the tokens are those of a run on an empty cache, each question paid once."""
     import json
 
     stages: dict[tuple[str, int], dict] = {}
+    asked: set[str] = set()
     for r in records:
         use = stages.setdefault(
             (r["query"], r["iteration"]),
             {"stage": r["query"], "iteration": r["iteration"], "runs": 0, "exchanges": 0}
-            | {"unusable": 0, **dict.fromkeys(TOKEN_KINDS.values(), 0)},
+            | {"unusable": 0, "repeats": 0, **dict.fromkeys(TOKEN_KINDS.values(), 0)},
         )
         use["runs"] += 1
         for exchange in json.loads(r["exchanges"]) if r["exchanges"] else []:
             use["exchanges"] += 1
             use["unusable"] += bool(exchange.get("parse_error") or exchange.get("rejection"))
+            key = exchange.get("key")
+            if key is not None and key in asked:
+                use["repeats"] += 1
+                continue
+            if key is not None:
+                asked.add(key)
             for counted, kind in TOKEN_KINDS.items():
                 use[kind] += int(exchange.get("usage", {}).get(counted, 0))
     rows = [stages[k] for k in sorted(stages, key=lambda k: (k[1], k[0]))]

@@ -55,14 +55,19 @@ def differing(ours: dict, theirs: dict) -> list[str]:
     return sorted(k for k in set(ours) | set(theirs) if ours.get(k) != theirs.get(k))
 
 
-def run_changed(clone: Path, change: Callable[[dict], None], what: str) -> None:
+def run_changed(
+    clone: Path, change: Callable[[dict], None], what: str, run_cache: bool = True
+) -> None:
     """Clone the last commit to `clone` (a clone there is reused, brought to the last commit:
     `dvc repro` then reruns only what changed), apply `change` to its params.yaml and run
     `dvc repro` there with this Python's environment, whose algae is this checkout's
-    (installed editable), so algae/ and stages/ must be as committed."""
+    (installed editable), so algae/ and stages/ must be as committed. Without `run_cache`
+    a changed stage runs even where DVC has its outputs from an earlier run of the same
+    inputs (a benchmark that measures what the run does, not only what it makes)."""
     _changed_clone(clone, change)
     print(f"running the pipeline with {what} in a scratch clone ({clone})", file=sys.stderr)
-    subprocess.run(["dvc", "repro", "--quiet"], cwd=clone, env=venv_env(), check=True)
+    command = ["dvc", "repro", "--quiet", *([] if run_cache else ["--no-run-cache"])]
+    subprocess.run(command, cwd=clone, env=venv_env(), check=True)
 
 
 def fresh_repro(clone: Path, change: Callable[[dict], None] | None, what: str) -> tuple[float, int]:

@@ -21,8 +21,9 @@ baselines through the stand-in, how many deliberately wrong first codes of featu
 write the re-ask recovered, the longest prompt
 of each query (tokens as the stand-in counts them: 4 characters a token, as
 `algae estimate-cost` counts, so the comparison below is of the questions asked, not of a
-tokenizer), and the tokens the run used beside what `algae estimate-cost` estimated from the
-clone's own offline run first. With --write the findings go to
+tokenizer), and the tokens the stand-in billed (what the run sent: a question the response
+cache answers again is not sent) beside what `algae estimate-cost` estimated from the clone's
+own offline run first. With --write the findings go to
 benchmarks/results/standin.md and each backend's response cache to
 benchmarks/results/standin-cache-<backend>.tar.xz; --replay then runs the pipeline from those
 caches alone (`lm.backend: replay`, no server) and prints its cells, to compare. Not a test:
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -123,13 +125,21 @@ def run_backend(backend: str, clone: Path, seeds: list[int]) -> dict:
     model = CompetentModel(CloneHidden(clone), wrong_first=True)
     change = standin_params(backend, seeds, backend)
 
+    # a response cache or DVC's run cache left by an earlier run in a reused --workdir would
+    # answer what the server is to bill: every question goes to the stand-in once
+    shutil.rmtree(clone / "data" / "lm-cache" / backend, ignore_errors=True)
     os.environ.setdefault("ANTHROPIC_API_KEY", "standin")
     os.environ.setdefault("OPENAI_API_KEY", "standin")
     began = time.perf_counter()
     with FakeMessagesAPI(responder=model, port=PORT[backend]):
-        run_changed(clone, change, f"lm.backend {backend} against the stand-in")
+        run_changed(clone, change, f"lm.backend {backend} against the stand-in", run_cache=False)
     seconds = time.perf_counter() - began
-    return {"seconds": seconds, "gaps": sorted(set(model.gaps)), **measured(clone, backend)}
+    return {
+        "seconds": seconds,
+        "gaps": sorted(set(model.gaps)),
+        "billed_tokens": dict(model.billed),
+        **measured(clone, backend),
+    }
 
 
 def measured(clone: Path, backend: str) -> dict:
@@ -161,9 +171,10 @@ def measured(clone: Path, backend: str) -> dict:
     for path in paths:
         for row in pq.read_table(path).to_pylist():
             exchanges = json.loads(row["exchanges"]) if row["exchanges"] else []
+            # every exchange a question took, the ones the response cache answered again
+            # included (records leave out where an answer came from, so that a rerun on a
+            # warm cache writes the same bytes): what the stand-in billed is counted apart
             for e in exchanges:
-                if e.get("from_cache"):
-                    continue
                 usage = e.get("usage", {})
                 query = row["query"].rsplit(":", 1)[-1]
                 sent = sum(usage.get(counted, 0) for counted in SENT)
@@ -223,8 +234,9 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
     ]
     for backend, got in found.items():
         cells = got["cells"]
-        used = got["used_tokens"]
-        sent = used["input"] + used["cache_write"] + used["cache_read"]
+        used, billed = got["used_tokens"], got["billed_tokens"]
+        sent = billed["input"] + billed["cache_write"] + billed["cache_read"]
+        recorded = used["input"] + used["cache_write"] + used["cache_read"]
         e = estimates[backend]
         guessed = e["input"] + e["cache_write"] + e["cache_read"]
         gaps = [a - c for a, c in cells.values()]
@@ -241,11 +253,14 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
             "- Longest prompt per query (tokens, 4 characters each): "
             + ", ".join(f"{q} {n}" for q, n in sorted(got["longest_prompt_tokens"].items()))
             + ".",
-            f"- Tokens sent (input, cache writes and reads): {sent:,}, estimated beforehand "
-            f"by `algae estimate-cost --code-reasks 1` from the offline run: {guessed:,} "
-            f"({(guessed - sent) / sent:+.0%}); received: {used['output']:,}, estimated "
-            f"{estimates[backend]['output']:,} "
-            f"({(estimates[backend]['output'] - used['output']) / used['output']:+.0%}).",
+            f"- Tokens sent (input, cache writes and reads) as the stand-in billed them: "
+            f"{sent:,}, estimated beforehand by `algae estimate-cost --code-reasks 1` from "
+            f"the offline run: {guessed:,} ({(guessed - sent) / sent:+.0%}); received: "
+            f"{billed['output']:,}, estimated {e['output']:,} "
+            f"({(e['output'] - billed['output']) / billed['output']:+.0%}). The run's records "
+            f"carry {recorded:,} sent and {used['output']:,} received: they count a question "
+            "again where the response cache answered it (the second protocol asks many of "
+            "the first's).",
             "- Columns with more than one missing term, ALGAE at the last iteration: "
             + ", ".join(f"{c} {v:.3f}" for c, v in sorted(got["last_iteration"].items()))
             + ".",

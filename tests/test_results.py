@@ -296,6 +296,26 @@ def test_lm_use_sums_tokens_per_stage_and_prices_them():
     assert lm_use(records, None)[0]["cache_saved_usd"] is None
 
 
+def test_lm_use_counts_a_question_asked_again_once():
+    """The response cache answers a question a run asked before (the second protocol asks
+    many of the first's, by the same key): it reaches no backend and costs nothing, so its
+    tokens count once, where it was first asked, and the repeat is counted apart."""
+    from algae.results import lm_use
+
+    usage = {"input_tokens": 1000, "output_tokens": 100}
+    asked = {"key": "q1", "usage": usage}
+    records = [
+        _record("LM-Feature:synthesize", -1, "accepted", [asked, {"key": "q2", "usage": usage}]),
+        _record("LM-Feature:synthesize", -1, "accepted", [asked], seed=1),
+        _record("propose", 0, "accepted", [asked, {"usage": usage}]),
+    ]
+    baseline, propose = lm_use(records, {"input": 3.0, "output": 15.0})
+    assert (baseline["exchanges"], baseline["repeats"]) == (3, 1)
+    assert (baseline["input"], baseline["output"]) == (2000, 200)
+    assert (propose["exchanges"], propose["repeats"], propose["input"]) == (2, 1, 1000)
+    assert baseline["cost_usd"] == round((2000 * 3.0 + 200 * 15.0) / 1e6, 4)
+
+
 def test_priced_bills_a_cache_price_params_do_not_give_as_input():
     from algae.results import lm_use, priced
 

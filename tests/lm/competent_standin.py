@@ -205,6 +205,18 @@ def _field(user: str, pattern: str, what: str, group: int = 1) -> str:
     return found.group(group)
 
 
+#: The kinds of tokens a server bills, and the usage fields of either API that count them.
+BILLED_KINDS = ("input", "output", "cache_write", "cache_read")
+_BILLED_AS = {
+    "input_tokens": "input",
+    "prompt_tokens": "input",
+    "output_tokens": "output",
+    "completion_tokens": "output",
+    "cache_creation_input_tokens": "cache_write",
+    "cache_read_input_tokens": "cache_read",
+}
+
+
 class CompetentModel:
     """A FakeMessagesAPI responder: Messages API and chat completions bodies alike."""
 
@@ -217,6 +229,9 @@ class CompetentModel:
         self.gaps: list[str] = []
         self._written: set[str] = set()
         self._lock = threading.Lock()
+        #: what the server billed, over every request it answered: the tokens a run sent and
+        #: received (a question the response cache answered never reaches it)
+        self.billed: dict[str, int] = dict.fromkeys(BILLED_KINDS, 0)
 
     def __call__(self, body: dict) -> dict:
         messages = [m for m in body["messages"] if m.get("role") != "system"]
@@ -238,6 +253,9 @@ class CompetentModel:
         reply = _reply(body, query, answer)
         if "system" in body:
             self._play_cache(body, reply["usage"])
+        with self._lock:
+            for counted, kind in _BILLED_AS.items():
+                self.billed[kind] += int(reply["usage"].get(counted, 0))
         return reply
 
     def _play_cache(self, body: dict, usage: dict) -> None:

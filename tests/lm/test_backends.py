@@ -453,6 +453,9 @@ def test_free_text_where_structured_answers_are_off(api, tmp_path):
 
 # --- a competent stand-in behind each network backend ----------------------------------------
 
+#: the usage fields, of either API, that count what a request sent
+_SENT = ("input_tokens", "prompt_tokens", "cache_creation_input_tokens", "cache_read_input_tokens")
+
 
 @pytest.mark.parametrize("make", ["anthropic", "openai"])
 def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recovered(make, tmp_path):
@@ -485,6 +488,20 @@ def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recover
         coded = synthesize_feature(
             session, ROOT / "prompts", train, proposed.name, proposed.description
         )
+        billed = dict(model.billed)
+        again = synthesize_feature(
+            session, ROOT / "prompts", train, proposed.name, proposed.description
+        )
+    # what the server billed is what the client was told, once: a question the response
+    # cache answers again reaches no server (and so the benchmark's counts are the run's)
+    told = [e.usage for e in (*proposed.exchanges, *coded.exchanges)]
+    assert billed["output"] == sum(
+        u.get("output_tokens", u.get("completion_tokens", 0)) for u in told
+    )
+    assert billed["input"] + billed["cache_write"] + billed["cache_read"] == sum(
+        sum(u.get(k, 0) for k in _SENT) for u in told
+    )
+    assert model.billed == billed and again.code == coded.code
     assert model.gaps == []
     assert coded.status == "accepted" and len(coded.exchanges) == 2
     assert "os" in coded.exchanges[0].rejection and "import os" not in coded.code

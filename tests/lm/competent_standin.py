@@ -24,6 +24,7 @@ import threading
 from collections.abc import Mapping, Sequence
 
 from algae.lm.estimate import tokens
+from algae.results import TOKEN_KINDS
 
 ALLOWED = "What the code may use (the checks refuse anything else):"
 
@@ -205,16 +206,9 @@ def _field(user: str, pattern: str, what: str, group: int = 1) -> str:
     return found.group(group)
 
 
-#: The kinds of tokens a server bills, and the usage fields of either API that count them.
-BILLED_KINDS = ("input", "output", "cache_write", "cache_read")
-_BILLED_AS = {
-    "input_tokens": "input",
-    "prompt_tokens": "input",
-    "output_tokens": "output",
-    "completion_tokens": "output",
-    "cache_creation_input_tokens": "cache_write",
-    "cache_read_input_tokens": "cache_read",
-}
+#: The usage fields of either API, by the kind of token the report names them (the Messages
+#: API's are TOKEN_KINDS; chat completions call input and output otherwise).
+_BILLED_AS = {**TOKEN_KINDS, "prompt_tokens": "input", "completion_tokens": "output"}
 
 
 class CompetentModel:
@@ -231,7 +225,7 @@ class CompetentModel:
         self._lock = threading.Lock()
         #: what the server billed, over every request it answered: the tokens a run sent and
         #: received (a question the response cache answered never reaches it)
-        self.billed: dict[str, int] = dict.fromkeys(BILLED_KINDS, 0)
+        self.billed: dict[str, int] = dict.fromkeys(TOKEN_KINDS.values(), 0)
 
     def __call__(self, body: dict) -> dict:
         messages = [m for m in body["messages"] if m.get("role") != "system"]

@@ -398,11 +398,14 @@ def lm_use(records: Iterable[dict], prices: dict[str, float] | None) -> list[dic
     give the backend's prices (USD per million tokens, by kind), the estimated cost. Cache
     tokens count only where the backend reports them.
 
-    A repeat is an exchange whose question (its cache key) an earlier record asked: the
-    response cache answers it, so it reaches no backend and its tokens are not counted again
-    (the second protocol asks many of the first's questions). Records cannot say which
-    answers came from the cache this time (that would change their bytes on a warm rerun),
-    so the tokens are those of a run on an empty cache, each question paid once."""
+    A repeat is an exchange whose question (its cache key) a record before it in `records`
+    asked: the response cache answers it, so it reaches no backend and its tokens are not
+    counted again (the second protocol asks many of the first's questions). Records cannot
+    say which answers came from the cache this time (that would change their bytes on a warm
+    rerun), so the tokens are those of a run on an empty cache, each question paid once, and
+    a question two stages share is paid by the one listed first (the report lists the
+    headline protocol's records first, ALGAE's stages by iteration, then the baselines'),
+    which need not be the one that ran first."""
     import json
 
     stages: dict[tuple[str, int], dict] = {}

@@ -237,6 +237,7 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
         used, billed = got["used_tokens"], got["billed_tokens"]
         sent = billed["input"] + billed["cache_write"] + billed["cache_read"]
         recorded = used["input"] + used["cache_write"] + used["cache_read"]
+        reported = sum(r["input"] + r["cache_write"] + r["cache_read"] for r in got["lm_use"])
         e = estimates[backend]
         guessed = e["input"] + e["cache_write"] + e["cache_read"]
         gaps = [a - c for a, c in cells.values()]
@@ -260,7 +261,8 @@ def markdown(found: dict[str, dict], estimates: dict[str, dict], seeds: list[int
             f"({(e['output'] - billed['output']) / billed['output']:+.0%}). The run's records "
             f"carry {recorded:,} sent and {used['output']:,} received: they count a question "
             "again where the response cache answered it (the second protocol asks many of "
-            "the first's).",
+            f"the first's); the report's language-model table, each question once, {reported:,}"
+            f" sent ({'the same as billed' if reported == sent else 'not what was billed'}).",
             "- Columns with more than one missing term, ALGAE at the last iteration: "
             + ", ".join(f"{c} {v:.3f}" for c, v in sorted(got["last_iteration"].items()))
             + ".",

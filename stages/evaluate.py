@@ -134,13 +134,8 @@ def _chosen_iterations(validation: list[Path], weights: list[Path], scenes) -> d
         grouped = group_rows(read_artifact(path, VALIDATION), ("domain", "scenario", "seed"))
         require_keys(scenes, grouped, str(path), "validation")
         for key in scenes:
-            rows = grouped[key]
-            if len(rows) != 1:
-                raise AlgaeError(
-                    f"{path}: {len(rows)} rows for {key[0]}/{key[1]}/seed {key[2]}, expected "
-                    "one validation per run"
-                )
-            checks[key].append((bool(rows[0]["passed"]), float(rows[0]["distance"])))
+            (row,) = grouped[key]  # one per run: read_artifact refuses a repeated key
+            checks[key].append((bool(row["passed"]), float(row["distance"])))
     return {key: chosen_iteration(per_iteration) for key, per_iteration in checks.items()}
 
 

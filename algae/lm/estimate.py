@@ -80,9 +80,10 @@ def tokens(text: str, chars_per_token: float = CHARS_PER_TOKEN) -> int:
 
 def first_questions(records: Iterable[Mapping]) -> list[tuple[str, str, str, str]]:
     """(query, system, first user message, first answer) of every distinct first question in
-    the records, in their order: a question asked again (another protocol, a rerun) is
-    answered by the response cache and costs nothing."""
-    seen: set[tuple[str, str, str]] = set()
+    the records, in their order: a question asked again (another protocol, a rerun, another
+    method's record of the same words) is answered by the response cache and costs nothing,
+    so a question is its words, whichever query kind asked it first."""
+    seen: set[tuple[str, str]] = set()
     out = []
     for record in records:
         exchanges = json.loads(record["exchanges"]) if record["exchanges"] else []
@@ -90,7 +91,7 @@ def first_questions(records: Iterable[Mapping]) -> list[tuple[str, str, str, str
             continue
         first = exchanges[0]
         user = first["messages"][0]["content"] if first.get("messages") else ""
-        key = (record["query"], first.get("system", ""), user)
+        key = (first.get("system", ""), user)
         if key in seen:
             continue
         seen.add(key)

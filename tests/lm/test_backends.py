@@ -453,9 +453,6 @@ def test_free_text_where_structured_answers_are_off(api, tmp_path):
 
 # --- a competent stand-in behind each network backend ----------------------------------------
 
-#: the usage fields, of either API, that count what a request sent
-_SENT = ("input_tokens", "prompt_tokens", "cache_creation_input_tokens", "cache_read_input_tokens")
-
 
 @pytest.mark.parametrize("make", ["anthropic", "openai"])
 def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recovered(make, tmp_path):
@@ -467,6 +464,7 @@ def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recover
     from algae.features.spec import FeatureSpec, parse_name
     from algae.features.values import code_values_many
     from algae.lm.queries import propose_feature, synthesize_feature
+    from algae.results import TOKEN_KINDS
     from algae.user.oracle import collect
     from tests.lm.competent_standin import CompetentModel
 
@@ -494,13 +492,14 @@ def test_through_a_competent_stand_in_the_hidden_term_is_named_coded_and_recover
         )
     # what the server billed is what the client was told, once: a question the response
     # cache answers again reaches no server (and so the benchmark's counts are the run's)
-    told = [e.usage for e in (*proposed.exchanges, *coded.exchanges)]
-    assert billed["output"] == sum(
-        u.get("output_tokens", u.get("completion_tokens", 0)) for u in told
-    )
-    assert billed["input"] + billed["cache_write"] + billed["cache_read"] == sum(
-        sum(u.get(k, 0) for k in _SENT) for u in told
-    )
+    exchanges = (*proposed.exchanges, *coded.exchanges)
+    told = {
+        kind: sum(e.usage.get(counted, 0) for e in exchanges)
+        for counted, kind in TOKEN_KINDS.items()
+    }
+    sent = ("input", "cache_write", "cache_read")
+    assert billed["output"] == told["output"] > 0
+    assert sum(billed[k] for k in sent) == sum(told[k] for k in sent) > 0
     assert model.billed == billed and again.code == coded.code
     assert model.gaps == []
     assert coded.status == "accepted" and len(coded.exchanges) == 2

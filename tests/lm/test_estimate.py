@@ -57,7 +57,7 @@ def test_only_a_long_enough_code_question_is_written_to_the_cache():
             record("synthesize", long_user),
             record("LM-Feature:synthesize", long_user + "!"),  # a baseline's code question
             record("synthesize", "short"),
-            record("propose", long_user),  # long, but hardly ever asked again: never marked
+            record("propose", long_user + "?"),  # long, but hardly ever asked again: unmarked
         ],
         Pricing(PRICES, structured=False, marks_prefix=True, max_reasks=2),
     )
@@ -103,3 +103,16 @@ def test_expected_re_asks_of_code_count_between_none_and_the_most():
     assert one["synthesize"].output == 2 * answer
     # a proposal is expected to be answered at the first attempt whatever code needs
     assert one["propose"].input == none["propose"].input
+
+
+def test_words_another_query_kind_asked_are_a_question_asked_again():
+    """The response cache keys on the words, not on which method asked: LM-Reward's code
+    question in the words LM-Feature's used costs nothing, as the report counts it."""
+    rows = estimate_cost(
+        [
+            record("LM-Feature:synthesize", "the same words"),
+            record("LM-Reward:synthesize", "the same words"),
+        ],
+        Pricing(PRICES, structured=False),
+    )
+    assert [(row.query, row.questions) for row in rows] == [("LM-Feature:synthesize", 1)]
